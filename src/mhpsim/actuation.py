@@ -1,0 +1,28 @@
+"""Pump forces (SPEC §5).
+
+An active pump on an external face produces thrust ``f_p`` along ``-n`` at the face
+centre; pumps on joined faces move fluid between modules and produce nothing.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .lattice import Robot
+from .params import Params
+from .rotation import cross
+
+
+def face_wrenches(robot: Robot, params: Params) -> np.ndarray:
+    """(F_act, 6): force and torque (body frame) of each actuated external face's pump."""
+    act = robot.ext_active
+    r, n = robot.ext_centre[act], robot.ext_normal[act]
+    force = -params.thrust(robot) * n
+    return np.concatenate([force, cross(r, force)], axis=1)
+
+
+def pump_wrench(per_face: np.ndarray, pumps: np.ndarray) -> np.ndarray:
+    """(B, 6) body-frame wrench of the active pumps.
+
+    per_face: (F_act, 6) from :func:`face_wrenches`; pumps: (B, F_act) bool.
+    """
+    return (pumps[:, :, None] * per_face[None]).sum(axis=1)

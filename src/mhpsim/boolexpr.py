@@ -1,0 +1,221 @@
+"""A small, safe parser for controllers written in the paper's notation.
+
+Syntax (docs/controllers.md has the full description)::
+
+    # comment to the end of the line
+    name: 3d-2sp              # metadata lines are  key: value
+    dim: 3
+    b1 = d2 | d3 | d4         # power line k: may use c_i and d_i only
+    p1 = b1 ~b2 ~c1 ~c3 | ~b1 b2 ~c1 ~c6
+
+* NOT: ``~x`` or ``!x`` (the paper's overbar).
+* AND: ``&``, ``*`` or plain juxtaposition (``~c1 ~d1`` is the paper's c̄1 d̄1).
+* OR: ``|`` or ``+`` (the paper's ∨).
+* parentheses, and the constants ``0`` and ``1``.
+* names: ``c1``..``c{2N}`` (contact), ``d1``..``d{2N}`` (goal), ``b1``..``b8`` (lines).
+
+Nothing is ever passed to ``eval``: the text is tokenised and parsed by recursive
+descent into a tiny expression tree, which is then either evaluated directly
+(:func:`evaluate`, the slow reference) or compiled over every input into a truth
+table (:func:`evaluate_array`).
+"""
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import MhpsimError
+
+# Expression tree: tuples, so that it is immutable and easy to print.
+#   ("var", "c1") | ("const", True) | ("not", e) | ("and", (e, ...)) | ("or", (e, ...))
+
+_TOKEN = re.compile(r"\s*(?:(?P<name>[A-Za-z_][A-Za-z_0-9]*)|(?P<const>[01])|(?P<op>[~!&*|+()=]))")
+_NAME = re.compile(r"^([cdbp])([1-9][0-9]*)$")
+_META = re.compile(r"^\s*([A-Za-z_][A-Za-z_0-9-]*)\s*:(.*)$")
+
+
+class ParseError(MhpsimError):
+    pass
+
+
+@dataclass(frozen=True)
+class Equation:
+    target: str          # "p3" or "b1"
+    expr: tuple          # expression tree
+    text: str            # the right-hand side as written
+    line: int
+
+
+class _Parser:
+    def __init__(self, text: str, source: str, lineno: int, col0: int):
+        self.source, self.lineno = source, lineno
+        self.toks: list[tuple[str, str, int]] = []  # (kind, value, column)
+        pos = 0
+        while True:
+            while pos < len(text) and text[pos].isspace():
+                pos += 1
+            if pos >= len(text):
+                break
+            m = _TOKEN.match(text, pos)
+            if not m or m.end() == pos:
+                self.fail(col0 + pos, f"unexpected character {text[pos]!r}")
+            kind = m.lastgroup
+            start = m.start(kind)
+            self.toks.append((kind, m.group(kind), col0 + start))
+            pos = m.end()
+        self.end_col = col0 + len(text)
+        self.i = 0
+
+    def fail(self, col: int, msg: str):
+        raise ParseError(f"{self.source}:{self.lineno}:{col + 1}: {msg}")
+
+    def peek(self):
+        return self.toks[self.i] if self.i < len(self.toks) else ("end", "", self.end_col)
+
+    def take(self):
+        t = self.peek()
+        self.i += 1
+        return t
+
+    def parse(self):
+        if not self.toks:
+            self.fail(self.end_col, "empty expression")
+        e = self.expr()
+        kind, val, col = self.peek()
+        if kind != "end":
+            self.fail(col, f"unexpected {val!r}")
+        return e
+
+    def expr(self):
+        terms = [self.term()]
+        while self.peek()[0] == "op" and self.peek()[1] in "|+":
+            self.take()
+            terms.append(self.term())
+        return terms[0] if len(terms) == 1 else ("or", tuple(terms))
+
+    def _starts_factor(self):
+        kind, val, _ = self.peek()
+        return kind in ("name", "const") or (kind == "op" and val in "~!(")
+
+    def term(self):
+        factors = [self.factor()]
+        while True:
+            kind, val, _ = self.peek()
+            if kind == "op" and val in "&*":
+                self.take()
+                factors.append(self.factor())
+            elif self._starts_factor():
+                factors.append(self.factor())
+            else:
+                break
+        return factors[0] if len(factors) == 1 else ("and", tuple(factors))
+
+    def factor(self):
+        kind, val, col = self.take()
+        if kind == "op" and val in "~!":
+            return ("not", self.factor())
+        if kind == "op" and val == "(":
+            e = self.expr()
+            k2, v2, c2 = self.take()
+            if not (k2 == "op" and v2 == ")"):
+                self.fail(c2, f"expected ')' to close the '(' at column {col + 1}, got {v2 or 'end of line'!r}")
+            return e
+        if kind == "const":
+            return ("const", val == "1")
+        if kind == "name":
+            if not _NAME.match(val) or val[0] == "p":
+                self.fail(col, f"unknown name {val!r} (use c1.., d1.., b1..)")
+            return ("var", val, col)
+        if kind == "end":
+            self.fail(col, "expression ends too early")
+        self.fail(col, f"unexpected {val!r}")
+
+
+def names_in(expr) -> list[tuple[str, int]]:
+    """All (name, column) pairs used in an expression tree."""
+    tag = expr[0]
+    if tag == "var":
+        return [(expr[1], expr[2])]
+    if tag == "const":
+        return []
+    if tag == "not":
+        return names_in(expr[1])
+    return [n for e in expr[1] for n in names_in(e)]
+
+
+def parse_controller_text(text: str, source: str = "<text>"):
+    """Parse a controller file into (metadata dict, list of Equation)."""
+    meta: dict[str, str] = {}
+    eqs: list[Equation] = []
+    for lineno, raw in enumerate(text.splitlines(), 1):
+        line = raw.split("#", 1)[0]
+        if not line.strip():
+            continue
+        m = _META.match(line)
+        if m and "=" not in line:
+            meta[m.group(1).lower()] = m.group(2).strip()
+            continue
+        if "=" not in line:
+            col = len(line) - len(line.lstrip())
+            raise ParseError(f"{source}:{lineno}:{col + 1}: expected 'p<i> = ...', 'b<k> = ...' or 'key: value'")
+        lhs, rhs = line.split("=", 1)
+        target = lhs.strip()
+        tcol = len(lhs) - len(lhs.lstrip())
+        tm = _NAME.match(target)
+        if not tm or tm.group(1) not in "pb":
+            raise ParseError(f"{source}:{lineno}:{tcol + 1}: left side must be a pump p<i> or a line b<k>, got {target!r}")
+        col0 = len(lhs) + 1
+        expr = _Parser(rhs, source, lineno, col0).parse()
+        eqs.append(Equation(target, expr, " ".join(rhs.split()), lineno))
+    return meta, eqs
+
+
+def evaluate(expr, env: dict) -> bool:
+    """Direct evaluation of an expression tree on one input (the reference)."""
+    tag = expr[0]
+    if tag == "var":
+        return bool(env[expr[1]])
+    if tag == "const":
+        return expr[1]
+    if tag == "not":
+        return not evaluate(expr[1], env)
+    if tag == "and":
+        return all(evaluate(e, env) for e in expr[1])
+    return any(evaluate(e, env) for e in expr[1])
+
+
+def evaluate_array(expr, env: dict, shape) -> np.ndarray:
+    """Evaluate an expression tree on arrays of bits (used to build truth tables)."""
+    tag = expr[0]
+    if tag == "var":
+        return np.asarray(env[expr[1]], dtype=bool)
+    if tag == "const":
+        return np.full(shape, expr[1], dtype=bool)
+    if tag == "not":
+        return ~evaluate_array(expr[1], env, shape)
+    parts = [evaluate_array(e, env, shape) for e in expr[1]]
+    out = parts[0].copy()
+    for p in parts[1:]:
+        if tag == "and":
+            out &= p
+        else:
+            out |= p
+    return out
+
+
+def to_text(expr) -> str:
+    """Canonical text of an expression tree (round-trips through the parser)."""
+    tag = expr[0]
+    if tag == "var":
+        return expr[1]
+    if tag == "const":
+        return "1" if expr[1] else "0"
+    if tag == "not":
+        inner = expr[1]
+        s = to_text(inner)
+        return "~" + (s if inner[0] in ("var", "const", "not") else f"({s})")
+    if tag == "and":
+        return " ".join(to_text(e) if e[0] != "or" else f"({to_text(e)})" for e in expr[1])
+    return " | ".join(to_text(e) for e in expr[1])

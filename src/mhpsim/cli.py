@@ -1,0 +1,195 @@
+"""The ``mhpsim`` command: a thin layer over the library.
+
+Every user error ends with one line on stderr naming the bad value, and exit status 2.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+
+from . import __version__
+from .errors import MhpsimError
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):  # one line, exit 2 (argparse's default prints usage too)
+        raise MhpsimError(message)
+
+
+def _finite(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not math.isfinite(v):
+        raise argparse.ArgumentTypeError(f"must be a finite number, got {text!r}")
+    return v
+
+
+def _positive(text: str) -> float:
+    v = _finite(text)
+    if v <= 0:
+        raise argparse.ArgumentTypeError(f"must be > 0, got {text!r}")
+    return v
+
+
+def _nonneg(text: str) -> float:
+    v = _finite(text)
+    if v < 0:
+        raise argparse.ArgumentTypeError(f"must be >= 0, got {text!r}")
+    return v
+
+
+def _probability(text: str) -> float:
+    v = _finite(text)
+    if not 0.0 <= v <= 1.0:
+        raise argparse.ArgumentTypeError(f"must be a probability in [0, 1], got {text!r}")
+    return v
+
+
+def _int(lo: int, what: str = "integer"):
+    def conv(text: str) -> int:
+        try:
+            v = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected an {what}, got {text!r}") from None
+        if v < lo:
+            raise argparse.ArgumentTypeError(f"must be >= {lo}, got {text!r}")
+        return v
+    return conv
+
+
+def _orientation(text: str) -> list[float]:
+    parts = [p for p in text.split(",")]
+    vals = []
+    for p in parts:
+        try:
+            v = float(p)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected W,X,Y,Z (3D) or a heading in radians (2D), got {text!r}") from None
+        if not math.isfinite(v):
+            raise argparse.ArgumentTypeError(f"components must be finite, got {text!r}")
+        vals.append(v)
+    if len(vals) not in (1, 4):
+        raise argparse.ArgumentTypeError(f"expected 4 components W,X,Y,Z (3D) or 1 heading (2D), got {text!r}")
+    if len(vals) == 4 and math.sqrt(sum(v * v for v in vals)) < 1e-12:
+        raise argparse.ArgumentTypeError(f"zero quaternion is not a rotation: {text!r}")
+    return vals
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = _Parser(prog="mhpsim", description="Decentralized pose control of modular hydraulic-propulsion robots.")
+    p.add_argument("--version", action="version", version=f"mhpsim {__version__}")
+    sub = p.add_subparsers(dest="command", parser_class=_Parser)
+
+    r = sub.add_parser("run", help="run trials and print a summary (or JSON lines)")
+    r.add_argument("--controller", default="3d-2sp", help="registered name or path to a .ctl file (default 3d-2sp)")
+    r.add_argument("--size", nargs="+", type=_int(1, "integer size"), metavar="A",
+                   help="box size A1 A2 (2D) or A1 A2 A3 (3D); default 10 10 10 (10 10 for 2D controllers)")
+    r.add_argument("--shape", help="robot shape file (.json or text, see docs/shapes.md) instead of --size")
+    r.add_argument("--module-size", type=_positive, default=1.0, metavar="S", help="module side in cm (default 1)")
+    r.add_argument("--drag", type=_nonneg, default=20.0, metavar="CD", help="drag coefficient c_d (default 20)")
+    r.add_argument("--distance", type=_positive, default=85.5, metavar="D", help="initial goal distance in cm (default 85.5)")
+    r.add_argument("--duration", type=_positive, default=1200.0, metavar="T", help="time limit in s (default 1200)")
+    r.add_argument("--dt", type=_positive, default=0.1, help="control period in s (default 0.1)")
+    r.add_argument("--trials", type=_int(1), default=10, metavar="N", help="number of trials (default 10)")
+    r.add_argument("--seed", type=_int(0, "non-negative integer"), default=0, metavar="S", help="base seed (default 0)")
+    r.add_argument("--actuation-noise", type=_probability, default=0.0, metavar="P")
+    r.add_argument("--sensor-noise", type=_probability, default=0.0, metavar="P")
+    r.add_argument("--contact-noise", action="store_true", help="apply --sensor-noise to contact sensors too")
+    r.add_argument("--orientation", action="append", type=_orientation, metavar="W,X,Y,Z",
+                   help="initial orientation (repeatable; one trial each); 2D: heading in radians. Use --orientation=... for negative values")
+    r.add_argument("--substeps", type=_int(0), default=0, help="physics sub-steps per control step (0: automatic)")
+    r.add_argument("--batch-size", type=_int(1), default=None, help="trials per batch (results do not depend on it)")
+    r.add_argument("--json", action="store_true", help="print one JSON object per trial per line")
+
+    c = sub.add_parser("controllers", help="list or show the registered controllers")
+    csub = c.add_subparsers(dest="action", parser_class=_Parser)
+    csub.add_parser("list", help="list registered controllers")
+    show = csub.add_parser("show", help="a controller's equations, lines and pump statistics")
+    show.add_argument("name")
+    return p
+
+
+def _cmd_run(a) -> int:
+    from . import controllers
+    from .lattice import box, load_shape
+    from .params import Params
+    from .trials import run_trials, summarise
+
+    ctl = controllers.get(a.controller)
+    if a.shape and a.size:
+        raise MhpsimError("give either --size or --shape, not both")
+    if a.shape:
+        robot = load_shape(a.shape, module_size=a.module_size)
+    else:
+        size = a.size or ([10, 10, 10] if ctl.dim == 3 else [10, 10])
+        if len(size) not in (2, 3):
+            raise MhpsimError(f"argument --size: needs 2 (2D) or 3 (3D) integers, got {len(size)}: {' '.join(map(str, size))}")
+        robot = box(size, module_size=a.module_size)
+    if robot.dim != ctl.dim:
+        what = f"--size {' '.join(map(str, a.size))}" if a.size else (f"--shape {a.shape}" if a.shape else "the robot")
+        raise MhpsimError(f"{what} is {robot.dim}D but controller {ctl.name} is {ctl.dim}D")
+    orientations = None
+    if a.orientation:
+        want = 4 if robot.dim == 3 else 1
+        for o in a.orientation:
+            if len(o) != want:
+                raise MhpsimError(
+                    f"argument --orientation: {','.join(f'{v:g}' for v in o)} has {len(o)} component(s); "
+                    f"a {robot.dim}D robot needs {'W,X,Y,Z' if want == 4 else 'a heading in radians'}")
+        orientations = [o if want == 4 else o[0] for o in a.orientation]
+    params = Params(drag=a.drag, distance=a.distance, duration=a.duration, dt=a.dt,
+                    actuation_noise=a.actuation_noise, sensor_noise=a.sensor_noise,
+                    contact_noise=a.contact_noise, substeps=a.substeps)
+    rows = run_trials(robot, ctl, params, trials=a.trials, seed=a.seed,
+                      orientations=orientations, batch_size=a.batch_size)
+    if a.json:
+        for row in rows:
+            print(json.dumps(row, allow_nan=False))
+        return 0
+    s = summarise(rows)
+    lo, hi = s["success_ci95"]
+    print(f"{ctl.name} on {robot.describe()}")
+    print(f"c_d = {params.drag:g}, D = {params.distance:g} cm, T = {params.duration:g} s, dt = {params.dt:g} s, "
+          f"noise: actuation {params.actuation_noise:g}, sensor {params.sensor_noise:g}; seed {a.seed}")
+    print(f"success  {s['success']}/{s['trials']} = {100 * s['success_rate']:.1f}%  (95% Wilson CI {100 * lo:.1f}-{100 * hi:.1f}%)")
+    print(f"reached  {s['reached']}/{s['trials']} = {100 * s['reached_rate']:.1f}%")
+    mt = s["median_time_success"]
+    print(f"median completion time (successful trials): {'-' if mt is None else f'{mt:.1f} s'}")
+    return 0
+
+
+def _cmd_controllers(a) -> int:
+    from . import controllers
+    if a.action == "show":
+        print(controllers.get(a.name).describe())
+        return 0
+    for name in controllers.names():
+        ctl = controllers.get(name)
+        print(f"{name:12s} {ctl.dim}D  {ctl.num_lines} line(s)  {ctl.meta.get('title', '')}  [{ctl.meta.get('equations', '')}]")
+    return 0
+
+
+def main(argv=None) -> int:
+    parser = build_parser()
+    try:
+        a = parser.parse_args(argv)
+        if a.command == "run":
+            return _cmd_run(a)
+        if a.command == "controllers":
+            return _cmd_controllers(a)
+        parser.print_help()
+        return 0
+    except MhpsimError as e:
+        print(f"mhpsim: error: {e}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("mhpsim: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,47 @@
+"""The controller registry.
+
+``get(name)`` returns a controller by its registered name (``2d-0sp``, ``2d-1sp``,
+``2d-2sp``, ``3d-0sp``, ``3d-2sp``) or, when ``name`` is the path of a controller
+text file, loads that file.  Names are case-insensitive; the paper's ``2D-OSP``
+(letter O) is accepted for ``2d-0sp``.
+"""
+from __future__ import annotations
+
+from importlib import resources
+from pathlib import Path
+
+from ..errors import MhpsimError
+from .boolean import BooleanController, from_text, load
+
+__all__ = ["get", "names", "BooleanController", "from_text", "load"]
+
+_BUILTIN = ("2d-0sp", "2d-1sp", "2d-2sp", "3d-0sp", "3d-2sp")
+_cache: dict[str, BooleanController] = {}
+
+
+def names() -> tuple[str, ...]:
+    """Registered controller names."""
+    return _BUILTIN
+
+
+def _normalise(name: str) -> str:
+    n = name.strip().lower()
+    return n.replace("-osp", "-0sp")
+
+
+def get(name: str):
+    """The controller called ``name``, or the one in the file at path ``name``."""
+    if not isinstance(name, str) or not name.strip():
+        raise MhpsimError(f"controller name must be a non-empty string, got {name!r}")
+    key = _normalise(name)
+    if key in _BUILTIN:
+        if key not in _cache:
+            text = resources.files(__package__).joinpath("data", f"{key}.ctl").read_text()
+            _cache[key] = from_text(text, source=f"{key}.ctl", name=key)
+        return _cache[key]
+    p = Path(name)
+    if p.suffix or p.exists() or "/" in name:
+        if not p.is_file():
+            raise MhpsimError(f"controller file {name!r} does not exist")
+        return load(p)
+    raise MhpsimError(f"unknown controller {name!r} (known: {', '.join(_BUILTIN)}, or a path to a .ctl file)")

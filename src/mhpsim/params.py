@@ -1,0 +1,83 @@
+"""Trial parameters: everything about a trial that is not the robot or the controller.
+
+A :class:`Params` never changes during a trial.  Defaults are the paper's (SPEC §9).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+
+from .errors import MhpsimError
+from .lattice import RHO, Robot
+
+C_REF = 1.0   # reference drag coefficient of the thrust normalisation (SPEC §5)
+V_REF = 1.0   # cm/s: reference speed of the thrust normalisation
+MAX_SUBSTEPS = 1000
+
+
+@dataclass(frozen=True)
+class Params:
+    """Fixed trial settings.
+
+    drag            c_d, dimensionless drag coefficient of a face (SPEC §6)
+    distance        D, cm: initial distance from the robot's centre to the goal centre
+    duration        T, s: time limit of a trial
+    dt              s: control period and (by default) integration step
+    actuation_noise P in [0, 1]: a pump takes a random on/off value with probability P
+    sensor_noise    P in [0, 1]: a goal sensor reports a random bit with probability P
+    contact_noise   also apply the sensor noise to contact sensors
+    goal_radius     cm, radius of the static spherical goal (SPEC §1: 0.5)
+    substeps        physics sub-steps per control step; 0 chooses automatically
+                    (1 whenever the default step is stable, see dynamics.auto_substeps)
+    """
+
+    drag: float = 20.0
+    distance: float = 85.5
+    duration: float = 1200.0
+    dt: float = 0.1
+    actuation_noise: float = 0.0
+    sensor_noise: float = 0.0
+    contact_noise: bool = False
+    goal_radius: float = 0.5
+    substeps: int = 0
+
+    def __post_init__(self):
+        def finite(name, v):
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+                raise MhpsimError(f"{name} must be a finite number, got {v!r}")
+
+        for name in ("drag", "distance", "duration", "dt", "actuation_noise", "sensor_noise", "goal_radius"):
+            finite(name, getattr(self, name))
+        if self.drag < 0:
+            raise MhpsimError(f"drag must be >= 0, got {self.drag!r}")
+        for name in ("duration", "dt", "goal_radius"):
+            if getattr(self, name) <= 0:
+                raise MhpsimError(f"{name} must be > 0, got {getattr(self, name)!r}")
+        if self.dt > self.duration:
+            raise MhpsimError(f"dt ({self.dt!r}) must not exceed duration ({self.duration!r})")
+        for name in ("actuation_noise", "sensor_noise"):
+            v = getattr(self, name)
+            if not 0.0 <= v <= 1.0:
+                raise MhpsimError(f"{name} must be a probability in [0, 1], got {v!r}")
+        if isinstance(self.substeps, bool) or not isinstance(self.substeps, int) or not 0 <= self.substeps <= MAX_SUBSTEPS:
+            raise MhpsimError(f"substeps must be an integer in [0, {MAX_SUBSTEPS}], got {self.substeps!r}")
+
+    @property
+    def n_steps(self) -> int:
+        """Control steps in a trial: contact is checked at t = k dt, k = 0..n_steps."""
+        return int(math.floor(self.duration / self.dt + 1e-9))
+
+    def thrust(self, robot: Robot) -> float:
+        """f_p = 1/2 rho c_ref A v_ref^2 (SPEC §5), dyn."""
+        return 0.5 * RHO * C_REF * robot.face_area * V_REF**2
+
+    def check_distance(self, robot: Robot) -> None:
+        need = robot.bounding_radius + self.goal_radius
+        if not self.distance > need:
+            raise MhpsimError(
+                f"distance {self.distance!r} is too small for robot {robot.name}: it must exceed "
+                f"the half-diagonal plus the goal radius, {need:.4g} cm"
+            )
+
+    def as_dict(self) -> dict:
+        return asdict(self)

@@ -1,0 +1,63 @@
+"""Counter-based random numbers: every draw is a pure function of its coordinates.
+
+A trial's randomness (initial orientation, sensor noise, actuation noise) is a
+function of ``(base seed, trial index, step, stream, element)`` only (SPEC §8), so a
+result never depends on batch size, chunking, worker count or the order in which
+trials run.  The generator is SplitMix64 (Steele, Lea & Flood 2014): the key for one
+(seed, trial, step, stream) is a chain of SplitMix64 finalisers; the elements are the
+SplitMix64 sequence started at that key.  Uniforms take the top 53 bits.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .errors import MhpsimError
+
+_GOLDEN = np.uint64(0x9E3779B97F4A7C15)
+_M1 = np.uint64(0xBF58476D1CE4E5B9)
+_M2 = np.uint64(0x94D049BB133111EB)
+_S30, _S27, _S31, _S11 = np.uint64(30), np.uint64(27), np.uint64(31), np.uint64(11)
+
+#: Stream ids: one per kind of randomness.
+INIT, SENSOR, CONTACT, ACTUATION = 1, 2, 3, 4
+
+
+def _mix(z: np.ndarray) -> np.ndarray:
+    """SplitMix64 output function applied to z + golden (wrapping uint64 arithmetic)."""
+    z = z + _GOLDEN
+    z = (z ^ (z >> _S30)) * _M1
+    z = (z ^ (z >> _S27)) * _M2
+    return z ^ (z >> _S31)
+
+
+def check_seed(seed) -> int:
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or not 0 <= int(seed) < 2**64:
+        raise MhpsimError(f"seed must be an integer in [0, 2^64), got {seed!r}")
+    return int(seed)
+
+
+def keys(seed: int, trials: np.ndarray, step: int, stream: int) -> np.ndarray:
+    """(B,) uint64 key of each trial's stream at one step."""
+    with np.errstate(over="ignore"):
+        k = _mix(np.full(len(trials), np.uint64(seed), dtype=np.uint64))
+        k = _mix(k ^ np.asarray(trials, dtype=np.uint64))
+        k = _mix(k ^ np.uint64(step))
+        return _mix(k ^ np.uint64(stream))
+
+
+def uniforms(seed: int, trials: np.ndarray, step: int, stream: int, n: int) -> np.ndarray:
+    """(B, n) float64 in [0, 1): element ``e`` of trial ``trials[b]``'s stream at ``step``."""
+    k = keys(seed, trials, step, stream)
+    with np.errstate(over="ignore"):
+        x = k[:, None] + np.arange(n, dtype=np.uint64)[None, :] * _GOLDEN
+        bits = _mix(x) >> _S11
+    return bits.astype(np.float64) * (1.0 / 9007199254740992.0)
+
+
+def corrupt(bits: np.ndarray, p: float, u: np.ndarray) -> np.ndarray:
+    """SPEC noise model: with probability p a bit is replaced by a uniformly random bit.
+
+    One uniform per bit: u < p/2 gives 0, p/2 <= u < p gives 1, otherwise the true bit.
+    """
+    out = np.where(u < p, u >= 0.5 * p, bits)
+    return out

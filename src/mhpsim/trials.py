@@ -1,0 +1,233 @@
+"""Trials (SPEC §8): start, run to contact or timeout, record.
+
+``run_trials(robot, controller, params, trials=N, seed=S)`` runs trials
+``first_trial .. first_trial + N - 1`` as one batch and returns one flat record (a dict)
+per trial.  Each trial's randomness comes from (seed, trial index) only (see
+:mod:`mhpsim.rng`), and each trial's arithmetic is independent of the others, so the
+records are identical whatever the batch size, chunking or order.
+
+One control step, for every unfinished trial (SPEC §7):
+
+1. contact check at t = k dt (a finished trial leaves the batch);
+2. sense (contact bits, goal visibility, noise), wired-OR lines, pumps (noise);
+3. pump wrench; drag and integration in :func:`mhpsim.dynamics.step`.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import __version__, rng
+from . import rotation as rot
+from .actuation import face_wrenches, pump_wrench
+from .contact import contact_faces, distance, region
+from .dynamics import State, auto_substeps, step
+from .errors import MhpsimError
+from .lattice import Robot
+from .params import Params
+from .sensing import goal_visibility
+
+
+@dataclass(frozen=True, eq=False)
+class Setup:
+    """Everything fixed for a batch: robot, controller, parameters and derived tables."""
+
+    robot: Robot
+    controller: object
+    params: Params
+
+    def __post_init__(self):
+        ctl, robot = self.controller, self.robot
+        if ctl.dim != robot.dim:
+            raise MhpsimError(
+                f"controller {ctl.name} is {ctl.dim}D but the robot {robot.name} is {robot.dim}D"
+            )
+        self.params.check_distance(robot)
+        object.__setattr__(self, "substeps", auto_substeps(robot, self.params))
+        object.__setattr__(self, "per_face", face_wrenches(robot, self.params))
+
+    @property
+    def goal(self) -> np.ndarray:
+        return np.array([self.params.distance, 0.0, 0.0])
+
+
+def initial_quaternions(robot: Robot, seed: int, trials: np.ndarray) -> np.ndarray:
+    """(B, 4) initial orientations: uniform on SO(3) (2D: uniform heading about X3)."""
+    if robot.dim == 3:
+        return rot.from_uniforms(rng.uniforms(seed, trials, 0, rng.INIT, 3))
+    u = rng.uniforms(seed, trials, 0, rng.INIT, 1)[:, 0]
+    return rot.from_heading(2 * np.pi * u - np.pi)
+
+
+def check_orientations(robot: Robot, orientations) -> np.ndarray:
+    """Validate user orientations: quaternions (3D) or headings in radians (2D)."""
+    arr = np.asarray(orientations, dtype=float)
+    if robot.dim == 2:
+        arr = arr.reshape(-1)
+        if not np.all(np.isfinite(arr)):
+            raise MhpsimError(f"orientation heading must be finite, got {arr[~np.isfinite(arr)][0]!r}")
+        return rot.from_heading(arr)
+    arr = arr.reshape(-1, 4)
+    for q in arr:
+        if not np.all(np.isfinite(q)):
+            raise MhpsimError(f"orientation {','.join(f'{v:g}' for v in q)} has non-finite components")
+        if np.linalg.norm(q) < 1e-12:
+            raise MhpsimError(f"orientation {','.join(f'{v:g}' for v in q)} is not a rotation (zero quaternion)")
+    return rot.normalise(arr)
+
+
+def sense(robot: Robot, params: Params, g: np.ndarray, seed: int, trials: np.ndarray, k: int):
+    """Sensor readings at step k for body-frame goals g (B, 3): (c, d).
+
+    c is (N, 2*dim) (or (B, N, 2*dim) with contact noise), d is (B, N, 2*dim).
+    """
+    d = goal_visibility(robot, g)
+    B, N, nf = d.shape
+    c = robot.contact
+    if params.sensor_noise > 0:
+        u = rng.uniforms(seed, trials, k, rng.SENSOR, N * nf).reshape(B, N, nf)
+        d = rng.corrupt(d, params.sensor_noise, u)
+        if params.contact_noise:
+            u = rng.uniforms(seed, trials, k, rng.CONTACT, N * nf).reshape(B, N, nf)
+            c = rng.corrupt(c[None], params.sensor_noise, u)
+    return c, d
+
+
+def run_batch(setup: Setup, seed: int, trials: np.ndarray, q0: np.ndarray, record=None) -> list[dict]:
+    """Run the given trials (indices, initial quaternions) to the end; one record each."""
+    robot, params, ctl = setup.robot, setup.params, setup.controller
+    trials = np.asarray(trials, dtype=np.int64)
+    B = len(trials)
+    state = State.at_rest(q0)
+    dt, n_steps, n_sub = params.dt, params.n_steps, setup.substeps
+    pos = np.arange(B)                   # batch slot -> index into the output arrays
+    done_time = np.full(B, np.nan)
+    done_step = np.full(B, -1, dtype=np.int64)
+    final_dist = np.full(B, np.nan)
+    pump_count = np.zeros(B, dtype=np.int64)
+    faces_out: list = [None] * B
+    for k in range(n_steps + 1):
+        if len(pos) == 0:
+            break
+        g = rot.apply_t(state.rot, setup.goal[None] - state.pos)
+        dist = distance(robot, g)
+        hit = dist <= params.goal_radius
+        if k == n_steps:
+            hit_or_end = np.ones(len(pos), dtype=bool)
+        else:
+            hit_or_end = hit
+        if hit_or_end.any():
+            for j in np.nonzero(hit_or_end)[0]:
+                i = pos[j]
+                final_dist[i] = dist[j]
+                done_step[i] = k
+                if hit[j]:
+                    done_time[i] = round(k * dt, 9)
+                    faces_out[i] = contact_faces(robot, g[j])
+            keep = ~hit_or_end
+            pos, state, g = pos[keep], state.take(keep), g[keep]
+            if len(pos) == 0 or k == n_steps:
+                break
+        if record is not None:
+            record(k, trials[pos], state)
+        c, d = sense(robot, params, g, seed, trials[pos], k)
+        pumps, _lines = ctl.act(robot, c, d)
+        if params.actuation_noise > 0:
+            u = rng.uniforms(seed, trials[pos], k, rng.ACTUATION, pumps.shape[1])
+            pumps = rng.corrupt(pumps, params.actuation_noise, u)
+        pump_count[pos] += pumps.sum(axis=1)
+        state = step(robot, params, state, pump_wrench(setup.per_face, pumps), n_sub)
+        if not np.all(np.isfinite(state.pos)):
+            raise MhpsimError("simulation became non-finite; choose a smaller --dt")
+    out = []
+    for i in range(B):
+        reached = not math.isnan(done_time[i])
+        faces = faces_out[i] or []
+        out.append({
+            "trial": int(trials[i]),
+            "seed": int(seed),
+            "q0": [float(v) for v in q0[i]],
+            "success": bool(reached and 1 in faces),
+            "reached": bool(reached),
+            "time": float(done_time[i]) if reached else None,
+            "contact_faces": faces,
+            "contact_region": region(faces) if reached else None,
+            "pump_seconds": float(pump_count[i] * dt),
+            "final_distance": float(final_dist[i]),
+        })
+    return out
+
+
+def run_trials(robot: Robot, controller, params: Params | None = None, trials: int = 10, seed: int = 0,
+               orientations=None, first_trial: int = 0, batch_size: int | None = None) -> list[dict]:
+    """Run trials and return one flat record per trial (every SPEC §8 field).
+
+    ``orientations`` (optional): one initial quaternion (3D) or heading (2D) per trial;
+    then ``trials`` is ignored.  ``batch_size`` splits the work into chunks; the result
+    is identical for every batch size.
+    """
+    params = params or Params()
+    seed = rng.check_seed(seed)
+    setup = Setup(robot, controller, params)
+    if orientations is not None:
+        q0 = check_orientations(robot, orientations)
+        n = len(q0)
+    else:
+        if isinstance(trials, bool) or not isinstance(trials, (int, np.integer)) or trials < 1:
+            raise MhpsimError(f"trials must be a positive integer, got {trials!r}")
+        n = int(trials)
+        q0 = None
+    if isinstance(first_trial, bool) or not isinstance(first_trial, (int, np.integer)) or first_trial < 0:
+        raise MhpsimError(f"first trial index must be a non-negative integer, got {first_trial!r}")
+    idx = np.arange(first_trial, first_trial + n, dtype=np.int64)
+    if q0 is None:
+        q0 = initial_quaternions(robot, seed, idx)
+    bs = n if batch_size is None else int(batch_size)
+    if bs < 1:
+        raise MhpsimError(f"batch size must be >= 1, got {batch_size!r}")
+    rows = []
+    for a in range(0, n, bs):
+        rows += run_batch(setup, seed, idx[a:a + bs], q0[a:a + bs])
+    common = {
+        "controller": controller.name,
+        "dim": robot.dim,
+        "robot": robot.name,
+        "modules": robot.n_modules,
+        "module_size": robot.module_size,
+        **params.as_dict(),
+        "substeps_used": setup.substeps,
+        "version": __version__,
+    }
+    return [{**r, **common} for r in rows]
+
+
+# ---------------------------------------------------------------- summaries
+def wilson(k: int, n: int, z: float = 1.959963984540054) -> tuple[float, float]:
+    """95% Wilson score interval for k successes in n trials."""
+    if n == 0:
+        return (0.0, 1.0)
+    p = k / n
+    den = 1 + z * z / n
+    centre = (p + z * z / (2 * n)) / den
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / den
+    return (max(0.0, centre - half), min(1.0, centre + half))
+
+
+def summarise(rows: list[dict]) -> dict:
+    n = len(rows)
+    k = sum(r["success"] for r in rows)
+    reached = sum(r["reached"] for r in rows)
+    times = sorted(r["time"] for r in rows if r["success"])
+    lo, hi = wilson(k, n)
+    return {
+        "trials": n,
+        "success": k,
+        "success_rate": k / n if n else float("nan"),
+        "success_ci95": (lo, hi),
+        "reached": reached,
+        "reached_rate": reached / n if n else float("nan"),
+        "median_time_success": float(np.median(times)) if times else None,
+        "mean_pump_seconds": float(np.mean([r["pump_seconds"] for r in rows])) if n else None,
+    }
