@@ -1,0 +1,175 @@
+import math
+
+import numpy as np
+import pytest
+
+from mhpsim import controllers, rotation as rot
+from mhpsim.actuation import face_wrenches, pump_wrench
+from mhpsim.drag import drag_wrench
+from mhpsim.dynamics import State, auto_substeps, step, stiffness
+from mhpsim.lattice import box, parse_shape_text
+from mhpsim.params import Params
+from mhpsim.states import TARGET_2D, TARGET_3D, patterns, representative_goal, wrench_at
+from mhpsim.trials import Setup, run_batch
+
+
+@pytest.mark.parametrize("cd", [1.2, 20.0, 100.0])
+@pytest.mark.parametrize("size", [(10, 10, 10), (4, 3, 5), (6, 4)])
+def test_terminal_speed(cd, size):
+    """One full face layer firing drives a box to 1/sqrt(c_d) cm/s."""
+    r = box(size)
+    p = Params(drag=cd)
+    per_face = face_wrenches(r, p)
+    act = r.ext_active
+    pumps = (r.ext_face[act] == 1)[None]             # the face-2 (+X) layer pushes along -X
+    thrust = pump_wrench(per_face, pumps)
+    assert np.allclose(thrust[0, 3:], 0)             # symmetric layer: no torque
+    s = State.at_rest(np.array([[1.0, 0, 0, 0]]))
+    tau = size[0] / math.sqrt(cd)                     # relaxation time near terminal speed, s
+    for _ in range(int(10 * tau / p.dt) + 50):
+        s = step(r, p, s, thrust)
+    speed = np.linalg.norm(s.vel[0])
+    assert speed == pytest.approx(1 / math.sqrt(cd), rel=0.01)
+    assert s.vel[0, 0] < 0 and abs(s.vel[0, 1]) < 1e-12 and np.allclose(s.omega, 0)
+
+
+@pytest.mark.parametrize("size", [(10, 10, 10), (3, 4, 5), (2, 5, 3), (7, 2, 2)])
+def test_pure_translation_gives_no_drag_torque(size):
+    r = box(size, module_size=0.3)
+    rng = np.random.default_rng(0)
+    v = rng.normal(size=(50, 3))
+    w = drag_wrench(r, 20.0, v, np.zeros((50, 3)))
+    scale = np.abs(w[:, :3]).max() * max(size)
+    assert np.abs(w[:, 3:]).max() < 1e-12 * scale
+    # drag opposes the motion
+    assert np.all((w[:, :3] * v).sum(1) < 0)
+
+
+def test_drag_only_removes_energy():
+    """With the pumps off, kinetic energy never increases, from any state whose speeds
+    are in the range the pumps can produce (up to twice the terminal speeds)."""
+    for r in [box((4, 3, 5)), parse_shape_text("X.X\nX.X\nXXX\n---\nX..\n...\n..X\n")]:
+        rng = np.random.default_rng(1)
+        B = 40
+        q = rot.from_uniforms(rng.random((B, 3)))
+        p = Params(drag=20.0)
+        vt = 1 / math.sqrt(p.drag)
+        L = float(r.extent.max() * r.module_size)
+        s = State(np.zeros((B, 3)), 2 * vt * rng.uniform(-1, 1, (B, 3)), q, 2 * vt / L * rng.uniform(-1, 1, (B, 3)))
+        e = e0 = s.kinetic_energy(r)
+        for _ in range(300):
+            s = step(r, p, s, np.zeros((B, 6)))
+            e2 = s.kinetic_energy(r)
+            assert np.all(e2 <= e + 1e-12 * e)
+            e = e2
+        assert np.all(e < 0.5 * e0)                  # and drag really did remove energy
+
+
+def test_drag_power_nonpositive():
+    r = parse_shape_text(".X.\nXXX\n.X.\n---\n...\n.X.\n...\n")
+    rng = np.random.default_rng(2)
+    v, w = rng.normal(size=(200, 3)), rng.normal(size=(200, 3))
+    wr = drag_wrench(r, 5.0, v, w)
+    power = (wr[:, :3] * v).sum(1) + (wr[:, 3:] * w).sum(1)
+    assert np.all(power <= 1e-12)
+
+
+SIZES_3D = [(10, 10, 10), (3, 4, 5), (2, 2, 2), (5, 2, 3)]
+SIZES_2D = [(10, 10), (3, 5), (2, 2), (6, 1)]
+
+
+def _state_wrenches(robot, ctl):
+    pats = patterns(robot.dim)
+    goals = np.stack([representative_goal(robot, pt) for pt in pats])
+    w, pumps, lines = wrench_at(robot, ctl, goals)
+    return pats, w, lines
+
+
+@pytest.mark.parametrize("size", SIZES_3D)
+def test_3d_2sp_translation_and_rotation_states(size):
+    """Lemma 2 / Theorem 3 premises: b1 = b2 = 0 translates without torque; otherwise
+    the robot rotates about one lattice axis with zero net force."""
+    r = box(size)
+    pats, w, lines = _state_wrenches(r, controllers.get("3d-2sp"))
+    fp = Params().thrust(r)
+    for pt, wi, li in zip(pats, w, lines):
+        force, torque = wi[:3], wi[3:]
+        if pt == TARGET_3D:
+            assert not li.any()
+            assert np.abs(torque).max() < 1e-12
+            np.testing.assert_allclose(force, [-fp * size[1] * size[2], 0, 0])   # towards face 1
+        else:
+            assert li.any()
+            assert np.abs(force).max() < 1e-12
+            axes = np.nonzero(np.abs(torque) > 1e-12)[0]
+            assert len(axes) == 1                                   # a 2D rotation
+            ax = axes[0]
+            others = [a for a in range(3) if a != ax]
+            expect = fp * (size[others[0]] + size[others[1]] - 2) * size[ax]
+            assert abs(torque[ax]) == pytest.approx(expect)
+            assert torque[ax] > 0                                   # counter-clockwise
+
+
+@pytest.mark.parametrize("size", SIZES_2D)
+def test_2d_1sp_translation_and_rotation_states(size):
+    """Lemma 1 / Theorem 2: translate with zero torque, or rotate CCW with torque
+    (a1 + a2 - 2) f_p and zero net force."""
+    r = box(size)
+    pats, w, lines = _state_wrenches(r, controllers.get("2d-1sp"))
+    fp = Params().thrust(r)
+    for pt, wi, li in zip(pats, w, lines):
+        if pt == TARGET_2D:
+            assert abs(wi[5]) < 1e-12 and wi[0] == pytest.approx(-fp * size[1])
+        else:
+            assert np.abs(wi[:3]).max() < 1e-12
+            assert wi[5] == pytest.approx((size[0] + size[1] - 2) * fp)
+
+
+@pytest.mark.parametrize("name", [n for n in controllers.names()])
+def test_single_module_never_produces_torque(name):
+    """Corollary 1: a 1x1 (1x1x1) robot produces zero torque in every sensing state."""
+    ctl = controllers.get(name)
+    r = box((1, 1) if ctl.dim == 2 else (1, 1, 1))
+    pats, w, _ = _state_wrenches(r, ctl)
+    assert np.abs(w[:, 3:]).max() == 0.0
+    # and also for every possible reading, not just the consistent ones
+    nf = r.n_faces
+    d = ((np.arange(2**nf)[:, None] >> np.arange(nf)) & 1 == 1)[:, None, :]
+    pumps, _ = ctl.act(r, r.contact, d)
+    assert np.abs(pump_wrench(face_wrenches(r, Params()), pumps)[:, 3:]).max() == 0.0
+
+
+def _trajectory(robot, ctl, heading, params, steps):
+    setup = Setup(robot, ctl, params)
+    q0 = rot.from_heading(np.array([heading]))
+    traj = []
+    run_batch(setup, 0, np.array([0]), q0, record=lambda k, t, s: traj.append(
+        np.concatenate([s.pos[0], s.quat[0]])))
+    return np.array(traj)
+
+
+@pytest.mark.parametrize("pair", [("3d-0sp", "2d-0sp"), ("3d-2sp", "2d-1sp")])
+@pytest.mark.parametrize("size,heading", [((4, 3), 2.0), ((5, 2), -2.5), ((3, 3), 0.7)])
+def test_flat_3d_box_reproduces_2d_controller(pair, size, heading):
+    c3, c2 = (controllers.get(n) for n in pair)
+    p = Params(distance=12.0, duration=150.0, drag=20.0)
+    t3 = _trajectory(box(size + (1,)), c3, heading, p, None)
+    t2 = _trajectory(box(size), c2, heading, p, None)
+    assert len(t3) == len(t2) and len(t2) > 100
+    np.testing.assert_allclose(t3, t2, atol=1e-9, rtol=0)
+    assert np.abs(t3[:, 2]).max() < 1e-12          # stays in the plane
+
+
+def test_stiffness_and_substeps():
+    # the paper's configurations integrate in one step
+    assert auto_substeps(box((10, 10, 10)), Params(drag=1.2**30)) == 1
+    assert auto_substeps(box((64, 64, 64), module_size=10 / 64), Params(drag=20)) == 1
+    # a single small module in thick fluid needs sub-steps; stays finite
+    r, p = box((1, 1, 1), module_size=0.1), Params(drag=200.0)
+    n = auto_substeps(r, p)
+    assert n > 1 and stiffness(r, Params(drag=200.0, dt=0.1 / n)) <= 1.0
+    ctl = controllers.get("3d-2sp")
+    setup = Setup(r, ctl, Params(drag=200.0, distance=2.0, duration=20.0))
+    assert setup.substeps == n
+    rows = run_batch(setup, 0, np.arange(5), rot.from_uniforms(np.random.default_rng(0).random((5, 3))))
+    assert all(np.isfinite(row["final_distance"]) for row in rows)
