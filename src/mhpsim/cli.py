@@ -79,6 +79,25 @@ def _orientation(text: str) -> list[float]:
     return vals
 
 
+def _robot_options(p):
+    p.add_argument("--size", nargs="+", type=_int(1, "integer size"), metavar="A",
+                   help="box size A1 A2 (2D) or A1 A2 A3 (3D); default 10 10 10 (10 10 for 2D controllers)")
+    p.add_argument("--shape", help="robot shape file (.json or text, see docs/model.md) instead of --size")
+    p.add_argument("--module-size", type=_positive, default=1.0, metavar="S", help="module side in cm (default 1)")
+
+
+def _robot(a, dim: int):
+    from .lattice import box, load_shape
+    if a.shape and a.size:
+        raise MhpsimError("give either --size or --shape, not both")
+    if a.shape:
+        return load_shape(a.shape, module_size=a.module_size)
+    size = a.size or ([10, 10, 10] if dim == 3 else [10, 10])
+    if len(size) not in (2, 3):
+        raise MhpsimError(f"argument --size: needs 2 (2D) or 3 (3D) integers, got {len(size)}: {' '.join(map(str, size))}")
+    return box(size, module_size=a.module_size)
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="mhpsim", description="Decentralized pose control of modular hydraulic-propulsion robots.")
     p.add_argument("--version", action="version", version=f"mhpsim {__version__}")
@@ -86,10 +105,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     r = sub.add_parser("run", help="run trials and print a summary (or JSON lines)")
     r.add_argument("--controller", default="3d-2sp", help="registered name or path to a .ctl file (default 3d-2sp)")
-    r.add_argument("--size", nargs="+", type=_int(1, "integer size"), metavar="A",
-                   help="box size A1 A2 (2D) or A1 A2 A3 (3D); default 10 10 10 (10 10 for 2D controllers)")
-    r.add_argument("--shape", help="robot shape file (.json or text, see docs/shapes.md) instead of --size")
-    r.add_argument("--module-size", type=_positive, default=1.0, metavar="S", help="module side in cm (default 1)")
+    _robot_options(r)
     r.add_argument("--drag", type=_nonneg, default=20.0, metavar="CD", help="drag coefficient c_d (default 20)")
     r.add_argument("--distance", type=_positive, default=85.5, metavar="D", help="initial goal distance in cm (default 85.5)")
     r.add_argument("--duration", type=_positive, default=1200.0, metavar="T", help="time limit in s (default 1200)")
@@ -105,6 +121,11 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--batch-size", type=_int(1), default=None, help="trials per batch (results do not depend on it)")
     r.add_argument("--json", action="store_true", help="print one JSON object per trial per line")
 
+    info = sub.add_parser("robot", help="describe a robot: mass, inertia, faces, terminal speed, step stability")
+    _robot_options(info)
+    info.add_argument("--drag", type=_nonneg, default=20.0, metavar="CD", help="drag coefficient c_d (default 20)")
+    info.add_argument("--dt", type=_positive, default=0.1, help="control period in s (default 0.1)")
+
     c = sub.add_parser("controllers", help="list or show the registered controllers")
     csub = c.add_subparsers(dest="action", parser_class=_Parser)
     csub.add_parser("list", help="list registered controllers")
@@ -115,20 +136,11 @@ def build_parser() -> argparse.ArgumentParser:
 
 def _cmd_run(a) -> int:
     from . import controllers
-    from .lattice import box, load_shape
     from .params import Params
     from .trials import run_trials, summarise
 
     ctl = controllers.get(a.controller)
-    if a.shape and a.size:
-        raise MhpsimError("give either --size or --shape, not both")
-    if a.shape:
-        robot = load_shape(a.shape, module_size=a.module_size)
-    else:
-        size = a.size or ([10, 10, 10] if ctl.dim == 3 else [10, 10])
-        if len(size) not in (2, 3):
-            raise MhpsimError(f"argument --size: needs 2 (2D) or 3 (3D) integers, got {len(size)}: {' '.join(map(str, size))}")
-        robot = box(size, module_size=a.module_size)
+    robot = _robot(a, ctl.dim)
     if robot.dim != ctl.dim:
         what = f"--size {' '.join(map(str, a.size))}" if a.size else (f"--shape {a.shape}" if a.shape else "the robot")
         raise MhpsimError(f"{what} is {robot.dim}D but controller {ctl.name} is {ctl.dim}D")
@@ -162,6 +174,26 @@ def _cmd_run(a) -> int:
     return 0
 
 
+def _cmd_robot(a) -> int:
+    import numpy as np
+
+    from .dynamics import auto_substeps, stiffness
+    from .params import Params
+    robot = _robot(a, 3 if not a.size else len(a.size))
+    p = Params(drag=a.drag, dt=a.dt)
+    print(robot.describe())
+    print(f"extent {' x '.join(str(int(v)) for v in robot.extent[:robot.dim])} modules, "
+          f"{'box (convex)' if robot.is_box else 'non-box shape'}, bounding radius {robot.bounding_radius:.4g} cm")
+    np.set_printoptions(precision=6, suppress=True)
+    print(f"inertia about the centre of mass (g cm^2):\n{robot.inertia}")
+    print(f"pump thrust f_p = {p.thrust(robot):.6g} dyn per face")
+    vt = "inf" if p.drag == 0 else f"{1 / np.sqrt(p.drag):.6g}"
+    print(f"terminal speed with one full face layer: 1/sqrt(c_d) = {vt} cm/s")
+    print(f"step stiffness dt*k at c_d = {p.drag:g}, dt = {p.dt:g}: {stiffness(robot, p):.4f} "
+          f"-> {auto_substeps(robot, p)} sub-step(s) per control step")
+    return 0
+
+
 def _cmd_controllers(a) -> int:
     from . import controllers
     if a.action == "show":
@@ -179,6 +211,8 @@ def main(argv=None) -> int:
         a = parser.parse_args(argv)
         if a.command == "run":
             return _cmd_run(a)
+        if a.command == "robot":
+            return _cmd_robot(a)
         if a.command == "controllers":
             return _cmd_controllers(a)
         parser.print_help()
