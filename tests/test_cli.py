@@ -56,6 +56,8 @@ def run_cli(capsys, *argv):
     (["--batch-size", "0"], "'0'"),
     (["--shape", "/no/such/shape.txt"], "/no/such/shape.txt"),
     (["--bogus"], "--bogus"),
+    (["--path", "fast"], "'fast'"),
+    (["--path", "aggregated", "--sensor-noise", "0.1"], "aggregated path"),
 ])
 def test_bad_input_exits_2_with_one_line(capsys, argv, bad):
     rc, out, err = run_cli(capsys, "run", *argv)

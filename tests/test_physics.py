@@ -5,7 +5,7 @@ import pytest
 
 from mhpsim import controllers, rotation as rot
 from mhpsim.actuation import face_wrenches, pump_wrench
-from mhpsim.drag import drag_wrench
+from mhpsim.drag import drag_wrench, drag_wrench_reference
 from mhpsim.dynamics import State, auto_substeps, step, stiffness
 from mhpsim.lattice import box, parse_shape_text
 from mhpsim.params import Params
@@ -38,11 +38,12 @@ def test_pure_translation_gives_no_drag_torque(size):
     r = box(size, module_size=0.3)
     rng = np.random.default_rng(0)
     v = rng.normal(size=(50, 3))
-    w = drag_wrench(r, 20.0, v, np.zeros((50, 3)))
-    scale = np.abs(w[:, :3]).max() * max(size)
-    assert np.abs(w[:, 3:]).max() < 1e-12 * scale
-    # drag opposes the motion
-    assert np.all((w[:, :3] * v).sum(1) < 0)
+    for fn in (drag_wrench, drag_wrench_reference):
+        w = fn(r, 20.0, v, np.zeros((50, 3)))
+        scale = np.abs(w[:, :3]).max() * max(size)
+        assert np.abs(w[:, 3:]).max() < 1e-12 * scale
+        # drag opposes the motion
+        assert np.all((w[:, :3] * v).sum(1) < 0)
 
 
 def test_drag_only_removes_energy():
@@ -65,11 +66,24 @@ def test_drag_only_removes_energy():
         assert np.all(e < 0.5 * e0)                  # and drag really did remove energy
 
 
+@pytest.mark.parametrize("shape", ["box", "plus"])
+def test_drag_moment_form_equals_face_by_face(shape):
+    r = box((5, 3, 4), module_size=0.37) if shape == "box" else parse_shape_text(
+        ".X.\nXXX\n.X.\n---\n...\n.X.\n...\n")
+    rng = np.random.default_rng(3)
+    v, w = rng.normal(size=(300, 3)), rng.normal(size=(300, 3))
+    v[:50] = 0                                               # pure rotation
+    w[50:100] = 0                                            # pure translation
+    a, b = drag_wrench(r, 7.0, v, w), drag_wrench_reference(r, 7.0, v, w)
+    scale = np.abs(b).max(axis=1, keepdims=True)
+    assert np.all(np.abs(a - b) <= 1e-9 * scale)
+
+
 def test_drag_power_nonpositive():
     r = parse_shape_text(".X.\nXXX\n.X.\n---\n...\n.X.\n...\n")
     rng = np.random.default_rng(2)
     v, w = rng.normal(size=(200, 3)), rng.normal(size=(200, 3))
-    wr = drag_wrench(r, 5.0, v, w)
+    wr = drag_wrench_reference(r, 5.0, v, w)
     power = (wr[:, :3] * v).sum(1) + (wr[:, 3:] * w).sum(1)
     assert np.all(power <= 1e-12)
 

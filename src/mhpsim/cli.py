@@ -119,12 +119,27 @@ def build_parser() -> argparse.ArgumentParser:
                    help="initial orientation (repeatable; one trial each); 2D: heading in radians. Use --orientation=... for negative values")
     r.add_argument("--substeps", type=_int(0), default=0, help="physics sub-steps per control step (0: automatic)")
     r.add_argument("--batch-size", type=_int(1), default=None, help="trials per batch (results do not depend on it)")
+    r.add_argument("--quasi-static", action="store_true",
+                   help="move at the terminal velocity of the current wrench (the paper's proof assumption)")
+    r.add_argument("--path", choices=["auto", "reference", "aggregated"], default="auto",
+                   help="evaluation path (default auto: aggregated for noise-free box robots)")
     r.add_argument("--json", action="store_true", help="print one JSON object per trial per line")
 
     info = sub.add_parser("robot", help="describe a robot: mass, inertia, faces, terminal speed, step stability")
     _robot_options(info)
     info.add_argument("--drag", type=_nonneg, default=20.0, metavar="CD", help="drag coefficient c_d (default 20)")
     info.add_argument("--dt", type=_positive, default=0.1, help="control period in s (default 0.1)")
+
+    an = sub.add_parser("analyze", help="global sensing-state graph of a Boolean controller on a box robot")
+    an.add_argument("controller", help="registered name or path to a .ctl file")
+    an.add_argument("--size", nargs="+", type=_int(1, "integer size"), metavar="A",
+                    help="box size (default 10 10 10, or 10 10 for 2D controllers)")
+    an.add_argument("--drag", type=_positive, default=20.0, metavar="CD", help="drag coefficient c_d (default 20)")
+    an.add_argument("--samples", type=_int(1), default=300, help="sampled goal positions per state (default 300)")
+    an.add_argument("--seed", type=_int(0, "non-negative integer"), default=0)
+    an.add_argument("--json", action="store_true", help="print the graph as JSON")
+    an.add_argument("--dot", metavar="FILE", help="write the graph in Graphviz DOT format")
+    an.add_argument("--png", metavar="FILE", help="draw the graph (Fig. 3 style) to a PNG file")
 
     c = sub.add_parser("controllers", help="list or show the registered controllers")
     csub = c.add_subparsers(dest="action", parser_class=_Parser)
@@ -155,9 +170,9 @@ def _cmd_run(a) -> int:
         orientations = [o if want == 4 else o[0] for o in a.orientation]
     params = Params(drag=a.drag, distance=a.distance, duration=a.duration, dt=a.dt,
                     actuation_noise=a.actuation_noise, sensor_noise=a.sensor_noise,
-                    contact_noise=a.contact_noise, substeps=a.substeps)
+                    contact_noise=a.contact_noise, substeps=a.substeps, quasi_static=a.quasi_static)
     rows = run_trials(robot, ctl, params, trials=a.trials, seed=a.seed,
-                      orientations=orientations, batch_size=a.batch_size)
+                      orientations=orientations, batch_size=a.batch_size, path=a.path)
     if a.json:
         for row in rows:
             print(json.dumps(row, allow_nan=False))
@@ -194,6 +209,39 @@ def _cmd_robot(a) -> int:
     return 0
 
 
+def _cmd_analyze(a) -> int:
+    from . import controllers
+    from .analysis import draw, sensing_graph, to_dot
+    from .lattice import box
+    from .params import Params
+
+    ctl = controllers.get(a.controller)
+    size = a.size or ([10, 10, 10] if ctl.dim == 3 else [10, 10])
+    if len(size) != ctl.dim:
+        raise MhpsimError(f"argument --size: {' '.join(map(str, size))} is {len(size)}D but controller {ctl.name} is {ctl.dim}D")
+    g = sensing_graph(ctl, box(size), Params(drag=a.drag), samples=a.samples, seed=a.seed)
+    if a.dot:
+        _write(a.dot, to_dot(g))
+    if a.png:
+        try:
+            draw(g, a.png)
+        except OSError as e:
+            raise MhpsimError(f"cannot write {a.png!r}: {e.strerror}") from None
+    if a.json:
+        print(json.dumps(g.as_dict()))
+    else:
+        print(g.summary())
+    return 0
+
+
+def _write(path, text):
+    try:
+        with open(path, "w") as fh:
+            fh.write(text)
+    except OSError as e:
+        raise MhpsimError(f"cannot write {path!r}: {e.strerror}") from None
+
+
 def _cmd_controllers(a) -> int:
     from . import controllers
     if a.action == "show":
@@ -211,6 +259,8 @@ def main(argv=None) -> int:
         a = parser.parse_args(argv)
         if a.command == "run":
             return _cmd_run(a)
+        if a.command == "analyze":
+            return _cmd_analyze(a)
         if a.command == "robot":
             return _cmd_robot(a)
         if a.command == "controllers":

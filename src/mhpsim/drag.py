@@ -4,6 +4,15 @@ For each external face f (centre r_f, outward normal n_f, area A, body frame) mo
 through the fluid with u_f = v + omega x r_f: if u_f . n_f > 0 the face advances and
 receives F_f = -1/2 rho c_d A (u_f . n_f) u_f at r_f.  Rotational drag emerges from
 the faces; there is no added mass and no interaction between modules.
+
+Two implementations of the same sum:
+
+* :func:`drag_wrench_reference`: face by face, literally the formula above;
+* :func:`drag_wrench`: the same sum regrouped by moments.  With a_f = -1/2 rho c_d A
+  max(u_f . n_f, 0), the force is  sum a_f u_f = S0 v + omega x S1  and the torque
+  sum a_f r_f x u_f = S1 x v + omega tr(S2) - S2 omega,  where S0 = sum a_f,
+  S1 = sum a_f r_f, S2 = sum a_f r_f r_f^T.  Equal to the reference up to rounding
+  (the tests check 1e-9 relative); it never forms (B, F, 3) arrays.
 """
 from __future__ import annotations
 
@@ -19,7 +28,7 @@ def face_velocities(robot: Robot, v: np.ndarray, omega: np.ndarray) -> np.ndarra
     return v[:, None, :] + cross(omega[:, None, :], r)
 
 
-def drag_wrench(robot: Robot, drag: float, v: np.ndarray, omega: np.ndarray) -> np.ndarray:
+def drag_wrench_reference(robot: Robot, drag: float, v: np.ndarray, omega: np.ndarray) -> np.ndarray:
     """(B, 6) body-frame drag force and torque for body-frame v, omega (B, 3)."""
     u = face_velocities(robot, v, omega)
     axis, sign = FACE_AXIS[robot.ext_face], FACE_SIGN[robot.ext_face]
@@ -28,3 +37,38 @@ def drag_wrench(robot: Robot, drag: float, v: np.ndarray, omega: np.ndarray) -> 
     force = coef[:, :, None] * u
     torque = cross(robot.ext_centre[None], force)
     return np.concatenate([force.sum(axis=1), torque.sum(axis=1)], axis=1)
+
+
+def _face_tables(robot: Robot):
+    """Per-face constants of the moment form (cached on the robot object)."""
+    cache = robot.__dict__.get("_drag_tables")
+    if cache is None:
+        f = robot.ext_face
+        a = FACE_AXIS[f]
+        a1, a2 = (a + 1) % 3, (a + 2) % 3
+        r = robot.ext_centre
+        idx = np.arange(len(f))
+        # u . n = sign * (v_a + w_a1 r_a2 - w_a2 r_a1)
+        sr2 = FACE_SIGN[f] * r[idx, a2]
+        sr1 = FACE_SIGN[f] * r[idx, a1]
+        rr = np.stack([r[:, 0] * r[:, 0], r[:, 1] * r[:, 1], r[:, 2] * r[:, 2],
+                       r[:, 0] * r[:, 1], r[:, 0] * r[:, 2], r[:, 1] * r[:, 2]])
+        cache = (a, a1, a2, FACE_SIGN[f].astype(float), sr1, sr2, r.T.copy(), rr)
+        robot.__dict__["_drag_tables"] = cache
+    return cache
+
+
+def drag_wrench(robot: Robot, drag: float, v: np.ndarray, omega: np.ndarray) -> np.ndarray:
+    """(B, 6) body-frame drag force and torque (moment form, see module docstring)."""
+    a, a1, a2, sgn, sr1, sr2, rT, rr = _face_tables(robot)
+    un = sgn * v[:, a] + omega[:, a1] * sr2 - omega[:, a2] * sr1       # (B, F)
+    coef = np.maximum(un, 0.0) * (-0.5 * RHO * drag * robot.face_area)
+    s0 = coef.sum(1)
+    s1 = np.stack([(coef * rT[0]).sum(1), (coef * rT[1]).sum(1), (coef * rT[2]).sum(1)], axis=1)
+    xx, yy, zz, xy, xz, yz = ((coef * rr[k]).sum(1) for k in range(6))
+    wx, wy, wz = omega[:, 0], omega[:, 1], omega[:, 2]
+    trace = xx + yy + zz
+    s2w = np.stack([xx * wx + xy * wy + xz * wz, xy * wx + yy * wy + yz * wz, xz * wx + yz * wy + zz * wz], axis=1)
+    force = s0[:, None] * v + cross(omega, s1)
+    torque = cross(s1, v) + trace[:, None] * omega - s2w
+    return np.concatenate([force, torque], axis=1)

@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import rotation as rot
-from .drag import drag_wrench
+from .drag import drag_wrench, drag_wrench_reference
 from .errors import MhpsimError
 from .lattice import FACE_NORMALS, Robot
 from .params import MAX_SUBSTEPS, Params
@@ -75,14 +75,19 @@ def _planar(w: np.ndarray) -> np.ndarray:
     return w
 
 
-def step(robot: Robot, params: Params, state: State, thrust: np.ndarray, substeps: int = 1) -> State:
-    """Advance ``state`` by one control period ``params.dt`` with pump wrench ``thrust`` (B, 6)."""
+def step(robot: Robot, params: Params, state: State, thrust: np.ndarray, substeps: int = 1,
+         drag_fn=drag_wrench_reference) -> State:
+    """Advance ``state`` by one control period ``params.dt`` with pump wrench ``thrust`` (B, 6).
+
+    ``drag_fn`` is :func:`mhpsim.drag.drag_wrench_reference` (face by face, the default)
+    or :func:`mhpsim.drag.drag_wrench` (the same sum in moment form, faster).
+    """
     h = params.dt / substeps
     x, v, q, w = state.pos, state.vel, state.quat, state.omega
     inv_m, I, I_inv = 1.0 / robot.mass, robot.inertia, robot.inertia_inv
     for _ in range(substeps):
         R = rot.matrix(q)
-        wrench = thrust + drag_wrench(robot, params.drag, rot.apply_t(R, v), w)
+        wrench = thrust + drag_fn(robot, params.drag, rot.apply_t(R, v), w)
         if robot.dim == 2:
             wrench = _planar(wrench)
         force, torque = wrench[:, :3], wrench[:, 3:]

@@ -29,6 +29,8 @@ class Params:
     goal_radius     cm, radius of the static spherical goal (SPEC §1: 0.5)
     substeps        physics sub-steps per control step; 0 chooses automatically
                     (1 whenever the default step is stable, see dynamics.auto_substeps)
+    quasi_static    move at the terminal twist of the current wrench instead of
+                    integrating the dynamics (the paper's proof assumption; analysis)
     """
 
     drag: float = 20.0
@@ -40,6 +42,7 @@ class Params:
     contact_noise: bool = False
     goal_radius: float = 0.5
     substeps: int = 0
+    quasi_static: bool = False
 
     def __post_init__(self):
         def finite(name, v):
@@ -59,6 +62,8 @@ class Params:
             v = getattr(self, name)
             if not 0.0 <= v <= 1.0:
                 raise MhpsimError(f"{name} must be a probability in [0, 1], got {v!r}")
+        if self.quasi_static and self.drag <= 0:
+            raise MhpsimError(f"quasi-static motion needs drag > 0, got {self.drag!r}")
         if isinstance(self.substeps, bool) or not isinstance(self.substeps, int) or not 0 <= self.substeps <= MAX_SUBSTEPS:
             raise MhpsimError(f"substeps must be an integer in [0, {MAX_SUBSTEPS}], got {self.substeps!r}")
 

@@ -22,7 +22,7 @@ import numpy as np
 from .lattice import FACE_AXIS, FACE_NORMALS, FACE_SIGN, Robot
 
 
-def _face_offsets(robot: Robot) -> np.ndarray:
+def face_offsets(robot: Robot) -> np.ndarray:
     """(N, 2*dim): s_i . n_i of every module face (body frame, cm)."""
     nf = robot.n_faces
     axis, sign = FACE_AXIS[:nf], FACE_SIGN[:nf]
@@ -33,7 +33,7 @@ def halfspace(robot: Robot, g: np.ndarray) -> np.ndarray:
     """(B, N, 2*dim): external face and goal strictly in front of its plane."""
     nf = robot.n_faces
     gn = g[:, FACE_AXIS[:nf]] * FACE_SIGN[:nf]              # (B, 2dim): g . n_i
-    front = gn[:, None, :] > _face_offsets(robot)[None]      # (B, N, 2dim)
+    front = gn[:, None, :] > face_offsets(robot)[None]      # (B, N, 2dim)
     return front & ~robot.contact[None]
 
 

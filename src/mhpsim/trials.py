@@ -19,15 +19,20 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import __version__, rng
+from . import __version__, quasistatic, rng
 from . import rotation as rot
 from .actuation import face_wrenches, pump_wrench
 from .contact import contact_faces, distance, region
+from .drag import drag_wrench, drag_wrench_reference
 from .dynamics import State, auto_substeps, step
 from .errors import MhpsimError
+from .fastpath import BoxClasses
 from .lattice import Robot
 from .params import Params
 from .sensing import goal_visibility
+
+
+PATHS = ("auto", "reference", "aggregated")
 
 
 @dataclass(frozen=True, eq=False)
@@ -37,6 +42,7 @@ class Setup:
     robot: Robot
     controller: object
     params: Params
+    path: str = "auto"
 
     def __post_init__(self):
         ctl, robot = self.controller, self.robot
@@ -47,6 +53,32 @@ class Setup:
         self.params.check_distance(robot)
         object.__setattr__(self, "substeps", auto_substeps(robot, self.params))
         object.__setattr__(self, "per_face", face_wrenches(robot, self.params))
+        can_aggregate = robot.is_box and self.params.sensor_noise == 0 and ctl.kind == "boolean"
+        if self.path not in PATHS:
+            raise MhpsimError(f"path must be one of {', '.join(PATHS)}, got {self.path!r}")
+        if self.path == "aggregated" and not can_aggregate:
+            raise MhpsimError("the aggregated path needs a box robot, noise-free sensors and a Boolean controller")
+        chosen = self.path if self.path != "auto" else ("aggregated" if can_aggregate else "reference")
+        object.__setattr__(self, "path", chosen)
+        object.__setattr__(self, "classes", BoxClasses.build(robot, self.per_face) if chosen == "aggregated" else None)
+        object.__setattr__(self, "drag_fn", drag_wrench if chosen == "aggregated" else drag_wrench_reference)
+
+    def control(self, g: np.ndarray, seed: int, trials: np.ndarray, k: int):
+        """Pump wrench (B, 6) and number of active external pumps (B,) at step k."""
+        robot, params, ctl = self.robot, self.params, self.controller
+        if self.path == "aggregated":
+            cl = self.classes
+            masks, _lines = cl.masks(ctl, cl.front(g))
+            if params.actuation_noise == 0:
+                return cl.wrench_and_count(masks)
+            pumps = cl.expand(robot, masks)
+        else:
+            c, d = sense(robot, params, g, seed, trials, k)
+            pumps, _lines = ctl.act(robot, c, d)
+        if params.actuation_noise > 0:
+            u = rng.uniforms(seed, trials, k, rng.ACTUATION, pumps.shape[1])
+            pumps = rng.corrupt(pumps, params.actuation_noise, u)
+        return pump_wrench(self.per_face, pumps), pumps.sum(axis=1)
 
     @property
     def goal(self) -> np.ndarray:
@@ -108,6 +140,7 @@ def run_batch(setup: Setup, seed: int, trials: np.ndarray, q0: np.ndarray, recor
     final_dist = np.full(B, np.nan)
     pump_count = np.zeros(B, dtype=np.int64)
     faces_out: list = [None] * B
+    twists = quasistatic.TwistCache(robot, params.drag) if params.quasi_static else None
     for k in range(n_steps + 1):
         if len(pos) == 0:
             break
@@ -132,13 +165,12 @@ def run_batch(setup: Setup, seed: int, trials: np.ndarray, q0: np.ndarray, recor
                 break
         if record is not None:
             record(k, trials[pos], state)
-        c, d = sense(robot, params, g, seed, trials[pos], k)
-        pumps, _lines = ctl.act(robot, c, d)
-        if params.actuation_noise > 0:
-            u = rng.uniforms(seed, trials[pos], k, rng.ACTUATION, pumps.shape[1])
-            pumps = rng.corrupt(pumps, params.actuation_noise, u)
-        pump_count[pos] += pumps.sum(axis=1)
-        state = step(robot, params, state, pump_wrench(setup.per_face, pumps), n_sub)
+        wrench, n_active = setup.control(g, seed, trials[pos], k)
+        pump_count[pos] += n_active
+        if params.quasi_static:
+            state = quasistatic.step(robot, params, state, wrench, twists)
+        else:
+            state = step(robot, params, state, wrench, n_sub, setup.drag_fn)
         if not np.all(np.isfinite(state.pos)):
             raise MhpsimError("simulation became non-finite; choose a smaller --dt")
     out = []
@@ -161,16 +193,19 @@ def run_batch(setup: Setup, seed: int, trials: np.ndarray, q0: np.ndarray, recor
 
 
 def run_trials(robot: Robot, controller, params: Params | None = None, trials: int = 10, seed: int = 0,
-               orientations=None, first_trial: int = 0, batch_size: int | None = None) -> list[dict]:
+               orientations=None, first_trial: int = 0, batch_size: int | None = None,
+               path: str = "auto") -> list[dict]:
     """Run trials and return one flat record per trial (every SPEC §8 field).
 
     ``orientations`` (optional): one initial quaternion (3D) or heading (2D) per trial;
     then ``trials`` is ignored.  ``batch_size`` splits the work into chunks; the result
-    is identical for every batch size.
+    is identical for every batch size.  ``path``: ``"reference"`` (per module),
+    ``"aggregated"`` (box robots with noise-free sensors, see :mod:`mhpsim.fastpath`)
+    or ``"auto"`` (aggregated where it applies).
     """
     params = params or Params()
     seed = rng.check_seed(seed)
-    setup = Setup(robot, controller, params)
+    setup = Setup(robot, controller, params, path)
     if orientations is not None:
         q0 = check_orientations(robot, orientations)
         n = len(q0)
@@ -198,6 +233,7 @@ def run_trials(robot: Robot, controller, params: Params | None = None, trials: i
         "module_size": robot.module_size,
         **params.as_dict(),
         "substeps_used": setup.substeps,
+        "path": setup.path,
         "version": __version__,
     }
     return [{**r, **common} for r in rows]

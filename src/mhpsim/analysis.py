@@ -1,0 +1,393 @@
+"""Global sensing-state graphs of Boolean controllers on box robots (paper Section IV).
+
+For a box robot and noise-free sensors the goal sensors' readings, hence the lines and
+the pumps, depend only on the *global sensing state*: the sign pattern of the goal's
+body-frame coordinates against the box's slabs (see :mod:`mhpsim.states`).  Within a
+state the wrench is therefore constant, and so (quasi-statically) is the body-frame
+twist (v, omega): the terminal twist of that wrench.  In the body frame the goal moves
+as
+
+    dg/dt = -v - omega x g,
+
+so the states the goal can enter next are found by following that motion from many
+starting goal positions in the state, from just outside the robot's bounding sphere to
+far away, region boundaries included, until the goal leaves the state or touches the
+robot.  The result is the controller's transition graph (the paper's Fig. 3).
+
+Limits, stated in every result: the successor sets are computed from samples, with a
+spatial resolution of ``resolution`` (a fraction of the smallest box half-extent):
+a trajectory that clips a region for less than that may be missed.  For states whose
+motion is a pure rotation or a pure translation this only concerns grazing passes
+near region corners; for mixed motions (translating while rotating) the graph is
+empirical (``exact_motion`` false for that state).
+"""
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+from .contact import contact_faces, distance
+from .errors import MhpsimError
+from .lattice import Robot
+from .params import Params
+from .quasistatic import terminal_twist
+from .rotation import cross
+from .states import faces_of, patterns, representative_goal, wrench_at
+
+GOAL, WRONG, STUCK = "contact-face-1", "contact-other-face", "stays"
+
+
+@dataclass
+class StateNode:
+    id: int
+    pattern: tuple
+    faces: tuple
+    lines: tuple
+    action: str
+    force: list
+    torque: list
+    twist: list
+    exact_motion: bool
+    successors: list = field(default_factory=list)
+    successor_counts: dict = field(default_factory=dict)
+    successor_examples: dict = field(default_factory=dict)
+
+
+@dataclass
+class SensingGraph:
+    controller: str
+    size: list
+    drag: float
+    dim: int
+    target: int
+    states: list
+    acyclic: bool
+    all_reach_target: bool
+    max_path_length: int | None
+    unique_paths: bool
+    samples_per_state: int
+    resolution: float
+    empirical_states: list
+    paper_claim: dict | None = None
+
+    def as_dict(self) -> dict:
+        d = asdict(self)
+        return d
+
+    def state(self, sid: int) -> StateNode:
+        return self.states[sid - 1]
+
+    def summary(self) -> str:
+        lines = [f"{self.controller} on a {'x'.join(map(str, self.size))} box, c_d = {self.drag:g}: "
+                 f"{len(self.states)} global sensing states, target {self.target} (only face 1 sees the goal)"]
+        for s in self.states:
+            succ = ", ".join(str(x) for x in s.successors) or "-"
+            faces = "+".join(map(str, s.faces))
+            lines.append(f"  state {s.id:2d}  faces {faces:7s} lines {''.join('1' if b else '0' for b in s.lines) or '-':3s}"
+                         f" {s.action:28s} -> {succ}")
+        lines.append(f"acyclic: {self.acyclic}; every path ends in the target: {self.all_reach_target}; "
+                     f"longest path: {self.max_path_length}; unique paths: {self.unique_paths}")
+        if self.empirical_states:
+            lines.append(f"empirical (mixed motion) states: {self.empirical_states}")
+        if self.paper_claim:
+            c = self.paper_claim
+            lines.append(f"paper's claim (Fig. 3, Theorem 3): {c['statement']}")
+            lines.append(f"  computed: {c['verdict']}")
+            for w in c["where"]:
+                lines.append(f"  {w}")
+        return "\n".join(lines)
+
+
+def _pattern_of(robot: Robot, g: np.ndarray) -> np.ndarray:
+    h = robot.half_extent
+    p = np.where(g > h, 1, np.where(g < -h, -1, 0))
+    return p[:, : robot.dim]
+
+
+def classify(force: np.ndarray, torque: np.ndarray, scale: float) -> str:
+    tol = 1e-9 * scale
+    fz, tz = np.abs(force).max() <= tol, np.abs(torque).max() <= tol
+
+    def axis_name(vec):
+        nz = np.nonzero(np.abs(vec) > tol)[0]
+        if len(nz) == 1:
+            return f"{'+' if vec[nz[0]] > 0 else '-'}X{nz[0] + 1}"
+        return "(" + ", ".join(f"{v:.3g}" for v in vec / np.linalg.norm(vec)) + ")"
+
+    if fz and tz:
+        return "idle"
+    if tz:
+        return f"translate {axis_name(force)}"
+    if fz:
+        return f"rotate about {axis_name(torque)}"
+    return f"mixed: F {axis_name(force)}, tau {axis_name(torque)}"
+
+
+def _samples(robot: Robot, pattern, n: int, r_min: float, r_max: float, rng) -> np.ndarray:
+    """Goal positions in a state: random ones with r_min <= |g| <= r_max, plus boundary ones."""
+    h = robot.half_extent
+    dim = robot.dim
+    out = []
+    tries = 0
+    while sum(len(o) for o in out) < n and tries < 200:
+        tries += 1
+        m = 4 * n
+        g = np.zeros((m, 3))
+        for j in range(dim):
+            if pattern[j] == 0:
+                g[:, j] = rng.uniform(-h[j], h[j], m)
+                edge = rng.random(m) < 0.15                  # region boundaries (closed slab)
+                g[edge, j] = h[j] * np.where(rng.random(edge.sum()) < 0.5, -1.0, 1.0)
+            else:
+                t = rng.uniform(0, r_max, m)
+                t[rng.random(m) < 0.1] = 1e-9                # just outside the slab
+                g[:, j] = pattern[j] * (h[j] + t)
+        rad = np.linalg.norm(g, axis=1)
+        out.append(g[(rad >= r_min) & (rad <= r_max)])
+    g = np.concatenate(out)[:n]
+    if len(g) == 0:
+        raise MhpsimError(f"could not sample goal positions for state {pattern}")
+    return g
+
+
+def _rhs(g, v, w):
+    return -v - cross(w, g)
+
+
+def _rk4(g, v, w, dt):
+    k1 = _rhs(g, v, w)
+    k2 = _rhs(g + 0.5 * dt[:, None] * k1, v, w)
+    k3 = _rhs(g + 0.5 * dt[:, None] * k2, v, w)
+    k4 = _rhs(g + dt[:, None] * k3, v, w)
+    return g + dt[:, None] / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+
+
+def _follow(robot: Robot, pattern, g0, twist, goal_radius, resolution, max_steps=200000):
+    """Outcome label for each start: next state's pattern, GOAL, WRONG or STUCK."""
+    v = np.broadcast_to(twist[:3], g0.shape)
+    w = np.broadcast_to(twist[3:], g0.shape)
+    speed = lambda g: np.linalg.norm(twist[:3]) + np.linalg.norm(twist[3:]) * np.linalg.norm(g, axis=1)
+    delta = resolution * float(robot.half_extent[: robot.dim].min())
+    out = np.empty(len(g0), dtype=object)
+    if np.abs(twist).max() == 0:
+        out[:] = STUCK
+        return out
+    # time cap: a full revolution plus crossing the sampled region twice; a goal that
+    # recedes beyond three times the farthest start is "stays" too (it escapes)
+    wn, vn = np.linalg.norm(twist[3:]), np.linalg.norm(twist[:3])
+    far = float(np.linalg.norm(g0, axis=1).max())
+    cap = (2 * np.pi / wn if wn > 0 else 0.0) + (4 * far / vn if vn > 0 else 0.0)
+    g = g0.copy()
+    t = np.zeros(len(g))
+    alive = np.arange(len(g))
+    pat = np.array(pattern[: robot.dim])
+    for _ in range(max_steps):
+        if len(alive) == 0:
+            break
+        ga = g[alive]
+        dt = delta / np.maximum(speed(ga), 1e-300)
+        gn = _rk4(ga, v[alive], w[alive], dt)
+        t[alive] += dt
+        left = np.any(_pattern_of(robot, gn) != pat, axis=1)
+        touch = distance(robot, gn) <= goal_radius
+        event = left | touch
+        if event.any():
+            idx = np.nonzero(event)[0]
+            lo, hi = ga[idx], gn[idx]
+            lo_dt = np.zeros(len(idx))
+            hi_dt = dt[idx]
+            for _ in range(40):                               # bisect to the first event
+                mid_dt = 0.5 * (lo_dt + hi_dt)
+                gm = _rk4(ga[idx], v[alive][idx], w[alive][idx], mid_dt)
+                ev = np.any(_pattern_of(robot, gm) != pat, axis=1) | (distance(robot, gm) <= goal_radius)
+                hi_dt = np.where(ev, mid_dt, hi_dt)
+                lo_dt = np.where(ev, lo_dt, mid_dt)
+            gh = _rk4(ga[idx], v[alive][idx], w[alive][idx], hi_dt)
+            hit = distance(robot, gh) <= goal_radius
+            newpat = _pattern_of(robot, gh)
+            for k, i in enumerate(alive[idx]):
+                if hit[k]:
+                    out[i] = GOAL if 1 in contact_faces(robot, gh[k]) else WRONG
+                else:
+                    out[i] = tuple(int(x) for x in newpat[k])
+        g[alive] = gn
+        stuck = (~event) & ((t[alive] > cap) | (np.linalg.norm(gn, axis=1) > 3 * far))
+        out[alive[stuck]] = STUCK
+        alive = alive[~event & ~stuck]
+    out[alive] = STUCK
+    return out
+
+
+def sensing_graph(controller, robot: Robot, params: Params | None = None, samples: int = 300,
+                  resolution: float = 0.02, seed: int = 0) -> SensingGraph:
+    """The controller's global-sensing-state transition graph on a box robot."""
+    import networkx as nx
+
+    if getattr(controller, "kind", None) != "boolean":
+        raise MhpsimError(f"sensing-state analysis needs a Boolean controller, got {controller.name}")
+    if not robot.is_box:
+        raise MhpsimError("sensing-state analysis needs a box robot")
+    if controller.dim != robot.dim:
+        raise MhpsimError(f"controller {controller.name} is {controller.dim}D but the robot is {robot.dim}D")
+    params = params or Params()
+    if params.drag <= 0:
+        raise MhpsimError(f"analysis needs drag > 0, got {params.drag!r}")
+    pats = patterns(robot.dim)
+    full = [tuple(p) + (0,) * (3 - robot.dim) for p in pats]
+    goals = np.stack([representative_goal(robot, p) for p in full])
+    wrench, _pumps, lines = wrench_at(robot, controller, goals, params)
+    twists = terminal_twist(robot, params.drag, wrench)
+    fp = params.thrust(robot)
+    scale = fp * robot.n_modules
+    r_min = robot.bounding_radius + params.goal_radius + 1e-6
+    r_max = 10.0 * robot.bounding_radius
+    rng = np.random.default_rng(seed)
+    ids = {p: i + 1 for i, p in enumerate(pats)}
+    target = ids[(-1,) + (0,) * (robot.dim - 1)]
+    nodes = []
+    for i, p in enumerate(pats):
+        F, T = wrench[i, :3], wrench[i, 3:]
+        action = classify(F, T, scale)
+        exact = not action.startswith("mixed")
+        starts = _samples(robot, full[i], samples, r_min, r_max, rng)
+        outcomes = _follow(robot, full[i], starts, twists[i], params.goal_radius, resolution)
+        counts: dict = {}
+        examples: dict = {}
+        for o, g0 in zip(outcomes, starts):
+            key = ids[o] if isinstance(o, tuple) else o
+            counts[key] = counts.get(key, 0) + 1
+            examples.setdefault(str(key), [round(float(x), 6) for x in g0[: robot.dim]])
+        succ = sorted(counts, key=lambda k: (isinstance(k, str), k))
+        nodes.append(StateNode(
+            id=i + 1, pattern=p, faces=faces_of(p), lines=tuple(bool(x) for x in lines[i]),
+            action=action, force=[float(x) for x in F], torque=[float(x) for x in T],
+            twist=[float(x) for x in twists[i]], exact_motion=exact,
+            successors=succ, successor_counts={str(k): v for k, v in counts.items()},
+            successor_examples=examples))
+    G = nx.DiGraph()
+    G.add_nodes_from(n.id for n in nodes)
+    for n in nodes:
+        for s in n.successors:
+            G.add_edge(n.id, s)
+    states_only = G.subgraph([n.id for n in nodes]).copy()
+    acyclic = nx.is_directed_acyclic_graph(states_only)
+    bad_terminal = any(s in (WRONG, STUCK) for n in nodes for s in n.successors)
+    early_goal = any(GOAL in n.successors for n in nodes if n.id != target)
+    sinks_ok = all(n.id == target or any(isinstance(s, int) for s in n.successors) for n in nodes)
+    target_ok = nodes[target - 1].successors == [GOAL]
+    all_reach = acyclic and not bad_terminal and not early_goal and sinks_ok and target_ok
+    longest = None
+    if acyclic:
+        longest = 0
+        for n in nodes:
+            if nx.has_path(states_only, n.id, target):
+                for path in _longest_to(states_only, n.id, target):
+                    longest = max(longest, path)
+    unique = all(len(n.successors) == 1 for n in nodes)
+    claim = None
+    if controller.name == "3d-2sp" and robot.dim == 3:
+        claim = paper_claim_3d_2sp(nodes, acyclic, all_reach, longest, unique)
+    return SensingGraph(
+        controller=controller.name, size=[int(x) for x in robot.extent[: robot.dim]], drag=params.drag,
+        dim=robot.dim, target=target, states=nodes, acyclic=acyclic, all_reach_target=all_reach,
+        max_path_length=longest, unique_paths=unique, samples_per_state=samples, resolution=resolution,
+        empirical_states=[n.id for n in nodes if not n.exact_motion], paper_claim=claim)
+
+
+def paper_claim_3d_2sp(nodes, acyclic, all_reach, longest, unique) -> dict:
+    """Check the paper's statement about 3D-2SP's graph and say where it disagrees."""
+    parts = {
+        "acyclic": acyclic,
+        "every path ends in the target": all_reach,
+        "at most 8 transitions": longest is not None and longest <= 8,
+        "unique path from every state": unique,
+    }
+    held = [k for k, v in parts.items() if v]
+    failed = [k for k, v in parts.items() if not v]
+    where = []
+    for n in nodes:
+        if len(n.successors) > 1:
+            alts = "; ".join(f"-> {k} from {n.successor_counts[str(k)]} starts (e.g. goal at {n.successor_examples[str(k)]})"
+                             for k in n.successors)
+            where.append(f"state {n.id} (faces {'+'.join(map(str, n.faces))}, {n.action}) has {len(n.successors)} successors: {alts}")
+    verdict = ("holds" if not failed else
+               f"partly: {', '.join(held)} hold; {', '.join(failed)} does not") + f" (longest path {longest})"
+    return {
+        "statement": "the graph over the 26 states is acyclic, with a unique path from every state to "
+                     "'only face 1 sees the goal', at most 8 transitions long",
+        "parts": parts, "verdict": verdict, "where": where,
+    }
+
+
+def _longest_to(G, src, dst):
+    """Lengths (edges) of the longest path from src to dst in a DAG."""
+    import networkx as nx
+    order = list(nx.topological_sort(G))
+    best = {src: 0}
+    for u in order:
+        if u not in best:
+            continue
+        for w in G.successors(u):
+            best[w] = max(best.get(w, -1), best[u] + 1)
+    return [best[dst]] if dst in best else []
+
+
+# ---------------------------------------------------------------- output
+def to_dot(graph: SensingGraph) -> str:
+    lines = [f'digraph "{graph.controller}" {{', "  rankdir=LR;"]
+    for n in graph.states:
+        label = f"{n.id}\\nfaces {'+'.join(map(str, n.faces))}\\n{n.action}"
+        style = ', style=filled, fillcolor="#9fd39f"' if n.id == graph.target else ""
+        lines.append(f'  s{n.id} [label="{label}"{style}];')
+    for n in graph.states:
+        for s in n.successors:
+            dst = f"s{s}" if isinstance(s, int) else f'"{s}"'
+            lines.append(f"  s{n.id} -> {dst};")
+    lines.append("}")
+    return "\n".join(lines) + "\n"
+
+
+def draw(graph: SensingGraph, path) -> None:
+    """A Fig. 3-style picture: each state at the position of its sign pattern."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import networkx as nx
+
+    G = nx.DiGraph()
+    pos = {}
+    for n in graph.states:
+        p = list(n.pattern) + [0] * (3 - len(n.pattern))
+        G.add_node(n.id)
+        # oblique projection of the sign-pattern cube
+        pos[n.id] = (p[0] + 0.45 * p[2], p[1] + 0.3 * p[2])
+    terminals = {}
+    for n in graph.states:
+        for s in n.successors:
+            if isinstance(s, int):
+                G.add_edge(n.id, s)
+            else:
+                terminals.setdefault(s, []).append(n.id)
+    for k, (label, srcs) in enumerate(terminals.items()):
+        node = label
+        G.add_node(node)
+        pos[node] = (-2.1, 1.6 - 0.5 * k)
+        for src in srcs:
+            G.add_edge(src, node)
+    fig, ax = plt.subplots(figsize=(9, 7))
+    colours = ["#9fd39f" if n == graph.target else ("#f4a261" if isinstance(n, str) else "#cfe2f3") for n in G.nodes]
+    nx.draw_networkx_nodes(G, pos, ax=ax, node_color=colours, node_size=650, edgecolors="#333333")
+    faces = {n.id: "+".join(map(str, n.faces)) for n in graph.states}
+    nx.draw_networkx_labels(G, pos, ax=ax, labels={n: (f"{n}\n{faces[n]}" if isinstance(n, int) else n.replace("-", "\n"))
+                                                   for n in G.nodes}, font_size=7)
+    nx.draw_networkx_edges(G, pos, ax=ax, arrows=True, arrowsize=14, connectionstyle="arc3,rad=0.12",
+                           node_size=650, edge_color="#444444")
+    ax.set_title(f"{graph.controller}: global sensing states of a {'x'.join(map(str, graph.size))} box "
+                 f"(node: id, faces that see the goal; target {graph.target})\n"
+                 f"acyclic={graph.acyclic}, every path ends in target={graph.all_reach_target}, "
+                 f"longest path={graph.max_path_length}, unique paths={graph.unique_paths}", fontsize=10)
+    ax.set_axis_off()
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
