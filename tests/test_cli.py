@@ -118,3 +118,16 @@ def test_installed_command_exit_status():
     assert bad.returncode == 2 and bad.stdout == "" and len(bad.stderr.strip().splitlines()) == 1
     ok = subprocess.run(exe + ["run", *FAST, "--json"], capture_output=True, text=True)
     assert ok.returncode == 0 and len(ok.stdout.strip().splitlines()) == 2
+
+
+@pytest.mark.parametrize("name", ["3d-5sp", "centralized"])
+def test_new_controllers_take_every_run_option(capsys, name):
+    argv = ["run", "--controller", name, "--size", "3", "3", "3", "--module-size", "0.8", "--drag", "25",
+            "--distance", "8", "--duration", "20", "--dt", "0.1", "--seed", "3", "--actuation-noise", "0.1",
+            "--sensor-noise", "0.05", "--orientation=0.5,-0.5,0.5,-0.5", "--orientation=0,0,0,1", "--json"]
+    rc, out, err = run_cli(capsys, *argv)
+    assert rc == 0
+    rows = [json.loads(x) for x in out.strip().splitlines()]
+    assert len(rows) == 2 and rows[0]["controller"] == name and rows[0]["seed"] == 3
+    assert rows[0]["actuation_noise"] == 0.1 and rows[0]["module_size"] == 0.8
+    assert ("has no sensors" in err) == (name == "centralized")

@@ -82,4 +82,15 @@ def test_auto_path_choice():
     ctl = controllers.get("3d-2sp")
     assert run_trials(r, ctl, Params(distance=8.0, duration=1.0), trials=1)[0]["path"] == "aggregated"
     noisy = Params(distance=8.0, duration=1.0, sensor_noise=0.1)
-    assert run_trials(r, ctl, noisy, trials=1)[0]["path"] == "reference"
+    assert run_trials(r, ctl, noisy, trials=1)[0]["path"] == "per-module"
+
+
+def test_per_module_path_matches_reference_with_noise():
+    p = Params(distance=10.0, duration=100.0, sensor_noise=0.05, actuation_noise=0.1)
+    r, ctl = box((3, 4, 3)), controllers.get("3d-0sp")
+    ref = run_trials(r, ctl, p, trials=8, seed=2, path="reference")
+    fast = run_trials(r, ctl, p, trials=8, seed=2, path="per-module")
+    assert any(x["reached"] for x in ref)
+    for a, b in zip(ref, fast):
+        for key in ("success", "reached", "time", "contact_faces", "pump_seconds"):
+            assert a[key] == b[key], key

@@ -30,6 +30,18 @@ def test_same_seed_same_result_for_batch_sizes_1_7_100():
     assert any(r["success"] for r in a) and not all(r["success"] for r in a)
 
 
+@pytest.mark.parametrize("kw", [dict(), dict(actuation_noise=0.2), dict(quasi_static=True)])
+@pytest.mark.parametrize("s", [1.0, 0.7])
+def test_batch_size_independence_on_every_path(kw, s):
+    p = Params(distance=8.0, duration=40.0, **kw)
+    r, ctl = box((3, 3, 3), module_size=s), controllers.get("3d-2sp")
+    one = run_trials(r, ctl, p, trials=12, seed=9, batch_size=1)
+    assert one == run_trials(r, ctl, p, trials=12, seed=9, batch_size=12)
+    assert one == run_trials(r, ctl, p, trials=12, seed=9, batch_size=5)
+    c = controllers.get("centralized")
+    assert run_trials(r, c, p, trials=6, seed=9, batch_size=1) == run_trials(r, c, p, trials=6, seed=9)
+
+
 def test_batch_equals_naive_loop_and_chunk_offsets():
     p = Params(distance=10.0, duration=60.0, sensor_noise=0.05)
     r, ctl = box((4, 3, 2)), controllers.get("3d-0sp")
@@ -102,3 +114,18 @@ def test_wilson_and_summary():
     s = summarise([{"success": True, "reached": True, "time": 3.0, "pump_seconds": 1.0},
                    {"success": False, "reached": True, "time": 5.0, "pump_seconds": 1.0}])
     assert s["success_rate"] == 0.5 and s["reached_rate"] == 1.0 and s["median_time_success"] == 3.0
+
+
+def test_initial_orientations_are_uniform_on_so3():
+    from mhpsim import rotation as rot
+    from mhpsim.trials import initial_quaternions
+    q = initial_quaternions(box((2, 2, 2)), 0, np.arange(40000))
+    assert np.allclose(np.linalg.norm(q, axis=1), 1)
+    R = rot.matrix(q)
+    assert np.abs(R.mean(axis=0)).max() < 0.02                      # Haar measure: E[R] = 0
+    angle = 2 * np.arccos(np.clip(np.abs(q[:, 0]), 0, 1))
+    for th in (0.5, 1.0, 1.5, 2.0, 2.5, 3.0):                      # P(angle <= th) = (th - sin th) / pi
+        assert abs((angle <= th).mean() - (th - np.sin(th)) / np.pi) < 0.01
+    h = initial_quaternions(box((2, 2)), 0, np.arange(40000))
+    heading = rot.heading(h)
+    assert abs(heading.mean()) < 0.05 and abs((heading < 0).mean() - 0.5) < 0.01

@@ -10,6 +10,7 @@ import numpy as np
 from .lattice import Robot
 from .params import Params
 from .rotation import cross
+from .sums import firstsum
 
 
 def face_wrenches(robot: Robot, params: Params) -> np.ndarray:
@@ -25,4 +26,4 @@ def pump_wrench(per_face: np.ndarray, pumps: np.ndarray) -> np.ndarray:
 
     per_face: (F_act, 6) from :func:`face_wrenches`; pumps: (B, F_act) bool.
     """
-    return (pumps[:, :, None] * per_face[None]).sum(axis=1)
+    return firstsum(per_face[:, :, None] * pumps.T[:, None, :]).T

@@ -79,6 +79,15 @@ def _orientation(text: str) -> list[float]:
     return vals
 
 
+def _run_dir_options(p, trials_default=None):
+    p.add_argument("--out", required=True, metavar="DIR", help="run directory (created; resumed if it exists)")
+    p.add_argument("--trials", type=_int(1), default=trials_default, metavar="N", help="trials per setting and controller")
+    p.add_argument("--workers", type=_int(1), default=None, metavar="W", help="local worker processes (default: all cores)")
+    p.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="run on this Dask distributed scheduler")
+    p.add_argument("--dask-local", type=_int(1), default=None, metavar="N", help="start a local Dask cluster of N workers")
+    p.add_argument("--quiet", action="store_true", help="no progress output")
+
+
 def _robot_options(p):
     p.add_argument("--size", nargs="+", type=_int(1, "integer size"), metavar="A",
                    help="box size A1 A2 (2D) or A1 A2 A3 (3D); default 10 10 10 (10 10 for 2D controllers)")
@@ -121,8 +130,8 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--batch-size", type=_int(1), default=None, help="trials per batch (results do not depend on it)")
     r.add_argument("--quasi-static", action="store_true",
                    help="move at the terminal velocity of the current wrench (the paper's proof assumption)")
-    r.add_argument("--path", choices=["auto", "reference", "aggregated"], default="auto",
-                   help="evaluation path (default auto: aggregated for noise-free box robots)")
+    r.add_argument("--path", choices=["auto", "reference", "per-module", "aggregated"], default="auto",
+                   help="evaluation path (default auto: aggregated for noise-free box robots, else per-module)")
     r.add_argument("--json", action="store_true", help="print one JSON object per trial per line")
 
     info = sub.add_parser("robot", help="describe a robot: mass, inertia, faces, terminal speed, step stability")
@@ -140,6 +149,35 @@ def build_parser() -> argparse.ArgumentParser:
     an.add_argument("--json", action="store_true", help="print the graph as JSON")
     an.add_argument("--dot", metavar="FILE", help="write the graph in Graphviz DOT format")
     an.add_argument("--png", metavar="FILE", help="draw the graph (Fig. 3 style) to a PNG file")
+
+    sy = sub.add_parser("study", help="run, list or plot studies (grids of settings x controllers x trials)")
+    ssub = sy.add_subparsers(dest="action", parser_class=_Parser)
+    ssub.add_parser("list", help="the built-in studies")
+    srun = ssub.add_parser("run", help="run (or resume) a study into a directory")
+    srun.add_argument("study", help="built-in study name or a .toml file")
+    _run_dir_options(srun)
+    splot = ssub.add_parser("plot", help="regenerate a study's figures from its results table")
+    splot.add_argument("dir")
+
+    res = sub.add_parser("results", help="summaries of a run directory")
+    rsub = res.add_subparsers(dest="action", parser_class=_Parser)
+    rsum = rsub.add_parser("summary", help="per-setting success rates and median times")
+    rsum.add_argument("dir")
+    rsum.add_argument("--csv", metavar="FILE", help="also write the summary as CSV")
+
+    rep = sub.add_parser("reproduce", help="run the paper's five studies and write the report")
+    rep.add_argument("--quick", action="store_true", help="fewer trials and levels (a few minutes)")
+    _run_dir_options(rep, trials_default=None)
+
+    st = sub.add_parser("states", help="net force and torque of a Boolean controller in every global sensing state")
+    st.add_argument("controller")
+    st.add_argument("--size", nargs="+", type=_int(1, "integer size"), metavar="A")
+    st.add_argument("--json", action="store_true")
+
+    cal = sub.add_parser("calibrate", help="grid-search the centralized controller's gains")
+    cal.add_argument("what", choices=["centralized"])
+    cal.add_argument("--trials", type=_int(1), default=20, help="trials per calibration set and grid point (default 20)")
+    cal.add_argument("--out", default="centralized.json", help="gains file to write (default ./centralized.json)")
 
     c = sub.add_parser("controllers", help="list or show the registered controllers")
     csub = c.add_subparsers(dest="action", parser_class=_Parser)
@@ -171,6 +209,9 @@ def _cmd_run(a) -> int:
     params = Params(drag=a.drag, distance=a.distance, duration=a.duration, dt=a.dt,
                     actuation_noise=a.actuation_noise, sensor_noise=a.sensor_noise,
                     contact_noise=a.contact_noise, substeps=a.substeps, quasi_static=a.quasi_static)
+    if params.sensor_noise > 0 and not ctl.uses_sensors:
+        print(f"mhpsim: note: {ctl.name} has no sensors; --sensor-noise {params.sensor_noise:g} does not apply to it",
+              file=sys.stderr)
     rows = run_trials(robot, ctl, params, trials=a.trials, seed=a.seed,
                       orientations=orientations, batch_size=a.batch_size, path=a.path)
     if a.json:
@@ -242,14 +283,130 @@ def _write(path, text):
         raise MhpsimError(f"cannot write {path!r}: {e.strerror}") from None
 
 
+def _study_arg(name: str, trials):
+    from pathlib import Path
+    from .experiments import builtin, load_toml
+    if name.endswith(".toml") or Path(name).is_file():
+        st = load_toml(name)
+        return st.with_(trials=trials) if trials else st
+    return builtin(name, trials=trials or 100)
+
+
+def _cmd_study(a) -> int:
+    from .experiments import run_study, study_of, load_results
+    from .figures import plot_study
+    from .studies import STUDIES
+    if a.action == "run":
+        st = _study_arg(a.study, a.trials)
+        df = run_study(st, a.out, workers=a.workers, scheduler=a.scheduler, dask_local=a.dask_local, quiet=a.quiet)
+        plot_study(df, st, a.out)
+        _print_summary(df)
+        return 0
+    if a.action == "plot":
+        paths = plot_study(load_results(a.dir), study_of(a.dir), a.dir)
+        print("\n".join(str(p) for p in paths))
+        return 0
+    from .experiments import builtin
+    for name in STUDIES:
+        st = builtin(name)
+        print(f"{name:16s} {len(st.settings):3d} settings x {len(st.controllers)} controllers x {st.trials} trials  {st.title}")
+    return 0
+
+
+def _print_summary(df, csv=None):
+    from .figures import summary_table
+    summ = summary_table(df)
+    print(f"{'setting':28s} {'controller':14s} {'success':>9s} {'95% CI':>13s} {'reached':>8s} {'median t (s)':>12s}")
+    for r in summ.itertuples():
+        mt = "-" if r.median_time != r.median_time else f"{r.median_time:.1f}"
+        print(f"{r.label[:28]:28s} {r.controller:14s} {r.success:4d}/{r.trials:<4d} {100 * r.ci_low:5.1f}-{100 * r.ci_high:5.1f}% "
+              f"{r.reached:8d} {mt:>12s}")
+    if csv:
+        try:
+            summ.to_csv(csv, index=False)
+        except OSError as e:
+            raise MhpsimError(f"cannot write {csv!r}: {e.strerror}") from None
+
+
+def _cmd_results(a) -> int:
+    from pathlib import Path
+    from .experiments import load_results
+    if not (Path(a.dir) / "manifest.json").exists():
+        raise MhpsimError(f"{a.dir!r} is not a run directory (no manifest.json)")
+    _print_summary(load_results(a.dir), a.csv)
+    return 0
+
+
+def _cmd_reproduce(a) -> int:
+    from .report import reproduce
+    path = reproduce(a.out, quick=a.quick, trials=a.trials, workers=a.workers, scheduler=a.scheduler,
+                     dask_local=a.dask_local, quiet=a.quiet)
+    print(f"report: {path} (and {path.with_suffix('.html')})")
+    return 0
+
+
+def _cmd_states(a) -> int:
+    from . import controllers
+    from .analysis import classify
+    from .lattice import box
+    from .params import Params
+    from .states import faces_of, patterns, representative_goal, wrench_at
+    import numpy as np
+
+    ctl = controllers.get(a.controller)
+    if ctl.kind != "boolean":
+        raise MhpsimError(f"controller {ctl.name} is not a Boolean controller")
+    size = a.size or ([10, 10, 10] if ctl.dim == 3 else [10, 10])
+    if len(size) != ctl.dim:
+        raise MhpsimError(f"argument --size: {' '.join(map(str, size))} is {len(size)}D but controller {ctl.name} is {ctl.dim}D")
+    robot = box(size)
+    pats = patterns(robot.dim)
+    goals = np.stack([representative_goal(robot, tuple(p) + (0,) * (3 - robot.dim)) for p in pats])
+    p = Params()
+    w, pumps, lines = wrench_at(robot, ctl, goals, p)
+    fp = p.thrust(robot)
+    rows = []
+    for i, pt in enumerate(pats):
+        f, t = w[i, :3] / fp, w[i, 3:] / fp
+        rows.append({"id": i + 1, "pattern": list(pt), "faces": list(faces_of(pt)),
+                     "lines": [bool(x) for x in lines[i]], "pumps_on": int(pumps[i].sum()),
+                     "force_fp": [round(float(x), 9) + 0.0 for x in f], "torque_fp_cm": [round(float(x), 9) + 0.0 for x in t],
+                     "action": classify(w[i, :3], w[i, 3:], fp * robot.n_modules)})
+    if a.json:
+        print(json.dumps({"controller": ctl.name, "size": size, "unit_force": "f_p", "unit_torque": "f_p cm", "states": rows}))
+        return 0
+    print(f"{ctl.name} on a {'x'.join(map(str, size))} box (s = 1 cm): pump wrench in each global sensing state, "
+          f"force in units of f_p, torque in f_p cm (body frame)")
+    print(f"| state | faces seeing the goal | lines {' '.join(ctl.line_names)} | pumps on | force (F1, F2, F3) | torque (T1, T2, T3) | action |")
+    print("| --- | --- | --- | --- | --- | --- | --- |")
+    for r in rows:
+        fmt = lambda v: "(" + ", ".join(f"{x:g}" for x in v) + ")"
+        print(f"| {r['id']} | {'+'.join(map(str, r['faces']))} | {''.join('1' if b else '0' for b in r['lines']) or '-'} | "
+              f"{r['pumps_on']} | {fmt(r['force_fp'])} | {fmt(r['torque_fp_cm'])} | {r['action']} |")
+    return 0
+
+
+def _cmd_calibrate(a) -> int:
+    from .calibration import calibrate
+    result = calibrate(trials=a.trials, progress=lambda m: print(m, file=sys.stderr, flush=True))
+    _write(a.out, json.dumps(result, indent=1) + "\n")
+    g, sc = result["gains"], result["score"]
+    print(f"best gains: lam = {g['lam']:g}, tau_t = {g['tau_t']:g} s, tau_r = {g['tau_r']:g} s "
+          f"({sc['success']}/{sc['of']} successful, mean time {sc['mean_time']:.1f} s); written to {a.out}")
+    return 0
+
+
 def _cmd_controllers(a) -> int:
     from . import controllers
     if a.action == "show":
         print(controllers.get(a.name).describe())
         return 0
-    for name in controllers.names():
+    for name in controllers.all_names():
         ctl = controllers.get(name)
-        print(f"{name:12s} {ctl.dim}D  {ctl.num_lines} line(s)  {ctl.meta.get('title', '')}  [{ctl.meta.get('equations', '')}]")
+        if ctl.kind == "boolean":
+            print(f"{name:14s} {ctl.dim}D  {ctl.num_lines} line(s)  {ctl.meta.get('title', '')}  [{ctl.meta.get('equations', '')}]")
+        else:
+            print(f"{name:14s} {ctl.dim}D  centralized baseline (pseudo-inverse allocation, PD laws; no sensors)")
     return 0
 
 
@@ -261,6 +418,16 @@ def main(argv=None) -> int:
             return _cmd_run(a)
         if a.command == "analyze":
             return _cmd_analyze(a)
+        if a.command == "study":
+            return _cmd_study(a)
+        if a.command == "results":
+            return _cmd_results(a)
+        if a.command == "reproduce":
+            return _cmd_reproduce(a)
+        if a.command == "states":
+            return _cmd_states(a)
+        if a.command == "calibrate":
+            return _cmd_calibrate(a)
         if a.command == "robot":
             return _cmd_robot(a)
         if a.command == "controllers":

@@ -12,7 +12,8 @@ Two implementations of the same sum:
   max(u_f . n_f, 0), the force is  sum a_f u_f = S0 v + omega x S1  and the torque
   sum a_f r_f x u_f = S1 x v + omega tr(S2) - S2 omega,  where S0 = sum a_f,
   S1 = sum a_f r_f, S2 = sum a_f r_f r_f^T.  Equal to the reference up to rounding
-  (the tests check 1e-9 relative); it never forms (B, F, 3) arrays.
+  (the tests check 1e-9 relative).  Its sums over faces use :func:`mhpsim.sums.firstsum`,
+  so every trial's drag is bit-for-bit the same whatever the batch size.
 """
 from __future__ import annotations
 
@@ -20,6 +21,7 @@ import numpy as np
 
 from .lattice import FACE_AXIS, FACE_SIGN, RHO, Robot
 from .rotation import cross
+from .sums import firstsum, lastsum
 
 
 def face_velocities(robot: Robot, v: np.ndarray, omega: np.ndarray) -> np.ndarray:
@@ -36,7 +38,7 @@ def drag_wrench_reference(robot: Robot, drag: float, v: np.ndarray, omega: np.nd
     coef = np.where(un > 0, (-0.5 * RHO * drag * robot.face_area) * un, 0.0)
     force = coef[:, :, None] * u
     torque = cross(robot.ext_centre[None], force)
-    return np.concatenate([force.sum(axis=1), torque.sum(axis=1)], axis=1)
+    return lastsum(np.swapaxes(np.concatenate([force, torque], axis=2), 1, 2))
 
 
 def _face_tables(robot: Robot):
@@ -48,24 +50,26 @@ def _face_tables(robot: Robot):
         a1, a2 = (a + 1) % 3, (a + 2) % 3
         r = robot.ext_centre
         idx = np.arange(len(f))
+        sgn = FACE_SIGN[f].astype(float)
         # u . n = sign * (v_a + w_a1 r_a2 - w_a2 r_a1)
-        sr2 = FACE_SIGN[f] * r[idx, a2]
-        sr1 = FACE_SIGN[f] * r[idx, a1]
-        rr = np.stack([r[:, 0] * r[:, 0], r[:, 1] * r[:, 1], r[:, 2] * r[:, 2],
-                       r[:, 0] * r[:, 1], r[:, 0] * r[:, 2], r[:, 1] * r[:, 2]])
-        cache = (a, a1, a2, FACE_SIGN[f].astype(float), sr1, sr2, r.T.copy(), rr)
+        sr2 = (sgn * r[idx, a2])[:, None]
+        sr1 = (sgn * r[idx, a1])[:, None]
+        x, y, z = r[:, 0], r[:, 1], r[:, 2]
+        moments = np.stack([np.ones_like(x), x, y, z, x * x, y * y, z * z, x * y, x * z, y * z], axis=1)  # (F, 10)
+        cache = (a, a1, a2, sgn[:, None], sr1, sr2, moments[:, :, None])
         robot.__dict__["_drag_tables"] = cache
     return cache
 
 
 def drag_wrench(robot: Robot, drag: float, v: np.ndarray, omega: np.ndarray) -> np.ndarray:
     """(B, 6) body-frame drag force and torque (moment form, see module docstring)."""
-    a, a1, a2, sgn, sr1, sr2, rT, rr = _face_tables(robot)
-    un = sgn * v[:, a] + omega[:, a1] * sr2 - omega[:, a2] * sr1       # (B, F)
+    a, a1, a2, sgn, sr1, sr2, moments = _face_tables(robot)
+    vT, wT = v.T, omega.T
+    un = sgn * vT[a] + wT[a1] * sr2 - wT[a2] * sr1                      # (F, B)
     coef = np.maximum(un, 0.0) * (-0.5 * RHO * drag * robot.face_area)
-    s0 = coef.sum(1)
-    s1 = np.stack([(coef * rT[0]).sum(1), (coef * rT[1]).sum(1), (coef * rT[2]).sum(1)], axis=1)
-    xx, yy, zz, xy, xz, yz = ((coef * rr[k]).sum(1) for k in range(6))
+    m = firstsum(coef[:, None, :] * moments)                            # (10, B)
+    s0, s1 = m[0], m[1:4].T
+    xx, yy, zz, xy, xz, yz = m[4], m[5], m[6], m[7], m[8], m[9]
     wx, wy, wz = omega[:, 0], omega[:, 1], omega[:, 2]
     trace = xx + yy + zz
     s2w = np.stack([xx * wx + xy * wy + xz * wz, xy * wx + yy * wy + yz * wz, xz * wx + yz * wy + zz * wz], axis=1)

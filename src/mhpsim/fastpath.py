@@ -19,6 +19,7 @@ import numpy as np
 
 from .lattice import FACE_AXIS, FACE_SIGN, Robot
 from .sensing import face_offsets
+from .sums import lastsum
 
 
 @dataclass(frozen=True, eq=False)
@@ -87,7 +88,9 @@ class BoxClasses:
     def wrench_and_count(self, masks: np.ndarray):
         """(B, 6) pump wrench and (B,) number of active external pumps."""
         b = self.bits(masks)
-        w = (b[:, :, :, None] * self.wrench[None]).sum(axis=(1, 2))
+        B, K, nf = b.shape
+        terms = (b[:, :, :, None] * self.wrench[None]).reshape(B, K * nf, 6)
+        w = lastsum(np.swapaxes(terms, 1, 2))
         n = (b * self.count[None]).sum(axis=(1, 2))
         return w, n
 

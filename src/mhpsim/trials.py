@@ -32,7 +32,7 @@ from .params import Params
 from .sensing import goal_visibility
 
 
-PATHS = ("auto", "reference", "aggregated")
+PATHS = ("auto", "reference", "per-module", "aggregated")
 
 
 @dataclass(frozen=True, eq=False)
@@ -58,15 +58,21 @@ class Setup:
             raise MhpsimError(f"path must be one of {', '.join(PATHS)}, got {self.path!r}")
         if self.path == "aggregated" and not can_aggregate:
             raise MhpsimError("the aggregated path needs a box robot, noise-free sensors and a Boolean controller")
-        chosen = self.path if self.path != "auto" else ("aggregated" if can_aggregate else "reference")
+        chosen = self.path if self.path != "auto" else ("aggregated" if can_aggregate else "per-module")
         object.__setattr__(self, "path", chosen)
         object.__setattr__(self, "classes", BoxClasses.build(robot, self.per_face) if chosen == "aggregated" else None)
-        object.__setattr__(self, "drag_fn", drag_wrench if chosen == "aggregated" else drag_wrench_reference)
+        object.__setattr__(self, "drag_fn", drag_wrench_reference if chosen == "reference" else drag_wrench)
 
-    def control(self, g: np.ndarray, seed: int, trials: np.ndarray, k: int):
-        """Pump wrench (B, 6) and number of active external pumps (B,) at step k."""
+    def control(self, g: np.ndarray, seed: int, trials: np.ndarray, k: int, memory=None, slots=None):
+        """Pump wrench (B, 6) and number of active external pumps (B,) at step k.
+
+        ``memory``/``slots``: per-trial controller memory (centralized PD rates) and
+        the batch slots of the trials being evaluated.
+        """
         robot, params, ctl = self.robot, self.params, self.controller
-        if self.path == "aggregated":
+        if ctl.kind == "centralized":
+            pumps = ctl.act(robot, g, memory, slots, params.dt)
+        elif self.path == "aggregated":
             cl = self.classes
             masks, _lines = cl.masks(ctl, cl.front(g))
             if params.actuation_noise == 0:
@@ -141,6 +147,7 @@ def run_batch(setup: Setup, seed: int, trials: np.ndarray, q0: np.ndarray, recor
     pump_count = np.zeros(B, dtype=np.int64)
     faces_out: list = [None] * B
     twists = quasistatic.TwistCache(robot, params.drag) if params.quasi_static else None
+    memory = ctl.init_memory(B) if hasattr(ctl, "init_memory") else None
     for k in range(n_steps + 1):
         if len(pos) == 0:
             break
@@ -165,7 +172,7 @@ def run_batch(setup: Setup, seed: int, trials: np.ndarray, q0: np.ndarray, recor
                 break
         if record is not None:
             record(k, trials[pos], state)
-        wrench, n_active = setup.control(g, seed, trials[pos], k)
+        wrench, n_active = setup.control(g, seed, trials[pos], k, memory, pos)
         pump_count[pos] += n_active
         if params.quasi_static:
             state = quasistatic.step(robot, params, state, wrench, twists)
@@ -199,9 +206,10 @@ def run_trials(robot: Robot, controller, params: Params | None = None, trials: i
 
     ``orientations`` (optional): one initial quaternion (3D) or heading (2D) per trial;
     then ``trials`` is ignored.  ``batch_size`` splits the work into chunks; the result
-    is identical for every batch size.  ``path``: ``"reference"`` (per module),
-    ``"aggregated"`` (box robots with noise-free sensors, see :mod:`mhpsim.fastpath`)
-    or ``"auto"`` (aggregated where it applies).
+    is identical for every batch size.  ``path``: ``"reference"`` (per-module sensing and
+    face-by-face drag: the definition), ``"per-module"`` (per-module sensing, moment-form
+    drag), ``"aggregated"`` (box robots with noise-free sensors, see
+    :mod:`mhpsim.fastpath`) or ``"auto"`` (aggregated where it applies, else per-module).
     """
     params = params or Params()
     seed = rng.check_seed(seed)
@@ -227,6 +235,7 @@ def run_trials(robot: Robot, controller, params: Params | None = None, trials: i
         rows += run_batch(setup, seed, idx[a:a + bs], q0[a:a + bs])
     common = {
         "controller": controller.name,
+        "controller_uses_sensors": bool(controller.uses_sensors),
         "dim": robot.dim,
         "robot": robot.name,
         "modules": robot.n_modules,

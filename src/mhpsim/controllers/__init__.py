@@ -1,8 +1,8 @@
 """The controller registry.
 
 ``get(name)`` returns a controller by its registered name (``2d-0sp``, ``2d-1sp``,
-``2d-2sp``, ``3d-0sp``, ``3d-2sp``) or, when ``name`` is the path of a controller
-text file, loads that file.  Names are case-insensitive; the paper's ``2D-OSP``
+``2d-2sp``, ``3d-0sp``, ``3d-2sp``, ``3d-5sp``, ``centralized``, ``2d-centralized``)
+or, when ``name`` is the path of a controller text file, loads that file.  Names are case-insensitive; the paper's ``2D-OSP``
 (letter O) is accepted for ``2d-0sp``.
 """
 from __future__ import annotations
@@ -15,13 +15,19 @@ from .boolean import BooleanController, from_text, load
 
 __all__ = ["get", "names", "BooleanController", "from_text", "load"]
 
-_BUILTIN = ("2d-0sp", "2d-1sp", "2d-2sp", "3d-0sp", "3d-2sp")
-_cache: dict[str, BooleanController] = {}
+_BUILTIN = ("2d-0sp", "2d-1sp", "2d-2sp", "3d-0sp", "3d-2sp", "3d-5sp")
+_CENTRAL = {"centralized": 3, "2d-centralized": 2}
+_cache: dict = {}
 
 
 def names() -> tuple[str, ...]:
-    """Registered controller names."""
+    """Registered Boolean controller names (the ones with truth tables)."""
     return _BUILTIN
+
+
+def all_names() -> tuple[str, ...]:
+    """Every registered controller name."""
+    return _BUILTIN + tuple(_CENTRAL)
 
 
 def _normalise(name: str) -> str:
@@ -34,6 +40,11 @@ def get(name: str):
     if not isinstance(name, str) or not name.strip():
         raise MhpsimError(f"controller name must be a non-empty string, got {name!r}")
     key = _normalise(name)
+    if key in _CENTRAL:
+        if key not in _cache:
+            from .centralized import CentralizedController
+            _cache[key] = CentralizedController(dim=_CENTRAL[key], name=key)
+        return _cache[key]
     if key in _BUILTIN:
         if key not in _cache:
             text = resources.files(__package__).joinpath("data", f"{key}.ctl").read_text()
@@ -44,4 +55,4 @@ def get(name: str):
         if not p.is_file():
             raise MhpsimError(f"controller file {name!r} does not exist")
         return load(p)
-    raise MhpsimError(f"unknown controller {name!r} (known: {', '.join(_BUILTIN)}, or a path to a .ctl file)")
+    raise MhpsimError(f"unknown controller {name!r} (known: {', '.join(all_names())}, or a path to a .ctl file)")

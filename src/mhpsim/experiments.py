@@ -1,0 +1,386 @@
+"""Studies: grids of settings x controllers x trials, run into a resumable directory.
+
+A :class:`Study` is data: a list of settings (each a label plus overrides of the
+defaults: ``size``, ``module_size`` and any :class:`mhpsim.params.Params` field), the
+controllers to run, the trials per setting and the base seed.  The paper's five
+studies are built in (:func:`builtin`); users declare their own in TOML
+(:func:`load_toml`, format in docs/studies.md).
+
+Running a study (:func:`run_study`) splits it into chunks (setting, controller, a
+range of trial indices).  Every chunk is a pure function of the study and its
+coordinates (a trial's randomness depends only on (seed, trial index)), so chunks can
+run in any order, in worker processes or on a Dask cluster, and the table is the same.
+Each finished chunk is written atomically (temporary file, then rename) as Parquet
+under ``DIR/chunks/``; running the same command again skips finished chunks.  The
+manifest ``DIR/manifest.json`` holds the full configuration; a different
+configuration under an existing directory is refused.
+"""
+from __future__ import annotations
+
+import hashlib
+import itertools
+import json
+import os
+import sys
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+from . import __version__
+from .errors import MhpsimError
+from .studies import CONTROLLERS, DEFAULTS, STUDIES, resolve, settings as paper_settings
+
+PARAM_KEYS = {"drag", "distance", "duration", "dt", "actuation_noise", "sensor_noise", "contact_noise",
+              "goal_radius", "substeps", "quasi_static"}
+SETTING_KEYS = PARAM_KEYS | {"size", "module_size", "label"}
+CHUNK = 25
+
+
+@dataclass(frozen=True)
+class Study:
+    name: str
+    settings: tuple
+    controllers: tuple
+    trials: int = 100
+    seed: int = 0
+    title: str = ""
+    axis: str = ""            # the varied quantity, for figures ("" = categorical labels)
+    axis_label: str = ""
+    log_axis: bool = False
+    skip: dict = field(default_factory=dict)   # controller -> reason it is not run
+
+    def as_dict(self) -> dict:
+        d = asdict(self)
+        d["settings"] = [dict(s) for s in self.settings]
+        d["controllers"] = list(self.controllers)
+        return d
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "Study":
+        d = dict(d)
+        d["settings"] = tuple(d["settings"])
+        d["controllers"] = tuple(d["controllers"])
+        return cls(**d)
+
+    def with_(self, **kw) -> "Study":
+        d = self.as_dict()
+        d.update(kw)
+        return Study.from_dict(d)
+
+
+_AXES = {
+    "drag": ("drag", "drag coefficient $c_d$", True),
+    "distance": ("distance", "initial goal distance (cm)", False),
+    "resolution": ("modules_per_side", "modules per side (robot 10 cm; module size 10/k cm)", True),
+    "actuation-noise": ("actuation_noise", "actuation noise P", False),
+    "sensor-noise": ("sensor_noise", "sensor noise P", False),
+}
+_TITLES = {
+    "drag": "Impact of drag (paper Fig. 4)",
+    "distance": "Impact of goal distance (paper Fig. 5)",
+    "resolution": "Impact of modular resolution (paper Fig. 6)",
+    "actuation-noise": "Impact of actuation noise (paper Fig. 7)",
+    "sensor-noise": "Impact of sensor noise (paper Fig. 8)",
+}
+
+
+def builtin(name: str, trials: int = 100, seed: int = 0) -> Study:
+    """One of the paper's five studies (SPEC §9)."""
+    if name not in STUDIES:
+        raise MhpsimError(f"unknown study {name!r} (built in: {', '.join(STUDIES)}, or a .toml file)")
+    sets = []
+    for s in paper_settings(name):
+        s = dict(s)
+        if "size" in s:
+            s["size"] = list(s["size"])
+        sets.append(s)
+    skip = {"centralized": "the centralized controller has no sensors"} if name == "sensor-noise" else {}
+    ctls = tuple(c for c in CONTROLLERS if c not in skip)
+    axis, label, log = _AXES[name]
+    return Study(name=name, settings=tuple(sets), controllers=ctls, trials=trials, seed=seed,
+                 title=_TITLES[name], axis=axis, axis_label=label, log_axis=log, skip=skip)
+
+
+def load_toml(path) -> Study:
+    """A user study from TOML: ``name``, ``controllers``, ``trials``, ``seed``, optional
+    ``[base]`` overrides, and ``[[settings]]`` entries and/or a ``[grid]`` table whose
+    lists are combined (cartesian product)."""
+    try:
+        import tomllib
+    except ModuleNotFoundError:  # Python 3.10
+        import tomli as tomllib
+    p = Path(path)
+    try:
+        data = tomllib.loads(p.read_text())
+    except OSError as e:
+        raise MhpsimError(f"cannot read study file {str(path)!r}: {e.strerror}") from None
+    except tomllib.TOMLDecodeError as e:
+        raise MhpsimError(f"{path}: not valid TOML: {e}") from None
+    from . import controllers as registry
+    name = data.get("name", p.stem)
+    ctls = data.get("controllers")
+    if not isinstance(ctls, list) or not ctls or not all(isinstance(c, str) for c in ctls):
+        raise MhpsimError(f"{path}: 'controllers' must be a non-empty list of controller names")
+    for c in ctls:
+        registry.get(c)
+    trials, seed = data.get("trials", 100), data.get("seed", 0)
+    if isinstance(trials, bool) or not isinstance(trials, int) or trials < 1:
+        raise MhpsimError(f"{path}: 'trials' must be a positive integer, got {trials!r}")
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise MhpsimError(f"{path}: 'seed' must be a non-negative integer, got {seed!r}")
+    base = data.get("base", {})
+    _check_keys(path, "base", base)
+    sets = []
+
+    def label(own: dict) -> str:
+        return ", ".join(f"{k}={_fmt(v)}" for k, v in own.items() if k != "label") or "default"
+
+    for i, s in enumerate(data.get("settings", [])):
+        _check_keys(path, f"settings[{i}]", s)
+        sets.append({**base, "label": label(s), **s})
+    grid = data.get("grid", {})
+    _check_keys(path, "grid", grid)
+    if grid:
+        keys = sorted(grid)
+        for k in keys:
+            if not isinstance(grid[k], list) or not grid[k]:
+                raise MhpsimError(f"{path}: grid.{k} must be a non-empty list")
+        for combo in itertools.product(*[grid[k] for k in keys]):
+            own = dict(zip(keys, combo))
+            sets.append({**base, **own, "label": label(own)})
+    if not sets:
+        sets = [{**base, "label": "default"}]
+    for s in sets:
+        resolve_setting(s)          # validate now: a bad value is an error before anything runs
+    unknown = {k for k in data} - {"name", "title", "controllers", "trials", "seed", "base", "settings", "grid"}
+    if unknown:
+        raise MhpsimError(f"{path}: unknown key(s) {', '.join(sorted(unknown))}")
+    return Study(name=str(name), settings=tuple(sets), controllers=tuple(ctls), trials=trials, seed=seed,
+                 title=str(data.get("title", name)))
+
+
+def _fmt(v):
+    return "x".join(map(str, v)) if isinstance(v, list) else f"{v:g}" if isinstance(v, float) else str(v)
+
+
+def _check_keys(path, where, table):
+    if not isinstance(table, dict):
+        raise MhpsimError(f"{path}: {where} must be a table")
+    bad = set(table) - SETTING_KEYS
+    if bad:
+        raise MhpsimError(f"{path}: {where}: unknown option(s) {', '.join(sorted(bad))} "
+                          f"(allowed: {', '.join(sorted(SETTING_KEYS))})")
+
+
+def resolve_setting(setting: dict):
+    s = dict(setting)
+    if "size" in s:
+        s["size"] = tuple(s["size"])
+    return resolve(s)
+
+
+# ---------------------------------------------------------------- chunks
+@dataclass(frozen=True)
+class Chunk:
+    setting: int
+    controller: str
+    first: int
+    n: int
+
+    @property
+    def key(self) -> str:
+        return f"s{self.setting:03d}-{self.controller.replace('/', '_')}-t{self.first:05d}"
+
+
+def chunks(study: Study, size: int = CHUNK) -> list[Chunk]:
+    out = []
+    for i in range(len(study.settings)):
+        for c in study.controllers:
+            for a in range(0, study.trials, size):
+                out.append(Chunk(i, c, a, min(size, study.trials - a)))
+    return out
+
+
+def run_chunk(study_dict: dict, chunk: tuple) -> list[dict]:
+    """Rows of one chunk (a top-level function, so worker processes can import it)."""
+    from . import controllers as registry
+    from .trials import run_trials
+    study = Study.from_dict(study_dict)
+    i, cname, first, n = chunk
+    setting = study.settings[i]
+    robot, params = resolve_setting(setting)
+    ctl = registry.get(cname)
+    rows = run_trials(robot, ctl, params, trials=n, seed=study.seed, first_trial=first)
+    extra = {"study": study.name, "setting": i, "label": setting["label"],
+             "size": [int(v) for v in robot.extent[: robot.dim]],
+             "modules_per_side": int(robot.extent[0])}
+    return [{**extra, **r} for r in rows]
+
+
+# ---------------------------------------------------------------- run directory
+def config_of(study: Study, chunk_size: int) -> dict:
+    return {"study": study.as_dict(), "chunk_size": chunk_size, "defaults": DEFAULTS}
+
+
+def _digest(cfg: dict) -> str:
+    return hashlib.sha256(json.dumps(cfg, sort_keys=True).encode()).hexdigest()[:16]
+
+
+def _prepare(out: Path, cfg: dict) -> dict:
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "chunks").mkdir(exist_ok=True)
+    mpath = out / "manifest.json"
+    digest = _digest(cfg)
+    if mpath.exists():
+        try:
+            manifest = json.loads(mpath.read_text())
+        except json.JSONDecodeError:
+            raise MhpsimError(f"{mpath} is not valid JSON; remove the directory or use another --out") from None
+        if manifest.get("digest") != digest:
+            raise MhpsimError(
+                f"run directory {out} holds a different configuration (study {manifest.get('config', {}).get('study', {}).get('name')!r}, "
+                f"digest {manifest.get('digest')} vs {digest}); use another --out instead of mixing results")
+        manifest.setdefault("runs", []).append({"started": _now(), "version": __version__})
+    else:
+        manifest = {"digest": digest, "config": cfg, "version": __version__, "created": _now(),
+                    "runs": [{"started": _now(), "version": __version__}],
+                    "python": sys.version.split()[0]}
+    _atomic_text(mpath, json.dumps(manifest, indent=1))
+    return manifest
+
+
+def _now() -> str:
+    return time.strftime("%Y-%m-%dT%H:%M:%S%z")
+
+
+def _atomic_text(path: Path, text: str) -> None:
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    tmp.write_text(text)
+    os.replace(tmp, path)
+
+
+def rows_frame(rows: list[dict]):
+    """Rows as a DataFrame with stable column types (``time`` is NaN when not reached)."""
+    import pandas as pd
+    df = pd.DataFrame(rows)
+    df["time"] = pd.to_numeric(df["time"], errors="coerce").astype("float64")
+    df["contact_region"] = df["contact_region"].astype("object")
+    return df
+
+
+def _write_chunk(out: Path, chunk: Chunk, rows: list[dict]) -> None:
+    final = out / "chunks" / f"{chunk.key}.parquet"
+    tmp = final.with_name(f".{final.name}.{os.getpid()}.tmp")
+    rows_frame(rows).to_parquet(tmp, index=False)
+    with open(tmp, "rb") as fh:
+        os.fsync(fh.fileno())
+    os.replace(tmp, final)
+
+
+def _done(out: Path) -> set:
+    return {p.name[: -len(".parquet")] for p in (out / "chunks").glob("*.parquet")}
+
+
+def _progress(total: int, quiet: bool):
+    if quiet:
+        return None
+    if sys.stderr.isatty():
+        from tqdm import tqdm
+        return tqdm(total=total, unit="trial", dynamic_ncols=True, file=sys.stderr)
+    return None
+
+
+def run_study(study: Study, out, workers: int | None = None, scheduler: str | None = None,
+              dask_local: int | None = None, quiet: bool = False, chunk_size: int = CHUNK):
+    """Run (or resume) a study into directory ``out``; returns the results DataFrame."""
+    out = Path(out)
+    cfg = config_of(study, chunk_size)
+    manifest = _prepare(out, cfg)
+    todo = [c for c in chunks(study, chunk_size) if c.key not in _done(out)]
+    total = study.trials * len(study.settings) * len(study.controllers)
+    done_trials = total - sum(c.n for c in todo)
+    bar = _progress(total, quiet)
+    if bar is not None:
+        bar.update(done_trials)
+    t0 = time.perf_counter()
+    count = [done_trials]
+
+    def finished(chunk, rows):
+        _write_chunk(out, chunk, rows)
+        count[0] += chunk.n
+        if bar is not None:
+            bar.update(chunk.n)
+        elif not quiet:
+            el = time.perf_counter() - t0
+            print(f"[{study.name}] {count[0]}/{total} trials ({chunk.key} done, {el:.0f} s)", file=sys.stderr, flush=True)
+
+    sd = study.as_dict()
+    if todo:
+        if scheduler or dask_local:
+            _run_dask(sd, todo, finished, scheduler, dask_local)
+        elif (workers or os.cpu_count() or 1) > 1 and len(todo) > 1:
+            _run_processes(sd, todo, finished, workers or os.cpu_count() or 1)
+        else:
+            for c in todo:
+                finished(c, run_chunk(sd, (c.setting, c.controller, c.first, c.n)))
+    if bar is not None:
+        bar.close()
+    df = load_results(out)
+    manifest = json.loads((out / "manifest.json").read_text())
+    manifest["runs"][-1]["ended"] = _now()
+    manifest["complete"] = len(_done(out)) == len(chunks(study, chunk_size))
+    _atomic_text(out / "manifest.json", json.dumps(manifest, indent=1))
+    df.to_parquet(out / "results.parquet.tmp", index=False)
+    os.replace(out / "results.parquet.tmp", out / "results.parquet")
+    return df
+
+
+def _run_processes(sd, todo, finished, workers):
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+    import multiprocessing as mp
+    ctx = mp.get_context("spawn")
+    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as ex:
+        futs = {ex.submit(run_chunk, sd, (c.setting, c.controller, c.first, c.n)): c for c in todo}
+        for f in as_completed(futs):
+            finished(futs[f], f.result())
+
+
+def _run_dask(sd, todo, finished, scheduler, dask_local):
+    from distributed import Client, LocalCluster, as_completed
+    cluster = None
+    if scheduler:
+        client = Client(scheduler)
+    else:
+        cluster = LocalCluster(n_workers=dask_local, threads_per_worker=1, host="127.0.0.1",
+                               dashboard_address=None, processes=True)
+        client = Client(cluster)
+    try:
+        futs = {client.submit(run_chunk, sd, (c.setting, c.controller, c.first, c.n), pure=False, key=c.key): c
+                for c in todo}
+        for f in as_completed(list(futs)):
+            finished(futs[f], f.result())
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+
+def load_results(out):
+    """All finished chunks of a run directory as one DataFrame, in a canonical order."""
+    import pandas as pd
+    import pyarrow.parquet as pq
+    out = Path(out)
+    files = sorted((out / "chunks").glob("*.parquet"))
+    if not files:
+        raise MhpsimError(f"{out} holds no results (no chunks/*.parquet)")
+    df = pd.concat([pq.read_table(f).to_pandas() for f in files], ignore_index=True)
+    manifest = json.loads((out / "manifest.json").read_text())
+    order = {c: i for i, c in enumerate(manifest["config"]["study"]["controllers"])}
+    df["_c"] = df["controller"].map(lambda c: order.get(c, len(order)))
+    df = df.sort_values(["setting", "_c", "trial"], kind="stable").drop(columns="_c").reset_index(drop=True)
+    return df
+
+
+def study_of(out) -> Study:
+    manifest = json.loads((Path(out) / "manifest.json").read_text())
+    return Study.from_dict(manifest["config"]["study"])

@@ -1,0 +1,118 @@
+"""Study figures in the style of the paper's Figs. 4-8.
+
+Top panel: success rate per setting and controller with 95% Wilson intervals.
+Bottom panel: box plots of the completion times of the successful trials.
+Every figure is written as PNG and SVG and can be regenerated from a results table
+alone (``mhpsim study plot DIR``).
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from .trials import wilson
+
+COLOURS = {"3d-0sp": "#1b9e77", "3d-2sp": "#d95f02", "3d-5sp": "#7570b3", "centralized": "#e7298a",
+           "2d-0sp": "#1b9e77", "2d-1sp": "#66a61e", "2d-2sp": "#d95f02", "2d-centralized": "#e7298a"}
+
+
+def summary_table(df):
+    """Per (setting, controller): trials, successes, rate, Wilson CI, reached, median time."""
+    import pandas as pd
+    rows = []
+    for (i, label, ctl), g in df.groupby(["setting", "label", "controller"], sort=False):
+        n, k = len(g), int(g["success"].sum())
+        lo, hi = wilson(k, n)
+        t = g.loc[g["success"], "time"]
+        rows.append({"setting": int(i), "label": label, "controller": ctl, "trials": n, "success": k,
+                     "success_rate": k / n, "ci_low": lo, "ci_high": hi, "reached": int(g["reached"].sum()),
+                     "median_time": float(t.median()) if len(t) else float("nan"),
+                     "mean_pump_seconds": float(g["pump_seconds"].mean())})
+    return pd.DataFrame(rows).sort_values(["setting"], kind="stable").reset_index(drop=True)
+
+
+def _x_values(df, study):
+    per = df.groupby("setting").first()
+    if study.axis and study.axis in per.columns:
+        x = per[study.axis].astype(float)
+        if study.name == "distance":
+            x = per["distance"].astype(float)
+        return dict(zip(per.index, x)), True
+    return {i: i for i in per.index}, False
+
+
+def plot_study(df, study, out_dir, stem: str | None = None) -> list[Path]:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    stem = stem or f"fig-{study.name}"
+    summ = summary_table(df)
+    xmap, numeric = _x_values(df, study)
+    settings = sorted(xmap)
+    labels = {int(i): lab for i, lab in df.groupby("setting")["label"].first().items()}
+    ctls = [c for c in study.controllers if c in set(df["controller"])]
+    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(10, 7.5), sharex=False,
+                                   gridspec_kw={"height_ratios": [1.1, 1]})
+    n = len(ctls)
+    if numeric:
+        xs = np.array([xmap[i] for i in settings], dtype=float)
+        if study.log_axis:
+            span = np.log(xs.max() / xs.min()) if xs.max() > xs.min() else 1.0
+            width = 0.012 * span
+            offset = lambda j: np.exp(np.log(xs) + (j - (n - 1) / 2) * width)
+        else:
+            span = xs.max() - xs.min() if xs.max() > xs.min() else 1.0
+            width = 0.01 * span
+            offset = lambda j: xs + (j - (n - 1) / 2) * width
+    else:
+        xs = np.arange(len(settings), dtype=float)
+        offset = lambda j: xs + (j - (n - 1) / 2) * 0.12
+    for j, c in enumerate(ctls):
+        s = summ[summ["controller"] == c].set_index("setting").reindex(settings)
+        rate = 100 * s["success_rate"].to_numpy()
+        err = np.vstack([rate - 100 * s["ci_low"].to_numpy(), 100 * s["ci_high"].to_numpy() - rate])
+        ax1.errorbar(offset(j), rate, yerr=err, fmt="o-", ms=4, lw=1.2, capsize=2,
+                     color=COLOURS.get(c), label=c)
+    ax1.set_ylabel("successful trials (%)")
+    ax1.set_ylim(-3, 103)
+    ax1.grid(alpha=0.3)
+    ax1.legend(loc="best", fontsize=8, ncol=max(1, n))
+    trials = int(summ["trials"].max()) if len(summ) else 0
+    ax1.set_title(f"{study.title or study.name} — {trials} trials per setting and controller; "
+                  f"bars: 95% Wilson intervals", fontsize=10)
+    # box plots of completion times (successful trials)
+    pos_all, data_all, col_all = [], [], []
+    for j, c in enumerate(ctls):
+        for k, i in enumerate(settings):
+            t = df[(df["setting"] == i) & (df["controller"] == c) & df["success"]]["time"].to_numpy()
+            if len(t):
+                pos_all.append(k + (j - (n - 1) / 2) * (0.8 / max(n, 1)))
+                data_all.append(t)
+                col_all.append(COLOURS.get(c, "#888888"))
+    if data_all:
+        bp = ax2.boxplot(data_all, positions=pos_all, widths=0.6 / max(n, 1), patch_artist=True,
+                         showfliers=True, flierprops={"markersize": 2})
+        for patch, colr in zip(bp["boxes"], col_all):
+            patch.set_facecolor(colr)
+            patch.set_alpha(0.6)
+    ax2.set_xticks(range(len(settings)))
+    ax2.set_xticklabels([labels[i] for i in settings], rotation=60, ha="right", fontsize=7)
+    ax2.set_ylabel("completion time (s), successful trials")
+    ax2.grid(alpha=0.3)
+    if numeric:
+        ax1.set_xlabel(study.axis_label or study.axis)
+        if study.log_axis:
+            ax1.set_xscale("log")
+    else:
+        ax1.set_xticks(xs)
+        ax1.set_xticklabels([labels[i] for i in settings], rotation=30, ha="right", fontsize=7)
+    fig.tight_layout()
+    paths = [out_dir / f"{stem}.png", out_dir / f"{stem}.svg"]
+    fig.savefig(paths[0], dpi=110)
+    fig.savefig(paths[1])
+    plt.close(fig)
+    return paths

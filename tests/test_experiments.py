@@ -1,0 +1,127 @@
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from mhpsim.cli import main
+from mhpsim.errors import MhpsimError
+from mhpsim.experiments import builtin, chunks, load_results, load_toml, run_study
+
+TOML = """
+name = "small"
+controllers = ["3d-2sp", "3d-0sp"]
+trials = 12
+seed = 4
+[base]
+size = [3, 3, 3]
+distance = 8.0
+duration = 60.0
+[grid]
+drag = [10.0, 20.0]
+actuation_noise = [0.0, 0.1]
+"""
+
+
+@pytest.fixture()
+def study(tmp_path):
+    p = tmp_path / "small.toml"
+    p.write_text(TOML)
+    return load_toml(p)
+
+
+def test_toml_grid_and_validation(tmp_path, study):
+    assert len(study.settings) == 4 and study.controllers == ("3d-2sp", "3d-0sp")
+    assert {s["label"] for s in study.settings} == {"actuation_noise=0, drag=10", "actuation_noise=0, drag=20",
+                                                   "actuation_noise=0.1, drag=10", "actuation_noise=0.1, drag=20"}
+    bad = tmp_path / "bad.toml"
+    bad.write_text(TOML.replace("drag = [10.0, 20.0]", "dragg = [1.0]"))
+    with pytest.raises(MhpsimError, match="dragg"):
+        load_toml(bad)
+    bad.write_text(TOML.replace("drag = [10.0, 20.0]", "drag = [-1.0]"))
+    with pytest.raises(MhpsimError, match="drag"):
+        load_toml(bad)
+    bad.write_text("name = ")
+    with pytest.raises(MhpsimError, match="TOML"):
+        load_toml(bad)
+
+
+def test_builtin_studies_match_spec():
+    assert [round(s["drag"], 6) for s in builtin("drag").settings][:2] == [1.2, 1.44]
+    assert len(builtin("drag").settings) == 30
+    assert [s["distance"] for s in builtin("distance").settings] == [25.5, 85.5, 325.5]
+    assert [s["size"][0] for s in builtin("resolution").settings] == [2, 3, 4, 5, 8, 10, 16, 20, 32, 40, 50, 64]
+    assert len(builtin("actuation-noise").settings) == 21
+    assert [s["sensor_noise"] for s in builtin("sensor-noise").settings][:5] == [0.0, 0.001, 0.01, 0.05, 0.1]
+    assert "centralized" not in builtin("sensor-noise").controllers
+
+
+def test_parallel_and_serial_tables_equal_and_rerun_is_a_noop(tmp_path, study):
+    a = run_study(study, tmp_path / "a", workers=1, quiet=True, chunk_size=5)
+    b = run_study(study, tmp_path / "b", workers=2, quiet=True, chunk_size=5)
+    pd.testing.assert_frame_equal(a, b)
+    assert len(a) == 4 * 2 * 12 and not a.duplicated(["setting", "controller", "trial"]).any()
+    before = {p.name: p.stat().st_mtime_ns for p in (tmp_path / "a" / "chunks").iterdir()}
+    again = run_study(study, tmp_path / "a", workers=1, quiet=True, chunk_size=5)
+    pd.testing.assert_frame_equal(a, again)
+    assert before == {p.name: p.stat().st_mtime_ns for p in (tmp_path / "a" / "chunks").iterdir()}
+    manifest = json.loads((tmp_path / "a" / "manifest.json").read_text())
+    assert manifest["complete"] and len(manifest["runs"]) == 2 and manifest["config"]["study"]["seed"] == 4
+
+
+def test_changed_configuration_is_refused(tmp_path, study):
+    run_study(study, tmp_path / "r", workers=1, quiet=True)
+    with pytest.raises(MhpsimError, match="different configuration"):
+        run_study(study.with_(trials=13), tmp_path / "r", workers=1, quiet=True)
+
+
+def test_sigkill_then_resume_equals_uninterrupted(tmp_path, study):
+    toml = tmp_path / "small.toml"
+    cmd = [sys.executable, "-m", "mhpsim.cli", "study", "run", str(toml), "--out", str(tmp_path / "k"), "--workers", "1",
+           "--quiet"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    chunk_dir = tmp_path / "k" / "chunks"
+    deadline = time.time() + 120
+    while time.time() < deadline:
+        if chunk_dir.exists() and len(list(chunk_dir.glob("*.parquet"))) >= 3:
+            break
+        time.sleep(0.05)
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    n_done = len(list(chunk_dir.glob("*.parquet")))
+    assert 3 <= n_done < len(chunks(study))               # really interrupted mid-way
+    rc = subprocess.run(cmd).returncode
+    assert rc == 0
+    resumed = pd.read_parquet(tmp_path / "k" / "results.parquet")
+    clean = run_study(study, tmp_path / "clean", workers=1, quiet=True)
+    pd.testing.assert_frame_equal(resumed, clean)
+    assert not list(chunk_dir.glob(".*tmp"))                   # no half-written file left behind
+
+
+def test_dask_local_cluster_equals_single_process(tmp_path, study):
+    pytest.importorskip("distributed")
+    a = run_study(study, tmp_path / "serial", workers=1, quiet=True)
+    b = run_study(study, tmp_path / "dask", dask_local=2, quiet=True)
+    pd.testing.assert_frame_equal(a, b)
+
+
+def test_cli_study_commands(tmp_path, capsys):
+    p = tmp_path / "small.toml"
+    p.write_text(TOML.replace("trials = 12", "trials = 4"))
+    out = tmp_path / "run"
+    assert main(["study", "run", str(p), "--out", str(out), "--workers", "1", "--quiet"]) == 0
+    assert (out / "fig-small.png").stat().st_size > 10000 and (out / "fig-small.svg").exists()
+    (out / "fig-small.png").unlink()
+    assert main(["study", "plot", str(out)]) == 0 and (out / "fig-small.png").exists()
+    csv = tmp_path / "s.csv"
+    assert main(["results", "summary", str(out), "--csv", str(csv)]) == 0
+    text = capsys.readouterr().out
+    assert "drag=10" in text and len(pd.read_csv(csv)) == 8
+    assert main(["study", "list"]) == 0 and "resolution" in capsys.readouterr().out
+    assert main(["results", "summary", str(tmp_path / "nothing")]) == 2
+    assert main(["study", "run", "nonsense", "--out", str(tmp_path / "x")]) == 2
