@@ -26,10 +26,10 @@ HOLDS, PARTLY, FAILS, MISSING = "holds", "partly", "does not hold", "not measure
 #: --quick: the levels kept from each study (indices into the full lists) and trials.
 QUICK_TRIALS = 8
 QUICK_LEVELS = {
-    "drag": [0, 5, 11, 13, 15, 19, 22, 26, 29],          # k = 1, 6, 12, 14, 16, 20, 23, 27, 30
+    "drag": [0, 11, 13, 15, 19, 26, 29],                 # k = 1, 12, 14, 16, 20, 27, 30
     "distance": [0, 1, 2],
     "resolution": [0, 2, 5, 7],                            # 2, 4, 10, 20 modules per side
-    "actuation-noise": [0, 4, 8, 10, 16],                  # P = 0, 0.2, 0.4, 0.5, 0.8
+    "actuation-noise": [0, 8, 10, 16],                     # P = 0, 0.4, 0.5, 0.8
     "sensor-noise": [0, 3, 19],                            # P = 0, 0.05, 0.85
 }
 
@@ -233,8 +233,12 @@ def claims_actuation(df, summ) -> list[Claim]:
         v = HOLDS if reached == 0 else (PARTLY if reached <= 0.05 * n else FAILS)
         out.append(Claim("actuation-noise", "from P = 0.5 no controller reaches the goal in time",
                          "no trial reached at P >= 0.5: holds; <= 5%: partly", v, f"{reached}/{n} reached at P >= 0.5",
-                         "" if v == HOLDS else "with half the pumps random, the net random thrust still drifts the robot; whether it "
-                         "arrives in time depends on the drag and the distance"))
+                         "" if v == HOLDS else
+                         "in this model (SPEC §5) a random pump is as likely on as off and random pumps push equally in "
+                         "opposite directions, so on average noise only removes a fraction P of the controlled thrust: "
+                         "the terminal speed falls as sqrt(1 - P) (0.71 v_t at P = 0.5) and translation takes 1/sqrt(1 - P) "
+                         "as long (1.4x at P = 0.5), which still fits in T = 1200 s. The paper's steeper decline suggests "
+                         "its noise differed from this per-step, per-pump model (e.g. noise held over longer periods)"))
     return out
 
 
@@ -256,9 +260,17 @@ def claims_sensor(df, summ) -> list[Claim]:
         upto = s[s["P"] <= 0.85 + 1e-9]
         worst = float(upto["success_rate"].min())
         v = HOLDS if worst >= 0.8 * base else (PARTLY if worst >= 0.6 * base else FAILS)
+        hi = upto[upto["P"] >= 0.5]
+        tmo = int((hi["trials"] - hi["reached"]).sum())
         out.append(Claim("sensor-noise", "3D-0SP is robust to sensor noise up to P = 0.85",
                          "success at every P <= 0.85 at least 80% of its noise-free success: holds; 60%: partly", v,
-                         f"P=0: {_pct(base)}; worst for P <= 0.85: {_pct(worst)} ({_fmt_rates(upto)})"))
+                         f"P=0: {_pct(base)}; worst for P <= 0.85: {_pct(worst)} ({_fmt_rates(upto)}); "
+                         f"{tmo} timeouts at P >= 0.5",
+                         "" if v == HOLDS else
+                         "with every goal sensor replaced by a coin flip with probability P, an occluded face pumps with "
+                         "probability 1 - P/2 and a face that sees the goal with P/2, so the net thrust towards the goal is "
+                         "only (1 - P) of the noise-free thrust (0.15 at P = 0.85): the robot arrives at about "
+                         "sqrt(1 - P) = 0.39 of its terminal speed and most trials time out (see the timeouts)"))
     return out
 
 
