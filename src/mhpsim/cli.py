@@ -257,9 +257,7 @@ def _cmd_analyze(a) -> int:
     from .params import Params
 
     ctl = controllers.get(a.controller)
-    size = a.size or ([10, 10, 10] if ctl.dim == 3 else [10, 10])
-    if len(size) != ctl.dim:
-        raise MhpsimError(f"argument --size: {' '.join(map(str, size))} is {len(size)}D but controller {ctl.name} is {ctl.dim}D")
+    size = _box_size(a.size, ctl)
     g = sensing_graph(ctl, box(size), Params(drag=a.drag), samples=a.samples, seed=a.seed)
     if a.dot:
         _write(a.dot, to_dot(g))
@@ -273,6 +271,14 @@ def _cmd_analyze(a) -> int:
     else:
         print(g.summary())
     return 0
+
+
+def _box_size(size, ctl) -> list:
+    """The --size of an analysis command: default 10^dim, and of the controller's dimension."""
+    size = size or ([10, 10, 10] if ctl.dim == 3 else [10, 10])
+    if len(size) != ctl.dim:
+        raise MhpsimError(f"argument --size: {' '.join(map(str, size))} is {len(size)}D but controller {ctl.name} is {ctl.dim}D")
+    return size
 
 
 def _write(path, text):
@@ -356,9 +362,7 @@ def _cmd_states(a) -> int:
     ctl = controllers.get(a.controller)
     if ctl.kind != "boolean":
         raise MhpsimError(f"controller {ctl.name} is not a Boolean controller")
-    size = a.size or ([10, 10, 10] if ctl.dim == 3 else [10, 10])
-    if len(size) != ctl.dim:
-        raise MhpsimError(f"argument --size: {' '.join(map(str, size))} is {len(size)}D but controller {ctl.name} is {ctl.dim}D")
+    size = _box_size(a.size, ctl)
     robot = box(size)
     pats = patterns(robot.dim)
     goals = np.stack([representative_goal(robot, tuple(p) + (0,) * (3 - robot.dim)) for p in pats])
