@@ -5,7 +5,7 @@ a batch of trials for a fixed number of steps (the goal is too far to be reached
 that time, so every trial stays in the batch), is repeated, and the median is quoted.
 The reference path evaluates every module (mhpsim.trials path="reference"); the
 default path ("auto") aggregates box robots with noise-free sensors by contact class
-(mhpsim.fastpath) and falls back to the reference path otherwise.  The ratio column is
+(mhpsim.fastpath) and otherwise uses the per-module path (reference sensing, moment-form drag).  The ratio column is
 default / reference from the same run.  Peak memory is the tracemalloc peak of one
 run (NumPy allocations included).
 

@@ -290,6 +290,15 @@ def _progress(total: int, quiet: bool):
     return None
 
 
+def _cost(study: Study, chunk: Chunk) -> float:
+    """Rough relative cost of a chunk (steps x faces x trials), to schedule long ones first."""
+    s = {**DEFAULTS, **study.settings[chunk.setting]}
+    size = s["size"]
+    faces = 2 * (size[0] * size[1] + size[0] * size[2] + size[1] * size[2]) if len(size) == 3 else 2 * sum(size)
+    noisy = 4.0 if s.get("sensor_noise", 0) else 1.0
+    return s["duration"] / s.get("dt", 0.1) * (faces + 200) * noisy * chunk.n
+
+
 def run_study(study: Study, out, workers: int | None = None, scheduler: str | None = None,
               dask_local: int | None = None, quiet: bool = False, chunk_size: int = CHUNK):
     """Run (or resume) a study into directory ``out``; returns the results DataFrame."""
@@ -297,6 +306,7 @@ def run_study(study: Study, out, workers: int | None = None, scheduler: str | No
     cfg = config_of(study, chunk_size)
     manifest = _prepare(out, cfg)
     todo = [c for c in chunks(study, chunk_size) if c.key not in _done(out)]
+    todo.sort(key=lambda c: -_cost(study, c))      # longest first: shorter tail in parallel
     total = study.trials * len(study.settings) * len(study.controllers)
     done_trials = total - sum(c.n for c in todo)
     bar = _progress(total, quiet)

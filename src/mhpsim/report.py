@@ -26,7 +26,7 @@ HOLDS, PARTLY, FAILS, MISSING = "holds", "partly", "does not hold", "not measure
 #: --quick: the levels kept from each study (indices into the full lists) and trials.
 QUICK_TRIALS = 8
 QUICK_LEVELS = {
-    "drag": [0, 11, 13, 15, 19, 26, 29],                 # k = 1, 12, 14, 16, 20, 27, 30
+    "drag": [0, 13, 15, 26, 29],                         # k = 1, 14, 16, 27, 30
     "distance": [0, 1, 2],
     "resolution": [0, 2, 5, 7],                            # 2, 4, 10, 20 modules per side
     "actuation-noise": [0, 8, 10, 16],                     # P = 0, 0.4, 0.5, 0.8
@@ -109,7 +109,7 @@ def claims_drag(df, summ) -> list[Claim]:
         b = len(low_fail) > 0 and fails > 0 and timeouts >= 0.5 * fails
         v = HOLDS if a and b else (PARTLY if a or b else FAILS)
         out.append(Claim("drag", "3D-2SP is flawless for 18.5 <= c_d <= 55.2 and fails below through rotational overshoot",
-                         "100% success at every level in [18.5, 55.2], and below 18.5 some level < 100% with most failures timeouts (overshoot: the robot keeps rotating past the target and never settles): both holds, one partly",
+                         "100% success at every level in [1.2^16, 1.2^22] = [18.49, 55.2] (the paper's 18.5 is 1.2^16 rounded), and below it some level < 100% with most failures timeouts (overshoot: the robot keeps rotating past the target and never settles): both holds, one partly",
                          v, f"in window: {_fmt_rates(win)}; below: {_fmt_rates(low)}; {timeouts} of {fails} failures below 18.5 are timeouts",
                          "" if v == HOLDS else "see the per-level rates"))
     # 4: 3D-5SP and centralized flawless except at the highest drag (k >= 28)
@@ -283,14 +283,14 @@ def claims_analysis(quick: bool) -> list[Claim]:
     from .trials import run_trials
 
     out = []
-    g = sensing_graph(controllers.get("3d-2sp"), box((10, 10, 10)), samples=60 if quick else 300)
+    g = sensing_graph(controllers.get("3d-2sp"), box((10, 10, 10)), samples=40 if quick else 300)
     c = g.paper_claim
     parts = c["parts"]
     v = HOLDS if all(parts.values()) else (PARTLY if any(parts.values()) else FAILS)
     out.append(Claim("analysis", "3D-2SP: the 26 global sensing states form an acyclic graph with a unique path from every state to 'only face 1 sees the goal', at most 8 transitions long",
                      "computed graph (mhpsim analyze 3d-2sp): every part true holds, some partly", v,
                      c["verdict"], " ".join(c["where"])))
-    n = 100 if quick else 500
+    n = 50 if quick else 500
     res = []
     for name, size in (("2d-1sp", (6, 4)), ("2d-1sp", (3, 2)), ("3d-2sp", (4, 4, 4)), ("3d-2sp", (3, 2, 5))):
         r = box(size)
