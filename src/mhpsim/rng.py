@@ -23,11 +23,21 @@ INIT, SENSOR, CONTACT, ACTUATION = 1, 2, 3, 4
 
 
 def _mix(z: np.ndarray) -> np.ndarray:
-    """SplitMix64 output function applied to z + golden (wrapping uint64 arithmetic)."""
+    """SplitMix64 output function applied to z + golden (wrapping uint64 arithmetic).
+
+    Written with in-place operations (one temporary) because the noise paths call it
+    for every sensor of every module at every step.
+    """
     z = z + _GOLDEN
-    z = (z ^ (z >> _S30)) * _M1
-    z = (z ^ (z >> _S27)) * _M2
-    return z ^ (z >> _S31)
+    t = z >> _S30
+    z ^= t
+    z *= _M1
+    np.right_shift(z, _S27, out=t)
+    z ^= t
+    z *= _M2
+    np.right_shift(z, _S31, out=t)
+    z ^= t
+    return z
 
 
 def check_seed(seed) -> int:
@@ -49,9 +59,27 @@ def uniforms(seed: int, trials: np.ndarray, step: int, stream: int, n: int) -> n
     """(B, n) float64 in [0, 1): element ``e`` of trial ``trials[b]``'s stream at ``step``."""
     k = keys(seed, trials, step, stream)
     with np.errstate(over="ignore"):
-        x = k[:, None] + np.arange(n, dtype=np.uint64)[None, :] * _GOLDEN
-        bits = _mix(x) >> _S11
-    return bits.astype(np.float64) * (1.0 / 9007199254740992.0)
+        x = k[:, None] + _weyl(n)[None, :]
+        bits = _mix(x)
+        bits >>= _S11
+    out = bits.astype(np.float64)
+    out *= 1.0 / 9007199254740992.0
+    return out
+
+
+_WEYL: dict = {}
+
+
+def _weyl(n: int) -> np.ndarray:
+    """(n,) uint64: e * golden for e = 0..n-1 (cached: the noise paths reuse n)."""
+    w = _WEYL.get(n)
+    if w is None:
+        with np.errstate(over="ignore"):
+            w = np.arange(n, dtype=np.uint64) * _GOLDEN
+        w.setflags(write=False)
+        if len(_WEYL) < 64:
+            _WEYL[n] = w
+    return w
 
 
 def corrupt(bits: np.ndarray, p: float, u: np.ndarray) -> np.ndarray:
