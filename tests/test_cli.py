@@ -131,3 +131,9 @@ def test_new_controllers_take_every_run_option(capsys, name):
     assert len(rows) == 2 and rows[0]["controller"] == name and rows[0]["seed"] == 3
     assert rows[0]["actuation_noise"] == 0.1 and rows[0]["module_size"] == 0.8
     assert ("has no sensors" in err) == (name == "centralized")
+
+
+def test_unwritable_output_is_a_clean_error(capsys):
+    rc = main(["study", "run", "drag", "--trials", "1", "--out", "/proc/forbidden/run"])
+    err = capsys.readouterr().err
+    assert rc == 2 and err.startswith("mhpsim: error:") and "Traceback" not in err

@@ -133,6 +133,8 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--path", choices=["auto", "reference", "per-module", "aggregated"], default="auto",
                    help="evaluation path (default auto: aggregated for noise-free box robots, else per-module)")
     r.add_argument("--json", action="store_true", help="print one JSON object per trial per line")
+    r.add_argument("--record", metavar="FILE.npz", help="also record the trajectories (see mhpsim.recording)")
+    r.add_argument("--record-stride", type=_int(1), default=10, metavar="K", help="record every K-th step (default 10)")
 
     info = sub.add_parser("robot", help="describe a robot: mass, inertia, faces, terminal speed, step stability")
     _robot_options(info)
@@ -214,6 +216,10 @@ def _cmd_run(a) -> int:
               file=sys.stderr)
     rows = run_trials(robot, ctl, params, trials=a.trials, seed=a.seed,
                       orientations=orientations, batch_size=a.batch_size, path=a.path)
+    if a.record:
+        from .recording import record, save
+        save(a.record, record(robot, ctl, params, seed=a.seed, trials=a.trials, orientations=orientations,
+                              stride=a.record_stride))
     if a.json:
         for row in rows:
             print(json.dumps(row, allow_nan=False))
@@ -442,8 +448,16 @@ def main(argv=None) -> int:
         print(f"mhpsim: error: {e}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
-        print("mhpsim: interrupted", file=sys.stderr)
+        print("mhpsim: interrupted (a study run resumes where it stopped when run again)", file=sys.stderr)
         return 130
+    except BrokenPipeError:                     # e.g. `mhpsim ... | head`
+        import os
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
+    except OSError as e:
+        where = f" {e.filename!r}" if getattr(e, "filename", None) else ""
+        print(f"mhpsim: error: cannot use{where}: {e.strerror or e}", file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":

@@ -63,27 +63,46 @@ class Setup:
         object.__setattr__(self, "classes", BoxClasses.build(robot, self.per_face) if chosen == "aggregated" else None)
         object.__setattr__(self, "drag_fn", drag_wrench_reference if chosen == "reference" else drag_wrench)
 
-    def control(self, g: np.ndarray, seed: int, trials: np.ndarray, k: int, memory=None, slots=None):
+    def control(self, g: np.ndarray, seed: int, trials: np.ndarray, k: int, memory=None, slots=None,
+                capture: dict | None = None):
         """Pump wrench (B, 6) and number of active external pumps (B,) at step k.
 
         ``memory``/``slots``: per-trial controller memory (centralized PD rates) and
-        the batch slots of the trials being evaluated.
+        the batch slots of the trials being evaluated.  ``capture``: if a dict, it
+        receives ``pumps`` (B, F_act), ``lines`` (B, M) and ``d`` (B, F_act), the goal
+        readings of the actuated external faces (for trajectory recording).
         """
         robot, params, ctl = self.robot, self.params, self.controller
+        act = robot.ext_active
+        mods, faces = robot.ext_module[act], robot.ext_face[act]
         if ctl.kind == "centralized":
             pumps = ctl.act(robot, g, memory, slots, params.dt)
+            if capture is not None:
+                capture["lines"] = np.zeros((len(g), 0), bool)
+                capture["d"] = goal_visibility(robot, g)[:, mods, faces]
         elif self.path == "aggregated":
             cl = self.classes
-            masks, _lines = cl.masks(ctl, cl.front(g))
-            if params.actuation_noise == 0:
+            front = cl.front(g)
+            masks, lines = cl.masks(ctl, front)
+            if capture is not None:
+                capture["lines"] = (lines[:, None] >> np.arange(ctl.num_lines, dtype=np.uint8)) & 1 == 1
+                capture["d"] = (front[:, None] >> faces[None, :]) & 1 == 1
+            if params.actuation_noise == 0 and capture is None:
                 return cl.wrench_and_count(masks)
             pumps = cl.expand(robot, masks)
+            if params.actuation_noise == 0:
+                capture["pumps"] = pumps
+                return cl.wrench_and_count(masks)
         else:
             c, d = sense(robot, params, g, seed, trials, k)
-            pumps, _lines = ctl.act(robot, c, d)
+            pumps, lines = ctl.act(robot, c, d)
+            if capture is not None:
+                capture["lines"], capture["d"] = lines, d[:, mods, faces]
         if params.actuation_noise > 0:
             u = rng.uniforms(seed, trials, k, rng.ACTUATION, pumps.shape[1])
             pumps = rng.corrupt(pumps, params.actuation_noise, u)
+        if capture is not None:
+            capture["pumps"] = pumps
         return pump_wrench(self.per_face, pumps), pumps.sum(axis=1)
 
     @property
@@ -133,8 +152,13 @@ def sense(robot: Robot, params: Params, g: np.ndarray, seed: int, trials: np.nda
     return c, d
 
 
-def run_batch(setup: Setup, seed: int, trials: np.ndarray, q0: np.ndarray, record=None) -> list[dict]:
-    """Run the given trials (indices, initial quaternions) to the end; one record each."""
+def run_batch(setup: Setup, seed: int, trials: np.ndarray, q0: np.ndarray, record=None,
+              capture=None) -> list[dict]:
+    """Run the given trials (indices, initial quaternions) to the end; one record each.
+
+    ``record(k, trials, state)`` is called before each control step; ``capture(k, slots,
+    state, info)`` after it, with ``info`` the pumps, lines and goal readings.
+    """
     robot, params, ctl = setup.robot, setup.params, setup.controller
     trials = np.asarray(trials, dtype=np.int64)
     B = len(trials)
@@ -172,7 +196,10 @@ def run_batch(setup: Setup, seed: int, trials: np.ndarray, q0: np.ndarray, recor
                 break
         if record is not None:
             record(k, trials[pos], state)
-        wrench, n_active = setup.control(g, seed, trials[pos], k, memory, pos)
+        info = {} if capture is not None else None
+        wrench, n_active = setup.control(g, seed, trials[pos], k, memory, pos, info)
+        if capture is not None:
+            capture(k, pos, state, info)
         pump_count[pos] += n_active
         if params.quasi_static:
             state = quasistatic.step(robot, params, state, wrench, twists)

@@ -1,0 +1,50 @@
+import json
+
+import numpy as np
+import pytest
+
+from mhpsim import controllers
+from mhpsim.cli import main
+from mhpsim.lattice import box
+from mhpsim.params import Params
+from mhpsim.recording import load, record, save
+from mhpsim.trials import run_trials
+
+
+@pytest.mark.parametrize("name,noise", [("3d-2sp", 0.0), ("3d-5sp", 0.1), ("centralized", 0.0)])
+def test_recording_matches_the_run_and_the_reference_path(tmp_path, name, noise):
+    r, ctl = box((4, 3, 5)), controllers.get(name)
+    p = Params(distance=12.0, duration=150.0, actuation_noise=noise)
+    rec = record(r, ctl, p, seed=3, trials=3, stride=5)
+    rows = run_trials(r, ctl, p, trials=3, seed=3)
+    assert [x["time"] for x in json.loads(rec["meta"])["rows"]] == [x["time"] for x in rows]
+    assert rec["valid"][:, 0].all() and rec["pumps"].any()
+    ref = record(r, ctl, p, seed=3, trials=3, stride=5, path="reference")
+    early = slice(0, 10)
+    np.testing.assert_array_equal(rec["pumps"][:, early], ref["pumps"][:, early])
+    np.testing.assert_array_equal(rec["d"][:, early], ref["d"][:, early])
+    np.testing.assert_array_equal(rec["lines"][:, early], ref["lines"][:, early])
+    np.testing.assert_allclose(rec["pos"][:, early], ref["pos"][:, early], atol=1e-9)
+    f = tmp_path / "r.npz"
+    save(f, rec)
+    back = load(f)
+    np.testing.assert_array_equal(back["pumps"], rec["pumps"])
+    assert back["meta"]["controller"] == ctl.name
+
+
+def test_pump_seconds_from_a_stride_1_recording():
+    r, ctl = box((3, 3, 3)), controllers.get("3d-0sp")
+    p = Params(distance=8.0, duration=60.0)
+    rec = record(r, ctl, p, seed=1, trials=2, stride=1)
+    rows = run_trials(r, ctl, p, trials=2, seed=1)
+    for i in range(2):
+        assert rec["pumps"][i][rec["valid"][i]].sum() * p.dt == pytest.approx(rows[i]["pump_seconds"])
+
+
+def test_cli_record(tmp_path, capsys):
+    f = tmp_path / "t.npz"
+    assert main(["run", "--size", "3", "3", "3", "--distance", "8", "--duration", "20", "--trials", "2",
+                 "--record", str(f), "--record-stride", "2"]) == 0
+    assert load(f)["pos"].shape == (2, 101, 3)
+    assert main(["run", "--record", str(tmp_path / "no" / "dir.npz"), "--size", "3", "3", "3", "--distance", "8",
+                 "--duration", "2", "--trials", "1"]) == 2
