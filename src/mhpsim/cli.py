@@ -171,6 +171,18 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--quick", action="store_true", help="fewer trials and levels (a few minutes)")
     _run_dir_options(rep, trials_default=None)
 
+    rd = sub.add_parser("render", help="a picture of a robot: from a recording, or in a given pose")
+    rd.add_argument("--out", required=True, metavar="FILE.png|.svg")
+    rd.add_argument("--recording", metavar="FILE.npz", help="a file written by mhpsim run --record")
+    rd.add_argument("--trial", type=_int(0), default=0, help="trial of the recording (default 0)")
+    rd.add_argument("--time", type=_nonneg, default=None, metavar="T", help="time in s (default: the last recorded step)")
+    rd.add_argument("--controller", default="3d-2sp", help="for a pose: the controller whose pumps are shown")
+    _robot_options(rd)
+    rd.add_argument("--orientation", type=_orientation, default=None, metavar="W,X,Y,Z",
+                    help="for a pose: orientation (2D: heading); default identity")
+    rd.add_argument("--distance", type=_positive, default=None, metavar="D",
+                    help="for a pose: goal distance in cm (default 3 x the bounding radius)")
+
     st = sub.add_parser("states", help="net force and torque of a Boolean controller in every global sensing state")
     st.add_argument("controller")
     st.add_argument("--size", nargs="+", type=_int(1, "integer size"), metavar="A")
@@ -357,6 +369,42 @@ def _cmd_reproduce(a) -> int:
     return 0
 
 
+def _cmd_render(a) -> int:
+    import numpy as np
+    from . import controllers
+    from .visual import render_recording, snapshot
+    if a.recording:
+        from .lattice import Robot
+        from .recording import load
+        rec = load(a.recording)
+        m = rec["meta"]
+        robot = Robot(rec["cells"], dim=int(m["dim"]), module_size=float(m["module_size"]))
+        render_recording(rec, robot, a.trial, a.time, a.out)
+        print(a.out)
+        return 0
+    from .params import Params
+    from .trials import Setup, check_orientations
+    ctl = controllers.get(a.controller)
+    robot = _robot(a, ctl.dim)
+    if robot.dim != ctl.dim:
+        raise MhpsimError(f"the robot is {robot.dim}D but controller {ctl.name} is {ctl.dim}D")
+    o = a.orientation or ([1.0, 0.0, 0.0, 0.0] if robot.dim == 3 else [0.0])
+    q = check_orientations(robot, [o if robot.dim == 3 else o[0]])[0]
+    dist = a.distance or 3.0 * robot.bounding_radius
+    params = Params(distance=dist)
+    setup = Setup(robot, ctl, params)
+    from . import rotation as rot
+    g = rot.apply_t(rot.matrix(q[None]), setup.goal[None])
+    info = {}
+    setup.control(g, 0, np.array([0]), 0, ctl.init_memory(1) if hasattr(ctl, "init_memory") else None,
+                  np.array([0]), info)
+    lines = "".join("1" if b else "0" for b in info["lines"][0]) or "-"
+    snapshot(robot, np.zeros(3), q, setup.goal, info["pumps"][0], info["d"][0],
+             title=f"{ctl.name} on {robot.name}, lines {lines}", out=a.out)
+    print(a.out)
+    return 0
+
+
 def _cmd_states(a) -> int:
     from . import controllers
     from .analysis import classify
@@ -434,6 +482,8 @@ def main(argv=None) -> int:
             return _cmd_results(a)
         if a.command == "reproduce":
             return _cmd_reproduce(a)
+        if a.command == "render":
+            return _cmd_render(a)
         if a.command == "states":
             return _cmd_states(a)
         if a.command == "calibrate":

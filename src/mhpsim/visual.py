@@ -1,0 +1,156 @@
+"""Pictures of robots at work, in the style of the paper's figures.
+
+Modules are drawn by their outer faces only (so a 32^3 robot stays fast and readable):
+faces whose pump is on in blue with thrust arrows, faces that see the goal in yellow,
+the others grey; face 1 (the preferred face) is outlined in green; the goal is orange,
+with the line from the robot's centre to the goal.  2D robots are drawn as squares.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from . import rotation as rot
+from .errors import MhpsimError
+from .lattice import FACE_AXIS, Robot
+
+BLUE, YELLOW, GREY, ORANGE, GREEN = "#1f5fbf", "#f2c418", "#c8c8c8", "#f07f12", "#1a9a3a"
+MAX_ARROWS = 150
+
+
+def _face_corners(robot: Robot, idx) -> np.ndarray:
+    """(F, 4, 3) corners of the given external faces, body frame."""
+    r, n = robot.ext_centre[idx], robot.ext_normal[idx]
+    a = FACE_AXIS[robot.ext_face[idx]]
+    t1 = np.eye(3)[(a + 1) % 3] * 0.5 * robot.module_size
+    t2 = np.eye(3)[(a + 2) % 3] * 0.5 * robot.module_size
+    return np.stack([r - t1 - t2, r + t1 - t2, r + t1 + t2, r - t1 + t2], axis=1)
+
+
+def snapshot(robot: Robot, pos, quat, goal, pumps=None, d=None, title: str = "", out=None, ax=None):
+    """Draw one pose.  ``pumps``/``d``: (F_act,) bools for the actuated external faces."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    act = np.nonzero(robot.ext_active)[0]
+    F = len(act)
+    pumps = np.zeros(F, bool) if pumps is None else np.asarray(pumps, bool)
+    d = np.zeros(F, bool) if d is None else np.asarray(d, bool)
+    R = rot.matrix(np.asarray(quat, float)[None])[0]
+    pos, goal = np.asarray(pos, float), np.asarray(goal, float)
+    colours = np.where(pumps, BLUE, np.where(d, YELLOW, GREY))
+    corners = _face_corners(robot, act) @ R.T + pos                    # (F, 4, 3) world
+    centres = robot.ext_centre[act] @ R.T + pos
+    thrust = -(robot.ext_normal[act] @ R.T)
+    pref = robot.ext_face[act] == 0
+    L = 1.6 * robot.bounding_radius
+    own = ax is None
+    if robot.dim == 3:
+        from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+        if own:
+            fig = plt.figure(figsize=(6, 6))
+            ax = fig.add_subplot(projection="3d")
+        # back-face culling: only faces turned towards the camera (mplot3d sorts polygons
+        # by depth only approximately, so hidden faces would show through)
+        el, az = np.radians(ax.elev), np.radians(ax.azim)
+        eye = np.array([np.cos(el) * np.cos(az), np.cos(el) * np.sin(az), np.sin(el)])
+        seen = (robot.ext_normal[act] @ R.T) @ eye > 1e-9
+        # uniform edge style: mplot3d reorders face colours when it depth-sorts but not
+        # per-polygon edge widths, so the preferred face is outlined by separate lines
+        poly = Poly3DCollection(corners[seen], facecolors=colours[seen], edgecolor="#7a7a7a",
+                                linewidth=0.15, alpha=1.0)
+        ax.add_collection3d(poly)
+        from mpl_toolkits.mplot3d.art3d import Line3DCollection
+        sq = corners[seen & pref]
+        if len(sq):
+            edges = np.concatenate([sq[:, [i, (i + 1) % 4]] for i in range(4)])
+            ax.add_collection3d(Line3DCollection(edges, colors=GREEN, linewidths=0.8))
+        on = np.nonzero(pumps & seen)[0][:: max(1, int((pumps & seen).sum()) // MAX_ARROWS + 1)]
+        if len(on):
+            ax.quiver(*centres[on].T, *(thrust[on] * robot.module_size * 1.2).T, color=BLUE, linewidth=0.8)
+        _goal_marks_3d(ax, pos, goal, L)
+        for k, setter in enumerate((ax.set_xlim, ax.set_ylim, ax.set_zlim)):
+            setter(pos[k] - L, pos[k] + L)
+        ax.set_box_aspect((1, 1, 1))
+        ax.set_xlabel("x (cm)")
+        ax.set_ylabel("y (cm)")
+        ax.set_zlabel("z (cm)")
+    else:
+        from matplotlib.collections import LineCollection, PolyCollection
+        if own:
+            fig, ax = plt.subplots(figsize=(6, 6))
+        s = robot.module_size
+        sq = np.array([[-1, -1, 0], [1, -1, 0], [1, 1, 0], [-1, 1, 0]]) * 0.5 * s
+        mods = (robot.centres[:, None, :] + sq[None]) @ R.T + pos
+        ax.add_collection(PolyCollection(mods[:, :, :2], facecolors="#eeeeee", edgecolors="#999999", linewidths=0.3))
+        seg = _edge_segments(corners)
+        ax.add_collection(LineCollection(seg, colors=colours, linewidths=3.0))
+        ax.add_collection(LineCollection(seg[pref], colors=GREEN, linewidths=1.0))
+        on = np.nonzero(pumps)[0]
+        if len(on):
+            ax.quiver(centres[on, 0], centres[on, 1], thrust[on, 0], thrust[on, 1], color=BLUE, angles="xy",
+                      scale_units="xy", scale=1 / (1.2 * s), width=0.004)
+        gv = goal[:2] - pos[:2]
+        dist = np.linalg.norm(gv)
+        far = dist > L
+        end = pos[:2] + (gv / dist * L * 0.95 if far else gv)
+        ax.plot([pos[0], end[0]], [pos[1], end[1]], color=ORANGE, lw=1, ls="--")
+        if not far:
+            ax.add_patch(plt.Circle(goal[:2], 0.5, color=ORANGE))
+        else:
+            ax.annotate(f"goal {dist:.1f} cm", end, color=ORANGE, fontsize=8)
+        ax.set_xlim(pos[0] - L, pos[0] + L)
+        ax.set_ylim(pos[1] - L, pos[1] + L)
+        ax.set_aspect("equal")
+        ax.set_xlabel("x (cm)")
+        ax.set_ylabel("y (cm)")
+    ax.set_title(title, fontsize=9)
+    if own and out is not None:
+        fig = ax.figure
+        fig.tight_layout()
+        try:
+            fig.savefig(out, dpi=110)
+        except OSError as e:
+            raise MhpsimError(f"cannot write {str(out)!r}: {e.strerror}") from None
+        plt.close(fig)
+    return ax
+
+
+def _edge_segments(corners):
+    """2D: the outer edge of each face square seen from above (the segment at z > 0 side)."""
+    # for faces 1-4 the square spans z in [-s/2, s/2]; its top edge is corners 2->3 or 1->2
+    top = corners[:, :, 2] >= corners[:, :, 2].max(axis=1, keepdims=True) - 1e-12
+    segs = np.zeros((len(corners), 2, 2))
+    for i in range(len(corners)):
+        pts = corners[i][top[i]][:, :2]
+        segs[i] = pts[:2]
+    return segs
+
+
+def _goal_marks_3d(ax, pos, goal, L):
+    gv = goal - pos
+    dist = np.linalg.norm(gv)
+    far = dist > L
+    end = pos + (gv / dist * L * 0.95 if far else gv)
+    ax.plot(*np.stack([pos, end]).T, color=ORANGE, lw=1, ls="--")
+    if not far:
+        ax.scatter(*goal, color=ORANGE, s=80)
+    else:
+        ax.text(*end, f"goal {dist:.1f} cm", color=ORANGE, fontsize=8)
+
+
+def render_recording(rec: dict, robot: Robot, trial: int, time: float | None, out) -> Path:
+    """Snapshot of a recorded trial at the recorded step nearest ``time`` (default: the last)."""
+    valid = rec["valid"]
+    if not 0 <= trial < len(valid):
+        raise MhpsimError(f"trial {trial} is not in the recording (it has {len(valid)})")
+    steps = np.nonzero(valid[trial])[0]
+    j = steps[-1] if time is None else steps[np.argmin(np.abs(rec["t"][steps] - time))]
+    meta = rec["meta"]
+    title = (f"{meta['controller']}  t = {rec['t'][j]:.1f} s  lines "
+             f"{''.join('1' if b else '0' for b in rec['lines'][trial, j]) or '-'}")
+    snapshot(robot, rec["pos"][trial, j], rec["quat"][trial, j], meta["goal"], rec["pumps"][trial, j],
+             rec["d"][trial, j], title=title, out=out)
+    return Path(out)

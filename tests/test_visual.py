@@ -1,0 +1,36 @@
+import numpy as np
+import pytest
+from matplotlib.image import imread
+
+from mhpsim.cli import main
+
+
+def colour_pixels(img, hex_colour, tol=0.08):
+    rgb = np.array([int(hex_colour[i:i + 2], 16) / 255 for i in (1, 3, 5)])
+    return (np.abs(img[..., :3] - rgb) < tol).all(axis=-1).sum()
+
+
+@pytest.mark.parametrize("argv,blue", [
+    (["--orientation=0.9,0.1,0.3,0.3"], 200),
+    (["--controller", "2d-0sp", "--size", "6", "4", "--orientation=2.2"], 200),
+    (["--controller", "3d-5sp", "--size", "32", "32", "32", "--orientation=0.5,0.5,0.5,0.5"], 50),  # one edge
+])
+def test_render_pose_has_pumps_sensors_and_goal_line(tmp_path, argv, blue):
+    out = tmp_path / "p.png"
+    assert main(["render", "--out", str(out), *argv]) == 0
+    img = imread(out)
+    assert img.shape[0] >= 500 and img.shape[1] >= 500
+    assert colour_pixels(img, "#1f5fbf") > blue         # blue pumps
+    assert colour_pixels(img, "#f2c418") > 200          # yellow faces that see the goal
+    assert colour_pixels(img, "#f07f12") > 20           # orange goal line
+
+
+def test_render_from_recording(tmp_path):
+    rec = tmp_path / "r.npz"
+    assert main(["run", "--trials", "1", "--size", "4", "4", "4", "--distance", "12", "--duration", "60",
+                 "--record", str(rec)]) == 0
+    out = tmp_path / "r.png"
+    assert main(["render", "--recording", str(rec), "--time", "5", "--out", str(out)]) == 0
+    assert imread(out).shape[0] >= 500
+    assert main(["render", "--recording", str(rec), "--trial", "3", "--out", str(out)]) == 2
+    assert main(["render", "--recording", str(tmp_path / "missing.npz"), "--out", str(out)]) == 2
