@@ -34,3 +34,18 @@ def test_render_from_recording(tmp_path):
     assert imread(out).shape[0] >= 500
     assert main(["render", "--recording", str(rec), "--trial", "3", "--out", str(out)]) == 2
     assert main(["render", "--recording", str(tmp_path / "missing.npz"), "--out", str(out)]) == 2
+
+
+def test_animate_gif(tmp_path):
+    from PIL import Image
+    rec = tmp_path / "r.npz"
+    assert main(["run", "--trials", "1", "--controller", "2d-2sp", "--size", "5", "3", "--distance", "12",
+                 "--duration", "80", "--record", str(rec)]) == 0
+    gif = tmp_path / "a.gif"
+    assert main(["animate", str(rec), "--out", str(gif), "--fps", "5", "--seconds", "2"]) == 0
+    im = Image.open(gif)
+    assert im.n_frames == 10
+    im.seek(5)
+    frame = np.asarray(im.convert("RGB")) / 255.0
+    assert colour_pixels(frame, "#f07f12", tol=0.12) > 5 or colour_pixels(frame, "#1f5fbf", tol=0.12) > 50
+    assert main(["animate", str(rec), "--out", str(tmp_path / "a.mp4")]) == 2

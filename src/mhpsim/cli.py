@@ -183,6 +183,13 @@ def build_parser() -> argparse.ArgumentParser:
     rd.add_argument("--distance", type=_positive, default=None, metavar="D",
                     help="for a pose: goal distance in cm (default 3 x the bounding radius)")
 
+    an2 = sub.add_parser("animate", help="a GIF of a recorded trial (mhpsim run --record)")
+    an2.add_argument("recording", metavar="FILE.npz")
+    an2.add_argument("--out", required=True, metavar="FILE.gif")
+    an2.add_argument("--trial", type=_int(0), default=0)
+    an2.add_argument("--fps", type=_int(1), default=12)
+    an2.add_argument("--seconds", type=_positive, default=15.0, help="clip length (default 15 s)")
+
     st = sub.add_parser("states", help="net force and torque of a Boolean controller in every global sensing state")
     st.add_argument("controller")
     st.add_argument("--size", nargs="+", type=_int(1, "integer size"), metavar="A")
@@ -369,16 +376,27 @@ def _cmd_reproduce(a) -> int:
     return 0
 
 
+def _load_recording(path):
+    from .lattice import Robot
+    from .recording import load
+    rec = load(path)
+    m = rec["meta"]
+    return rec, Robot(rec["cells"], dim=int(m["dim"]), module_size=float(m["module_size"]))
+
+
+def _cmd_animate(a) -> int:
+    from .visual import animate
+    rec, robot = _load_recording(a.recording)
+    print(animate(rec, robot, a.trial, a.out, fps=a.fps, seconds=a.seconds))
+    return 0
+
+
 def _cmd_render(a) -> int:
     import numpy as np
     from . import controllers
     from .visual import render_recording, snapshot
     if a.recording:
-        from .lattice import Robot
-        from .recording import load
-        rec = load(a.recording)
-        m = rec["meta"]
-        robot = Robot(rec["cells"], dim=int(m["dim"]), module_size=float(m["module_size"]))
+        rec, robot = _load_recording(a.recording)
         render_recording(rec, robot, a.trial, a.time, a.out)
         print(a.out)
         return 0
@@ -482,6 +500,8 @@ def main(argv=None) -> int:
             return _cmd_results(a)
         if a.command == "reproduce":
             return _cmd_reproduce(a)
+        if a.command == "animate":
+            return _cmd_animate(a)
         if a.command == "render":
             return _cmd_render(a)
         if a.command == "states":

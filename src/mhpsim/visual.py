@@ -154,3 +154,41 @@ def render_recording(rec: dict, robot: Robot, trial: int, time: float | None, ou
     snapshot(robot, rec["pos"][trial, j], rec["quat"][trial, j], meta["goal"], rec["pumps"][trial, j],
              rec["d"][trial, j], title=title, out=out)
     return Path(out)
+
+
+def animate(rec: dict, robot: Robot, trial: int, out, fps: int = 12, seconds: float = 15.0) -> Path:
+    """A GIF of a recorded trial: ``fps * seconds`` frames spread over the whole trial,
+    each titled with the clock, the controller and the power-line states; the view
+    follows the robot and the dashed line points at the goal."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.animation import FuncAnimation, PillowWriter
+
+    valid = rec["valid"]
+    if not 0 <= trial < len(valid):
+        raise MhpsimError(f"trial {trial} is not in the recording (it has {len(valid)})")
+    if not str(out).lower().endswith(".gif"):
+        raise MhpsimError(f"animations are written as GIF; got {str(out)!r}")
+    steps = np.nonzero(valid[trial])[0]
+    n = max(2, min(len(steps), int(fps * seconds)))
+    frames = steps[np.linspace(0, len(steps) - 1, n).round().astype(int)]
+    meta = rec["meta"]
+    fig = plt.figure(figsize=(5.5, 5.5))
+    ax = fig.add_subplot(projection="3d") if robot.dim == 3 else fig.add_subplot()
+
+    def draw(j):
+        ax.clear()
+        lines = "".join("1" if b else "0" for b in rec["lines"][trial, j]) or "-"
+        snapshot(robot, rec["pos"][trial, j], rec["quat"][trial, j], meta["goal"], rec["pumps"][trial, j],
+                 rec["d"][trial, j], title=f"{meta['controller']}   t = {rec['t'][j]:7.1f} s   lines {lines}", ax=ax)
+        return []
+
+    anim = FuncAnimation(fig, draw, frames=frames, blit=False)
+    try:
+        anim.save(out, writer=PillowWriter(fps=fps))
+    except OSError as e:
+        raise MhpsimError(f"cannot write {str(out)!r}: {e.strerror}") from None
+    finally:
+        plt.close(fig)
+    return Path(out)
