@@ -190,6 +190,11 @@ def build_parser() -> argparse.ArgumentParser:
     an2.add_argument("--fps", type=_int(1), default=12)
     an2.add_argument("--seconds", type=_positive, default=15.0, help="clip length (default 15 s)")
 
+    vw = sub.add_parser("view", help="a self-contained HTML page replaying a recorded trial in 3D")
+    vw.add_argument("recording", metavar="FILE.npz")
+    vw.add_argument("--out", required=True, metavar="FILE.html")
+    vw.add_argument("--trial", type=_int(0), default=0)
+
     st = sub.add_parser("states", help="net force and torque of a Boolean controller in every global sensing state")
     st.add_argument("controller")
     st.add_argument("--size", nargs="+", type=_int(1, "integer size"), metavar="A")
@@ -384,6 +389,14 @@ def _load_recording(path):
     return rec, Robot(rec["cells"], dim=int(m["dim"]), module_size=float(m["module_size"]))
 
 
+def _cmd_view(a) -> int:
+    from .viewer import write
+    rec, robot = _load_recording(a.recording)
+    write(a.out, rec, robot, a.trial)
+    print(a.out)
+    return 0
+
+
 def _cmd_animate(a) -> int:
     from .visual import animate
     rec, robot = _load_recording(a.recording)
@@ -500,6 +513,8 @@ def main(argv=None) -> int:
             return _cmd_results(a)
         if a.command == "reproduce":
             return _cmd_reproduce(a)
+        if a.command == "view":
+            return _cmd_view(a)
         if a.command == "animate":
             return _cmd_animate(a)
         if a.command == "render":
