@@ -49,3 +49,14 @@ def test_animate_gif(tmp_path):
     frame = np.asarray(im.convert("RGB")) / 255.0
     assert colour_pixels(frame, "#f07f12", tol=0.12) > 5 or colour_pixels(frame, "#1f5fbf", tol=0.12) > 50
     assert main(["animate", str(rec), "--out", str(tmp_path / "a.mp4")]) == 2
+
+
+def test_gallery_figures(tmp_path):
+    from mhpsim.gallery import make
+    paths = make(tmp_path, animate_too=False)
+    assert [p.name for p in paths] == ["fig1-2d-0sp-scenarios.png", "fig2-2d-1sp-translate-rotate.png",
+                                       "fig3-3d-2sp-sequence.png"]
+    for p in paths:
+        img = imread(p)
+        assert img.shape[1] >= 900
+        assert colour_pixels(img, "#1f5fbf") > 500 and colour_pixels(img, "#f2c418") > 500

@@ -195,6 +195,10 @@ def build_parser() -> argparse.ArgumentParser:
     vw.add_argument("--out", required=True, metavar="FILE.html")
     vw.add_argument("--trial", type=_int(0), default=0)
 
+    gal = sub.add_parser("gallery", help="make every image of docs/gallery.md")
+    gal.add_argument("--out", default="docs/img/gallery", metavar="DIR")
+    gal.add_argument("--no-animations", action="store_true")
+
     st = sub.add_parser("states", help="net force and torque of a Boolean controller in every global sensing state")
     st.add_argument("controller")
     st.add_argument("--size", nargs="+", type=_int(1, "integer size"), metavar="A")
@@ -389,6 +393,13 @@ def _load_recording(path):
     return rec, Robot(rec["cells"], dim=int(m["dim"]), module_size=float(m["module_size"]))
 
 
+def _cmd_gallery(a) -> int:
+    from .gallery import make
+    for p in make(a.out, animate_too=not a.no_animations):
+        print(p)
+    return 0
+
+
 def _cmd_view(a) -> int:
     from .viewer import write
     rec, robot = _load_recording(a.recording)
@@ -513,6 +524,8 @@ def main(argv=None) -> int:
             return _cmd_results(a)
         if a.command == "reproduce":
             return _cmd_reproduce(a)
+        if a.command == "gallery":
+            return _cmd_gallery(a)
         if a.command == "view":
             return _cmd_view(a)
         if a.command == "animate":

@@ -28,8 +28,14 @@ def _face_corners(robot: Robot, idx) -> np.ndarray:
     return np.stack([r - t1 - t2, r + t1 - t2, r + t1 + t2, r - t1 + t2], axis=1)
 
 
-def snapshot(robot: Robot, pos, quat, goal, pumps=None, d=None, title: str = "", out=None, ax=None):
-    """Draw one pose.  ``pumps``/``d``: (F_act,) bools for the actuated external faces."""
+def snapshot(robot: Robot, pos, quat, goal, pumps=None, d=None, title: str = "", out=None, ax=None,
+             frame_goal: bool = False):
+    """Draw one pose.  ``pumps``/``d``: (F_act,) bools for the actuated external faces.
+
+    The view is centred on the robot (half-width 1.6 x its bounding radius), with the
+    goal drawn when inside it and otherwise its direction and distance; with
+    ``frame_goal`` the view is centred between robot and goal and holds both.
+    """
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -46,6 +52,10 @@ def snapshot(robot: Robot, pos, quat, goal, pumps=None, d=None, title: str = "",
     thrust = -(robot.ext_normal[act] @ R.T)
     pref = robot.ext_face[act] == 0
     L = 1.6 * robot.bounding_radius
+    view = pos
+    if frame_goal:
+        view = 0.5 * (pos + goal)
+        L = max(L, 0.5 * float(np.linalg.norm(goal - pos)) + robot.bounding_radius + 1.0)
     own = ax is None
     if robot.dim == 3:
         from mpl_toolkits.mplot3d.art3d import Poly3DCollection
@@ -70,9 +80,9 @@ def snapshot(robot: Robot, pos, quat, goal, pumps=None, d=None, title: str = "",
         on = np.nonzero(pumps & seen)[0][:: max(1, int((pumps & seen).sum()) // MAX_ARROWS + 1)]
         if len(on):
             ax.quiver(*centres[on].T, *(thrust[on] * robot.module_size * 1.2).T, color=BLUE, linewidth=0.8)
-        _goal_marks_3d(ax, pos, goal, L)
+        _goal_marks_3d(ax, pos, goal, L if not frame_goal else 1e300)
         for k, setter in enumerate((ax.set_xlim, ax.set_ylim, ax.set_zlim)):
-            setter(pos[k] - L, pos[k] + L)
+            setter(view[k] - L, view[k] + L)
         ax.set_box_aspect((1, 1, 1))
         ax.set_xlabel("x (cm)")
         ax.set_ylabel("y (cm)")
@@ -94,15 +104,15 @@ def snapshot(robot: Robot, pos, quat, goal, pumps=None, d=None, title: str = "",
                       scale_units="xy", scale=1 / (1.2 * s), width=0.004)
         gv = goal[:2] - pos[:2]
         dist = np.linalg.norm(gv)
-        far = dist > L
+        far = dist > L and not frame_goal
         end = pos[:2] + (gv / dist * L * 0.95 if far else gv)
         ax.plot([pos[0], end[0]], [pos[1], end[1]], color=ORANGE, lw=1, ls="--")
         if not far:
             ax.add_patch(plt.Circle(goal[:2], 0.5, color=ORANGE))
         else:
             ax.annotate(f"goal {dist:.1f} cm", end, color=ORANGE, fontsize=8)
-        ax.set_xlim(pos[0] - L, pos[0] + L)
-        ax.set_ylim(pos[1] - L, pos[1] + L)
+        ax.set_xlim(view[0] - L, view[0] + L)
+        ax.set_ylim(view[1] - L, view[1] + L)
         ax.set_aspect("equal")
         ax.set_xlabel("x (cm)")
         ax.set_ylabel("y (cm)")
@@ -158,8 +168,8 @@ def render_recording(rec: dict, robot: Robot, trial: int, time: float | None, ou
 
 def animate(rec: dict, robot: Robot, trial: int, out, fps: int = 12, seconds: float = 15.0) -> Path:
     """A GIF of a recorded trial: ``fps * seconds`` frames spread over the whole trial,
-    each titled with the clock, the controller and the power-line states; the view
-    follows the robot and the dashed line points at the goal."""
+    each titled with the clock, the controller and the power-line states; the camera
+    keeps robot and goal in view (centred between them)."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -181,7 +191,8 @@ def animate(rec: dict, robot: Robot, trial: int, out, fps: int = 12, seconds: fl
         ax.clear()
         lines = "".join("1" if b else "0" for b in rec["lines"][trial, j]) or "-"
         snapshot(robot, rec["pos"][trial, j], rec["quat"][trial, j], meta["goal"], rec["pumps"][trial, j],
-                 rec["d"][trial, j], title=f"{meta['controller']}   t = {rec['t'][j]:7.1f} s   lines {lines}", ax=ax)
+                 rec["d"][trial, j], title=f"{meta['controller']}   t = {rec['t'][j]:7.1f} s   lines {lines}", ax=ax,
+                 frame_goal=True)
         return []
 
     anim = FuncAnimation(fig, draw, frames=frames, blit=False)
