@@ -79,6 +79,9 @@ canvas{display:block;background:#fff;cursor:grab}
 <script>
 "use strict";
 window.onerror = function (msg) { document.body.dataset.errors += msg + ";"; };
+const consoleError = console.error.bind(console);
+console.error = function () { document.body.dataset.errors += Array.from(arguments).join(" ") + ";"; consoleError(...arguments); };
+window.addEventListener("unhandledrejection", e => { document.body.dataset.errors += String(e.reason) + ";"; });
 const D = JSON.parse(document.getElementById("data").textContent);
 const F = D.corners.length, N = D.frames.length;
 const cv = document.getElementById("c"), ctx = cv.getContext("2d");
