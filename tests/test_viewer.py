@@ -37,4 +37,5 @@ def test_page_loads_and_plays_in_headless_chromium(page, tmp_path):
     assert 'data-errors=""' in body                      # no script errors
     assert 'data-status="ok"' in body                    # the canvas is not blank
     painted = int(re.search(r'data-painted="(\d+)"', body).group(1))
-    assert painted > 2                                   # it kept painting while playing
+    assert painted > 20                                  # it kept painting while playing (25 per second)
+    assert "t = 0.0 s" not in dom                        # and the clock moved

@@ -157,8 +157,10 @@ function tick(now) {
   let coloured = 0;
   for (let i = 0; i < px.length; i += 64) if (px[i] !== 255 || px[i + 1] !== 255 || px[i + 2] !== 255) coloured++;
   document.body.dataset.status = coloured > 50 ? "ok" : "blank";
-  requestAnimationFrame(tick);
 }
+// timers (not requestAnimationFrame) drive playback: 25 frames per second, and they
+// also advance under a headless browser's virtual time
+function loop() { tick(performance.now()); setTimeout(loop, 40); }
 document.getElementById("play").onclick = function () { playing = !playing; this.textContent = playing ? "pause" : "play"; };
 document.getElementById("speed").onchange = function () { speed = Number(this.value); };
 scrub.oninput = function () { cur = Number(this.value); simT = frames[cur].t; draw(cur); };
@@ -168,6 +170,6 @@ window.onmouseup = () => { drag = null; };
 window.onmousemove = e => { if (!drag) return; yaw = drag[2] - (e.clientX - drag[0]) * 0.01;
   pitch = Math.max(-1.5, Math.min(1.5, drag[3] + (e.clientY - drag[1]) * 0.01)); };
 cv.onwheel = e => { e.preventDefault(); zoom *= e.deltaY < 0 ? 1.1 : 1 / 1.1; };
-requestAnimationFrame(tick);
+loop();
 </script></body></html>
 """
