@@ -4,14 +4,13 @@ import signal
 import subprocess
 import sys
 import time
-from pathlib import Path
 
 import pandas as pd
 import pytest
 
 from mhpsim.cli import main
 from mhpsim.errors import MhpsimError
-from mhpsim.experiments import builtin, chunks, load_results, load_toml, run_study
+from mhpsim.experiments import builtin, chunks, load_toml, run_study
 
 TOML = """
 name = "small"

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from mhpsim.lattice import Robot, box, parse_shape_text
+from mhpsim.lattice import box, parse_shape_text
 from mhpsim.sensing import (_segments_blocked, goal_visibility, halfspace, visible_box,
                             visible_bruteforce, visible_traversal)
 

@@ -10,7 +10,6 @@ the grid, the objective, the seeds, every grid point's score and the command.
 from __future__ import annotations
 
 import itertools
-import json
 import time
 
 import numpy as np

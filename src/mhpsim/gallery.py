@@ -26,6 +26,14 @@ def _pose_readings(robot, ctl, goal_body):
     return info["pumps"][0], info["d"][0], info["lines"][0]
 
 
+def _save(fig, path: Path, dpi: int) -> Path:
+    import matplotlib.pyplot as plt
+    fig.tight_layout()
+    fig.savefig(path, dpi=dpi)
+    plt.close(fig)
+    return path
+
+
 def fig1(out: Path) -> Path:
     """2D-0SP in its eight global sensing states (paper Fig. 1)."""
     import matplotlib
@@ -39,11 +47,7 @@ def fig1(out: Path) -> Path:
         snapshot(robot, np.zeros(3), [1, 0, 0, 0], g, pumps, d,
                  title=f"goal seen by face(s) {'+'.join(map(str, faces_of(pat)))}", ax=ax)
     fig.suptitle("2D-0SP: the eight global scenarios (blue: pumping faces, yellow: faces that see the goal)")
-    fig.tight_layout()
-    path = out / "fig1-2d-0sp-scenarios.png"
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
-    return path
+    return _save(fig, out / "fig1-2d-0sp-scenarios.png", 90)
 
 
 def fig2(out: Path) -> Path:
@@ -57,11 +61,7 @@ def fig2(out: Path) -> Path:
         g = representative_goal(robot, pat + (0,), margin=3.0)
         pumps, d, lines = _pose_readings(robot, ctl, g)
         snapshot(robot, np.zeros(3), [1, 0, 0, 0], g, pumps, d, title=f"2D-1SP {what}", ax=ax)
-    fig.tight_layout()
-    path = out / "fig2-2d-1sp-translate-rotate.png"
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
-    return path
+    return _save(fig, out / "fig2-2d-1sp-translate-rotate.png", 90)
 
 
 START = [0.2, 0.6, -0.3, 0.7]          # one start orientation for the sequences and the animations
@@ -86,11 +86,7 @@ def fig3(out: Path) -> Path:
         snapshot(robot, rec["pos"][0, j], rec["quat"][0, j], [p.distance, 0.0, 0.0], rec["pumps"][0, j],
                  rec["d"][0, j], title=f"t = {rec['t'][j]:.1f} s, lines {ln}", ax=ax)
     fig.suptitle("3D-2SP from one start: the states it passes through (a snapshot at each change of the power lines)")
-    fig.tight_layout()
-    path = out / "fig3-3d-2sp-sequence.png"
-    fig.savefig(path, dpi=80)
-    plt.close(fig)
-    return path
+    return _save(fig, out / "fig3-3d-2sp-sequence.png", 80)
 
 
 def animations(out: Path, seconds: float = 8.0, fps: int = 8) -> list[Path]:
