@@ -194,7 +194,6 @@ def _follow(robot: Robot, pattern, g0, twist, goal_radius, resolution, max_steps
         event = left | touch
         if event.any():
             idx = np.nonzero(event)[0]
-            _lo, _hi = ga[idx], gn[idx]
             lo_dt = np.zeros(len(idx))
             hi_dt = dt[idx]
             for _ in range(40):                               # bisect to the first event

@@ -74,7 +74,6 @@ def claims_drag(df, summ) -> list[Claim]:
     out = []
     per = df.groupby("setting")["drag"].first()
     summ = summ.assign(drag=summ["setting"].map(per))
-    list(dict.fromkeys(summ["controller"]))
     # 1
     hi = summ[summ["drag"] > 225]
     if len(hi):

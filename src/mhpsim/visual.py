@@ -21,7 +21,7 @@ MAX_ARROWS = 150
 
 def _face_corners(robot: Robot, idx) -> np.ndarray:
     """(F, 4, 3) corners of the given external faces, body frame."""
-    r, _n = robot.ext_centre[idx], robot.ext_normal[idx]
+    r = robot.ext_centre[idx]
     a = FACE_AXIS[robot.ext_face[idx]]
     t1 = np.eye(3)[(a + 1) % 3] * 0.5 * robot.module_size
     t2 = np.eye(3)[(a + 2) % 3] * 0.5 * robot.module_size
