@@ -76,17 +76,19 @@ def _planar(w: np.ndarray) -> np.ndarray:
 
 
 def step(robot: Robot, params: Params, state: State, thrust: np.ndarray, substeps: int = 1,
-         drag_fn=drag_wrench_reference) -> State:
+         drag_fn=drag_wrench_reference, R: np.ndarray | None = None) -> State:
     """Advance ``state`` by one control period ``params.dt`` with pump wrench ``thrust`` (B, 6).
 
     ``drag_fn`` is :func:`mhpsim.drag.drag_wrench_reference` (face by face, the default)
     or :func:`mhpsim.drag.drag_wrench` (the same sum in moment form, faster).
+    ``R``: the rotation matrices of ``state.quat`` if the caller already has them.
     """
     h = params.dt / substeps
     x, v, q, w = state.pos, state.vel, state.quat, state.omega
     inv_m, I, I_inv = 1.0 / robot.mass, robot.inertia, robot.inertia_inv
-    for _ in range(substeps):
-        R = rot.matrix(q)
+    for i in range(substeps):
+        if i or R is None:
+            R = rot.matrix(q)
         wrench = thrust + drag_fn(robot, params.drag, rot.apply_t(R, v), w)
         if robot.dim == 2:
             wrench = _planar(wrench)

@@ -104,7 +104,7 @@ class TwistCache:
         return np.stack([self.known[k] for k in keys])[inv.reshape(-1)]
 
 
-def step(robot: Robot, params, state, thrust: np.ndarray, twists=None):
+def step(robot: Robot, params, state, thrust: np.ndarray, twists=None, R: np.ndarray | None = None):
     """One quasi-static control period: move at the terminal twist of ``thrust`` (B, 6).
 
     ``twists``: optional :class:`TwistCache` for this robot and drag.
@@ -112,7 +112,7 @@ def step(robot: Robot, params, state, thrust: np.ndarray, twists=None):
     from .dynamics import State
     twist = twists(thrust) if twists is not None else terminal_twist(robot, params.drag, thrust)
     v_b, w = twist[:, :3], twist[:, 3:]
-    R = rot.matrix(state.quat)
+    R = rot.matrix(state.quat) if R is None else R
     v = rot.apply(R, v_b)
     h = params.dt
     x = state.pos + h * v

@@ -175,7 +175,8 @@ def run_batch(setup: Setup, seed: int, trials: np.ndarray, q0: np.ndarray, recor
     for k in range(n_steps + 1):
         if len(pos) == 0:
             break
-        g = rot.apply_t(state.rot, setup.goal[None] - state.pos)
+        R = state.rot                      # reused by the integrator for the first sub-step
+        g = rot.apply_t(R, setup.goal[None] - state.pos)
         dist = distance(robot, g)
         hit = dist <= params.goal_radius
         if k == n_steps:
@@ -191,7 +192,7 @@ def run_batch(setup: Setup, seed: int, trials: np.ndarray, q0: np.ndarray, recor
                     done_time[i] = round(k * dt, 9)
                     faces_out[i] = contact_faces(robot, g[j])
             keep = ~hit_or_end
-            pos, state, g = pos[keep], state.take(keep), g[keep]
+            pos, state, g, R = pos[keep], state.take(keep), g[keep], R[keep]
             if len(pos) == 0 or k == n_steps:
                 break
         if record is not None:
@@ -202,9 +203,9 @@ def run_batch(setup: Setup, seed: int, trials: np.ndarray, q0: np.ndarray, recor
             capture(k, pos, state, info)
         pump_count[pos] += n_active
         if params.quasi_static:
-            state = quasistatic.step(robot, params, state, wrench, twists)
+            state = quasistatic.step(robot, params, state, wrench, twists, R)
         else:
-            state = step(robot, params, state, wrench, n_sub, setup.drag_fn)
+            state = step(robot, params, state, wrench, n_sub, setup.drag_fn, R)
         if not np.all(np.isfinite(state.pos)):
             raise MhpsimError("simulation became non-finite; choose a smaller --dt")
     out = []
