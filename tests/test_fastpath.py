@@ -80,9 +80,11 @@ def test_aggregated_trials_match_reference(name, noise):
 def test_auto_path_choice():
     r = box((3, 3, 3))
     ctl = controllers.get("3d-2sp")
-    assert run_trials(r, ctl, Params(distance=8.0, duration=1.0), trials=1)[0]["path"] == "aggregated"
-    noisy = Params(distance=8.0, duration=1.0, sensor_noise=0.1)
+    assert run_trials(r, ctl, Params(distance=8.0, duration=1.0), trials=1)[0]["path"] == "compiled"
+    noisy = Params(distance=8.0, duration=1.0, sensor_noise=0.1, contact_noise=True)
     assert run_trials(r, ctl, noisy, trials=1)[0]["path"] == "per-module"
+    quasi = Params(distance=8.0, duration=1.0, quasi_static=True)
+    assert run_trials(r, ctl, quasi, trials=1)[0]["path"] == "aggregated"
 
 
 def test_per_module_path_matches_reference_with_noise():

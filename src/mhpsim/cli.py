@@ -130,8 +130,8 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--batch-size", type=_int(1), default=None, help="trials per batch (results do not depend on it)")
     r.add_argument("--quasi-static", action="store_true",
                    help="move at the terminal velocity of the current wrench (the paper's proof assumption)")
-    r.add_argument("--path", choices=["auto", "reference", "per-module", "aggregated"], default="auto",
-                   help="evaluation path (default auto: aggregated for noise-free box robots, else per-module)")
+    r.add_argument("--path", choices=["auto", "reference", "per-module", "aggregated", "compiled"], default="auto",
+                   help="evaluation path (default auto: compiled for box robots, else per-module; docs/performance.md)")
     r.add_argument("--json", action="store_true", help="print one JSON object per trial per line")
     r.add_argument("--record", metavar="FILE.npz", help="also record the trajectories (see mhpsim.recording)")
     r.add_argument("--record-stride", type=_int(1), default=10, metavar="K", help="record every K-th step (default 10)")
@@ -242,12 +242,17 @@ def _cmd_run(a) -> int:
     if params.sensor_noise > 0 and not ctl.uses_sensors:
         print(f"mhpsim: note: {ctl.name} has no sensors; --sensor-noise {params.sensor_noise:g} does not apply to it",
               file=sys.stderr)
+    path = a.path
+    if a.record and path == "auto" and params.sensor_noise > 0 and ctl.uses_sensors:
+        # recordings run on a NumPy path; with sensor noise its draws differ from the
+        # compiled path's, so run the summary there too: both then describe the same trials
+        path = "per-module"
     rows = run_trials(robot, ctl, params, trials=a.trials, seed=a.seed,
-                      orientations=orientations, batch_size=a.batch_size, path=a.path)
+                      orientations=orientations, batch_size=a.batch_size, path=path)
     if a.record:
         from .recording import record, save
         save(a.record, record(robot, ctl, params, seed=a.seed, trials=a.trials, orientations=orientations,
-                              stride=a.record_stride))
+                              stride=a.record_stride, path=path))
     if a.json:
         for row in rows:
             print(json.dumps(row, allow_nan=False))

@@ -201,8 +201,11 @@ def chunks(study: Study, size: int = CHUNK) -> list[Chunk]:
     return out
 
 
-def run_chunk(study_dict: dict, chunk: tuple) -> list[dict]:
-    """Rows of one chunk (a top-level function, so worker processes can import it)."""
+def run_chunk(study_dict: dict, chunk: tuple, threads: int | None = None) -> list[dict]:
+    """Rows of one chunk (a top-level function, so worker processes can import it).
+
+    ``threads``: threads of the compiled path (1 in worker processes, which already
+    use every core between them; the rows do not depend on it)."""
     from . import controllers as registry
     from .trials import run_trials
     study = Study.from_dict(study_dict)
@@ -210,7 +213,7 @@ def run_chunk(study_dict: dict, chunk: tuple) -> list[dict]:
     setting = study.settings[i]
     robot, params = resolve_setting(setting)
     ctl = registry.get(cname)
-    rows = run_trials(robot, ctl, params, trials=n, seed=study.seed, first_trial=first)
+    rows = run_trials(robot, ctl, params, trials=n, seed=study.seed, first_trial=first, threads=threads)
     extra = {"study": study.name, "setting": i, "label": setting["label"],
              "size": [int(v) for v in robot.extent[: robot.dim]],
              "modules_per_side": int(robot.extent[0])}
@@ -305,6 +308,8 @@ def run_study(study: Study, out, workers: int | None = None, scheduler: str | No
     out = Path(out)
     cfg = config_of(study, chunk_size)
     manifest = _prepare(out, cfg)
+    for stale in (out / "chunks").glob(".*.tmp"):       # half-written by a killed run: redone below
+        stale.unlink(missing_ok=True)
     todo = [c for c in chunks(study, chunk_size) if c.key not in _done(out)]
     todo.sort(key=lambda c: -_cost(study, c))      # longest first: shorter tail in parallel
     total = study.trials * len(study.settings) * len(study.controllers)
@@ -350,7 +355,7 @@ def _run_processes(sd, todo, finished, workers):
     import multiprocessing as mp
     ctx = mp.get_context("spawn")
     with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as ex:
-        futs = {ex.submit(run_chunk, sd, (c.setting, c.controller, c.first, c.n)): c for c in todo}
+        futs = {ex.submit(run_chunk, sd, (c.setting, c.controller, c.first, c.n), 1): c for c in todo}
         for f in as_completed(futs):
             finished(futs[f], f.result())
 
@@ -365,7 +370,7 @@ def _run_dask(sd, todo, finished, scheduler, dask_local):
                                dashboard_address=None, processes=True)
         client = Client(cluster)
     try:
-        futs = {client.submit(run_chunk, sd, (c.setting, c.controller, c.first, c.n), pure=False, key=c.key): c
+        futs = {client.submit(run_chunk, sd, (c.setting, c.controller, c.first, c.n), 1, pure=False, key=c.key): c
                 for c in todo}
         for f in as_completed(list(futs)):
             finished(futs[f], f.result())
@@ -381,6 +386,8 @@ def load_results(out):
     import pyarrow.parquet as pq
     out = Path(out)
     files = sorted((out / "chunks").glob("*.parquet"))
+    if not files and (out / "results.parquet").exists() and (out / "manifest.json").exists():
+        files = [out / "results.parquet"]     # a finished run pruned to its combined table
     if not files:
         raise MhpsimError(f"{out} holds no results (no chunks/*.parquet)")
     df = pd.concat([pq.read_table(f).to_pandas() for f in files], ignore_index=True)

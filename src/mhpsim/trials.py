@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import __version__, quasistatic, rng
+from . import __version__, compiled, quasistatic, rng
 from . import rotation as rot
 from .actuation import face_wrenches, pump_wrench
 from .contact import contact_faces, distance, region
@@ -32,7 +32,7 @@ from .params import Params
 from .sensing import goal_visibility
 
 
-PATHS = ("auto", "reference", "per-module", "aggregated")
+PATHS = ("auto", "reference", "per-module", "aggregated", "compiled")
 
 
 @dataclass(frozen=True, eq=False)
@@ -58,10 +58,33 @@ class Setup:
             raise MhpsimError(f"path must be one of {', '.join(PATHS)}, got {self.path!r}")
         if self.path == "aggregated" and not can_aggregate:
             raise MhpsimError("the aggregated path needs a box robot, noise-free sensors and a Boolean controller")
-        chosen = self.path if self.path != "auto" else ("aggregated" if can_aggregate else "per-module")
+        can_compile = compiled.applies(robot, ctl, self.params)
+        if self.path == "compiled":
+            ok, why = compiled.available()
+            if not can_compile:
+                raise MhpsimError("the compiled path needs a box robot, a Boolean or centralized controller, "
+                                  "no contact noise and no quasi-static motion")
+            if not ok:
+                raise MhpsimError(f"the compiled path is not available: {why}")
+        # the NumPy path: what runs when the compiled one does not apply (and for recordings)
+        numpy_path = self.path if self.path in ("reference", "per-module", "aggregated") else (
+            "aggregated" if can_aggregate else "per-module")
+        chosen = numpy_path
+        if self.path == "compiled" or (self.path == "auto" and can_compile and compiled.available()[0]):
+            chosen = "compiled"
         object.__setattr__(self, "path", chosen)
-        object.__setattr__(self, "classes", BoxClasses.build(robot, self.per_face) if chosen == "aggregated" else None)
-        object.__setattr__(self, "drag_fn", drag_wrench_reference if chosen == "reference" else drag_wrench)
+        object.__setattr__(self, "numpy_path", numpy_path)
+        object.__setattr__(self, "classes",
+                           BoxClasses.build(robot, self.per_face) if numpy_path == "aggregated" else None)
+        object.__setattr__(self, "drag_fn", drag_wrench_reference if numpy_path == "reference" else drag_wrench)
+        object.__setattr__(self, "_plan", [])
+
+    @property
+    def plan(self):
+        """The compiled path's tables (built on first use)."""
+        if not self._plan:
+            self._plan.append(compiled.CompiledPlan(self))
+        return self._plan[0]
 
     def control(self, g: np.ndarray, seed: int, trials: np.ndarray, k: int, memory=None, slots=None,
                 capture: dict | None = None):
@@ -80,7 +103,7 @@ class Setup:
             if capture is not None:
                 capture["lines"] = np.zeros((len(g), 0), bool)
                 capture["d"] = goal_visibility(robot, g)[:, mods, faces]
-        elif self.path == "aggregated":
+        elif self.numpy_path == "aggregated":
             cl = self.classes
             front = cl.front(g)
             masks, lines = cl.masks(ctl, front)
@@ -153,14 +176,18 @@ def sense(robot: Robot, params: Params, g: np.ndarray, seed: int, trials: np.nda
 
 
 def run_batch(setup: Setup, seed: int, trials: np.ndarray, q0: np.ndarray, record=None,
-              capture=None) -> list[dict]:
+              capture=None, threads: int | None = None) -> list[dict]:
     """Run the given trials (indices, initial quaternions) to the end; one record each.
 
     ``record(k, trials, state)`` is called before each control step; ``capture(k, slots,
-    state, info)`` after it, with ``info`` the pumps, lines and goal readings.
+    state, info)`` after it, with ``info`` the pumps, lines and goal readings.  With
+    either callback the trials run on the setup's NumPy path (``setup.numpy_path``).
+    ``threads``: threads of the compiled path (default: all cores, or $MHPSIM_THREADS).
     """
     robot, params, ctl = setup.robot, setup.params, setup.controller
     trials = np.asarray(trials, dtype=np.int64)
+    if setup.path == "compiled" and record is None and capture is None:
+        return _run_compiled(setup, seed, trials, q0, threads)
     B = len(trials)
     state = State.at_rest(q0)
     dt, n_steps, n_sub = params.dt, params.n_steps, setup.substeps
@@ -227,9 +254,33 @@ def run_batch(setup: Setup, seed: int, trials: np.ndarray, q0: np.ndarray, recor
     return out
 
 
+def _run_compiled(setup: Setup, seed: int, trials: np.ndarray, q0: np.ndarray, threads) -> list[dict]:
+    robot, params = setup.robot, setup.params
+    step, reached, dist, count, g, status = setup.plan.run(seed, trials, q0, threads)
+    if status.any():
+        raise MhpsimError("simulation became non-finite; choose a smaller --dt")
+    out = []
+    for i in range(len(trials)):
+        hit = bool(reached[i])
+        faces = contact_faces(robot, g[i]) if hit else []
+        out.append({
+            "trial": int(trials[i]),
+            "seed": int(seed),
+            "q0": [float(v) for v in q0[i]],
+            "success": bool(hit and 1 in faces),
+            "reached": hit,
+            "time": float(round(int(step[i]) * params.dt, 9)) if hit else None,
+            "contact_faces": faces,
+            "contact_region": region(faces) if hit else None,
+            "pump_seconds": float(int(count[i]) * params.dt),
+            "final_distance": float(dist[i]),
+        })
+    return out
+
+
 def run_trials(robot: Robot, controller, params: Params | None = None, trials: int = 10, seed: int = 0,
                orientations=None, first_trial: int = 0, batch_size: int | None = None,
-               path: str = "auto") -> list[dict]:
+               path: str = "auto", threads: int | None = None) -> list[dict]:
     """Run trials and return one flat record per trial (every SPEC §8 field).
 
     ``orientations`` (optional): one initial quaternion (3D) or heading (2D) per trial;
@@ -237,7 +288,9 @@ def run_trials(robot: Robot, controller, params: Params | None = None, trials: i
     is identical for every batch size.  ``path``: ``"reference"`` (per-module sensing and
     face-by-face drag: the definition), ``"per-module"`` (per-module sensing, moment-form
     drag), ``"aggregated"`` (box robots with noise-free sensors, see
-    :mod:`mhpsim.fastpath`) or ``"auto"`` (aggregated where it applies, else per-module).
+    :mod:`mhpsim.fastpath`), ``"compiled"`` (box robots, Numba, see :mod:`mhpsim.kernels`)
+    or ``"auto"`` (compiled where it applies, else aggregated, else per-module).
+    ``threads``: threads of the compiled path (results do not depend on it).
     """
     params = params or Params()
     seed = rng.check_seed(seed)
@@ -260,7 +313,7 @@ def run_trials(robot: Robot, controller, params: Params | None = None, trials: i
         raise MhpsimError(f"batch size must be >= 1, got {batch_size!r}")
     rows = []
     for a in range(0, n, bs):
-        rows += run_batch(setup, seed, idx[a:a + bs], q0[a:a + bs])
+        rows += run_batch(setup, seed, idx[a:a + bs], q0[a:a + bs], threads=threads)
     common = {
         "controller": controller.name,
         "controller_uses_sensors": bool(controller.uses_sensors),
