@@ -124,3 +124,14 @@ def test_cli_study_commands(tmp_path, capsys):
     assert main(["study", "list"]) == 0 and "resolution" in capsys.readouterr().out
     assert main(["results", "summary", str(tmp_path / "nothing")]) == 2
     assert main(["study", "run", "nonsense", "--out", str(tmp_path / "x")]) == 2
+
+
+def test_pruned_run_directory_reads_its_combined_table(tmp_path, study):
+    import shutil
+    from mhpsim.experiments import load_results
+    df = run_study(study, tmp_path / "p", workers=1, quiet=True)
+    shutil.rmtree(tmp_path / "p" / "chunks")
+    pd.testing.assert_frame_equal(load_results(tmp_path / "p"), df)
+    (tmp_path / "p" / "results.parquet").unlink()
+    with pytest.raises(MhpsimError, match="holds no results"):
+        load_results(tmp_path / "p")
