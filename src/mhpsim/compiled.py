@@ -7,7 +7,7 @@ noise and without quasi-static motion.  Randomness:
 * actuation noise: the same stream and element (actuated face index) as the
   reference path, so with actuation noise alone the compiled path samples the very
   same trials;
-* sensor noise: its own stream (:data:`SENSOR_GROUPED`), one uniform per module with
+* sensor noise: its own stream (:data:`mhpsim.rng.SENSOR_GROUPED`), one uniform per module with
   an outer face (its flip mask) plus one for the interior modules' lines.  The trials
   are then different samples of the same distribution as the reference path's (the
   tests compare the two statistically).
@@ -24,7 +24,6 @@ import numpy as np
 
 from .lattice import FACE_AXIS, FACE_SIGN, RHO, Robot
 
-SENSOR_GROUPED = 5            # rng stream of the grouped sensor-noise draws (kernels.py uses it)
 _MAX_THREADS_ENV = "MHPSIM_THREADS"
 
 
@@ -103,8 +102,9 @@ def drag_wrench(robot: Robot, drag: float, v: np.ndarray, omega: np.ndarray) -> 
     dcoef = -0.5 * RHO * drag * robot.face_area
     v, omega = np.atleast_2d(np.asarray(v, float)), np.atleast_2d(np.asarray(omega, float))
     out = np.zeros((len(v), 6))
+    buf = np.zeros(24)
     for b in range(len(v)):
-        kernels.box_drag(sides, pre, dcoef, np.ascontiguousarray(v[b]), np.ascontiguousarray(omega[b]), out[b])
+        kernels.box_drag(sides, pre, dcoef, np.ascontiguousarray(v[b]), np.ascontiguousarray(omega[b]), out[b], buf)
     return out
 
 
@@ -149,23 +149,15 @@ def _cdf(prob: np.ndarray) -> np.ndarray:
 def or_power(q: np.ndarray, n: int) -> np.ndarray:
     """Distribution of the OR of n i.i.d. bit masks with distribution q (2^M,), by squaring."""
     size = len(q)
-    idx = np.arange(size)
-    table = idx[:, None] | idx[None, :]
-
-    def combine(a, b):
-        out = np.zeros(size)
-        np.add.at(out, table.ravel(), np.outer(a, b).ravel())
-        return out
-
     result = np.zeros(size)
     result[0] = 1.0
     base = q.astype(float)
     while n:
         if n & 1:
-            result = combine(result, base)
+            result = _or_combine(result, base)
         n >>= 1
         if n:
-            base = combine(base, base)
+            base = _or_combine(base, base)
     return result
 
 
@@ -331,6 +323,7 @@ class CompiledPlan:
 
 
 def _or_combine(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Distribution of x | y for independent x ~ a, y ~ b (both over 0..size-1)."""
     size = len(a)
     idx = np.arange(size)
     out = np.zeros(size)

@@ -42,6 +42,8 @@ import math
 import numpy as np
 from numba import njit
 
+from .rng import ACTUATION, SENSOR_GROUPED
+
 MODE_TABLE, MODE_NOISY, MODE_CENTRAL = 0, 1, 2
 
 _GOLDEN = np.uint64(0x9E3779B97F4A7C15)
@@ -124,16 +126,22 @@ def _positive_range(alpha, beta, x0, sp, n):
 
 
 @njit(cache=True)
-def box_drag(sides, pre, dcoef, v, w, out):
+def box_drag(sides, pre, dcoef, v, w, out, buf):
     """Body-frame drag wrench (6,) into ``out`` for body-frame v, w (3,) (moment form).
 
     ``sides`` (nsides, 11): axis, sign, plane coordinate r_a, p axis, q axis, p0, q0,
     spacing, unused, n_p, n_q (as floats); ``pre`` (nsides, 2, 4, nmax + 1): prefix
-    power sums of the p and q coordinates.
+    power sums of the p and q coordinates; ``buf`` (24,): scratch, so that the
+    step loop allocates nothing.
     """
     m0 = 0.0
-    m1 = np.zeros(3)
-    m2 = np.zeros(6)      # xx, yy, zz, xy, xz, yz
+    m1 = buf[0:3]
+    m2 = buf[3:9]         # xx, yy, zz, xy, xz, yz
+    coef = buf[9:12]
+    r1 = buf[12:15]
+    sq = buf[15:24]       # 3 x 3, row-major
+    m1[:] = 0.0
+    m2[:] = 0.0
     for s in range(sides.shape[0]):
         a = int(sides[s, 0])
         sg = sides[s, 1]
@@ -145,7 +153,6 @@ def box_drag(sides, pre, dcoef, v, w, out):
         a1 = (a + 1) % 3
         a2 = (a + 2) % 3
         A = sg * v[a]
-        coef = np.zeros(3)
         coef[a1] = -sg * w[a2]
         coef[a2] = sg * w[a1]
         B = coef[qa]
@@ -217,24 +224,22 @@ def box_drag(sides, pre, dcoef, v, w, out):
             t20, t02 = t02, t20
         # moments of this side: r = (r_a, p, q) on axes (a, pa, qa)
         m0 += t00
-        r1 = np.zeros(3)
         r1[a] = ra * t00
         r1[pa] = t10
         r1[qa] = t01
         m1 += r1
-        sq = np.zeros((3, 3))
-        sq[a, a] = ra * ra * t00
-        sq[pa, pa] = t20
-        sq[qa, qa] = t02
-        sq[a, pa] = sq[pa, a] = ra * t10
-        sq[a, qa] = sq[qa, a] = ra * t01
-        sq[pa, qa] = sq[qa, pa] = t11
-        m2[0] += sq[0, 0]
-        m2[1] += sq[1, 1]
-        m2[2] += sq[2, 2]
-        m2[3] += sq[0, 1]
-        m2[4] += sq[0, 2]
-        m2[5] += sq[1, 2]
+        sq[3 * a + a] = ra * ra * t00
+        sq[3 * pa + pa] = t20
+        sq[3 * qa + qa] = t02
+        sq[3 * a + pa] = sq[3 * pa + a] = ra * t10
+        sq[3 * a + qa] = sq[3 * qa + a] = ra * t01
+        sq[3 * pa + qa] = sq[3 * qa + pa] = t11
+        m2[0] += sq[0]
+        m2[1] += sq[4]
+        m2[2] += sq[8]
+        m2[3] += sq[1]
+        m2[4] += sq[2]
+        m2[5] += sq[5]
     s0 = dcoef * m0
     s1x, s1y, s1z = dcoef * m1[0], dcoef * m1[1], dcoef * m1[2]
     xx, yy, zz = dcoef * m2[0], dcoef * m2[1], dcoef * m2[2]
@@ -276,11 +281,12 @@ def integrate(dim, nsub, h, inv_m, I, Iinv, sides, pre, dcoef, thrust, x, v, q, 
     vb = scratch[0:3]
     dw = scratch[3:9]
     iw = scratch[9:12]
+    dbuf = scratch[12:36]
     for i in range(nsub):
         if i > 0:
             rot_matrix(q, R)
         apply_t(R, v, vb)
-        box_drag(sides, pre, dcoef, vb, w, dw)
+        box_drag(sides, pre, dcoef, vb, w, dw, dbuf)
         f0, f1, f2 = thrust[0] + dw[0], thrust[1] + dw[1], thrust[2] + dw[2]
         t0, t1, t2 = thrust[3] + dw[3], thrust[4] + dw[4], thrust[5] + dw[5]
         if dim == 2:
@@ -316,6 +322,13 @@ def integrate(dim, nsub, h, inv_m, I, Iinv, sides, pre, dcoef, thrust, x, v, q, 
 
 
 # ---------------------------------------------------------------- control
+@njit(cache=True, inline="always")
+def _add_face(t0, t1, t2, t3, t4, t5, per_face, f, c):
+    """(t0..t5) + c * per_face[f] (six scalars: kept out of memory in the callers' loops)."""
+    return (t0 + c * per_face[f, 0], t1 + c * per_face[f, 1], t2 + c * per_face[f, 2],
+            t3 + c * per_face[f, 3], t4 + c * per_face[f, 4], t5 + c * per_face[f, 5])
+
+
 @njit(cache=True)
 def noisy_control(key_s, key_a, front, nf, ps, pa, codes, ext_mask, nmod, surface_class, smod_class,
                   mod_start, mod_faces, int_cdf, flip_cdf, alias_prob, alias_of, line_table, pump_table, face_mod,
@@ -376,13 +389,7 @@ def noisy_control(key_s, key_a, front, nf, ps, pa, codes, ext_mask, nmod, surfac
                 c = ((nm >> bit) & 1) - ((tm >> bit) & 1)       # -1, 0 or +1
                 if c != 0:
                     count += c
-                    cf = float(c)
-                    t0 += cf * per_face[f, 0]
-                    t1 += cf * per_face[f, 1]
-                    t2 += cf * per_face[f, 2]
-                    t3 += cf * per_face[f, 3]
-                    t4 += cf * per_face[f, 4]
-                    t5 += cf * per_face[f, 5]
+                    t0, t1, t2, t3, t4, t5 = _add_face(t0, t1, t2, t3, t4, t5, per_face, f, float(c))
     if pa > 0.0:
         half = 0.5 * pa
         n_hit = 0
@@ -402,13 +409,7 @@ def noisy_control(key_s, key_a, front, nf, ps, pa, codes, ext_mask, nmod, surfac
             c = (1 if hit_u[i] >= half else 0) - on
             if c != 0:
                 count += c
-                cf = float(c)
-                t0 += cf * per_face[f, 0]
-                t1 += cf * per_face[f, 1]
-                t2 += cf * per_face[f, 2]
-                t3 += cf * per_face[f, 3]
-                t4 += cf * per_face[f, 4]
-                t5 += cf * per_face[f, 5]
+                t0, t1, t2, t3, t4, t5 = _add_face(t0, t1, t2, t3, t4, t5, per_face, f, float(c))
     thrust[0] += t0
     thrust[1] += t1
     thrust[2] += t2
@@ -492,7 +493,7 @@ def run_trials(mode, dim, n_steps, nsub, dt, inv_m, I, Iinv, goal, goal_radius, 
     g = np.zeros(3)
     rel = np.zeros(3)
     thrust = np.zeros(6)
-    scratch = np.zeros(12)
+    scratch = np.zeros(36)
     prev = np.zeros(6)
     S = len(smod_class)
     noisy_list = np.zeros(S, dtype=np.int64)
@@ -524,7 +525,7 @@ def run_trials(mode, dim, n_steps, nsub, dt, inv_m, I, Iinv, goal, goal_radius, 
                 final_g[b, 0], final_g[b, 1], final_g[b, 2] = g[0], g[1], g[2]
                 break
             if mode == MODE_CENTRAL:
-                key_a = stream_key(seed, trials[b], k, 4)
+                key_a = stream_key(seed, trials[b], k, ACTUATION)
                 count += central_control(dim, g, prev, k == 0, dt, Lam, tau_t, tau_r, Ap, Bp, per_face, key_a, pa,
                                          thrust)
             else:
@@ -537,8 +538,8 @@ def run_trials(mode, dim, n_steps, nsub, dt, inv_m, I, Iinv, goal, goal_radius, 
                         thrust[j] = wtab[front, j]
                     count += ctab[front]
                 else:
-                    key_s = stream_key(seed, trials[b], k, 5)
-                    key_a = stream_key(seed, trials[b], k, 4)
+                    key_s = stream_key(seed, trials[b], k, SENSOR_GROUPED)
+                    key_a = stream_key(seed, trials[b], k, ACTUATION)
                     count += noisy_control(key_s, key_a, front, nf, ps, pa, codes, ext_mask, nmod, surface_class,
                                            smod_class, mod_start, mod_faces, int_cdf, flip_cdf, alias_prob,
                                            alias_of, line_table, pump_table, face_mod, face_num, per_face, wtab2, ctab2, noisy_list,
@@ -566,8 +567,8 @@ def sample_noisy(seed, step, trials, front, nf, ps, pa, codes, ext_mask, nmod, s
     hit_list = np.zeros(len(face_mod), dtype=np.int64)
     hit_u = np.zeros(len(face_mod))
     for b in range(len(trials)):
-        key_s = stream_key(seed, trials[b], step, 5)
-        key_a = stream_key(seed, trials[b], step, 4)
+        key_s = stream_key(seed, trials[b], step, SENSOR_GROUPED)
+        key_a = stream_key(seed, trials[b], step, ACTUATION)
         c, ln = noisy_control(key_s, key_a, front, nf, ps, pa, codes, ext_mask, nmod, surface_class, smod_class,
                               mod_start, mod_faces, int_cdf, flip_cdf, alias_prob, alias_of, line_table,
                               pump_table, face_mod, face_num, per_face, wtab2, ctab2, noisy_list, noisy_idx,
