@@ -181,7 +181,8 @@ class CompiledPlan:
         self.front_sign = FACE_SIGN[:nf].astype(float)
         self.offset, self.wtab, self.ctab = z1, np.zeros((1, 6)), zi
         self.codes = self.ext_mask = self.smod_class = self.face_mod = self.face_num = zi
-        self.nmod = self.surface_class = self.mod_start = self.mod_faces = zi
+        self.nmod = self.surface_class = zi
+        self.mod_bits = self.mod_faces = np.zeros((1, 1), dtype=np.int64)
         self.wtab2, self.ctab2 = np.zeros((1, 6)), zi
         self.int_cdf, self.flip = np.zeros(0), z1
         self.alias_prob, self.alias_of = z1, zi
@@ -222,9 +223,17 @@ class CompiledPlan:
         self.smod_class = cl.of_module[surface].astype(np.int64)
         self.face_mod = where[fmod]
         self.face_num = fnum.astype(np.int64)
-        order = np.argsort(self.face_mod, kind="stable")
-        self.mod_faces = order.astype(np.int64)
-        self.mod_start = np.searchsorted(self.face_mod[order], np.arange(len(surface) + 1)).astype(np.int64)
+        # each outer module's actuated faces, padded to a fixed width (padding: face 0, bit 7,
+        # which no pump mask sets, so it adds nothing)
+        per_mod = np.bincount(self.face_mod, minlength=len(surface))
+        width = int(per_mod.max())
+        self.mod_faces = np.zeros((len(surface), width), dtype=np.int64)
+        self.mod_bits = np.full((len(surface), width), 7, dtype=np.int64)
+        slot = np.zeros(len(surface), dtype=np.int64)
+        for f, m in enumerate(self.face_mod):
+            self.mod_faces[m, slot[m]] = f
+            self.mod_bits[m, slot[m]] = self.face_num[f]
+            slot[m] += 1
         self.nmod = np.bincount(cl.of_module, minlength=len(cl.codes)).astype(np.int64)
         self.surface_class = (cl.ext_mask != 0).astype(np.int64)
         # noise-free class sums for every (front, lines): the base the kernel corrects
@@ -273,7 +282,7 @@ class CompiledPlan:
         kernels.sample_noisy(
             np.uint64(seed), int(step), np.array(trials, dtype=np.int64), int(front), int(self.setup.robot.n_faces),
             self.ps, self.pa, self.codes, self.ext_mask, self.nmod, self.surface_class, self.smod_class,
-            self.mod_start, self.mod_faces, self.int_cdf, self.flip, self.alias_prob, self.alias_of,
+            self.mod_bits, self.mod_faces, self.int_cdf, self.flip, self.alias_prob, self.alias_of,
             self.line_table, self.pump_table, self.face_mod, self.face_num, self.per_face, self.wtab2, self.ctab2,
             count, lines, wrench)
         return count, lines, wrench
@@ -307,7 +316,7 @@ class CompiledPlan:
                 float(params.goal_radius), self.lo, self.hi, self.sides, self.pre, float(self.dcoef),
                 self.front_axis, self.front_sign, self.offset, self.wtab, self.ctab,
                 np.uint64(seed), trials[a:b], self.ps, self.pa, self.codes, self.ext_mask, self.nmod,
-                self.surface_class, self.smod_class, self.mod_start, self.mod_faces, self.int_cdf, self.flip, self.alias_prob, self.alias_of,
+                self.surface_class, self.smod_class, self.mod_bits, self.mod_faces, self.int_cdf, self.flip, self.alias_prob, self.alias_of,
                 self.line_table, self.pump_table, self.face_mod, self.face_num, self.per_face, self.wtab2,
                 self.ctab2, self.Lam, self.tau_t, self.tau_r, self.Ap, self.Bp,
                 q0[a:b], *(o[a:b] for o in out))

@@ -331,8 +331,8 @@ def _add_face(t0, t1, t2, t3, t4, t5, per_face, f, c):
 
 @njit(cache=True)
 def noisy_control(key_s, key_a, front, nf, ps, pa, codes, ext_mask, nmod, surface_class, smod_class,
-                  mod_start, mod_faces, int_cdf, flip_cdf, alias_prob, alias_of, line_table, pump_table, face_mod,
-                  face_num, per_face, wtab2, ctab2, noisy_list, noisy_idx, noisy_count, mod_mask, hit_list, hit_u, thrust):
+                  mod_bits, mod_faces, int_cdf, flip_cdf, alias_prob, alias_of, line_table, pump_table, face_mod,
+                  face_num, per_face, wtab2, ctab2, noisy_list, noisy_idx, noisy_count, mod_mask, hit_list, hit_u, ctrue, thrust):
     """Pump wrench (into ``thrust``) of a noisy Boolean controller for one trial-step.
 
     Returns (number of active external pumps, line bit mask).
@@ -340,7 +340,8 @@ def noisy_control(key_s, key_a, front, nf, ps, pa, codes, ext_mask, nmod, surfac
     The wrench is the noise-free class sum for the drawn line state (``wtab2``) plus
     corrections for the modules whose sensors were corrupted and the pumps whose state
     was replaced.  Scratch: ``noisy_list``/``noisy_idx`` (S,), ``noisy_count`` (K,)
-    zeros, ``mod_mask`` (S,) filled with -1 (all restored on return).
+    zeros, ``mod_mask`` (S,) filled with -1 (all restored on return), ``hit_list``/``hit_u``
+    (F,), ``ctrue`` (K,).
     """
     nf2 = nf << 1
     n_surf = len(smod_class)
@@ -360,7 +361,8 @@ def noisy_control(key_s, key_a, front, nf, ps, pa, codes, ext_mask, nmod, surfac
             # which nonzero flip mask: Walker's alias method on a second uniform
             x = uniform(key_s, n_surf + 1 + m) * n_alias
             j = int(x)
-            e = j + 1 if x - j < alias_prob[j] else alias_of[j] + 1
+            alt = alias_of[j]
+            e = (j if x - j < alias_prob[j] else alt) + 1
             idx = codes[k] | (((front & ext_mask[k]) ^ e) << nf)
             lines |= line_table[idx]
             noisy_idx[i] = idx
@@ -375,21 +377,21 @@ def noisy_control(key_s, key_a, front, nf, ps, pa, codes, ext_mask, nmod, surfac
         thrust[j] = wtab2[row, j]
     count = ctab2[row]
     high = lines << nf2
+    for k in range(len(codes)):           # each class's noise-free pump mask under these lines
+        ctrue[k] = pump_table[codes[k] | ((front & ext_mask[k]) << nf) | high]
+    # corrections, without data-dependent branches (a zero correction adds zeros)
     t0 = t1 = t2 = t3 = t4 = t5 = 0.0
     for i in range(n_noisy):
         m = noisy_list[i]
-        k = smod_class[m]
         nm = pump_table[noisy_idx[i] | high]
-        tm = pump_table[codes[k] | ((front & ext_mask[k]) << nf) | high]
+        tm = ctrue[smod_class[m]]
         mod_mask[m] = nm
-        if nm != tm:
-            for t in range(mod_start[m], mod_start[m + 1]):
-                f = mod_faces[t]
-                bit = face_num[f]
-                c = ((nm >> bit) & 1) - ((tm >> bit) & 1)       # -1, 0 or +1
-                if c != 0:
-                    count += c
-                    t0, t1, t2, t3, t4, t5 = _add_face(t0, t1, t2, t3, t4, t5, per_face, f, float(c))
+        for t in range(mod_faces.shape[1]):       # fixed width: padding slots have bit 7, always 0
+            f = mod_faces[m, t]
+            bit = mod_bits[m, t]
+            c = ((nm >> bit) & 1) - ((tm >> bit) & 1)       # -1, 0 or +1
+            count += c
+            t0, t1, t2, t3, t4, t5 = _add_face(t0, t1, t2, t3, t4, t5, per_face, f, float(c))
     if pa > 0.0:
         half = 0.5 * pa
         n_hit = 0
@@ -401,15 +403,11 @@ def noisy_control(key_s, key_a, front, nf, ps, pa, codes, ext_mask, nmod, surfac
         for i in range(n_hit):
             f = hit_list[i]
             m = face_mod[f]
-            mask = mod_mask[m]
-            if mask < 0:
-                k = smod_class[m]
-                mask = pump_table[codes[k] | ((front & ext_mask[k]) << nf) | high]
-            on = (mask >> face_num[f]) & 1
-            c = (1 if hit_u[i] >= half else 0) - on
-            if c != 0:
-                count += c
-                t0, t1, t2, t3, t4, t5 = _add_face(t0, t1, t2, t3, t4, t5, per_face, f, float(c))
+            mm = mod_mask[m]
+            mask = ctrue[smod_class[m]] if mm < 0 else mm
+            c = (hit_u[i] >= half) - ((mask >> face_num[f]) & 1)
+            count += c
+            t0, t1, t2, t3, t4, t5 = _add_face(t0, t1, t2, t3, t4, t5, per_face, f, float(c))
     thrust[0] += t0
     thrust[1] += t1
     thrust[2] += t2
@@ -454,21 +452,20 @@ def central_control(dim, g, prev, first, dt, Lam, tau_t, tau_r, Ap, Bp, per_face
     prev[0], prev[1], prev[2], prev[3], prev[4], prev[5] = e0, e1, e2, r0, r1, r2
     xt0, xt1, xt2 = e0 + tau_t * dt0, e1 + tau_t * dt1, e2 + tau_t * dt2
     xr0, xr1, xr2 = Lam * (r0 + tau_r * dr0), Lam * (r1 + tau_r * dr1), Lam * (r2 + tau_r * dr2)
-    for j in range(6):
-        thrust[j] = 0.0
     count = 0
-    for f in range(Ap.shape[0]):
+    t0 = t1 = t2 = t3 = t4 = t5 = 0.0
+    half = 0.5 * pa
+    for f in range(Ap.shape[0]):          # without data-dependent branches (off pumps add zeros)
         cmd = (xt0 * Ap[f, 0] + xt1 * Ap[f, 1] + xt2 * Ap[f, 2]
                + xr0 * Bp[f, 0] + xr1 * Bp[f, 1] + xr2 * Bp[f, 2])
-        on = cmd > 0
+        on = 1 if cmd > 0 else 0
         if pa > 0.0:
             u = uniform(key_a, f)
-            if u < pa:
-                on = u >= 0.5 * pa
-        if on:
-            count += 1
-            for j in range(6):
-                thrust[j] += per_face[f, j]
+            new = 1 if u >= half else 0
+            on = new if u < pa else on
+        count += on
+        t0, t1, t2, t3, t4, t5 = _add_face(t0, t1, t2, t3, t4, t5, per_face, f, float(on))
+    thrust[0], thrust[1], thrust[2], thrust[3], thrust[4], thrust[5] = t0, t1, t2, t3, t4, t5
     return count
 
 
@@ -477,7 +474,7 @@ def central_control(dim, g, prev, first, dt, Lam, tau_t, tau_r, Ap, Bp, per_face
 def run_trials(mode, dim, n_steps, nsub, dt, inv_m, I, Iinv, goal, goal_radius, lo, hi,
                sides, pre, dcoef,
                front_axis, front_sign, offset, wtab, ctab,
-               seed, trials, ps, pa, codes, ext_mask, nmod, surface_class, smod_class, mod_start, mod_faces,
+               seed, trials, ps, pa, codes, ext_mask, nmod, surface_class, smod_class, mod_bits, mod_faces,
                int_cdf, flip_cdf, alias_prob, alias_of, line_table, pump_table, face_mod, face_num, per_face, wtab2, ctab2,
                Lam, tau_t, tau_r, Ap, Bp,
                q0, done_step, reached, final_dist, pump_count, final_g, status):
@@ -502,6 +499,7 @@ def run_trials(mode, dim, n_steps, nsub, dt, inv_m, I, Iinv, goal, goal_radius, 
     mod_mask = np.full(S, -1, dtype=np.int64)
     hit_list = np.zeros(len(face_mod), dtype=np.int64)
     hit_u = np.zeros(len(face_mod))
+    ctrue = np.zeros(len(codes), dtype=np.int64)
     for b in range(len(trials)):
         x = np.zeros(3)
         v = np.zeros(3)
@@ -541,9 +539,9 @@ def run_trials(mode, dim, n_steps, nsub, dt, inv_m, I, Iinv, goal, goal_radius, 
                     key_s = stream_key(seed, trials[b], k, SENSOR_GROUPED)
                     key_a = stream_key(seed, trials[b], k, ACTUATION)
                     count += noisy_control(key_s, key_a, front, nf, ps, pa, codes, ext_mask, nmod, surface_class,
-                                           smod_class, mod_start, mod_faces, int_cdf, flip_cdf, alias_prob,
+                                           smod_class, mod_bits, mod_faces, int_cdf, flip_cdf, alias_prob,
                                            alias_of, line_table, pump_table, face_mod, face_num, per_face, wtab2, ctab2, noisy_list,
-                                           noisy_idx, noisy_count, mod_mask, hit_list, hit_u, thrust)[0]
+                                           noisy_idx, noisy_count, mod_mask, hit_list, hit_u, ctrue, thrust)[0]
             integrate(dim, nsub, h, inv_m, I, Iinv, sides, pre, dcoef, thrust, x, v, q, w, R, scratch)
             if not (math.isfinite(x[0]) and math.isfinite(x[1]) and math.isfinite(x[2])):
                 status[b] = 1
@@ -556,7 +554,7 @@ def run_trials(mode, dim, n_steps, nsub, dt, inv_m, I, Iinv, goal, goal_radius, 
 
 @njit(cache=True)
 def sample_noisy(seed, step, trials, front, nf, ps, pa, codes, ext_mask, nmod, surface_class, smod_class,
-                 mod_start, mod_faces, int_cdf, flip_cdf, alias_prob, alias_of, line_table, pump_table, face_mod,
+                 mod_bits, mod_faces, int_cdf, flip_cdf, alias_prob, alias_of, line_table, pump_table, face_mod,
                  face_num, per_face, wtab2, ctab2, count_out, lines_out, thrust_out):
     """:func:`noisy_control` for many trials at one step and one front code (for tests)."""
     S = len(smod_class)
@@ -566,12 +564,13 @@ def sample_noisy(seed, step, trials, front, nf, ps, pa, codes, ext_mask, nmod, s
     mod_mask = np.full(S, -1, dtype=np.int64)
     hit_list = np.zeros(len(face_mod), dtype=np.int64)
     hit_u = np.zeros(len(face_mod))
+    ctrue = np.zeros(len(codes), dtype=np.int64)
     for b in range(len(trials)):
         key_s = stream_key(seed, trials[b], step, SENSOR_GROUPED)
         key_a = stream_key(seed, trials[b], step, ACTUATION)
         c, ln = noisy_control(key_s, key_a, front, nf, ps, pa, codes, ext_mask, nmod, surface_class, smod_class,
-                              mod_start, mod_faces, int_cdf, flip_cdf, alias_prob, alias_of, line_table,
+                              mod_bits, mod_faces, int_cdf, flip_cdf, alias_prob, alias_of, line_table,
                               pump_table, face_mod, face_num, per_face, wtab2, ctab2, noisy_list, noisy_idx,
-                              noisy_count, mod_mask, hit_list, hit_u, thrust_out[b])
+                              noisy_count, mod_mask, hit_list, hit_u, ctrue, thrust_out[b])
         count_out[b] = c
         lines_out[b] = ln
