@@ -17,6 +17,7 @@ GIL).  Every trial's arithmetic is its own, so results do not depend on the spli
 """
 from __future__ import annotations
 
+import functools
 import os
 from concurrent.futures import ThreadPoolExecutor
 
@@ -27,6 +28,7 @@ from .lattice import FACE_AXIS, FACE_SIGN, RHO, Robot
 _MAX_THREADS_ENV = "MHPSIM_THREADS"
 
 
+@functools.lru_cache(maxsize=None)
 def available() -> tuple[bool, str]:
     """(True, "") if Numba imports, else (False, why)."""
     try:
@@ -166,9 +168,18 @@ class CompiledPlan:
     """Everything the kernel needs for one (robot, controller, params), as arrays."""
 
     def __init__(self, setup):
+        self.setup = setup
+        self._build(setup)
+        self.inertia = setup.robot.inertia
+        self.inertia_inv = setup.robot.inertia_inv
+        # every array as a writable C-contiguous copy: one Numba signature serves all plans
+        for k, v in list(vars(self).items()):
+            if isinstance(v, np.ndarray):
+                setattr(self, k, np.array(v, order="C", copy=True))
+
+    def _build(self, setup):
         from . import kernels
         robot, ctl, params = setup.robot, setup.controller, setup.params
-        self.setup = setup
         nf = robot.n_faces
         self.sides, self.pre = drag_tables(robot)
         self.dcoef = -0.5 * RHO * params.drag * robot.face_area
@@ -265,18 +276,11 @@ class CompiledPlan:
                 dist = _or_combine(dist, or_power(q, n_k))
             self.int_cdf = _cdf(dist)
 
-    def _freeze(self):
-        """Every array attribute as a writable C-contiguous copy (one Numba signature for all)."""
-        for k, v in list(vars(self).items()):
-            if isinstance(v, np.ndarray):
-                setattr(self, k, np.array(v, order="C", copy=True))
-
     def sample_control(self, front: int, seed: int, trials: np.ndarray, step: int = 0):
         """(count (B,), lines (B,), wrench (B, 6)) of the noisy Boolean control at one step."""
         from . import kernels
         if self.mode != kernels.MODE_NOISY:
             raise ValueError("sample_control needs a noisy Boolean plan")
-        self._ensure_frozen()
         B = len(trials)
         count, lines, wrench = np.zeros(B, np.int64), np.zeros(B, np.int64), np.zeros((B, 6))
         kernels.sample_noisy(
@@ -287,20 +291,11 @@ class CompiledPlan:
             count, lines, wrench)
         return count, lines, wrench
 
-    def _ensure_frozen(self):
-        if not getattr(self, "_frozen", False):
-            robot = self.setup.robot
-            self._freeze()
-            self.inertia = np.array(robot.inertia, order="C", copy=True)
-            self.inertia_inv = np.array(robot.inertia_inv, order="C", copy=True)
-            self._frozen = True
-
     def run(self, seed: int, trials: np.ndarray, q0: np.ndarray, threads: int | None = None):
         """Arrays (done_step, reached, final_dist, pump_count, final_g, status) for the trials."""
         from . import kernels
         setup = self.setup
         robot, params = setup.robot, setup.params
-        self._ensure_frozen()
         B = len(trials)
         out = (np.zeros(B, np.int64), np.zeros(B, np.bool_), np.zeros(B), np.zeros(B, np.int64),
                np.zeros((B, 3)), np.zeros(B, np.int64))

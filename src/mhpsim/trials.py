@@ -235,23 +235,25 @@ def run_batch(setup: Setup, seed: int, trials: np.ndarray, q0: np.ndarray, recor
             state = step(robot, params, state, wrench, n_sub, setup.drag_fn, R)
         if not np.all(np.isfinite(state.pos)):
             raise MhpsimError("simulation became non-finite; choose a smaller --dt")
-    out = []
-    for i in range(B):
-        reached = not math.isnan(done_time[i])
-        faces = faces_out[i] or []
-        out.append({
-            "trial": int(trials[i]),
-            "seed": int(seed),
-            "q0": [float(v) for v in q0[i]],
-            "success": bool(reached and 1 in faces),
-            "reached": bool(reached),
-            "time": float(done_time[i]) if reached else None,
-            "contact_faces": faces,
-            "contact_region": region(faces) if reached else None,
-            "pump_seconds": float(pump_count[i] * dt),
-            "final_distance": float(final_dist[i]),
-        })
-    return out
+    return [_record(trials[i], seed, q0[i], None if math.isnan(done_time[i]) else float(done_time[i]),
+                    faces_out[i] or [], pump_count[i], dt, final_dist[i]) for i in range(B)]
+
+
+def _record(trial, seed, q0, time, faces, pumps, dt, final_distance) -> dict:
+    """One trial's SPEC §8 record; ``time`` is None when the goal was not reached."""
+    reached = time is not None
+    return {
+        "trial": int(trial),
+        "seed": int(seed),
+        "q0": [float(v) for v in q0],
+        "success": bool(reached and 1 in faces),
+        "reached": reached,
+        "time": time,
+        "contact_faces": faces,
+        "contact_region": region(faces) if reached else None,
+        "pump_seconds": float(int(pumps) * dt),
+        "final_distance": float(final_distance),
+    }
 
 
 def _run_compiled(setup: Setup, seed: int, trials: np.ndarray, q0: np.ndarray, threads) -> list[dict]:
@@ -259,23 +261,10 @@ def _run_compiled(setup: Setup, seed: int, trials: np.ndarray, q0: np.ndarray, t
     step, reached, dist, count, g, status = setup.plan.run(seed, trials, q0, threads)
     if status.any():
         raise MhpsimError("simulation became non-finite; choose a smaller --dt")
-    out = []
-    for i in range(len(trials)):
-        hit = bool(reached[i])
-        faces = contact_faces(robot, g[i]) if hit else []
-        out.append({
-            "trial": int(trials[i]),
-            "seed": int(seed),
-            "q0": [float(v) for v in q0[i]],
-            "success": bool(hit and 1 in faces),
-            "reached": hit,
-            "time": float(round(int(step[i]) * params.dt, 9)) if hit else None,
-            "contact_faces": faces,
-            "contact_region": region(faces) if hit else None,
-            "pump_seconds": float(int(count[i]) * params.dt),
-            "final_distance": float(dist[i]),
-        })
-    return out
+    dt = params.dt
+    return [_record(trials[i], seed, q0[i], float(round(int(step[i]) * dt, 9)) if reached[i] else None,
+                    contact_faces(robot, g[i]) if reached[i] else [], count[i], dt, dist[i])
+            for i in range(len(trials))]
 
 
 def run_trials(robot: Robot, controller, params: Params | None = None, trials: int = 10, seed: int = 0,
