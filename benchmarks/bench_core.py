@@ -20,9 +20,9 @@ import time
 import tracemalloc
 
 from mhpsim import controllers
-from mhpsim.lattice import box
-from mhpsim.params import Params
-from mhpsim.trials import run_trials
+from mhpsim.model.robot import box
+from mhpsim.model.params import Params
+from mhpsim.engine.trials import run_trials
 
 
 def measure(size, controller, noise, trials, steps, repeats, module_size=1.0, path="auto"):

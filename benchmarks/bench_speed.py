@@ -29,9 +29,9 @@ import tempfile
 import time
 
 from mhpsim import controllers
-from mhpsim.lattice import box
-from mhpsim.params import Params
-from mhpsim.trials import run_trials
+from mhpsim.model.robot import box
+from mhpsim.model.params import Params
+from mhpsim.engine.trials import run_trials
 
 
 def steps_of(rows, dt=0.1):

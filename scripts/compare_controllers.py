@@ -14,8 +14,8 @@ import time
 from pathlib import Path
 
 from mhpsim import controllers
-from mhpsim.studies import resolve, settings
-from mhpsim.trials import run_trials, summarise
+from mhpsim.studies.catalog import resolve, settings
+from mhpsim.engine.trials import run_trials, summarise
 
 
 def main():

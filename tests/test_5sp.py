@@ -2,11 +2,11 @@ import numpy as np
 import pytest
 
 from mhpsim import controllers
-from mhpsim.analysis import GOAL, sensing_graph
-from mhpsim.lattice import box
-from mhpsim.params import Params
-from mhpsim.states import TARGET_3D, patterns, representative_goal, wrench_at
-from mhpsim.trials import run_trials
+from mhpsim.analysis.graph import GOAL, sensing_graph
+from mhpsim.model.robot import box
+from mhpsim.model.params import Params
+from mhpsim.analysis.states import TARGET_3D, patterns, representative_goal, wrench_at
+from mhpsim.engine.trials import run_trials
 
 CANDIDATES = "src/mhpsim/controllers/data/candidates/"
 

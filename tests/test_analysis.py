@@ -3,18 +3,19 @@ import json
 import numpy as np
 import pytest
 
-from mhpsim import controllers, rotation as rot
-from mhpsim.analysis import GOAL, STUCK, WRONG, sensing_graph
+from mhpsim import controllers
+from mhpsim.model import rotation as rot
+from mhpsim.analysis.graph import GOAL, STUCK, WRONG, sensing_graph
 from mhpsim.cli import main
-from mhpsim.contact import distance
+from mhpsim.physics.contact import distance
 from mhpsim.controllers import from_text
-from mhpsim.lattice import box
-from mhpsim.params import Params
-from mhpsim.quasistatic import terminal_twist
-from mhpsim.sensing import visible_box
-from mhpsim.states import patterns
-from mhpsim.drag import drag_wrench
-from mhpsim.trials import Setup, run_batch, run_trials
+from mhpsim.model.robot import box
+from mhpsim.model.params import Params
+from mhpsim.physics.quasistatic import terminal_twist
+from mhpsim.physics.sensing import visible_box
+from mhpsim.analysis.states import patterns
+from mhpsim.physics.drag import drag_wrench
+from mhpsim.engine.trials import Setup, run_batch, run_trials
 
 
 @pytest.fixture(scope="module")

@@ -3,13 +3,13 @@ import numpy as np
 import pytest
 
 from mhpsim import controllers
-from mhpsim.actuation import face_wrenches, pump_wrench
-from mhpsim.calibration import calibrate
+from mhpsim.physics.actuation import face_wrenches, pump_wrench
+from mhpsim.controllers.calibration import calibrate
 from mhpsim.cli import main
 from mhpsim.controllers.centralized import CentralizedController, default_gains, rotation_error
-from mhpsim.lattice import box
-from mhpsim.params import Params
-from mhpsim.trials import run_trials
+from mhpsim.model.robot import box
+from mhpsim.model.params import Params
+from mhpsim.engine.trials import run_trials
 
 
 def test_rotation_error():

@@ -2,12 +2,14 @@
 import numpy as np
 import pytest
 
-from mhpsim import compiled, controllers, rng
-from mhpsim.actuation import pump_wrench
-from mhpsim.drag import drag_wrench_reference
-from mhpsim.lattice import box
-from mhpsim.params import Params
-from mhpsim.trials import Setup, run_trials, sense
+from mhpsim.engine import compiled
+from mhpsim import controllers
+from mhpsim.engine import rng
+from mhpsim.physics.actuation import pump_wrench
+from mhpsim.physics.drag import drag_wrench_reference
+from mhpsim.model.robot import box
+from mhpsim.model.params import Params
+from mhpsim.engine.trials import Setup, run_trials, sense
 
 KEYS = ("success", "reached", "time", "contact_faces", "contact_region", "q0", "pump_seconds")
 
@@ -162,7 +164,7 @@ def test_threads_and_batches_do_not_change_results():
 
 def test_path_choice_and_refusals():
     from mhpsim.errors import MhpsimError
-    from mhpsim.lattice import parse_shape_text
+    from mhpsim.model.robot import parse_shape_text
     ctl = controllers.get("3d-2sp")
     assert Setup(box((3, 3, 3)), ctl, Params(sensor_noise=0.1)).path == "compiled"
     assert Setup(box((3, 3, 3)), ctl, Params(sensor_noise=0.1, contact_noise=True)).path == "per-module"

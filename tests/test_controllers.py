@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from mhpsim import controllers
-from mhpsim.boolexpr import ParseError, evaluate, parse_controller_text, to_text
+from mhpsim.controllers.boolexpr import ParseError, evaluate, parse_controller_text, to_text
 from mhpsim.controllers import from_text
 from mhpsim.errors import MhpsimError
 

@@ -10,7 +10,7 @@ import pytest
 
 from mhpsim.cli import main
 from mhpsim.errors import MhpsimError
-from mhpsim.experiments import builtin, chunks, load_toml, run_study
+from mhpsim.studies.runner import builtin, chunks, load_toml, run_study
 
 TOML = """
 name = "small"
@@ -128,7 +128,7 @@ def test_cli_study_commands(tmp_path, capsys):
 
 def test_pruned_run_directory_reads_its_combined_table(tmp_path, study):
     import shutil
-    from mhpsim.experiments import load_results
+    from mhpsim.studies.runner import load_results
     df = run_study(study, tmp_path / "p", workers=1, quiet=True)
     shutil.rmtree(tmp_path / "p" / "chunks")
     pd.testing.assert_frame_equal(load_results(tmp_path / "p"), df)

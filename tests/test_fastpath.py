@@ -2,13 +2,13 @@ import numpy as np
 import pytest
 
 from mhpsim import controllers
-from mhpsim.actuation import face_wrenches, pump_wrench
-from mhpsim.fastpath import BoxClasses
-from mhpsim.lattice import box
-from mhpsim.params import Params
-from mhpsim.sensing import visible_box
-from mhpsim.drag import drag_wrench_reference
-from mhpsim.trials import Setup, initial_quaternions, run_batch, run_trials
+from mhpsim.physics.actuation import face_wrenches, pump_wrench
+from mhpsim.engine.fastpath import BoxClasses
+from mhpsim.model.robot import box
+from mhpsim.model.params import Params
+from mhpsim.physics.sensing import visible_box
+from mhpsim.physics.drag import drag_wrench_reference
+from mhpsim.engine.trials import Setup, initial_quaternions, run_batch, run_trials
 
 
 def goals(robot, n, seed):

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from mhpsim.errors import MhpsimError
-from mhpsim.lattice import Robot, box, load_shape, parse_shape_text
+from mhpsim.model.robot import Robot, box, load_shape, parse_shape_text
 
 
 @pytest.mark.parametrize("size", [(1, 1, 1), (10, 10, 10), (3, 4, 5), (2, 7), (1, 1)])

@@ -3,14 +3,15 @@ import math
 import numpy as np
 import pytest
 
-from mhpsim import controllers, rotation as rot
-from mhpsim.actuation import face_wrenches, pump_wrench
-from mhpsim.drag import drag_wrench, drag_wrench_reference
-from mhpsim.dynamics import State, auto_substeps, step, stiffness
-from mhpsim.lattice import box, parse_shape_text
-from mhpsim.params import Params
-from mhpsim.states import TARGET_2D, TARGET_3D, patterns, representative_goal, wrench_at
-from mhpsim.trials import Setup, run_batch
+from mhpsim import controllers
+from mhpsim.model import rotation as rot
+from mhpsim.physics.actuation import face_wrenches, pump_wrench
+from mhpsim.physics.drag import drag_wrench, drag_wrench_reference
+from mhpsim.physics.dynamics import State, auto_substeps, step, stiffness
+from mhpsim.model.robot import box, parse_shape_text
+from mhpsim.model.params import Params
+from mhpsim.analysis.states import TARGET_2D, TARGET_3D, patterns, representative_goal, wrench_at
+from mhpsim.engine.trials import Setup, run_batch
 
 
 @pytest.mark.parametrize("cd", [1.2, 20.0, 100.0])

@@ -5,10 +5,10 @@ import pytest
 
 from mhpsim import controllers
 from mhpsim.cli import main
-from mhpsim.lattice import box
-from mhpsim.params import Params
-from mhpsim.recording import load, record, save
-from mhpsim.trials import run_trials
+from mhpsim.model.robot import box
+from mhpsim.model.params import Params
+from mhpsim.engine.recording import load, record, save
+from mhpsim.engine.trials import run_trials
 
 
 @pytest.mark.parametrize("name,noise", [("3d-2sp", 0.0), ("3d-5sp", 0.1), ("centralized", 0.0)])

@@ -1,9 +1,8 @@
 import numpy as np
 import pytest
 
-from mhpsim.lattice import box, parse_shape_text
-from mhpsim.sensing import (_segments_blocked, goal_visibility, halfspace, visible_box,
-                            visible_bruteforce, visible_traversal)
+from mhpsim.model.robot import box, parse_shape_text
+from mhpsim.physics.sensing import (_segments_blocked, goal_visibility, halfspace, visible_box, visible_bruteforce, visible_traversal)
 
 
 def random_goals(robot, n, rng, spread=3.0):
@@ -13,7 +12,7 @@ def random_goals(robot, n, rng, spread=3.0):
     if robot.dim == 2:
         g[:, 2] = 0.0
     # keep goals outside the robot
-    from mhpsim.contact import distance
+    from mhpsim.physics.contact import distance
     return g[distance(robot, g) > 1e-6]
 
 

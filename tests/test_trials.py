@@ -5,9 +5,9 @@ import pytest
 
 from mhpsim import controllers
 from mhpsim.errors import MhpsimError
-from mhpsim.lattice import box, parse_shape_text
-from mhpsim.params import Params
-from mhpsim.trials import run_trials, summarise, wilson
+from mhpsim.model.robot import box, parse_shape_text
+from mhpsim.model.params import Params
+from mhpsim.engine.trials import run_trials, summarise, wilson
 
 SPEC_FIELDS = {"controller", "seed", "trial", "q0", "success", "reached", "time", "contact_faces",
                "contact_region", "pump_seconds", "final_distance", "drag", "distance", "duration",
@@ -117,8 +117,8 @@ def test_wilson_and_summary():
 
 
 def test_initial_orientations_are_uniform_on_so3():
-    from mhpsim import rotation as rot
-    from mhpsim.trials import initial_quaternions
+    from mhpsim.model import rotation as rot
+    from mhpsim.engine.trials import initial_quaternions
     q = initial_quaternions(box((2, 2, 2)), 0, np.arange(40000))
     assert np.allclose(np.linalg.norm(q, axis=1), 1)
     R = rot.matrix(q)

@@ -52,7 +52,7 @@ def test_animate_gif(tmp_path):
 
 
 def test_gallery_figures(tmp_path):
-    from mhpsim.gallery import make
+    from mhpsim.viz.gallery import make
     paths = make(tmp_path, animate_too=False)
     assert [p.name for p in paths] == ["fig1-2d-0sp-scenarios.png", "fig2-2d-1sp-translate-rotate.png",
                                        "fig3-3d-2sp-sequence.png"]

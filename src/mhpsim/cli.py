@@ -9,8 +9,8 @@ import json
 import math
 import sys
 
-from . import __version__
-from .errors import MhpsimError
+from mhpsim import __version__
+from mhpsim.errors import MhpsimError
 
 
 class _Parser(argparse.ArgumentParser):
@@ -96,7 +96,7 @@ def _robot_options(p):
 
 
 def _robot(a, dim: int):
-    from .lattice import box, load_shape
+    from mhpsim.model.robot import box, load_shape
     if a.shape and a.size:
         raise MhpsimError("give either --size or --shape, not both")
     if a.shape:
@@ -218,9 +218,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _cmd_run(a) -> int:
-    from . import controllers
-    from .params import Params
-    from .trials import run_trials, summarise
+    from mhpsim import controllers
+    from mhpsim.model.params import Params
+    from mhpsim.engine.trials import run_trials, summarise
 
     ctl = controllers.get(a.controller)
     robot = _robot(a, ctl.dim)
@@ -250,7 +250,7 @@ def _cmd_run(a) -> int:
     rows = run_trials(robot, ctl, params, trials=a.trials, seed=a.seed,
                       orientations=orientations, batch_size=a.batch_size, path=path)
     if a.record:
-        from .recording import record, save
+        from mhpsim.engine.recording import record, save
         save(a.record, record(robot, ctl, params, seed=a.seed, trials=a.trials, orientations=orientations,
                               stride=a.record_stride, path=path))
     if a.json:
@@ -272,8 +272,8 @@ def _cmd_run(a) -> int:
 def _cmd_robot(a) -> int:
     import numpy as np
 
-    from .dynamics import auto_substeps, stiffness
-    from .params import Params
+    from mhpsim.physics.dynamics import auto_substeps, stiffness
+    from mhpsim.model.params import Params
     robot = _robot(a, 3 if not a.size else len(a.size))
     p = Params(drag=a.drag, dt=a.dt)
     print(robot.describe())
@@ -290,10 +290,10 @@ def _cmd_robot(a) -> int:
 
 
 def _cmd_analyze(a) -> int:
-    from . import controllers
-    from .analysis import draw, sensing_graph, to_dot
-    from .lattice import box
-    from .params import Params
+    from mhpsim import controllers
+    from mhpsim.analysis.graph import draw, sensing_graph, to_dot
+    from mhpsim.model.robot import box
+    from mhpsim.model.params import Params
 
     ctl = controllers.get(a.controller)
     size = _box_size(a.size, ctl)
@@ -330,7 +330,7 @@ def _write(path, text):
 
 def _study_arg(name: str, trials):
     from pathlib import Path
-    from .experiments import builtin, load_toml
+    from mhpsim.studies.runner import builtin, load_toml
     if name.endswith(".toml") or Path(name).is_file():
         st = load_toml(name)
         return st.with_(trials=trials) if trials else st
@@ -338,9 +338,9 @@ def _study_arg(name: str, trials):
 
 
 def _cmd_study(a) -> int:
-    from .experiments import run_study, study_of, load_results
-    from .figures import plot_study
-    from .studies import STUDIES
+    from mhpsim.studies.runner import run_study, study_of, load_results
+    from mhpsim.studies.figures import plot_study
+    from mhpsim.studies.catalog import STUDIES
     if a.action == "run":
         st = _study_arg(a.study, a.trials)
         df = run_study(st, a.out, workers=a.workers, scheduler=a.scheduler, dask_local=a.dask_local, quiet=a.quiet)
@@ -351,7 +351,7 @@ def _cmd_study(a) -> int:
         paths = plot_study(load_results(a.dir), study_of(a.dir), a.dir)
         print("\n".join(str(p) for p in paths))
         return 0
-    from .experiments import builtin
+    from mhpsim.studies.runner import builtin
     for name in STUDIES:
         st = builtin(name)
         print(f"{name:16s} {len(st.settings):3d} settings x {len(st.controllers)} controllers x {st.trials} trials  {st.title}")
@@ -359,7 +359,7 @@ def _cmd_study(a) -> int:
 
 
 def _print_summary(df, csv=None):
-    from .figures import summary_table
+    from mhpsim.studies.figures import summary_table
     summ = summary_table(df)
     print(f"{'setting':28s} {'controller':14s} {'success':>9s} {'95% CI':>13s} {'reached':>8s} {'median t (s)':>12s}")
     for r in summ.itertuples():
@@ -375,7 +375,7 @@ def _print_summary(df, csv=None):
 
 def _cmd_results(a) -> int:
     from pathlib import Path
-    from .experiments import load_results
+    from mhpsim.studies.runner import load_results
     if not (Path(a.dir) / "manifest.json").exists():
         raise MhpsimError(f"{a.dir!r} is not a run directory (no manifest.json)")
     _print_summary(load_results(a.dir), a.csv)
@@ -383,7 +383,7 @@ def _cmd_results(a) -> int:
 
 
 def _cmd_reproduce(a) -> int:
-    from .report import reproduce
+    from mhpsim.studies.report import reproduce
     path = reproduce(a.out, quick=a.quick, trials=a.trials, workers=a.workers, scheduler=a.scheduler,
                      dask_local=a.dask_local, quiet=a.quiet)
     print(f"report: {path} (and {path.with_suffix('.html')})")
@@ -391,22 +391,22 @@ def _cmd_reproduce(a) -> int:
 
 
 def _load_recording(path):
-    from .lattice import Robot
-    from .recording import load
+    from mhpsim.model.robot import Robot
+    from mhpsim.engine.recording import load
     rec = load(path)
     m = rec["meta"]
     return rec, Robot(rec["cells"], dim=int(m["dim"]), module_size=float(m["module_size"]))
 
 
 def _cmd_gallery(a) -> int:
-    from .gallery import make
+    from mhpsim.viz.gallery import make
     for p in make(a.out, animate_too=not a.no_animations):
         print(p)
     return 0
 
 
 def _cmd_view(a) -> int:
-    from .viewer import write
+    from mhpsim.viz.viewer import write
     rec, robot = _load_recording(a.recording)
     write(a.out, rec, robot, a.trial)
     print(a.out)
@@ -414,7 +414,7 @@ def _cmd_view(a) -> int:
 
 
 def _cmd_animate(a) -> int:
-    from .visual import animate
+    from mhpsim.viz.pictures import animate
     rec, robot = _load_recording(a.recording)
     print(animate(rec, robot, a.trial, a.out, fps=a.fps, seconds=a.seconds))
     return 0
@@ -422,15 +422,15 @@ def _cmd_animate(a) -> int:
 
 def _cmd_render(a) -> int:
     import numpy as np
-    from . import controllers
-    from .visual import render_recording, snapshot
+    from mhpsim import controllers
+    from mhpsim.viz.pictures import render_recording, snapshot
     if a.recording:
         rec, robot = _load_recording(a.recording)
         render_recording(rec, robot, a.trial, a.time, a.out)
         print(a.out)
         return 0
-    from .params import Params
-    from .trials import Setup, check_orientations
+    from mhpsim.model.params import Params
+    from mhpsim.engine.trials import Setup, check_orientations
     ctl = controllers.get(a.controller)
     robot = _robot(a, ctl.dim)
     if robot.dim != ctl.dim:
@@ -440,7 +440,7 @@ def _cmd_render(a) -> int:
     dist = a.distance or 3.0 * robot.bounding_radius
     params = Params(distance=dist)
     setup = Setup(robot, ctl, params)
-    from . import rotation as rot
+    from mhpsim.model import rotation as rot
     g = rot.apply_t(rot.matrix(q[None]), setup.goal[None])
     info = {}
     setup.control(g, 0, np.array([0]), 0, ctl.init_memory(1) if hasattr(ctl, "init_memory") else None,
@@ -453,11 +453,11 @@ def _cmd_render(a) -> int:
 
 
 def _cmd_states(a) -> int:
-    from . import controllers
-    from .analysis import classify
-    from .lattice import box
-    from .params import Params
-    from .states import faces_of, patterns, representative_goal, wrench_at
+    from mhpsim import controllers
+    from mhpsim.analysis.graph import classify
+    from mhpsim.model.robot import box
+    from mhpsim.model.params import Params
+    from mhpsim.analysis.states import faces_of, patterns, representative_goal, wrench_at
     import numpy as np
 
     ctl = controllers.get(a.controller)
@@ -492,7 +492,7 @@ def _cmd_states(a) -> int:
 
 
 def _cmd_calibrate(a) -> int:
-    from .calibration import calibrate
+    from mhpsim.controllers.calibration import calibrate
     result = calibrate(trials=a.trials, progress=lambda m: print(m, file=sys.stderr, flush=True))
     _write(a.out, json.dumps(result, indent=1) + "\n")
     g, sc = result["gains"], result["score"]
@@ -502,7 +502,7 @@ def _cmd_calibrate(a) -> int:
 
 
 def _cmd_controllers(a) -> int:
-    from . import controllers
+    from mhpsim import controllers
     if a.action == "show":
         print(controllers.get(a.name).describe())
         return 0

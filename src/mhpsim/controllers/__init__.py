@@ -10,8 +10,8 @@ from __future__ import annotations
 from importlib import resources
 from pathlib import Path
 
-from ..errors import MhpsimError
-from .boolean import BooleanController, from_text, load
+from mhpsim.errors import MhpsimError
+from mhpsim.controllers.boolean import BooleanController, from_text, load
 
 __all__ = ["get", "names", "BooleanController", "from_text", "load"]
 
@@ -42,7 +42,7 @@ def get(name: str):
     key = _normalise(name)
     if key in _CENTRAL:
         if key not in _cache:
-            from .centralized import CentralizedController
+            from mhpsim.controllers.centralized import CentralizedController
             _cache[key] = CentralizedController(dim=_CENTRAL[key], name=key)
         return _cache[key]
     if key in _BUILTIN:

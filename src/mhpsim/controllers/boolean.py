@@ -15,8 +15,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..boolexpr import Equation, ParseError, evaluate_array, names_in, parse_controller_text
-from ..errors import MhpsimError
+from mhpsim.controllers.boolexpr import Equation, ParseError, evaluate_array, names_in, parse_controller_text
+from mhpsim.errors import MhpsimError
 
 MAX_LINES = 8
 

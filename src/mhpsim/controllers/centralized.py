@@ -25,8 +25,8 @@ from importlib import resources
 
 import numpy as np
 
-from ..errors import MhpsimError
-from ..rotation import cross
+from mhpsim.errors import MhpsimError
+from mhpsim.model.rotation import cross
 
 GAINS_FILE = "centralized.json"
 
@@ -85,8 +85,8 @@ class CentralizedController:
         cache = robot.__dict__.setdefault("_centralized_alloc", {})
         key = self.dim
         if key not in cache:
-            from ..actuation import face_wrenches
-            from ..params import Params
+            from mhpsim.physics.actuation import face_wrenches
+            from mhpsim.model.params import Params
             per_face = face_wrenches(robot, Params())
             A = per_face[:, :3].T
             B = per_face[:, 3:].T

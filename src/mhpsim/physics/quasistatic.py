@@ -14,10 +14,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import rotation as rot
-from .drag import drag_wrench
-from .errors import MhpsimError
-from .lattice import Robot
+from mhpsim.model import rotation as rot
+from mhpsim.physics.drag import drag_wrench
+from mhpsim.errors import MhpsimError
+from mhpsim.model.robot import Robot
 
 
 def _axis_resistance(robot: Robot, drag: float) -> np.ndarray:
@@ -109,7 +109,7 @@ def step(robot: Robot, params, state, thrust: np.ndarray, twists=None, R: np.nda
 
     ``twists``: optional :class:`TwistCache` for this robot and drag.
     """
-    from .dynamics import State
+    from mhpsim.physics.dynamics import State
     twist = twists(thrust) if twists is not None else terminal_twist(robot, params.drag, thrust)
     v_b, w = twist[:, :3], twist[:, 3:]
     R = rot.matrix(state.quat) if R is None else R

@@ -19,11 +19,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import rotation as rot
-from .drag import drag_wrench, drag_wrench_reference
-from .errors import MhpsimError
-from .lattice import FACE_NORMALS, Robot
-from .params import MAX_SUBSTEPS, Params
+from mhpsim.model import rotation as rot
+from mhpsim.physics.drag import drag_wrench, drag_wrench_reference
+from mhpsim.errors import MhpsimError
+from mhpsim.model.robot import FACE_NORMALS, Robot
+from mhpsim.model.params import MAX_SUBSTEPS, Params
 
 
 @dataclass(frozen=True)

@@ -17,9 +17,9 @@ from pathlib import Path
 
 import numpy as np
 
-from . import __version__
-from .experiments import Study, builtin, run_study
-from .figures import plot_study, summary_table
+from mhpsim import __version__
+from mhpsim.studies.runner import Study, builtin, run_study
+from mhpsim.studies.figures import plot_study, summary_table
 
 HOLDS, PARTLY, FAILS, MISSING = "holds", "partly", "does not hold", "not measured"
 
@@ -274,12 +274,12 @@ def claims_sensor(df, summ) -> list[Claim]:
 
 
 def claims_analysis(quick: bool) -> list[Claim]:
-    from . import controllers
-    from .analysis import sensing_graph
-    from .lattice import box
-    from .params import Params
-    from .states import patterns, representative_goal, wrench_at
-    from .trials import run_trials
+    from mhpsim import controllers
+    from mhpsim.analysis.graph import sensing_graph
+    from mhpsim.model.robot import box
+    from mhpsim.model.params import Params
+    from mhpsim.analysis.states import patterns, representative_goal, wrench_at
+    from mhpsim.engine.trials import run_trials
 
     out = []
     g = sensing_graph(controllers.get("3d-2sp"), box((10, 10, 10)), samples=40 if quick else 300)
@@ -409,7 +409,7 @@ def _markdown(out, sections, claims, figs, quick, wall) -> str:
 
 
 def _wilson(k, n):
-    from .trials import wilson
+    from mhpsim.engine.trials import wilson
     return wilson(k, n)
 
 

@@ -12,10 +12,10 @@ import itertools
 
 import numpy as np
 
-from .actuation import face_wrenches, pump_wrench
-from .lattice import Robot
-from .params import Params
-from .sensing import goal_visibility
+from mhpsim.physics.actuation import face_wrenches, pump_wrench
+from mhpsim.model.robot import Robot
+from mhpsim.model.params import Params
+from mhpsim.physics.sensing import goal_visibility
 
 TARGET_3D = (-1, 0, 0)
 TARGET_2D = (-1, 0)

@@ -42,7 +42,7 @@ import math
 import numpy as np
 from numba import njit
 
-from .rng import ACTUATION, SENSOR_GROUPED
+from mhpsim.engine.rng import ACTUATION, SENSOR_GROUPED
 
 MODE_TABLE, MODE_NOISY, MODE_CENTRAL = 0, 1, 2
 

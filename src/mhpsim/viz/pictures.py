@@ -11,9 +11,9 @@ from pathlib import Path
 
 import numpy as np
 
-from . import rotation as rot
-from .errors import MhpsimError
-from .lattice import FACE_AXIS, Robot
+from mhpsim.model import rotation as rot
+from mhpsim.errors import MhpsimError
+from mhpsim.model.robot import FACE_AXIS, Robot
 
 BLUE, YELLOW, GREY, ORANGE, GREEN = "#1f5fbf", "#f2c418", "#c8c8c8", "#f07f12", "#1a9a3a"
 MAX_ARROWS = 150

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .lattice import FACE_AXIS, FACE_SIGN, Robot
+from mhpsim.model.robot import FACE_AXIS, FACE_SIGN, Robot
 
 REGIONS = {1: "face", 2: "edge", 3: "corner"}
 

@@ -17,9 +17,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .lattice import FACE_AXIS, FACE_SIGN, Robot
-from .sensing import face_offsets
-from .sums import lastsum
+from mhpsim.model.robot import FACE_AXIS, FACE_SIGN, Robot
+from mhpsim.physics.sensing import face_offsets
+from mhpsim.engine.sums import lastsum
 
 
 @dataclass(frozen=True, eq=False)

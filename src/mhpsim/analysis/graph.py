@@ -27,13 +27,13 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
-from .contact import contact_faces, distance
-from .errors import MhpsimError
-from .lattice import Robot
-from .params import Params
-from .quasistatic import terminal_twist
-from .rotation import cross
-from .states import faces_of, patterns, representative_goal, wrench_at
+from mhpsim.physics.contact import contact_faces, distance
+from mhpsim.errors import MhpsimError
+from mhpsim.model.robot import Robot
+from mhpsim.model.params import Params
+from mhpsim.physics.quasistatic import terminal_twist
+from mhpsim.model.rotation import cross
+from mhpsim.analysis.states import faces_of, patterns, representative_goal, wrench_at
 
 GOAL, WRONG, STUCK = "contact-face-1", "contact-other-face", "stays"
 

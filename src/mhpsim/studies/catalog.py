@@ -38,8 +38,8 @@ STUDIES = ("drag", "distance", "resolution", "actuation-noise", "sensor-noise")
 
 def resolve(setting: dict):
     """(robot, Params) for a setting."""
-    from .lattice import box
-    from .params import Params
+    from mhpsim.model.robot import box
+    from mhpsim.model.params import Params
 
     full = {**DEFAULTS, **{k: v for k, v in setting.items() if k != "label"}}
     robot = box(tuple(full.pop("size")), module_size=full.pop("module_size"))

@@ -26,9 +26,9 @@ import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
-from . import __version__
-from .errors import MhpsimError
-from .studies import CONTROLLERS, DEFAULTS, STUDIES, resolve, settings as paper_settings
+from mhpsim import __version__
+from mhpsim.errors import MhpsimError
+from mhpsim.studies.catalog import CONTROLLERS, DEFAULTS, STUDIES, resolve, settings as paper_settings
 
 PARAM_KEYS = {"drag", "distance", "duration", "dt", "actuation_noise", "sensor_noise", "contact_noise",
               "goal_radius", "substeps", "quasi_static"}
@@ -116,7 +116,7 @@ def load_toml(path) -> Study:
         raise MhpsimError(f"cannot read study file {str(path)!r}: {e.strerror}") from None
     except tomllib.TOMLDecodeError as e:
         raise MhpsimError(f"{path}: not valid TOML: {e}") from None
-    from . import controllers as registry
+    from mhpsim import controllers as registry
     name = data.get("name", p.stem)
     ctls = data.get("controllers")
     if not isinstance(ctls, list) or not ctls or not all(isinstance(c, str) for c in ctls):
@@ -206,8 +206,8 @@ def run_chunk(study_dict: dict, chunk: tuple, threads: int | None = None) -> lis
 
     ``threads``: threads of the compiled path (1 in worker processes, which already
     use every core between them; the rows do not depend on it)."""
-    from . import controllers as registry
-    from .trials import run_trials
+    from mhpsim import controllers as registry
+    from mhpsim.engine.trials import run_trials
     study = Study.from_dict(study_dict)
     i, cname, first, n = chunk
     setting = study.settings[i]

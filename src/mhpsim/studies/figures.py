@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .trials import wilson
+from mhpsim.engine.trials import wilson
 
 COLOURS = {"3d-0sp": "#1b9e77", "3d-2sp": "#d95f02", "3d-5sp": "#7570b3", "centralized": "#e7298a",
            "2d-0sp": "#1b9e77", "2d-1sp": "#66a61e", "2d-2sp": "#d95f02", "2d-centralized": "#e7298a"}

@@ -14,11 +14,11 @@ import time
 
 import numpy as np
 
-from . import __version__
-from .controllers.centralized import CentralizedController
-from .lattice import box
-from .params import Params
-from .trials import run_trials
+from mhpsim import __version__
+from mhpsim.controllers.centralized import CentralizedController
+from mhpsim.model.robot import box
+from mhpsim.model.params import Params
+from mhpsim.engine.trials import run_trials
 
 GRID = {"lam": [3.0, 10.0, 30.0, 100.0], "tau_t": [0.0, 5.0], "tau_r": [0.0, 2.0, 5.0, 10.0]}
 SETS = [

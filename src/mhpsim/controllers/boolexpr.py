@@ -26,7 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import MhpsimError
+from mhpsim.errors import MhpsimError
 
 # Expression tree: tuples, so that it is immutable and easy to print.
 #   ("var", "c1") | ("const", True) | ("not", e) | ("and", (e, ...)) | ("or", (e, ...))

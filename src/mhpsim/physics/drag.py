@@ -19,9 +19,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from .lattice import FACE_AXIS, FACE_SIGN, RHO, Robot
-from .rotation import cross
-from .sums import firstsum, lastsum
+from mhpsim.model.robot import FACE_AXIS, FACE_SIGN, RHO, Robot
+from mhpsim.model.rotation import cross
+from mhpsim.engine.sums import firstsum, lastsum
 
 
 def face_velocities(robot: Robot, v: np.ndarray, omega: np.ndarray) -> np.ndarray:

@@ -23,7 +23,7 @@ from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
-from .lattice import FACE_AXIS, FACE_SIGN, RHO, Robot
+from mhpsim.model.robot import FACE_AXIS, FACE_SIGN, RHO, Robot
 
 _MAX_THREADS_ENV = "MHPSIM_THREADS"
 
@@ -99,7 +99,7 @@ def drag_tables(robot: Robot):
 
 def drag_wrench(robot: Robot, drag: float, v: np.ndarray, omega: np.ndarray) -> np.ndarray:
     """(B, 6) drag wrench by the compiled closed form (for tests and comparisons)."""
-    from . import kernels
+    from mhpsim.engine import kernels
     sides, pre = drag_tables(robot)
     dcoef = -0.5 * RHO * drag * robot.face_area
     v, omega = np.atleast_2d(np.asarray(v, float)), np.atleast_2d(np.asarray(omega, float))
@@ -178,7 +178,7 @@ class CompiledPlan:
                 setattr(self, k, np.array(v, order="C", copy=True))
 
     def _build(self, setup):
-        from . import kernels
+        from mhpsim.engine import kernels
         robot, ctl, params = setup.robot, setup.controller, setup.params
         nf = robot.n_faces
         self.sides, self.pre = drag_tables(robot)
@@ -210,7 +210,7 @@ class CompiledPlan:
             self.Lam, self.tau_t, self.tau_r = L * gk["lam"], float(gk["tau_t"]), float(gk["tau_r"])
             self.offset = np.zeros(nf)
             return
-        from .fastpath import BoxClasses
+        from mhpsim.engine.fastpath import BoxClasses
         cl = setup.classes if setup.classes is not None else BoxClasses.build(robot, setup.per_face)
         self.offset = np.asarray(cl.offset, float)
         if self.ps == 0 and self.pa == 0:
@@ -278,7 +278,7 @@ class CompiledPlan:
 
     def sample_control(self, front: int, seed: int, trials: np.ndarray, step: int = 0):
         """(count (B,), lines (B,), wrench (B, 6)) of the noisy Boolean control at one step."""
-        from . import kernels
+        from mhpsim.engine import kernels
         if self.mode != kernels.MODE_NOISY:
             raise ValueError("sample_control needs a noisy Boolean plan")
         B = len(trials)
@@ -293,7 +293,7 @@ class CompiledPlan:
 
     def run(self, seed: int, trials: np.ndarray, q0: np.ndarray, threads: int | None = None):
         """Arrays (done_step, reached, final_dist, pump_count, final_g, status) for the trials."""
-        from . import kernels
+        from mhpsim.engine import kernels
         setup = self.setup
         robot, params = setup.robot, setup.params
         B = len(trials)

@@ -7,13 +7,13 @@ from pathlib import Path
 
 import numpy as np
 
-from . import controllers
-from .lattice import box
-from .params import Params
-from .recording import record
-from .states import faces_of, patterns, representative_goal
-from .trials import Setup
-from .visual import animate, snapshot
+from mhpsim import controllers
+from mhpsim.model.robot import box
+from mhpsim.model.params import Params
+from mhpsim.engine.recording import record
+from mhpsim.analysis.states import faces_of, patterns, representative_goal
+from mhpsim.engine.trials import Setup
+from mhpsim.viz.pictures import animate, snapshot
 
 
 def _pose_readings(robot, ctl, goal_body):

@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import MhpsimError
+from mhpsim.errors import MhpsimError
 
 RHO = 1.0  # g/cm^3, density of the fluid and of the modules (SPEC §1)
 

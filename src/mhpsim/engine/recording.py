@@ -23,8 +23,8 @@ import json
 
 import numpy as np
 
-from .errors import MhpsimError
-from .trials import Setup, check_orientations, initial_quaternions, run_batch
+from mhpsim.errors import MhpsimError
+from mhpsim.engine.trials import Setup, check_orientations, initial_quaternions, run_batch
 
 
 def record(robot, controller, params, seed: int = 0, trials: int = 1, orientations=None, stride: int = 10,

@@ -15,9 +15,9 @@ import json
 
 import numpy as np
 
-from .errors import MhpsimError
-from .lattice import Robot
-from .visual import _face_corners
+from mhpsim.errors import MhpsimError
+from mhpsim.model.robot import Robot
+from mhpsim.viz.pictures import _face_corners
 
 
 def _bits(a: np.ndarray) -> str:

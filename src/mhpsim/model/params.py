@@ -7,8 +7,8 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass
 
-from .errors import MhpsimError
-from .lattice import RHO, Robot
+from mhpsim.errors import MhpsimError
+from mhpsim.model.robot import RHO, Robot
 
 C_REF = 1.0   # reference drag coefficient of the thrust normalisation (SPEC §5)
 V_REF = 1.0   # cm/s: reference speed of the thrust normalisation

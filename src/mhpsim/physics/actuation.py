@@ -7,10 +7,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from .lattice import Robot
-from .params import Params
-from .rotation import cross
-from .sums import firstsum
+from mhpsim.model.robot import Robot
+from mhpsim.model.params import Params
+from mhpsim.model.rotation import cross
+from mhpsim.engine.sums import firstsum
 
 
 def face_wrenches(robot: Robot, params: Params) -> np.ndarray:

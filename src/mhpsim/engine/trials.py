@@ -19,17 +19,20 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import __version__, compiled, quasistatic, rng
-from . import rotation as rot
-from .actuation import face_wrenches, pump_wrench
-from .contact import contact_faces, distance, region
-from .drag import drag_wrench, drag_wrench_reference
-from .dynamics import State, auto_substeps, step
-from .errors import MhpsimError
-from .fastpath import BoxClasses
-from .lattice import Robot
-from .params import Params
-from .sensing import goal_visibility
+from mhpsim import __version__
+from mhpsim.engine import compiled
+from mhpsim.physics import quasistatic
+from mhpsim.engine import rng
+from mhpsim.model import rotation as rot
+from mhpsim.physics.actuation import face_wrenches, pump_wrench
+from mhpsim.physics.contact import contact_faces, distance, region
+from mhpsim.physics.drag import drag_wrench, drag_wrench_reference
+from mhpsim.physics.dynamics import State, auto_substeps, step
+from mhpsim.errors import MhpsimError
+from mhpsim.engine.fastpath import BoxClasses
+from mhpsim.model.robot import Robot
+from mhpsim.model.params import Params
+from mhpsim.physics.sensing import goal_visibility
 
 
 PATHS = ("auto", "reference", "per-module", "aggregated", "compiled")

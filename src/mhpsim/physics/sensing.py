@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .lattice import FACE_AXIS, FACE_NORMALS, FACE_SIGN, Robot
+from mhpsim.model.robot import FACE_AXIS, FACE_NORMALS, FACE_SIGN, Robot
 
 
 def face_offsets(robot: Robot) -> np.ndarray:
