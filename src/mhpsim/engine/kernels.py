@@ -1,39 +1,30 @@
-"""Compiled trial loops (Numba) for box robots: the ``compiled`` path.
+"""The engine's compiled kernels (Numba): one trial loop per kind of controller.
 
-One call runs whole trials, step by step, with everything a trial needs as flat
-arrays (built by :mod:`mhpsim.compiled`).  Each trial's arithmetic is independent of
-the others, so results do not depend on how trials are split among calls or threads.
-The plain NumPy per-module path (:mod:`mhpsim.trials` with ``path="reference"``)
-stays the definition of correct behaviour; the tests hold this file to it.
+Every supported configuration runs here: box robots and any face-connected shape in
+2D and 3D, Boolean controllers (noise-free or noisy) and the centralized controller,
+with or without a strided trajectory recording.  The inputs are the named structures
+of :mod:`mhpsim.engine.plan` (namedtuples of arrays and scalars); each array's shape
+is in that module's docstrings.  The NumPy code in :mod:`mhpsim.engine.oracle` is the
+independent definition the tests hold this file to.
 
-What makes it fast, beyond being compiled:
+Each physical law has one definition here (docs/model.md):
 
-* **Drag in closed form per side.**  On one side of a box (normal axis a, sign s)
-  the faces sit on a regular grid (p_j, q_k), and the normal speed of a face is
-  linear in its position: u.n = A + B q + C p.  The drag moments (sum over advancing
-  faces of max(u.n, 0) times 1, r, r r^T; see :mod:`mhpsim.drag`) are sums of a
-  linear function times low powers of p and q over the part of the grid where that
-  linear function is positive.  Rows (fixed q) that are wholly positive are summed
-  at once from prefix power sums of q; only rows that the zero line crosses are
-  summed one by one, each from prefix power sums of p.  We orient rows so that at
-  most n - 1 rows are crossed.  The face-by-face sum is never formed, so the cost
-  per step is O(1) when the robot translates or turns about a body axis, and O(n)
-  (n modules per edge) in the worst case, instead of O(n^2).
-* **Boolean controllers without noise: one table.**  A box's modules fall into at
-  most 27 contact classes and every module's goal readings follow from the 2N-bit
-  "front" code (which side planes the goal is in front of), so lines, pumps, pump
-  wrench and pump count are functions of that code: 2^(2N) precomputed rows.
-* **Boolean controllers with noise: exact in distribution, grouped.**  Interior
-  modules (no outer face) only act through the wired-OR lines; their lines' OR is
-  drawn with one uniform from its exact distribution (the OR of n i.i.d. line
-  vectors, computed by repeated squaring).  Each module with an outer face draws one
-  uniform: below (1 - P/2)^(2N) its sensors read true; otherwise a second uniform
-  picks its nonzero 2N-bit flip mask e by Walker's alias method, with probabilities
-  proportional to (P/2)^|e| (1 - P/2)^(2N - |e|).  The pump wrench is the noise-free
-  class sum for the drawn line state plus corrections for those modules.  Actuation noise is drawn per
-  actuated face exactly as on the reference path (same stream, same element), so
-  with actuation noise alone this path samples the very same trial as the reference.
-* **Centralized: per-face allocation** with the same operation order as NumPy.
+* random numbers: :func:`mix`, :func:`stream_key`, :func:`uniform` (SplitMix64, the
+  same function as :mod:`mhpsim.engine.rng`, which the oracle uses);
+* drag: :func:`drag_wrench` on the robot's outer faces grouped into rectangles, each
+  summed in closed form (prefix power sums; only rows the zero line of u.n crosses
+  are summed one by one), docs/model.md "Drag";
+* integration: :func:`integrate` (semi-implicit Euler, docs/model.md "Time stepping");
+* contact distance: :func:`goal_distance_near` / :func:`goal_distance_far`;
+* goal sensing: :func:`class_inputs` (the half-space test per plane rank; a box is the
+  case of one plane per side) and :func:`sight_blocked` (voxel traversal, only for
+  the faces that can be occluded at all);
+* wired-OR lines and pumps: :func:`boolean_control` (per contact class, with per-module
+  exceptions for occluded or noisy modules);
+* centralized allocation: :func:`central_control`.
+
+Every trial's arithmetic is its own, so results do not depend on batch size, threads
+or order.
 """
 from __future__ import annotations
 
@@ -44,19 +35,19 @@ from numba import njit
 
 from mhpsim.engine.rng import ACTUATION, SENSOR_GROUPED
 
-MODE_TABLE, MODE_NOISY, MODE_CENTRAL = 0, 1, 2
-
 _GOLDEN = np.uint64(0x9E3779B97F4A7C15)
 _M1 = np.uint64(0xBF58476D1CE4E5B9)
 _M2 = np.uint64(0x94D049BB133111EB)
 _U30, _U27, _U31, _U11 = np.uint64(30), np.uint64(27), np.uint64(31), np.uint64(11)
 _INV53 = 1.0 / 9007199254740992.0
+#: status codes of a trial
+OK, NON_FINITE = 0, 1
 
 
 # ---------------------------------------------------------------- random numbers
 @njit(cache=True, inline="always")
 def mix(z):
-    """SplitMix64 output function of z + golden (as :func:`mhpsim.rng._mix`)."""
+    """SplitMix64 output function of z + golden (as :func:`mhpsim.engine.rng._mix`)."""
     z = z + _GOLDEN
     z = (z ^ (z >> _U30)) * _M1
     z = (z ^ (z >> _U27)) * _M2
@@ -73,7 +64,7 @@ def stream_key(seed, trial, step, stream):
 
 @njit(cache=True, inline="always")
 def uniform(key, e):
-    """Element e of a stream (as :func:`mhpsim.rng.uniforms`)."""
+    """Element e of a stream (as :func:`mhpsim.engine.rng.uniforms`)."""
     bits = mix(key + np.uint64(e) * _GOLDEN) >> _U11
     return float(bits) * _INV53
 
@@ -91,7 +82,7 @@ def draw(cdf, u):
     return lo
 
 
-# ---------------------------------------------------------------- drag
+# ---------------------------------------------------------------- drag (docs/model.md "Drag")
 @njit(cache=True, inline="always")
 def _positive_range(alpha, beta, x0, sp, n):
     """[lo, hi) of the k in 0..n-1 with alpha + beta * (x0 + sp k) > 0 (x sorted, step sp)."""
@@ -126,14 +117,21 @@ def _positive_range(alpha, beta, x0, sp, n):
 
 
 @njit(cache=True)
-def box_drag(sides, pre, dcoef, v, w, out, buf):
-    """Body-frame drag wrench (6,) into ``out`` for body-frame v, w (3,) (moment form).
+def drag_wrench(drag, v, w, out, buf):
+    """Body-frame drag wrench (6,) into ``out`` for body-frame v, w (3,).
 
-    ``sides`` (nsides, 11): axis, sign, plane coordinate r_a, p axis, q axis, p0, q0,
-    spacing, unused, n_p, n_q (as floats); ``pre`` (nsides, 2, 4, nmax + 1): prefix
-    power sums of the p and q coordinates; ``buf`` (24,): scratch, so that the
-    step loop allocates nothing.
+    F_f = -1/2 rho c_d A (u_f . n_f)+ u_f at every outer face f (docs/model.md "Drag"),
+    summed as moments: with a_f = -1/2 rho c_d A max(u_f . n_f, 0), S0 = sum a_f,
+    S1 = sum a_f r_f, S2 = sum a_f r_f r_f^T, the force is S0 v + w x S1 and the torque
+    S1 x v + w tr(S2) - S2 w.  The faces come in rectangles (``drag.rects`` (R, 11):
+    axis, sign, plane coordinate r_a, p axis, q axis, p0, q0, spacing, unused, n_p,
+    n_q; ``drag.pre`` (R, 2, 4, nmax + 1): prefix power sums of the p and q
+    coordinates); on a rectangle u.n = A + B q + C p is linear, so each moment is a
+    sum of a linear function times low powers over the part of the grid where it is
+    positive: whole rows at once from prefix sums, crossed rows (at most n - 1) one by
+    one.  ``buf`` (24,): scratch, so that the step loop allocates nothing.
     """
+    sides, pre, dcoef = drag.rects, drag.pre, drag.dcoef
     m0 = 0.0
     m1 = buf[0:3]
     m2 = buf[3:9]         # xx, yy, zz, xy, xz, yz
@@ -276,24 +274,31 @@ def apply_t(R, v, out):
 
 
 @njit(cache=True)
-def integrate(dim, nsub, h, inv_m, I, Iinv, sides, pre, dcoef, thrust, x, v, q, w, R, scratch):
-    """One control period with the pump wrench ``thrust`` fixed (as :func:`mhpsim.dynamics.step`)."""
+def integrate(body, drag, thrust, x, v, q, w, R, scratch):
+    """One control period with the pump wrench ``thrust`` (6,) held fixed.
+
+    ``body.nsub`` sub-steps of length h: drag from the current twist, then
+    v += h R F / m;  w += h I^-1 (tau - w x I w);  x += h v;  q = normalise(q (1, h w / 2)).
+    2D robots zero the out-of-plane force and torque.  ``R`` must hold R(q) on entry.
+    """
     vb = scratch[0:3]
     dw = scratch[3:9]
     iw = scratch[9:12]
     dbuf = scratch[12:36]
-    for i in range(nsub):
+    I, Iinv = body.inertia, body.inertia_inv
+    h = body.h
+    for i in range(body.nsub):
         if i > 0:
             rot_matrix(q, R)
         apply_t(R, v, vb)
-        box_drag(sides, pre, dcoef, vb, w, dw, dbuf)
+        drag_wrench(drag, vb, w, dw, dbuf)
         f0, f1, f2 = thrust[0] + dw[0], thrust[1] + dw[1], thrust[2] + dw[2]
         t0, t1, t2 = thrust[3] + dw[3], thrust[4] + dw[4], thrust[5] + dw[5]
-        if dim == 2:
+        if body.dim == 2:
             f2 = 0.0
             t0 = 0.0
             t1 = 0.0
-        hm = h * inv_m
+        hm = h * body.inv_mass
         nv0 = v[0] + hm * (R[0, 0] * f0 + R[0, 1] * f1 + R[0, 2] * f2)
         nv1 = v[1] + hm * (R[1, 0] * f0 + R[1, 1] * f1 + R[1, 2] * f2)
         nv2 = v[2] + hm * (R[2, 0] * f0 + R[2, 1] * f1 + R[2, 2] * f2)
@@ -321,114 +326,375 @@ def integrate(dim, nsub, h, inv_m, I, Iinv, sides, pre, dcoef, thrust, x, v, q, 
         q[0], q[1], q[2], q[3] = qw / nrm, qx / nrm, qy / nrm, qz / nrm
 
 
-# ---------------------------------------------------------------- control
+# ---------------------------------------------------------------- geometry: contact and sight lines
+@njit(cache=True, inline="always")
+def _box_dist(lo0, lo1, lo2, hi0, hi1, hi2, g):
+    d0 = max(max(lo0 - g[0], g[0] - hi0), 0.0)
+    d1 = max(max(lo1 - g[1], g[1] - hi1), 0.0)
+    d2 = max(max(lo2 - g[2], g[2] - hi2), 0.0)
+    return math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+
+
+@njit(cache=True)
+def goal_distance_near(geom, g, radius):
+    """Distance from the body-frame goal centre g (3,) to the occupied set if it is
+    <= radius, else +inf.  A box: its bounding box; other shapes: the cells near g."""
+    lo, hi = geom.lo, geom.hi
+    d = _box_dist(lo[0], lo[1], lo[2], hi[0], hi[1], hi[2], g)
+    if geom.is_box or d > radius:
+        return d if d <= radius else np.inf
+    s = geom.module_size
+    rl = radius / s
+    best = np.inf
+    i0 = np.empty(3, np.int64)
+    i1 = np.empty(3, np.int64)
+    for j in range(3):
+        gl = g[j] / s + geom.com_lattice[j]
+        i0[j] = max(int(math.floor(gl - rl)) - 1, 0)
+        i1[j] = min(int(math.floor(gl + rl)), geom.grid.shape[j] - 1)
+    for a in range(i0[0], i1[0] + 1):
+        for b in range(i0[1], i1[1] + 1):
+            for c in range(i0[2], i1[2] + 1):
+                if geom.grid[a, b, c]:
+                    l0 = (a - geom.com_lattice[0]) * s
+                    l1 = (b - geom.com_lattice[1]) * s
+                    l2 = (c - geom.com_lattice[2]) * s
+                    dd = _box_dist(l0, l1, l2, l0 + s, l1 + s, l2 + s, g)
+                    if dd < best:
+                        best = dd
+    return best if best <= radius else np.inf
+
+
+@njit(cache=True)
+def goal_distance_far(geom, g):
+    """Distance from g (3,) to the occupied set (every outer cell; used once per trial)."""
+    lo, hi = geom.lo, geom.hi
+    if geom.is_box:
+        return _box_dist(lo[0], lo[1], lo[2], hi[0], hi[1], hi[2], g)
+    s = geom.module_size
+    best = np.inf
+    for i in range(geom.outer_cells.shape[0]):
+        l0 = (geom.outer_cells[i, 0] - geom.com_lattice[0]) * s
+        l1 = (geom.outer_cells[i, 1] - geom.com_lattice[1]) * s
+        l2 = (geom.outer_cells[i, 2] - geom.com_lattice[2]) * s
+        dd = _box_dist(l0, l1, l2, l0 + s, l1 + s, l2 + s, g)
+        if dd < best:
+            best = dd
+    return best
+
+
+@njit(cache=True)
+def sight_blocked(geom, cell, face, gl):
+    """Whether the segment from the sensor of (cell (3,), face 0..5) to the goal gl
+    (3,), lattice units, meets an occupied cell: a voxel traversal (Amanatides & Woo
+    1987) from the cell the face opens onto."""
+    ax_f = face >> 1
+    sgn = 1 if face & 1 else -1
+    p = np.empty(3)
+    cur = np.empty(3, np.int64)
+    stp = np.empty(3, np.int64)
+    inv = np.empty(3)
+    tmax = np.empty(3)
+    for j in range(3):
+        nj = sgn if j == ax_f else 0
+        p[j] = cell[j] + 0.5 + 0.5 * nj
+        cur[j] = cell[j] + nj
+        dj = gl[j] - p[j]
+        if dj > 0:
+            stp[j] = 1
+        elif dj < 0:
+            stp[j] = -1
+        else:
+            stp[j] = 0
+        if dj != 0:
+            inv[j] = 1.0 / abs(dj)
+            nxt = cur[j] + 1 if stp[j] > 0 else cur[j]
+            tmax[j] = (nxt - p[j]) / dj
+        else:
+            inv[j] = np.inf
+            tmax[j] = np.inf
+    ext = geom.grid.shape
+    for _ in range(ext[0] + ext[1] + ext[2] + 3):
+        if not (0 <= cur[0] < ext[0] and 0 <= cur[1] < ext[1] and 0 <= cur[2] < ext[2]):
+            return False
+        if geom.grid[cur[0], cur[1], cur[2]]:
+            return True
+        ax = 0
+        if tmax[1] < tmax[ax]:
+            ax = 1
+        if tmax[2] < tmax[ax]:
+            ax = 2
+        if tmax[ax] > 1.0:
+            return False
+        cur[ax] += stp[ax]
+        tmax[ax] += inv[ax]
+    return False
+
+
+# ---------------------------------------------------------------- goal sensing per contact class
+@njit(cache=True, inline="always")
+def plane_ranks(sense, g, ranks):
+    """ranks[i] = number of face planes of direction i that the goal is strictly in
+    front of (the planes are sorted by offset); returns the mixed-radix rank code."""
+    code = 0
+    for i in range(sense.nf):
+        a = i >> 1
+        gn = g[a] if i & 1 else -g[a]
+        r = 0
+        for j in range(sense.n_planes[i]):
+            if gn > sense.planes[i, j]:
+                r = j + 1
+            else:
+                break
+        ranks[i] = r
+        code += r * sense.rank_stride[i]
+    return code
+
+
+@njit(cache=True, inline="always")
+def class_inputs(sense, ranks, cls_idx):
+    """cls_idx[k] = c code | d code << nf of contact class k for plane ranks (nf,)."""
+    nf = sense.nf
+    for k in range(sense.cls_code.shape[0]):
+        d = 0
+        for i in range(nf):
+            if sense.cls_plane[k, i] < ranks[i]:
+                d |= 1 << i
+        cls_idx[k] = sense.cls_code[k] | (d << nf)
+
+
+@njit(cache=True, inline="always")
+def class_pumps(ctl, cls_idx, lines, cls_pmask, thrust):
+    """Class pump masks (into cls_pmask) and their summed wrench (into thrust); returns the count."""
+    high = lines << (2 * ctl.nf)
+    t0 = t1 = t2 = t3 = t4 = t5 = 0.0
+    count = 0
+    for k in range(cls_idx.shape[0]):
+        m = ctl.pump_table[cls_idx[k] | high]
+        cls_pmask[k] = m
+        for i in range(ctl.nf):
+            on = (m >> i) & 1
+            count += on * ctl.cls_nface[k, i]
+            c = float(on)
+            t0 += c * ctl.cls_wrench[k, i, 0]
+            t1 += c * ctl.cls_wrench[k, i, 1]
+            t2 += c * ctl.cls_wrench[k, i, 2]
+            t3 += c * ctl.cls_wrench[k, i, 3]
+            t4 += c * ctl.cls_wrench[k, i, 4]
+            t5 += c * ctl.cls_wrench[k, i, 5]
+    thrust[0], thrust[1], thrust[2], thrust[3], thrust[4], thrust[5] = t0, t1, t2, t3, t4, t5
+    return count
+
+
 @njit(cache=True, inline="always")
 def _add_face(t0, t1, t2, t3, t4, t5, per_face, f, c):
-    """(t0..t5) + c * per_face[f] (six scalars: kept out of memory in the callers' loops)."""
+    """(t0..t5) + c * per_face[f] (six scalars, kept out of memory in the callers' loops)."""
     return (t0 + c * per_face[f, 0], t1 + c * per_face[f, 1], t2 + c * per_face[f, 2],
             t3 + c * per_face[f, 3], t4 + c * per_face[f, 4], t5 + c * per_face[f, 5])
 
 
+# ---------------------------------------------------------------- Boolean controllers
 @njit(cache=True)
-def noisy_control(key_s, key_a, front, nf, ps, pa, codes, ext_mask, nmod, surface_class, smod_class,
-                  mod_bits, mod_faces, int_cdf, flip_cdf, alias_prob, alias_of, line_table, pump_table, face_mod,
-                  face_num, per_face, wtab2, ctab2, noisy_list, noisy_idx, noisy_count, mod_mask, hit_list, hit_u, ctrue, thrust):
-    """Pump wrench (into ``thrust``) of a noisy Boolean controller for one trial-step.
+def occlusion_exceptions(sense, geom, g, cls_idx, work, n_exc):
+    """Clear the goal bit of every occludable face whose sight line is blocked.
 
-    Returns (number of active external pumps, line bit mask).
-
-    The wrench is the noise-free class sum for the drawn line state (``wtab2``) plus
-    corrections for the modules whose sensors were corrupted and the pumps whose state
-    was replaced.  Scratch: ``noisy_list``/``noisy_idx`` (S,), ``noisy_count`` (K,)
-    zeros, ``mod_mask`` (S,) filled with -1 (all restored on return), ``hit_list``/``hit_u``
-    (F,), ``ctrue`` (K,).
+    A module whose inputs then differ from its class's becomes an exception:
+    ``work.mod_idx[m]`` holds its own input index, ``work.exc_list`` lists it and
+    ``work.exc_count`` counts it in its class.  Returns the new number of exceptions.
     """
-    nf2 = nf << 1
-    n_surf = len(smod_class)
+    nocc = sense.occ_mod.shape[0]
+    if nocc == 0:
+        return n_exc
+    nf = sense.nf
+    gl = work.gl
+    for j in range(3):
+        gl[j] = g[j] / geom.module_size + geom.com_lattice[j]
+    for o in range(nocc):
+        m = sense.occ_mod[o]
+        f = sense.occ_face[o]
+        k = sense.mod_class[m]
+        mi = work.mod_idx[m]
+        cur = mi if mi >= 0 else cls_idx[k]
+        bit = 1 << (nf + f)
+        if cur & bit:
+            if sight_blocked(geom, sense.cells[m], f, gl):
+                if mi < 0:
+                    work.exc_list[n_exc] = m
+                    n_exc += 1
+                    work.exc_count[k] += 1
+                work.mod_idx[m] = cur & ~bit
+    return n_exc
+
+
+@njit(cache=True)
+def boolean_control(sense, geom, ctl, noise, g, key_s, key_a, work, thrust, recording, rec_pumps, rec_d):
+    """Pump wrench (into ``thrust``) of a Boolean controller for one trial-step.
+
+    Returns (number of active external pumps, line bit mask).  Every module's inputs
+    are its contact class's (plane ranks of the goal), except for modules with a
+    blocked sight line or corrupted sensors (the exceptions).  Lines: wired OR over
+    the classes with a module that is no exception, the exceptions and (with sensor
+    noise) one draw for all interior modules from the exact law of their OR.  Pumps:
+    the class sums plus a correction per exception and per replaced pump.  With
+    ``recording``, each actuated face's pump state and goal reading go to
+    ``rec_pumps``/``rec_d`` (F,).
+    """
+    nf = sense.nf
+    ranks = work.ranks
+    code = plane_ranks(sense, g, ranks)
+    if ctl.has_table:
+        cls_idx = ctl.tab_cls_idx[code]
+    else:
+        cls_idx = work.cls_idx
+        class_inputs(sense, ranks, cls_idx)
+    n_exc = occlusion_exceptions(sense, geom, g, cls_idx, work, 0)
+    K = cls_idx.shape[0]
     lines = 0
-    if len(int_cdf) > 1:
-        lines = draw(int_cdf, uniform(key_s, n_surf))
-    n_noisy = 0
-    if ps > 0.0:
-        p0 = flip_cdf[0]
-        n_alias = len(alias_prob)
-        for m in range(n_surf):           # branch-free: keep the modules whose sensors were hit
-            noisy_list[n_noisy] = m
-            n_noisy += uniform(key_s, m) >= p0
-        for i in range(n_noisy):
-            m = noisy_list[i]
-            k = smod_class[m]
-            # which nonzero flip mask: Walker's alias method on a second uniform
-            x = uniform(key_s, n_surf + 1 + m) * n_alias
-            j = int(x)
-            alt = alias_of[j]
-            e = (j if x - j < alias_prob[j] else alt) + 1
-            idx = codes[k] | (((front & ext_mask[k]) ^ e) << nf)
-            lines |= line_table[idx]
-            noisy_idx[i] = idx
-            noisy_count[k] += 1
-    for k in range(len(codes)):
-        if surface_class[k]:
-            if noisy_count[k] < nmod[k]:
-                lines |= line_table[codes[k] | ((front & ext_mask[k]) << nf)]
-            noisy_count[k] = 0
-    row = front | (lines << nf)
-    for j in range(6):
-        thrust[j] = wtab2[row, j]
-    count = ctab2[row]
-    high = lines << nf2
-    for k in range(len(codes)):           # each class's noise-free pump mask under these lines
-        ctrue[k] = pump_table[codes[k] | ((front & ext_mask[k]) << nf) | high]
-    # corrections, without data-dependent branches (a zero correction adds zeros)
+    int_noisy = False
+    if noise.ps > 0.0:
+        S = noise.surf_mod.shape[0]
+        if noise.int_class >= 0:
+            lines = draw(noise.int_cdf, uniform(key_s, S))
+            int_noisy = True
+        n_alias = noise.alias_prob.shape[0]
+        for j in range(S):
+            if uniform(key_s, j) >= noise.p_clean:
+                m = noise.surf_mod[j]
+                k = sense.mod_class[m]
+                x = uniform(key_s, S + 1 + j) * n_alias
+                jj = int(x)
+                e = (jj if x - jj < noise.alias_prob[jj] else noise.alias_of[jj]) + 1
+                mi = work.mod_idx[m]
+                cur = mi if mi >= 0 else cls_idx[k]
+                if mi < 0:
+                    work.exc_list[n_exc] = m
+                    n_exc += 1
+                    work.exc_count[k] += 1
+                work.mod_idx[m] = cur ^ (e << noise.shift)
+    if n_exc == 0 and not int_noisy and ctl.has_table:
+        lines = ctl.tab_lines[code]
+    else:
+        for k in range(K):
+            live = sense.cls_count[k] - work.exc_count[k]
+            if int_noisy and k == noise.int_class:
+                live = 0
+            if live > 0:
+                lines |= ctl.line_table[cls_idx[k]]
+        for i in range(n_exc):
+            lines |= ctl.line_table[work.mod_idx[work.exc_list[i]]]
+    high = lines << (2 * nf)
+    if ctl.has_table:
+        for j in range(6):
+            thrust[j] = ctl.tab_wrench[code, lines, j]
+        count = ctl.tab_count[code, lines]
+    else:
+        count = class_pumps(ctl, cls_idx, lines, work.cls_pmask, thrust)
     t0 = t1 = t2 = t3 = t4 = t5 = 0.0
-    for i in range(n_noisy):
-        m = noisy_list[i]
-        nm = pump_table[noisy_idx[i] | high]
-        tm = ctrue[smod_class[m]]
-        mod_mask[m] = nm
-        for t in range(mod_faces.shape[1]):       # fixed width: padding slots have bit 7, always 0
-            f = mod_faces[m, t]
-            bit = mod_bits[m, t]
-            c = ((nm >> bit) & 1) - ((tm >> bit) & 1)       # -1, 0 or +1
+    for i in range(n_exc):
+        m = work.exc_list[i]
+        nm = ctl.pump_table[work.mod_idx[m] | high]
+        tm = ctl.pump_table[cls_idx[sense.mod_class[m]] | high]
+        for t in range(ctl.mod_face_ptr[m], ctl.mod_face_ptr[m + 1]):
+            f = ctl.mod_faces[t]
+            bit = ctl.face_bit[f]
+            c = ((nm >> bit) & 1) - ((tm >> bit) & 1)
             count += c
-            t0, t1, t2, t3, t4, t5 = _add_face(t0, t1, t2, t3, t4, t5, per_face, f, float(c))
+            t0, t1, t2, t3, t4, t5 = _add_face(t0, t1, t2, t3, t4, t5, ctl.per_face, f, float(c))
+    pa = noise.pa
     if pa > 0.0:
         half = 0.5 * pa
-        n_hit = 0
-        for f in range(len(face_mod)):    # branch-free: keep the pumps whose state is replaced
+        for f in range(ctl.face_mod.shape[0]):
             u = uniform(key_a, f)
-            hit_list[n_hit] = f
-            hit_u[n_hit] = u
-            n_hit += u < pa
-        for i in range(n_hit):
-            f = hit_list[i]
-            m = face_mod[f]
-            mm = mod_mask[m]
-            mask = ctrue[smod_class[m]] if mm < 0 else mm
-            c = (hit_u[i] >= half) - ((mask >> face_num[f]) & 1)
-            count += c
-            t0, t1, t2, t3, t4, t5 = _add_face(t0, t1, t2, t3, t4, t5, per_face, f, float(c))
+            if u < pa:
+                m = ctl.face_mod[f]
+                mi = work.mod_idx[m]
+                idx = mi if mi >= 0 else cls_idx[sense.mod_class[m]]
+                mask = ctl.pump_table[idx | high]
+                c = (u >= half) - ((mask >> ctl.face_bit[f]) & 1)
+                count += c
+                t0, t1, t2, t3, t4, t5 = _add_face(t0, t1, t2, t3, t4, t5, ctl.per_face, f, float(c))
     thrust[0] += t0
     thrust[1] += t1
     thrust[2] += t2
     thrust[3] += t3
     thrust[4] += t4
     thrust[5] += t5
-    for i in range(n_noisy):
-        mod_mask[noisy_list[i]] = -1
+    if recording:
+        for f in range(ctl.face_mod.shape[0]):
+            m = ctl.face_mod[f]
+            mi = work.mod_idx[m]
+            idx = mi if mi >= 0 else cls_idx[sense.mod_class[m]]
+            bit = ctl.face_bit[f]
+            on = (ctl.pump_table[idx | high] >> bit) & 1
+            if pa > 0.0:
+                u = uniform(key_a, f)
+                if u < pa:
+                    on = 1 if u >= 0.5 * pa else 0
+            rec_pumps[f] = on == 1
+            rec_d[f] = (idx >> (nf + bit)) & 1 == 1
+    for i in range(n_exc):
+        m = work.exc_list[i]
+        work.mod_idx[m] = -1
+        work.exc_count[sense.mod_class[m]] = 0
     return count, lines
 
 
 @njit(cache=True)
-def central_control(dim, g, prev, first, dt, Lam, tau_t, tau_r, Ap, Bp, per_face, key_a, pa, thrust):
-    """Centralized pumps for one trial-step (as CentralizedController.act, then actuation
-    noise as on the reference path); returns the count."""
+def true_readings(sense, geom, ctl_face_mod, ctl_face_bit, g, work, rec_d):
+    """Noise-free goal reading of each actuated face (F,) into rec_d (for recordings)."""
+    ranks = work.ranks
+    plane_ranks(sense, g, ranks)
+    cls_idx = work.cls_idx
+    class_inputs(sense, ranks, cls_idx)
+    n_exc = occlusion_exceptions(sense, geom, g, cls_idx, work, 0)
+    for f in range(ctl_face_mod.shape[0]):
+        m = ctl_face_mod[f]
+        mi = work.mod_idx[m]
+        idx = mi if mi >= 0 else cls_idx[sense.mod_class[m]]
+        rec_d[f] = (idx >> (sense.nf + ctl_face_bit[f])) & 1 == 1
+    for i in range(n_exc):
+        m = work.exc_list[i]
+        work.mod_idx[m] = -1
+        work.exc_count[sense.mod_class[m]] = 0
+
+
+@njit(cache=True)
+def fill_table(sense, ctl, work, tab_cls_idx, tab_lines, tab_wrench, tab_count):
+    """The noise-free class evaluation for every plane-rank code (the table that
+    :func:`boolean_control` reads when there is one): inputs per class, lines, and
+    the class pump sums for every line state."""
+    nf = sense.nf
+    ranks = work.ranks
+    thrust = np.zeros(6)
+    for code in range(tab_lines.shape[0]):
+        rest = code
+        for i in range(nf):
+            ranks[i] = (rest // sense.rank_stride[i]) % (sense.n_planes[i] + 1)
+        class_inputs(sense, ranks, tab_cls_idx[code])
+        lines = 0
+        for k in range(tab_cls_idx.shape[1]):
+            if sense.cls_count[k] > 0:
+                lines |= ctl.line_table[tab_cls_idx[code, k]]
+        tab_lines[code] = lines
+        for L in range(tab_count.shape[1]):
+            tab_count[code, L] = class_pumps(ctl, tab_cls_idx[code], L, work.cls_pmask, thrust)
+            for j in range(6):
+                tab_wrench[code, L, j] = thrust[j]
+
+
+# ---------------------------------------------------------------- centralized controller
+@njit(cache=True)
+def central_control(cent, g, prev, first, dt, key_a, pa, thrust, pump_on):
+    """Centralized pumps for one trial-step (docs/controllers.md "Centralized"), then
+    actuation noise per pump; the wrench goes to ``thrust``, each pump's state to
+    ``pump_on`` (F,).  Returns the number of active pumps."""
     e0, e1, e2 = g[0], g[1], g[2]
-    if dim == 2:
+    if cent.dim == 2:
         e2 = 0.0
     nrm = math.sqrt(e0 * e0 + e1 * e1 + e2 * e2)
     dn = nrm if nrm > 0 else 1.0
     u0, u1, u2 = e0 / dn, e1 / dn, e2 / dn
+    # axis = (-X1) x u, angle = atan2(|axis|, (-X1) . u)
     ax0 = 0.0 * u2 - 0.0 * u1
     ax1 = 0.0 * u0 - (-1.0) * u2
     ax2 = (-1.0) * u1 - 0.0 * u0
@@ -436,12 +702,11 @@ def central_control(dim, g, prev, first, dt, Lam, tau_t, tau_r, Ap, Bp, per_face
     c = u0 * -1.0 + u1 * 0.0 + u2 * 0.0
     ang = math.atan2(s, c)
     if s > 1e-12:
-        ss = s if s > 1e-12 else 1.0
-        n0, n1, n2 = ax0 / ss, ax1 / ss, ax2 / ss
+        n0, n1, n2 = ax0 / s, ax1 / s, ax2 / s
     else:
         n0, n1, n2 = 0.0, 0.0, 1.0
     r0, r1, r2 = n0 * ang, n1 * ang, n2 * ang
-    if dim == 2:
+    if cent.dim == 2:
         r0 = 0.0
         r1 = 0.0
     if first:
@@ -450,12 +715,14 @@ def central_control(dim, g, prev, first, dt, Lam, tau_t, tau_r, Ap, Bp, per_face
         dt0, dt1, dt2 = (e0 - prev[0]) / dt, (e1 - prev[1]) / dt, (e2 - prev[2]) / dt
         dr0, dr1, dr2 = (r0 - prev[3]) / dt, (r1 - prev[4]) / dt, (r2 - prev[5]) / dt
     prev[0], prev[1], prev[2], prev[3], prev[4], prev[5] = e0, e1, e2, r0, r1, r2
+    tau_t, tau_r, Lam = cent.tau_t, cent.tau_r, cent.lam_length
     xt0, xt1, xt2 = e0 + tau_t * dt0, e1 + tau_t * dt1, e2 + tau_t * dt2
     xr0, xr1, xr2 = Lam * (r0 + tau_r * dr0), Lam * (r1 + tau_r * dr1), Lam * (r2 + tau_r * dr2)
     count = 0
     t0 = t1 = t2 = t3 = t4 = t5 = 0.0
     half = 0.5 * pa
-    for f in range(Ap.shape[0]):          # without data-dependent branches (off pumps add zeros)
+    Ap, Bp = cent.a_pinv, cent.b_pinv
+    for f in range(Ap.shape[0]):          # branch-free: off pumps add zeros
         cmd = (xt0 * Ap[f, 0] + xt1 * Ap[f, 1] + xt2 * Ap[f, 2]
                + xr0 * Bp[f, 0] + xr1 * Bp[f, 1] + xr2 * Bp[f, 2])
         on = 1 if cmd > 0 else 0
@@ -463,114 +730,158 @@ def central_control(dim, g, prev, first, dt, Lam, tau_t, tau_r, Ap, Bp, per_face
             u = uniform(key_a, f)
             new = 1 if u >= half else 0
             on = new if u < pa else on
+        pump_on[f] = on
         count += on
-        t0, t1, t2, t3, t4, t5 = _add_face(t0, t1, t2, t3, t4, t5, per_face, f, float(on))
+        t0, t1, t2, t3, t4, t5 = _add_face(t0, t1, t2, t3, t4, t5, cent.per_face, f, float(on))
     thrust[0], thrust[1], thrust[2], thrust[3], thrust[4], thrust[5] = t0, t1, t2, t3, t4, t5
     return count
 
 
-# ---------------------------------------------------------------- trials
-@njit(cache=True, nogil=True)
-def run_trials(mode, dim, n_steps, nsub, dt, inv_m, I, Iinv, goal, goal_radius, lo, hi,
-               sides, pre, dcoef,
-               front_axis, front_sign, offset, wtab, ctab,
-               seed, trials, ps, pa, codes, ext_mask, nmod, surface_class, smod_class, mod_bits, mod_faces,
-               int_cdf, flip_cdf, alias_prob, alias_of, line_table, pump_table, face_mod, face_num, per_face, wtab2, ctab2,
-               Lam, tau_t, tau_r, Ap, Bp,
-               q0, done_step, reached, final_dist, pump_count, final_g, status):
-    """Run trials ``trials`` from orientations q0 (B, 4) to contact or timeout.
+# ---------------------------------------------------------------- trial loops
+@njit(cache=True, inline="always")
+def _goal_in_body(body, x, R, rel, g):
+    rel[0], rel[1], rel[2] = body.goal[0] - x[0], body.goal[1] - x[1], body.goal[2] - x[2]
+    apply_t(R, rel, g)
 
-    Writes per trial: done_step (step of contact or n_steps), reached, final_dist,
-    pump_count (active external pumps summed over steps), final_g (body-frame goal at
-    the end) and status (0 ok, 1 non-finite state).
+
+@njit(cache=True, inline="always")
+def _finish(out, geom, b, k, hit, dist, g):
+    out.done_step[b] = k
+    out.reached[b] = hit
+    out.final_dist[b] = dist if hit else goal_distance_far(geom, g)
+    out.final_g[b, 0], out.final_g[b, 1], out.final_g[b, 2] = g[0], g[1], g[2]
+
+
+@njit(cache=True, inline="always")
+def _record_state(rec, b, j, x, v, q, w):
+    rec.valid[b, j] = True
+    for i in range(3):
+        rec.pos[b, j, i] = x[i]
+        rec.vel[b, j, i] = v[i]
+        rec.omega[b, j, i] = w[i]
+    for i in range(4):
+        rec.quat[b, j, i] = q[i]
+
+
+@njit(cache=True, inline="always")
+def _non_finite(out, b, k, x):
+    if math.isfinite(x[0]) and math.isfinite(x[1]) and math.isfinite(x[2]):
+        return False
+    out.status[b] = NON_FINITE
+    out.done_step[b] = k
+    out.reached[b] = False
+    out.final_dist[b] = np.nan
+    return True
+
+
+@njit(cache=True, nogil=True)
+def run_boolean(body, drag, geom, sense, ctl, noise, work, seed, trials, q0, out, rec):
+    """Run Boolean-controller trials ``trials`` (B,) from orientations q0 (B, 4).
+
+    Writes ``out`` (per trial: done_step, reached, final_dist, pump_count, final_g,
+    status) and, when ``rec.stride > 0``, every ``rec.stride``-th control step into
+    ``rec`` (its first axis is the trial).  ``work``: scratch of :mod:`mhpsim.engine.plan`.
     """
-    nf = len(offset)
-    h = dt / nsub
+    R = np.zeros((3, 3))
+    g = np.zeros(3)
+    rel = np.zeros(3)
+    thrust = np.zeros(6)
+    scratch = np.zeros(36)
+    F = ctl.face_mod.shape[0]
+    rp = np.zeros(F, np.bool_)
+    rd = np.zeros(F, np.bool_)
+    noisy_s = noise.ps > 0.0
+    noisy_a = noise.pa > 0.0
+    key_s = np.uint64(0)
+    key_a = np.uint64(0)
+    for b in range(trials.shape[0]):
+        x = np.zeros(3)
+        v = np.zeros(3)
+        w = np.zeros(3)
+        q = q0[b].copy()
+        count = 0
+        out.status[b] = OK
+        for k in range(body.n_steps + 1):
+            rot_matrix(q, R)
+            _goal_in_body(body, x, R, rel, g)
+            dist = goal_distance_near(geom, g, body.goal_radius)
+            hit = dist <= body.goal_radius
+            if hit or k == body.n_steps:
+                _finish(out, geom, b, k, hit, dist, g)
+                break
+            recording = rec.stride > 0 and k % rec.stride == 0
+            if noisy_s:
+                key_s = stream_key(seed, trials[b], k, SENSOR_GROUPED)
+            if noisy_a:
+                key_a = stream_key(seed, trials[b], k, ACTUATION)
+            n_on, lines = boolean_control(sense, geom, ctl, noise, g, key_s, key_a, work, thrust, recording, rp, rd)
+            if recording:
+                j = k // rec.stride
+                _record_state(rec, b, j, x, v, q, w)
+                rec.pumps[b, j, :] = rp
+                rec.d[b, j, :] = rd
+                for ln in range(rec.lines.shape[2]):
+                    rec.lines[b, j, ln] = (lines >> ln) & 1 == 1
+            count += n_on
+            integrate(body, drag, thrust, x, v, q, w, R, scratch)
+            if _non_finite(out, b, k, x):
+                break
+        out.pump_count[b] = count
+
+
+@njit(cache=True, nogil=True)
+def run_central(body, drag, geom, sense, cent, noise, work, seed, trials, q0, out, rec):
+    """As :func:`run_boolean`, for the centralized controller (``cent``)."""
     R = np.zeros((3, 3))
     g = np.zeros(3)
     rel = np.zeros(3)
     thrust = np.zeros(6)
     scratch = np.zeros(36)
     prev = np.zeros(6)
-    S = len(smod_class)
-    noisy_list = np.zeros(S, dtype=np.int64)
-    noisy_idx = np.zeros(S, dtype=np.int64)
-    noisy_count = np.zeros(len(codes), dtype=np.int64)
-    mod_mask = np.full(S, -1, dtype=np.int64)
-    hit_list = np.zeros(len(face_mod), dtype=np.int64)
-    hit_u = np.zeros(len(face_mod))
-    ctrue = np.zeros(len(codes), dtype=np.int64)
-    for b in range(len(trials)):
+    F = cent.face_mod.shape[0]
+    pump_on = np.zeros(F, np.int64)
+    rd = np.zeros(F, np.bool_)
+    key_a = np.uint64(0)
+    for b in range(trials.shape[0]):
         x = np.zeros(3)
         v = np.zeros(3)
         w = np.zeros(3)
         q = q0[b].copy()
         count = 0
-        status[b] = 0
-        for k in range(n_steps + 1):
+        out.status[b] = OK
+        for k in range(body.n_steps + 1):
             rot_matrix(q, R)
-            rel[0], rel[1], rel[2] = goal[0] - x[0], goal[1] - x[1], goal[2] - x[2]
-            apply_t(R, rel, g)
-            d0 = max(max(lo[0] - g[0], g[0] - hi[0]), 0.0)
-            d1 = max(max(lo[1] - g[1], g[1] - hi[1]), 0.0)
-            d2 = max(max(lo[2] - g[2], g[2] - hi[2]), 0.0)
-            dist = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
-            hit = dist <= goal_radius
-            if hit or k == n_steps:
-                done_step[b] = k
-                reached[b] = hit
-                final_dist[b] = dist
-                final_g[b, 0], final_g[b, 1], final_g[b, 2] = g[0], g[1], g[2]
+            _goal_in_body(body, x, R, rel, g)
+            dist = goal_distance_near(geom, g, body.goal_radius)
+            hit = dist <= body.goal_radius
+            if hit or k == body.n_steps:
+                _finish(out, geom, b, k, hit, dist, g)
                 break
-            if mode == MODE_CENTRAL:
+            if noise.pa > 0.0:
                 key_a = stream_key(seed, trials[b], k, ACTUATION)
-                count += central_control(dim, g, prev, k == 0, dt, Lam, tau_t, tau_r, Ap, Bp, per_face, key_a, pa,
-                                         thrust)
-            else:
-                front = 0
-                for i in range(nf):
-                    if g[front_axis[i]] * front_sign[i] > offset[i]:
-                        front |= 1 << i
-                if mode == MODE_TABLE:
-                    for j in range(6):
-                        thrust[j] = wtab[front, j]
-                    count += ctab[front]
-                else:
-                    key_s = stream_key(seed, trials[b], k, SENSOR_GROUPED)
-                    key_a = stream_key(seed, trials[b], k, ACTUATION)
-                    count += noisy_control(key_s, key_a, front, nf, ps, pa, codes, ext_mask, nmod, surface_class,
-                                           smod_class, mod_bits, mod_faces, int_cdf, flip_cdf, alias_prob,
-                                           alias_of, line_table, pump_table, face_mod, face_num, per_face, wtab2, ctab2, noisy_list,
-                                           noisy_idx, noisy_count, mod_mask, hit_list, hit_u, ctrue, thrust)[0]
-            integrate(dim, nsub, h, inv_m, I, Iinv, sides, pre, dcoef, thrust, x, v, q, w, R, scratch)
-            if not (math.isfinite(x[0]) and math.isfinite(x[1]) and math.isfinite(x[2])):
-                status[b] = 1
-                done_step[b] = k
-                reached[b] = False
-                final_dist[b] = np.nan
+            count += central_control(cent, g, prev, k == 0, body.dt, key_a, noise.pa, thrust, pump_on)
+            if rec.stride > 0 and k % rec.stride == 0:
+                j = k // rec.stride
+                _record_state(rec, b, j, x, v, q, w)
+                true_readings(sense, geom, cent.face_mod, cent.face_bit, g, work, rd)
+                for f in range(F):
+                    rec.pumps[b, j, f] = pump_on[f] == 1
+                rec.d[b, j, :] = rd
+            integrate(body, drag, thrust, x, v, q, w, R, scratch)
+            if _non_finite(out, b, k, x):
                 break
-        pump_count[b] = count
+        out.pump_count[b] = count
 
 
 @njit(cache=True)
-def sample_noisy(seed, step, trials, front, nf, ps, pa, codes, ext_mask, nmod, surface_class, smod_class,
-                 mod_bits, mod_faces, int_cdf, flip_cdf, alias_prob, alias_of, line_table, pump_table, face_mod,
-                 face_num, per_face, wtab2, ctab2, count_out, lines_out, thrust_out):
-    """:func:`noisy_control` for many trials at one step and one front code (for tests)."""
-    S = len(smod_class)
-    noisy_list = np.zeros(S, dtype=np.int64)
-    noisy_idx = np.zeros(S, dtype=np.int64)
-    noisy_count = np.zeros(len(codes), dtype=np.int64)
-    mod_mask = np.full(S, -1, dtype=np.int64)
-    hit_list = np.zeros(len(face_mod), dtype=np.int64)
-    hit_u = np.zeros(len(face_mod))
-    ctrue = np.zeros(len(codes), dtype=np.int64)
-    for b in range(len(trials)):
+def sample_boolean_control(sense, geom, ctl, noise, work, g, seed, trials, step, count_out, lines_out, thrust_out):
+    """:func:`boolean_control` for many trials at one step and one body-frame goal g (3,) (for tests)."""
+    F = ctl.face_mod.shape[0]
+    rp = np.zeros(F, np.bool_)
+    rd = np.zeros(F, np.bool_)
+    for b in range(trials.shape[0]):
         key_s = stream_key(seed, trials[b], step, SENSOR_GROUPED)
         key_a = stream_key(seed, trials[b], step, ACTUATION)
-        c, ln = noisy_control(key_s, key_a, front, nf, ps, pa, codes, ext_mask, nmod, surface_class, smod_class,
-                              mod_bits, mod_faces, int_cdf, flip_cdf, alias_prob, alias_of, line_table,
-                              pump_table, face_mod, face_num, per_face, wtab2, ctab2, noisy_list, noisy_idx,
-                              noisy_count, mod_mask, hit_list, hit_u, ctrue, thrust_out[b])
+        c, ln = boolean_control(sense, geom, ctl, noise, g, key_s, key_a, work, thrust_out[b], False, rp, rd)
         count_out[b] = c
         lines_out[b] = ln

@@ -1,7 +1,7 @@
 """Trajectory recording: poses, velocities, pumps, goal readings and lines over time.
 
 ``record(robot, controller, params, seed, trials|orientations, stride)`` runs the
-trials and keeps every ``stride``-th control step.  ``save(path, rec)`` writes an NPZ
+trials on the engine (the same trials as ``mhpsim run``) and keeps every ``stride``-th control step.  ``save(path, rec)`` writes an NPZ
 file (no pickles) with these arrays, n trials by T recorded steps:
 
     t        (T,)          time of each recorded step, s
@@ -24,43 +24,18 @@ import json
 import numpy as np
 
 from mhpsim.errors import MhpsimError
-from mhpsim.engine.trials import Setup, check_orientations, initial_quaternions, run_batch
+from mhpsim.engine.trials import rollout
 
 
-def record(robot, controller, params, seed: int = 0, trials: int = 1, orientations=None, stride: int = 10,
-           path: str = "auto") -> dict:
-    if isinstance(stride, bool) or not isinstance(stride, int) or stride < 1:
-        raise MhpsimError(f"record stride must be a positive integer, got {stride!r}")
-    setup = Setup(robot, controller, params, path)
-    if orientations is not None:
-        q0 = check_orientations(robot, orientations)
-    else:
-        q0 = initial_quaternions(robot, seed, np.arange(trials))
-    n = len(q0)
-    idx = np.arange(n)
-    T = params.n_steps // stride + 1
+def record(robot, controller, params, seed: int = 0, trials: int = 1, orientations=None, stride: int = 10) -> dict:
+    """Run the trials on the engine, keeping every ``stride``-th step (the arrays above)."""
+    rows, rec = rollout(robot, controller, params, trials=trials, seed=seed, stride=stride,
+                        orientations=orientations)
     act = robot.ext_active
-    F, M = int(act.sum()), controller.num_lines
-    out = {
-        "t": np.arange(T) * stride * params.dt, "valid": np.zeros((n, T), bool),
-        "pos": np.full((n, T, 3), np.nan), "quat": np.full((n, T, 4), np.nan),
-        "vel": np.full((n, T, 3), np.nan), "omega": np.full((n, T, 3), np.nan),
-        "pumps": np.zeros((n, T, F), bool), "d": np.zeros((n, T, F), bool), "lines": np.zeros((n, T, M), bool),
-    }
-
-    def capture(k, slots, state, info):
-        if k % stride:
-            return
-        j = k // stride
-        out["valid"][slots, j] = True
-        out["pos"][slots, j], out["quat"][slots, j] = state.pos, state.quat
-        out["vel"][slots, j], out["omega"][slots, j] = state.vel, state.omega
-        out["pumps"][slots, j], out["d"][slots, j] = info["pumps"], info["d"]
-        out["lines"][slots, j] = info["lines"]
-
-    rows = run_batch(setup, seed, idx, q0, capture=capture)
-    out["face_module"], out["face_index"] = robot.ext_module[act], robot.ext_face[act]
-    out["cells"] = robot.cells
+    T = rec.valid.shape[1]
+    out = {"t": np.arange(T) * stride * params.dt, "valid": rec.valid, "pos": rec.pos, "quat": rec.quat,
+           "vel": rec.vel, "omega": rec.omega, "pumps": rec.pumps, "d": rec.d, "lines": rec.lines,
+           "face_module": robot.ext_module[act], "face_index": robot.ext_face[act], "cells": robot.cells}
     out["meta"] = json.dumps({"controller": controller.name, "dim": robot.dim, "module_size": robot.module_size,
                               "robot": robot.name, "params": params.as_dict(), "seed": seed, "stride": stride,
                               "goal": [params.distance, 0.0, 0.0], "rows": rows})

@@ -1,0 +1,430 @@
+"""The engine's inputs: named structures built once per (robot, controller, params).
+
+:func:`plan` turns a robot, a controller and trial parameters into the namedtuples
+that :mod:`mhpsim.engine.kernels` reads.  Shapes use N modules, F actuated outer faces
+(faces 1..2*dim that are not joined, in ``Robot.ext_active`` order), nf = 2*dim
+faces per module, K contact classes, M lines, R plane-rank codes.
+
+Goal sensing without per-module work
+------------------------------------
+A module face i reads the goal iff it is not joined, the goal is strictly in front
+of its plane (g . n_i > s_i . n_i) and the sight line is not blocked.  The planes of
+direction i take few distinct offsets (a box: one), so the half-space test of every
+face of direction i follows from one number, the *rank* of the goal among them.
+Modules with the same contact code and the same plane of each outer face form a
+*contact class*: all its modules read the same bits whenever no sight line is
+blocked.  Faces that can be occluded at all (some cell of the robot lies strictly in
+front of their plane; a box has none) are traced one by one; a module with a blocked
+face becomes an exception with its own inputs.  When the number of rank codes is
+small (a box: 2^nf), the class evaluation is tabulated for every code once, by the
+same compiled function the general case calls.
+"""
+from __future__ import annotations
+
+import math
+import os
+from collections import namedtuple
+from concurrent.futures import ThreadPoolExecutor
+
+import numpy as np
+
+from mhpsim.errors import MhpsimError
+from mhpsim.model.robot import FACE_AXIS, FACE_SIGN, RHO, Robot
+from mhpsim.physics.actuation import face_wrenches
+from mhpsim.physics.dynamics import auto_substeps
+from mhpsim.physics.sensing import face_offsets
+
+#: Largest table the noise-free class evaluation is tabulated into (entries).
+MAX_TABLE = 1 << 18
+
+Body = namedtuple("Body", "dim inv_mass inertia inertia_inv nsub h dt n_steps goal goal_radius")
+Body.__doc__ = """Rigid body and time: inertia (3, 3), inertia_inv (3, 3), goal (3,) world frame, cm."""
+
+Drag = namedtuple("Drag", "rects pre dcoef")
+Drag.__doc__ = """Outer faces as rectangles: rects (R, 11), pre (R, 2, 4, nmax + 1); dcoef = -rho c_d A / 2."""
+
+Geometry = namedtuple("Geometry", "is_box grid com_lattice module_size lo hi outer_cells")
+Geometry.__doc__ = """grid (a1, a2, a3) bool occupancy; com_lattice (3,); lo, hi (3,) bounding box
+(body frame, cm); outer_cells (N_out, 3) int cells with an outer face."""
+
+Sense = namedtuple("Sense", "nf planes n_planes rank_stride cls_code cls_plane cls_count mod_class occ_mod "
+                            "occ_face cells")
+Sense.__doc__ = """planes (nf, P) sorted offsets per direction (padded with +inf); n_planes (nf,);
+rank_stride (nf,) mixed-radix strides; cls_code (K,) contact codes; cls_plane (K, nf) plane
+index of each class face (2^30 where joined); cls_count (K,); mod_class (N,); occ_mod, occ_face
+(O,) the occludable faces; cells (N, 3)."""
+
+BooleanTables = namedtuple("BooleanTables", "nf line_table pump_table cls_nface cls_wrench per_face face_mod "
+                                            "face_bit mod_face_ptr mod_faces has_table tab_cls_idx tab_lines "
+                                            "tab_wrench tab_count")
+BooleanTables.__doc__ = """line_table (2^(2nf),), pump_table (2^(2nf+M),) uint8; cls_nface (K, nf);
+cls_wrench (K, nf, 6); per_face (F, 6); face_mod, face_bit (F,); mod_face_ptr (N + 1,), mod_faces (F,)
+(CSR: each module's actuated faces); tab_cls_idx (R, K), tab_lines (R,), tab_wrench (R, 2^M, 6),
+tab_count (R, 2^M) when has_table (else empty)."""
+
+Central = namedtuple("Central", "dim a_pinv b_pinv per_face lam_length tau_t tau_r face_mod face_bit")
+Central.__doc__ = """a_pinv, b_pinv (F, 3) pseudo-inverse allocation; per_face (F, 6); gains."""
+
+Noise = namedtuple("Noise", "ps pa shift p_clean alias_prob alias_of surf_mod int_class int_cdf")
+Noise.__doc__ = """ps, pa: sensor and actuation noise; shift: nf (goal sensors) or 0 (contact too);
+p_clean: probability that none of a module's sensors is replaced-and-flipped; alias_prob, alias_of
+(2^bits - 1,) Walker table of the nonzero flip masks; surf_mod (S,) the modules with an outer face;
+int_class: the interior modules' class (-1: none); int_cdf (2^M,) CDF of their lines' OR."""
+
+Work = namedtuple("Work", "ranks cls_idx cls_pmask exc_list mod_idx exc_count gl")
+Out = namedtuple("Out", "done_step reached final_dist pump_count final_g status")
+Rec = namedtuple("Rec", "stride valid pos quat vel omega pumps d lines")
+Rec.__doc__ = """Recording, first axis the trial: valid (B, T), pos (B, T, 3), quat (B, T, 4), vel (B, T, 3),
+omega (B, T, 3), pumps (B, T, F), d (B, T, F), lines (B, T, M); stride 0: nothing recorded."""
+
+_MAX_THREADS_ENV = "MHPSIM_THREADS"
+
+
+def default_threads() -> int:
+    """Threads for one call: $MHPSIM_THREADS if set to a positive integer, else all cores."""
+    env = os.environ.get(_MAX_THREADS_ENV)
+    if env:
+        try:
+            n = int(env)
+        except ValueError:
+            raise MhpsimError(f"{_MAX_THREADS_ENV} must be a positive integer, got {env!r}") from None
+        if n < 1:
+            raise MhpsimError(f"{_MAX_THREADS_ENV} must be a positive integer, got {env!r}")
+        return n
+    return max(1, os.cpu_count() or 1)
+
+
+def _c(a, dtype=None):
+    return np.ascontiguousarray(a, dtype=dtype)
+
+
+# ---------------------------------------------------------------- robot-only structures
+def drag_rectangles(robot: Robot) -> Drag:
+    """The robot's outer faces (all six directions) grouped into rectangles (dcoef 0)."""
+    cache = robot.__dict__.get("_engine_drag")
+    if cache is not None:
+        return cache
+    s = robot.module_size
+    com = robot.com_lattice
+    rows, coords = [], []
+    cells = robot.cells
+    for face in range(6):
+        a = int(FACE_AXIS[face])
+        sign = int(FACE_SIGN[face])
+        pa, qa = (a + 1) % 3, (a + 2) % 3
+        sel = robot.ext_face == face
+        c = cells[robot.ext_module[sel]]
+        if robot.is_box:
+            groups = [(c[0, a], None)]
+        else:
+            groups = [(pl, None) for pl in np.unique(c[:, a])]
+        for plane, _ in groups:
+            on = c[c[:, a] == plane]
+            p_lo, q_lo = on[:, pa].min(), on[:, qa].min()
+            grid = np.zeros((on[:, pa].max() - p_lo + 1, on[:, qa].max() - q_lo + 1), dtype=bool)
+            grid[on[:, pa] - p_lo, on[:, qa] - q_lo] = True
+            for (i0, n_p, j0, n_q) in _rectangles(grid):
+                pv = (np.arange(p_lo + i0, p_lo + i0 + n_p) + 0.5 - com[pa]) * s
+                qv = (np.arange(q_lo + j0, q_lo + j0 + n_q) + 0.5 - com[qa]) * s
+                ra = (plane + 0.5 - com[a]) * s + 0.5 * s * sign
+                rows.append([a, float(sign), ra, pa, qa, pv[0], qv[0], s, 0.0, n_p, n_q])
+                coords.append((pv, qv))
+    nmax = max(max(len(pv), len(qv)) for pv, qv in coords)
+    pre = np.zeros((len(rows), 2, 4, nmax + 1))
+    for i, (pv, qv) in enumerate(coords):
+        for j, vals in enumerate((pv, qv)):
+            for m in range(4):
+                pre[i, j, m, 1:len(vals) + 1] = np.cumsum(vals**m)
+                pre[i, j, m, len(vals) + 1:] = pre[i, j, m, len(vals)]
+    cache = Drag(_c(np.array(rows, dtype=float)), _c(pre), 0.0)
+    robot.__dict__["_engine_drag"] = cache
+    return cache
+
+
+def _rectangles(grid: np.ndarray):
+    """Greedy cover of the True cells of a 2D grid by disjoint rectangles (i0, ni, j0, nj)."""
+    todo = grid.copy()
+    out = []
+    if todo.all():
+        return [(0, grid.shape[0], 0, grid.shape[1])]
+    for j0 in range(grid.shape[1]):
+        col = todo[:, j0]
+        i0 = 0
+        while i0 < grid.shape[0]:
+            if not col[i0]:
+                i0 += 1
+                continue
+            i1 = i0
+            while i1 + 1 < grid.shape[0] and col[i1 + 1]:
+                i1 += 1
+            j1 = j0
+            while j1 + 1 < grid.shape[1] and todo[i0:i1 + 1, j1 + 1].all():
+                j1 += 1
+            todo[i0:i1 + 1, j0:j1 + 1] = False
+            out.append((i0, i1 - i0 + 1, j0, j1 - j0 + 1))
+            i0 = i1 + 1
+    return out
+
+
+def geometry(robot: Robot) -> Geometry:
+    cache = robot.__dict__.get("_engine_geometry")
+    if cache is None:
+        lo, hi = robot.bbox_body
+        outer = robot.cells[robot.is_edge_cell]
+        cache = Geometry(bool(robot.is_box), _c(robot.occupancy), _c(robot.com_lattice, float),
+                         float(robot.module_size), _c(lo, float), _c(hi, float), _c(outer, np.int64))
+        robot.__dict__["_engine_geometry"] = cache
+    return cache
+
+
+def sense_tables(robot: Robot) -> Sense:
+    """Plane ranks, contact classes and occludable faces of a robot (cached on it)."""
+    cache = robot.__dict__.get("_engine_sense")
+    if cache is not None:
+        return cache
+    nf = robot.n_faces
+    N = robot.n_modules
+    contact = robot.contact
+    offs = face_offsets(robot)                        # (N, nf), the oracle's own floats
+    planes, plane_of = [], np.full((N, nf), 1 << 30, dtype=np.int64)
+    for i in range(nf):
+        ext = ~contact[:, i]
+        vals = np.unique(offs[ext, i])
+        planes.append(vals)
+        plane_of[ext, i] = np.searchsorted(vals, offs[ext, i])
+    P = max(len(p) for p in planes)
+    plane_arr = np.full((nf, P), np.inf)
+    for i, p in enumerate(planes):
+        plane_arr[i, :len(p)] = p
+    n_planes = np.array([len(p) for p in planes], dtype=np.int64)
+    stride = np.ones(nf, dtype=np.int64)
+    for i in range(1, nf):
+        stride[i] = stride[i - 1] * (n_planes[i - 1] + 1)
+    code = (contact.astype(np.int64) << np.arange(nf)).sum(1)
+    key = np.concatenate([code[:, None], plane_of], axis=1)
+    uniq, mod_class = np.unique(key, axis=0, return_inverse=True)
+    mod_class = mod_class.reshape(-1)
+    # occludable: an outer face with some cell strictly in front of its plane
+    cells = robot.cells
+    lo, hi = cells.min(axis=0), cells.max(axis=0)
+    occ_m, occ_f = [], []
+    if not robot.is_box:
+        for i in range(nf):
+            a = int(FACE_AXIS[i])
+            ext = np.nonzero(~contact[:, i])[0]
+            front = cells[ext, a] < hi[a] if FACE_SIGN[i] > 0 else cells[ext, a] > lo[a]
+            occ_m.append(ext[front])
+            occ_f.append(np.full(int(front.sum()), i))
+    occ_m = np.concatenate(occ_m) if occ_m else np.zeros(0, np.int64)
+    occ_f = np.concatenate(occ_f) if occ_f else np.zeros(0, np.int64)
+    cache = Sense(nf, _c(plane_arr), _c(n_planes), _c(stride), _c(uniq[:, 0], np.int64), _c(uniq[:, 1:], np.int64),
+                  _c(np.bincount(mod_class, minlength=len(uniq)), np.int64), _c(mod_class, np.int64),
+                  _c(occ_m, np.int64), _c(occ_f, np.int64), _c(cells, np.int64))
+    robot.__dict__["_engine_sense"] = cache
+    return cache
+
+
+def faces_of(robot: Robot):
+    """(face_mod (F,), face_bit (F,)): module and face index of each actuated outer face."""
+    act = robot.ext_active
+    return _c(robot.ext_module[act], np.int64), _c(robot.ext_face[act], np.int64)
+
+
+def new_work(robot: Robot, sense: Sense) -> Work:
+    K, N = len(sense.cls_code), robot.n_modules
+    return Work(np.zeros(sense.nf, np.int64), np.zeros(K, np.int64), np.zeros(K, np.int64),
+                np.zeros(N, np.int64), np.full(N, -1, np.int64), np.zeros(K, np.int64), np.zeros(3))
+
+
+# ---------------------------------------------------------------- controller structures
+def boolean_tables(robot: Robot, ctl, per_face: np.ndarray, sense: Sense) -> BooleanTables:
+    from mhpsim.engine import kernels
+    nf = robot.n_faces
+    K = len(sense.cls_code)
+    face_mod, face_bit = faces_of(robot)
+    cls = sense.mod_class[face_mod]
+    cls_nface = np.zeros((K, nf), np.int64)
+    cls_wrench = np.zeros((K, nf, 6))
+    np.add.at(cls_nface, (cls, face_bit), 1)
+    np.add.at(cls_wrench, (cls, face_bit), per_face)
+    order = np.argsort(face_mod, kind="stable")
+    ptr = np.zeros(robot.n_modules + 1, np.int64)
+    np.add.at(ptr, face_mod + 1, 1)
+    ptr = np.cumsum(ptr)
+    M = ctl.num_lines
+    line_table = _c(ctl.line_table, np.uint8)
+    pump_table = _c(ctl.pump_table, np.uint8)
+    R = int(np.prod(sense.n_planes + 1))
+    empty = (np.zeros((0, K), np.int64), np.zeros(0, np.int64), np.zeros((0, 1 << M, 6)), np.zeros((0, 1 << M), np.int64))
+    base = BooleanTables(nf, line_table, pump_table, _c(cls_nface), _c(cls_wrench), _c(per_face), face_mod, face_bit,
+                         ptr, _c(order, np.int64), False, *empty)
+    if R * K > MAX_TABLE or R * (1 << M) * 7 > MAX_TABLE:
+        return base
+    tabs = (np.zeros((R, K), np.int64), np.zeros(R, np.int64), np.zeros((R, 1 << M, 6)), np.zeros((R, 1 << M), np.int64))
+    kernels.fill_table(sense, base, new_work(robot, sense), *tabs)
+    return base._replace(has_table=True, tab_cls_idx=tabs[0], tab_lines=tabs[1], tab_wrench=tabs[2], tab_count=tabs[3])
+
+
+def central_tables(robot: Robot, ctl, per_face: np.ndarray) -> Central:
+    Ap, Bp = ctl.allocation(robot)
+    gk = ctl.gains
+    L = float(robot.extent.max() * robot.module_size)
+    face_mod, face_bit = faces_of(robot)
+    return Central(int(ctl.dim), _c(Ap, float), _c(Bp, float), _c(per_face), L * float(gk["lam"]),
+                   float(gk["tau_t"]), float(gk["tau_r"]), face_mod, face_bit)
+
+
+# ---------------------------------------------------------------- noise
+def flip_probs(bits: int, p: float) -> np.ndarray:
+    """(2^bits,) probability of each flip mask when each bit is replaced w.p. p (so flips w.p. p/2)."""
+    f = 0.5 * p
+    weight = np.array([bin(m).count("1") for m in range(1 << bits)])
+    return f**weight * (1 - f) ** (bits - weight)
+
+
+def alias_table(prob: np.ndarray):
+    """Walker/Vose alias table (threshold (n,), alias (n,)) for a distribution over 0..n-1."""
+    prob = np.asarray(prob, float)
+    n = len(prob)
+    if not prob.sum() > 0:              # underflow (P ~ 1e-300): any valid table; never consulted
+        prob = np.ones(n)
+    scaled = prob * (n / prob.sum())
+    thr, alias = np.ones(n), np.arange(n, dtype=np.int64)
+    small = [i for i in range(n) if scaled[i] < 1.0]
+    large = [i for i in range(n) if scaled[i] >= 1.0]
+    while small and large:
+        s_, l_ = small.pop(), large.pop()
+        thr[s_], alias[s_] = scaled[s_], l_
+        scaled[l_] -= 1.0 - scaled[s_]
+        (small if scaled[l_] < 1.0 else large).append(l_)
+    return thr, alias
+
+
+def or_combine(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Distribution of x | y for independent x ~ a, y ~ b (both over 0..size-1)."""
+    size = len(a)
+    idx = np.arange(size)
+    out = np.zeros(size)
+    np.add.at(out, (idx[:, None] | idx[None, :]).ravel(), np.outer(a, b).ravel())
+    return out
+
+
+def or_power(q: np.ndarray, n: int) -> np.ndarray:
+    """Distribution of the OR of n i.i.d. bit masks with distribution q (2^M,), by squaring."""
+    result = np.zeros(len(q))
+    result[0] = 1.0
+    base = q.astype(float)
+    while n:
+        if n & 1:
+            result = or_combine(result, base)
+        n >>= 1
+        if n:
+            base = or_combine(base, base)
+    return result
+
+
+def _cdf(prob: np.ndarray) -> np.ndarray:
+    c = np.cumsum(prob)
+    c = c / c[-1]
+    c[-1] = 1.0
+    return c
+
+
+def noise_tables(robot: Robot, ctl, params, sense: Sense) -> Noise:
+    nf = robot.n_faces
+    ps, pa = float(params.sensor_noise), float(params.actuation_noise)
+    full = (1 << nf) - 1
+    interior = np.nonzero(sense.cls_code == full)[0]
+    int_class = int(interior[0]) if len(interior) else -1
+    surf = np.nonzero(sense.mod_class != int_class)[0] if int_class >= 0 else np.arange(robot.n_modules)
+    if ps == 0 or not getattr(ctl, "uses_sensors", True) or not hasattr(ctl, "line_table"):
+        return Noise(0.0, pa, nf, 1.0, np.zeros(1), np.zeros(1, np.int64), _c(surf, np.int64), -1, np.zeros(1))
+    bits = 2 * nf if params.contact_noise else nf
+    shift = 0 if params.contact_noise else nf
+    probs = flip_probs(bits, ps)
+    thr, alias = alias_table(probs[1:])
+    int_cdf = np.ones(1)
+    if int_class >= 0:
+        q = np.zeros(1 << ctl.num_lines)
+        code = int(sense.cls_code[int_class])          # interior faces never see the goal: d = 0
+        lt = ctl.line_table
+        for e, pe in enumerate(probs):
+            q[int(lt[code ^ (e << shift)])] += pe
+        int_cdf = _cdf(or_power(q, int(sense.cls_count[int_class])))
+    return Noise(ps, pa, shift, float(probs[0]), _c(thr), _c(alias, np.int64), _c(surf, np.int64), int_class,
+                 _c(int_cdf))
+
+
+# ---------------------------------------------------------------- the plan
+class Plan:
+    """Everything the engine needs for one (robot, controller, params)."""
+
+    def __init__(self, robot: Robot, controller, params):
+        if controller.dim != robot.dim:
+            raise MhpsimError(f"controller {controller.name} is {controller.dim}D but the robot {robot.name} "
+                              f"is {robot.dim}D")
+        params.check_distance(robot)
+        self.robot, self.controller, self.params = robot, controller, params
+        self.substeps = auto_substeps(robot, params)
+        self.kind = getattr(controller, "kind", None)
+        if self.kind not in ("boolean", "centralized"):
+            raise MhpsimError(f"controller {getattr(controller, 'name', controller)!r} has no engine kind "
+                              f"(expected a Boolean or the centralized controller)")
+        per_face = face_wrenches(robot, params)
+        self.per_face = per_face
+        goal = np.array([params.distance, 0.0, 0.0])
+        self.body = Body(int(robot.dim), float(1.0 / robot.mass), _c(robot.inertia, float), _c(robot.inertia_inv, float),
+                         int(self.substeps), float(params.dt / self.substeps), float(params.dt), int(params.n_steps),
+                         goal, float(params.goal_radius))
+        self.drag = drag_rectangles(robot)._replace(dcoef=float(-0.5 * RHO * params.drag * robot.face_area))
+        self.geometry = geometry(robot)
+        self.sense = sense_tables(robot)
+        self.noise = noise_tables(robot, controller, params, self.sense)
+        if self.kind == "boolean":
+            self.control = boolean_tables(robot, controller, per_face, self.sense)
+        else:
+            self.control = central_tables(robot, controller, per_face)
+        self.n_faces = len(per_face)
+
+    @property
+    def kernel(self):
+        from mhpsim.engine import kernels
+        return kernels.run_boolean if self.kind == "boolean" else kernels.run_central
+
+    def new_out(self, B: int) -> Out:
+        return Out(np.zeros(B, np.int64), np.zeros(B, np.bool_), np.zeros(B), np.zeros(B, np.int64),
+                   np.zeros((B, 3)), np.zeros(B, np.int64))
+
+    def new_rec(self, B: int, stride: int) -> Rec:
+        if stride <= 0:
+            z = np.zeros((0, 0), np.bool_)
+            return Rec(0, z, np.zeros((0, 0, 3)), np.zeros((0, 0, 4)), np.zeros((0, 0, 3)), np.zeros((0, 0, 3)),
+                       np.zeros((0, 0, 0), np.bool_), np.zeros((0, 0, 0), np.bool_), np.zeros((0, 0, 0), np.bool_))
+        T = self.params.n_steps // stride + 1
+        F, M = self.n_faces, self.controller.num_lines
+        return Rec(int(stride), np.zeros((B, T), np.bool_), np.full((B, T, 3), np.nan), np.full((B, T, 4), np.nan),
+                   np.full((B, T, 3), np.nan), np.full((B, T, 3), np.nan), np.zeros((B, T, F), np.bool_),
+                   np.zeros((B, T, F), np.bool_), np.zeros((B, T, M), np.bool_))
+
+    def run(self, seed: int, trials: np.ndarray, q0: np.ndarray, threads: int | None = None, stride: int = 0):
+        """(Out, Rec) for the trials (indices (B,), initial quaternions (B, 4))."""
+        B = len(trials)
+        out, rec = self.new_out(B), self.new_rec(B, stride)
+        trials = np.array(trials, dtype=np.int64, order="C", copy=True)
+        q0 = np.array(q0, dtype=float, order="C", copy=True)
+        kernel = self.kernel
+        args = (self.body, self.drag, self.geometry, self.sense, self.control, self.noise)
+
+        def work(a, b):
+            sl = Out(*(o[a:b] for o in out))
+            rs = rec if rec.stride == 0 else Rec(rec.stride, *(r[a:b] for r in rec[1:]))
+            kernel(*args, new_work(self.robot, self.sense), np.uint64(seed), trials[a:b], q0[a:b], sl, rs)
+
+        n = min(threads or default_threads(), B)
+        if n <= 1:
+            work(0, B)
+        else:       # small slices so that long and short trials balance across threads
+            size = max(1, math.ceil(B / (4 * n)))
+            with ThreadPoolExecutor(n) as ex:
+                list(ex.map(lambda a: work(a, min(a + size, B)), range(0, B, size)))
+        return out, rec
