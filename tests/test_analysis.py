@@ -7,15 +7,16 @@ from mhpsim import controllers
 from mhpsim.model import rotation as rot
 from mhpsim.analysis.graph import GOAL, STUCK, WRONG, sensing_graph
 from mhpsim.cli import main
-from mhpsim.physics.contact import distance
+from mhpsim.engine.oracle import distance
 from mhpsim.controllers import from_text
 from mhpsim.model.robot import box
 from mhpsim.model.params import Params
 from mhpsim.physics.quasistatic import terminal_twist
-from mhpsim.physics.sensing import visible_box
+from mhpsim.engine.probe import control_at
 from mhpsim.analysis.states import patterns
 from mhpsim.physics.drag import drag_wrench
-from mhpsim.engine.trials import Setup, run_batch, run_trials
+from mhpsim.engine import oracle
+from mhpsim.engine.trials import run_trials
 
 
 @pytest.fixture(scope="module")
@@ -107,11 +108,11 @@ def test_corollary_1_single_module_never_rotates(name):
     ctl = controllers.get(name)
     r = box((1, 1) if ctl.dim == 2 else (1, 1, 1))
     p = Params(distance=5.0, duration=30.0, quasi_static=True)
-    setup = Setup(r, ctl, p)
     rng = np.random.default_rng(1)
     q0 = rot.from_uniforms(rng.random((40, 3))) if ctl.dim == 3 else rot.from_heading(rng.uniform(-3, 3, 40))
     seen = []
-    run_batch(setup, 0, np.arange(40), q0, record=lambda k, t, s: seen.append((t.copy(), s.quat.copy(), s.omega.copy())))
+    oracle.run(r, ctl, p, 0, np.arange(40), q0,
+               capture=lambda k, t, s, info: seen.append((t.copy(), s.quat.copy(), s.omega.copy())))
     assert len(seen) == 300                                    # records k = 0..299
     for t, q, w in seen:
         assert np.all(w == 0)                                  # no angular velocity, ever
@@ -128,7 +129,7 @@ def test_theorem_1_random_boxes():
         if dim == 2:
             g[:, 2] = 0
         g = g[distance(r, g) > 0]
-        vis = visible_box(r, g)
-        ext = ~r.contact
-        whole = np.stack([vis[:, ext[:, j], j].all(axis=1) for j in range(r.n_faces)], axis=1)
+        vis = control_at(r, controllers.get("3d-0sp" if dim == 3 else "2d-0sp"), g).d     # the engine's readings
+        faces = r.ext_face[r.ext_active]
+        whole = np.stack([vis[:, faces == j].all(axis=1) for j in range(r.n_faces)], axis=1)
         assert whole.any(axis=1).all()

@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from mhpsim import controllers
-from mhpsim.physics.actuation import face_wrenches, pump_wrench
+from mhpsim.physics.actuation import face_wrenches
 from mhpsim.controllers.calibration import calibrate
 from mhpsim.cli import main
 from mhpsim.controllers.centralized import CentralizedController, default_gains, rotation_error
@@ -30,7 +30,7 @@ def test_allocation_translates_when_aligned_and_rotates_in_place(size):
     # aligned: goal straight ahead of face 1 -> only face-2 pumps: pure forward force
     g = np.array([[-40.0, 0.0, 0.0]])
     pumps = ctl.act(r, g, ctl.init_memory(1), np.array([0]), 0.1)
-    w = pump_wrench(per_face, pumps)[0]
+    w = (pumps.astype(float) @ per_face)[0]
     assert np.abs(w[3:]).max() < 1e-12 and w[0] < 0 and abs(w[1]) < 1e-12
     # A+ and B+ really are pseudo-inverses of the pump force and torque columns
     Ap, Bp = ctl.allocation(r)

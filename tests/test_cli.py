@@ -57,7 +57,8 @@ def run_cli(capsys, *argv):
     (["--shape", "/no/such/shape.txt"], "/no/such/shape.txt"),
     (["--bogus"], "--bogus"),
     (["--path", "fast"], "'fast'"),
-    (["--path", "aggregated", "--sensor-noise", "0.1"], "aggregated path"),
+    (["--path", "oracle", "--record", "never-written.npz"], "--record needs --path engine"),
+    (["--path", "aggregated"], "'aggregated'"),
 ])
 def test_bad_input_exits_2_with_one_line(capsys, argv, bad):
     rc, out, err = run_cli(capsys, "run", *argv)

@@ -5,13 +5,15 @@ import pytest
 
 from mhpsim import controllers
 from mhpsim.model import rotation as rot
-from mhpsim.physics.actuation import face_wrenches, pump_wrench
+from mhpsim.physics.actuation import face_wrenches
+from mhpsim.engine.oracle import boolean_act
+from mhpsim.engine.trials import rollout
 from mhpsim.physics.drag import drag_wrench, drag_wrench_reference
 from mhpsim.physics.dynamics import State, auto_substeps, step, stiffness
 from mhpsim.model.robot import box, parse_shape_text
 from mhpsim.model.params import Params
 from mhpsim.analysis.states import TARGET_2D, TARGET_3D, patterns, representative_goal, wrench_at
-from mhpsim.engine.trials import Setup, run_batch
+from mhpsim.engine.trials import run_trials
 
 
 @pytest.mark.parametrize("cd", [1.2, 20.0, 100.0])
@@ -23,7 +25,7 @@ def test_terminal_speed(cd, size):
     per_face = face_wrenches(r, p)
     act = r.ext_active
     pumps = (r.ext_face[act] == 1)[None]             # the face-2 (+X) layer pushes along -X
-    thrust = pump_wrench(per_face, pumps)
+    thrust = (pumps.astype(float) @ per_face)
     assert np.allclose(thrust[0, 3:], 0)             # symmetric layer: no torque
     s = State.at_rest(np.array([[1.0, 0, 0, 0]]))
     tau = size[0] / math.sqrt(cd)                     # relaxation time near terminal speed, s
@@ -150,17 +152,15 @@ def test_single_module_never_produces_torque(name):
     # and also for every possible reading, not just the consistent ones
     nf = r.n_faces
     d = ((np.arange(2**nf)[:, None] >> np.arange(nf)) & 1 == 1)[:, None, :]
-    pumps, _ = ctl.act(r, r.contact, d)
-    assert np.abs(pump_wrench(face_wrenches(r, Params()), pumps)[:, 3:]).max() == 0.0
+    pumps, _ = boolean_act(r, ctl, np.broadcast_to(r.contact, d.shape[:1] + r.contact.shape), np.broadcast_to(d, d.shape[:1] + r.contact.shape))
+    assert np.abs((pumps.astype(float) @ face_wrenches(r, Params()))[:, 3:]).max() == 0.0
 
 
 def _trajectory(robot, ctl, heading, params, steps):
-    setup = Setup(robot, ctl, params)
-    q0 = rot.from_heading(np.array([heading]))
-    traj = []
-    run_batch(setup, 0, np.array([0]), q0, record=lambda k, t, s: traj.append(
-        np.concatenate([s.pos[0], s.quat[0]])))
-    return np.array(traj)
+    q0 = rot.from_heading(np.array([heading])) if robot.dim == 3 else [heading]
+    _, rec = rollout(robot, ctl, params, orientations=q0, stride=1)
+    ok = rec.valid[0]
+    return np.concatenate([rec.pos[0, ok], rec.quat[0, ok]], axis=1)
 
 
 @pytest.mark.parametrize("pair", [("3d-0sp", "2d-0sp"), ("3d-2sp", "2d-1sp")])
@@ -184,7 +184,6 @@ def test_stiffness_and_substeps():
     n = auto_substeps(r, p)
     assert n > 1 and stiffness(r, Params(drag=200.0, dt=0.1 / n)) <= 1.0
     ctl = controllers.get("3d-2sp")
-    setup = Setup(r, ctl, Params(drag=200.0, distance=2.0, duration=20.0))
-    assert setup.substeps == n
-    rows = run_batch(setup, 0, np.arange(5), rot.from_uniforms(np.random.default_rng(0).random((5, 3))))
+    rows = run_trials(r, ctl, Params(drag=200.0, distance=2.0, duration=20.0), trials=5)
+    assert rows[0]["substeps_used"] == n
     assert all(np.isfinite(row["final_distance"]) for row in rows)

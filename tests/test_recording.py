@@ -12,19 +12,14 @@ from mhpsim.engine.trials import run_trials
 
 
 @pytest.mark.parametrize("name,noise", [("3d-2sp", 0.0), ("3d-5sp", 0.1), ("centralized", 0.0)])
-def test_recording_matches_the_run_and_the_reference_path(tmp_path, name, noise):
+def test_recording_matches_the_run(tmp_path, name, noise):
     r, ctl = box((4, 3, 5)), controllers.get(name)
     p = Params(distance=12.0, duration=150.0, actuation_noise=noise)
     rec = record(r, ctl, p, seed=3, trials=3, stride=5)
     rows = run_trials(r, ctl, p, trials=3, seed=3)
     assert [x["time"] for x in json.loads(rec["meta"])["rows"]] == [x["time"] for x in rows]
     assert rec["valid"][:, 0].all() and rec["pumps"].any()
-    ref = record(r, ctl, p, seed=3, trials=3, stride=5, path="reference")
-    early = slice(0, 10)
-    np.testing.assert_array_equal(rec["pumps"][:, early], ref["pumps"][:, early])
-    np.testing.assert_array_equal(rec["d"][:, early], ref["d"][:, early])
-    np.testing.assert_array_equal(rec["lines"][:, early], ref["lines"][:, early])
-    np.testing.assert_allclose(rec["pos"][:, early], ref["pos"][:, early], atol=1e-9)
+    assert json.loads(rec["meta"])["rows"] == json.loads(json.dumps(rows))
     f = tmp_path / "r.npz"
     save(f, rec)
     back = load(f)

@@ -1,8 +1,13 @@
+"""Goal sensing: the engine's readings (plane ranks + voxel traversal) against the brute-force oracle."""
 import numpy as np
 import pytest
 
-from mhpsim.model.robot import box, parse_shape_text
-from mhpsim.physics.sensing import (_segments_blocked, goal_visibility, halfspace, visible_box, visible_bruteforce, visible_traversal)
+from mhpsim import controllers
+from mhpsim.engine.oracle import distance
+from mhpsim.engine.plan import sense_tables
+from mhpsim.engine.probe import control_at
+from mhpsim.model.robot import Robot, box, parse_shape_text
+from mhpsim.physics.sensing import visible_bruteforce
 
 
 def random_goals(robot, n, rng, spread=3.0):
@@ -11,42 +16,31 @@ def random_goals(robot, n, rng, spread=3.0):
     g = centre + (rng.random((n, 3)) - 0.5) * size * spread
     if robot.dim == 2:
         g[:, 2] = 0.0
-    # keep goals outside the robot
-    from mhpsim.physics.contact import distance
-    return g[distance(robot, g) > 1e-6]
+    return g[distance(robot, g) > 1e-6]           # keep goals outside the robot
 
 
-def traversal_forced(robot, g):
-    """Run the voxel traversal even on boxes (where it is normally skipped)."""
-    front = halfspace(robot, g)
-    b, m, f = np.nonzero(front)
-    gl = g / robot.module_size + robot.com_lattice
-    blocked = _segments_blocked(robot, m, f, gl[b])
-    out = front.copy()
-    out[b[blocked], m[blocked], f[blocked]] = False
-    return out
+def engine_readings(robot, g):
+    """(B, F) goal readings of the actuated outer faces, from the engine."""
+    ctl = controllers.get("3d-0sp" if robot.dim == 3 else "2d-0sp")
+    return control_at(robot, ctl, g).d
 
 
-@pytest.mark.parametrize("size", [(10, 10, 10), (3, 4, 5), (1, 1, 1), (6, 3)])
-def test_box_halfspace_equals_traversal(size):
-    rng = np.random.default_rng(1)
-    r = box(size, module_size=0.7)
-    g = random_goals(r, 3000, rng)
-    assert len(g) > 1000
-    fast = visible_box(r, g)
-    np.testing.assert_array_equal(fast, traversal_forced(r, g))
-    # Theorem 1: all goal sensors of at least one robot face see the goal
-    ext = ~r.contact
-    whole = [np.all(fast[:, ext[:, j], j], axis=1) for j in range(r.n_faces)]
-    assert np.all(np.any(np.stack(whole, 1), axis=1))
+def oracle_readings(robot, g):
+    act = robot.ext_active
+    return visible_bruteforce(robot, g)[:, robot.ext_module[act], robot.ext_face[act]]
 
 
-@pytest.mark.parametrize("size", [(3, 2, 2), (2, 3)])
-def test_box_bruteforce_reference(size):
+@pytest.mark.parametrize("size", [(3, 2, 2), (2, 3), (4, 1, 3), (1, 1, 1)])
+def test_box_readings_equal_bruteforce(size):
     rng = np.random.default_rng(2)
-    r = box(size)
-    g = random_goals(r, 200, rng)
-    np.testing.assert_array_equal(visible_box(r, g), visible_bruteforce(r, g))
+    r = box(size, module_size=0.7)
+    g = random_goals(r, 300, rng)
+    d = engine_readings(r, g)
+    np.testing.assert_array_equal(d, oracle_readings(r, g))
+    # Theorem 1: all goal sensors of at least one robot face see the goal
+    faces = r.ext_face[r.ext_active]
+    whole = [np.all(d[:, faces == j], axis=1) for j in range(r.n_faces)]
+    assert np.all(np.any(np.stack(whole, 1), axis=1))
 
 
 SHAPES = {
@@ -54,43 +48,53 @@ SHAPES = {
     "U": "X.X\nX.X\nXXX\n",
     "plus": ".X.\nXXX\n.X.\n",
     "3d": "XXX\nX.X\nXXX\n---\nX..\n...\n..X\n",
+    "cup": "XXX\nXXX\nXXX\n---\nXXX\nX.X\nXXX\n---\nXXX\nX.X\nXXX\n",
 }
 
 
 @pytest.mark.parametrize("name", sorted(SHAPES))
-def test_nonconvex_traversal_equals_bruteforce(name):
+def test_nonconvex_readings_equal_bruteforce(name):
     rng = np.random.default_rng(3)
     r = parse_shape_text(SHAPES[name])
     g = random_goals(r, 600, rng, spread=4.0)
-    trav = visible_traversal(r, g)
-    brute = visible_bruteforce(r, g)
-    np.testing.assert_array_equal(trav, brute)
-    # and the shape really hides the goal from some external faces that face it
-    assert (halfspace(r, g) & ~trav).any()
-    assert np.array_equal(goal_visibility(r, g), trav)
+    d = engine_readings(r, g)
+    np.testing.assert_array_equal(d, oracle_readings(r, g))
+    assert len(sense_tables(r).occ_mod) > 0
+
+
+def test_box_minus_corner_and_random_polycube():
+    rng = np.random.default_rng(5)
+    cells = np.array([(i, j, k) for i in range(4) for j in range(3) for k in range(3) if (i, j, k) != (0, 0, 0)])
+    corner = Robot(cells, dim=3)
+    assert len(sense_tables(corner).occ_mod) == 3          # only the three faces of the notch
+    g = random_goals(corner, 400, rng, spread=5.0)
+    np.testing.assert_array_equal(engine_readings(corner, g), oracle_readings(corner, g))
+    # a random tree-like polycube
+    occ = {(0, 0, 0)}
+    steps = np.array([[1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1], [0, 0, -1]])
+    while len(occ) < 25:
+        c = list(occ)[rng.integers(len(occ))]
+        occ.add(tuple(int(v) for v in np.array(c) + steps[rng.integers(6)]))
+    tree = Robot(np.array(sorted(occ)), dim=3)
+    g = random_goals(tree, 300, rng, spread=3.0)
+    np.testing.assert_array_equal(engine_readings(tree, g), oracle_readings(tree, g))
 
 
 def test_u_shape_hides_goal_from_inner_face():
     # U open at the top: cells x in {0, 2} for y in {1, 2}, bottom row y = 0.
     r = parse_shape_text("X.X\nX.X\nXXX\n")
     com = r.com_lattice
-    # goal far to the right at the height of the arms: the left arm's +X faces
-    # (facing the gap) are in front of the goal's half-space but the right arm blocks them.
-    g = (np.array([[10.0, 1.5, 0.5]]) - com) * r.module_size
-    vis = visible_traversal(r, g)[0]
+    act = r.ext_active
+    mods, faces = r.ext_module[act], r.ext_face[act]
     left_arm = [i for i, c in enumerate(r.cells.tolist()) if c[0] == 0 and c[1] == 1][0]
     right_arm = [i for i, c in enumerate(r.cells.tolist()) if c[0] == 2 and c[1] == 1][0]
-    assert halfspace(r, g)[0, left_arm, 1]        # face 2 (+X) of the left arm faces the goal...
-    assert not vis[left_arm, 1]                   # ...but the right arm hides it
-    assert vis[right_arm, 1]                      # the right arm's own +X face sees it
+    col = {(m, f): j for j, (m, f) in enumerate(zip(mods.tolist(), faces.tolist()))}
+    # goal far to the right at the height of the arms: the left arm's +X face faces it, the right arm hides it
+    g = (np.array([[10.0, 1.5, 0.5]]) - com) * r.module_size
+    d = engine_readings(r, g)[0]
+    assert not d[col[(left_arm, 1)]]
+    assert d[col[(right_arm, 1)]]
     # goal above the gap: the inner faces of both arms see it through the opening
     g2 = (np.array([[1.5, 8.0, 0.5]]) - com) * r.module_size
-    vis2 = visible_traversal(r, g2)[0]
-    assert vis2[left_arm, 1] and vis2[right_arm, 0]
-
-
-def test_joined_faces_never_see():
-    r = box((3, 3, 3))
-    rng = np.random.default_rng(4)
-    g = random_goals(r, 500, rng)
-    assert not (visible_box(r, g) & r.contact[None]).any()
+    d2 = engine_readings(r, g2)[0]
+    assert d2[col[(left_arm, 1)]] and d2[col[(right_arm, 0)]]

@@ -130,8 +130,8 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--batch-size", type=_int(1), default=None, help="trials per batch (results do not depend on it)")
     r.add_argument("--quasi-static", action="store_true",
                    help="move at the terminal velocity of the current wrench (the paper's proof assumption)")
-    r.add_argument("--path", choices=["auto", "reference", "per-module", "aggregated", "compiled"], default="auto",
-                   help="evaluation path (default auto: compiled for box robots, else per-module; docs/performance.md)")
+    r.add_argument("--path", choices=["engine", "oracle"], default="engine",
+                   help="engine (default) or the slow NumPy test oracle (docs/performance.md)")
     r.add_argument("--json", action="store_true", help="print one JSON object per trial per line")
     r.add_argument("--record", metavar="FILE.npz", help="also record the trajectories (see mhpsim.recording)")
     r.add_argument("--record-stride", type=_int(1), default=10, metavar="K", help="record every K-th step (default 10)")
@@ -242,17 +242,19 @@ def _cmd_run(a) -> int:
     if params.sensor_noise > 0 and not ctl.uses_sensors:
         print(f"mhpsim: note: {ctl.name} has no sensors; --sensor-noise {params.sensor_noise:g} does not apply to it",
               file=sys.stderr)
-    path = a.path
-    if a.record and path == "auto" and params.sensor_noise > 0 and ctl.uses_sensors:
-        # recordings run on a NumPy path; with sensor noise its draws differ from the
-        # compiled path's, so run the summary there too: both then describe the same trials
-        path = "per-module"
-    rows = run_trials(robot, ctl, params, trials=a.trials, seed=a.seed,
-                      orientations=orientations, batch_size=a.batch_size, path=path)
     if a.record:
+        # one engine run gives both the records and the trajectory (the same trials as without --record)
         from mhpsim.engine.recording import record, save
-        save(a.record, record(robot, ctl, params, seed=a.seed, trials=a.trials, orientations=orientations,
-                              stride=a.record_stride, path=path))
+        if a.path != "engine":
+            raise MhpsimError("--record needs --path engine (recordings come from the engine)")
+        rec = record(robot, ctl, params, seed=a.seed, trials=a.trials, orientations=orientations,
+                     stride=a.record_stride)
+        save(a.record, rec)
+        rows = json.loads(rec["meta"])["rows"]
+        print(f"mhpsim: recorded {len(rows)} trial(s) to {a.record}", file=sys.stderr)
+    else:
+        rows = run_trials(robot, ctl, params, trials=a.trials, seed=a.seed,
+                          orientations=orientations, batch_size=a.batch_size, path=a.path)
     if a.json:
         for row in rows:
             print(json.dumps(row, allow_nan=False))
@@ -430,7 +432,8 @@ def _cmd_render(a) -> int:
         print(a.out)
         return 0
     from mhpsim.model.params import Params
-    from mhpsim.engine.trials import Setup, check_orientations
+    from mhpsim.engine.probe import control_at
+    from mhpsim.engine.trials import check_orientations
     ctl = controllers.get(a.controller)
     robot = _robot(a, ctl.dim)
     if robot.dim != ctl.dim:
@@ -439,14 +442,12 @@ def _cmd_render(a) -> int:
     q = check_orientations(robot, [o if robot.dim == 3 else o[0]])[0]
     dist = a.distance or 3.0 * robot.bounding_radius
     params = Params(distance=dist)
-    setup = Setup(robot, ctl, params)
+    goal = np.array([params.distance, 0.0, 0.0])
     from mhpsim.model import rotation as rot
-    g = rot.apply_t(rot.matrix(q[None]), setup.goal[None])
-    info = {}
-    setup.control(g, 0, np.array([0]), 0, ctl.init_memory(1) if hasattr(ctl, "init_memory") else None,
-                  np.array([0]), info)
-    lines = "".join("1" if b else "0" for b in info["lines"][0]) or "-"
-    snapshot(robot, np.zeros(3), q, setup.goal, info["pumps"][0], info["d"][0],
+    g = rot.apply_t(rot.matrix(q[None]), goal[None])
+    info = control_at(robot, ctl, g, params)
+    lines = "".join("1" if b else "0" for b in info.lines[0]) or "-"
+    snapshot(robot, np.zeros(3), q, goal, info.pumps[0], info.d[0],
              title=f"{ctl.name} on {robot.name}, lines {lines}", out=a.out)
     print(a.out)
     return 0

@@ -27,7 +27,8 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
-from mhpsim.physics.contact import contact_faces, distance
+from mhpsim.physics.contact import contact_faces
+from mhpsim.engine.probe import goal_distance as distance
 from mhpsim.errors import MhpsimError
 from mhpsim.model.robot import Robot
 from mhpsim.model.params import Params

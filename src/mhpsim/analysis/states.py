@@ -12,10 +12,10 @@ import itertools
 
 import numpy as np
 
-from mhpsim.physics.actuation import face_wrenches, pump_wrench
+
 from mhpsim.model.robot import Robot
 from mhpsim.model.params import Params
-from mhpsim.physics.sensing import goal_visibility
+from mhpsim.engine.probe import control_at
 
 TARGET_3D = (-1, 0, 0)
 TARGET_2D = (-1, 0)
@@ -50,7 +50,5 @@ def wrench_at(robot: Robot, controller, goals: np.ndarray, params: Params | None
 
     Also returns the (B, F_act) pump states and (B, M) line states.
     """
-    params = params or Params()
-    d = goal_visibility(robot, goals)
-    pumps, lines = controller.act(robot, robot.contact, d)
-    return pump_wrench(face_wrenches(robot, params), pumps), pumps, lines
+    ctl = control_at(robot, controller, goals, params)
+    return ctl.wrench, ctl.pumps, ctl.lines

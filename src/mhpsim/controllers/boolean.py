@@ -120,31 +120,6 @@ class BooleanController:
         mask = self.pump_table[self._index(c, d, b)]
         return (mask[..., None] >> np.arange(self.n_faces, dtype=np.uint8)) & 1 == 1
 
-    # ---------------------------------------------------------------- robot-wide
-    def act(self, robot, c, d):
-        """Evaluate the whole robot, all trials at once.
-
-        c: (N, 2N) or (B, N, 2N) contact readings; d: (B, N, 2N) goal readings.
-        Returns (pumps, lines): (B, F_act) bool pump states of the robot's actuated
-        external faces (in ``robot.ext_active`` order) and (B, M) bool line states,
-        each line the OR over modules of f_b,k (wired OR, SPEC §4).
-        """
-        nf = self.n_faces
-        c_code = np.packbits(c, axis=-1, bitorder="little")[..., 0].astype(np.int32)
-        d_code = np.packbits(d, axis=-1, bitorder="little")[..., 0].astype(np.int32)
-        idx = c_code + (d_code << nf)                                   # (B, N)
-        if self.num_lines:
-            line_mask = np.bitwise_or.reduce(self.line_table[idx], axis=1)   # (B,)
-            idx = idx + (line_mask.astype(np.int32) << (2 * nf))[:, None]
-        else:
-            line_mask = np.zeros(len(idx), dtype=np.uint8)
-        pump_mask = self.pump_table[idx]                                 # (B, N)
-        act = robot.ext_active
-        mods, faces = robot.ext_module[act], robot.ext_face[act].astype(np.uint8)
-        pumps = (pump_mask[:, mods] >> faces) & 1 == 1
-        lines = (line_mask[:, None] >> np.arange(self.num_lines, dtype=np.uint8)) & 1 == 1
-        return pumps, lines
-
     # ---------------------------------------------------------------- info
     def pump_on_counts(self) -> dict:
         """For each pump, over how many of the 2^(4N+M) inputs it is switched on."""

@@ -41,7 +41,7 @@ _M2 = np.uint64(0x94D049BB133111EB)
 _U30, _U27, _U31, _U11 = np.uint64(30), np.uint64(27), np.uint64(31), np.uint64(11)
 _INV53 = 1.0 / 9007199254740992.0
 #: status codes of a trial
-OK, NON_FINITE = 0, 1
+OK, NON_FINITE, NO_TWIST = 0, 1, 2
 
 
 # ---------------------------------------------------------------- random numbers
@@ -737,6 +737,192 @@ def central_control(cent, g, prev, first, dt, key_a, pa, thrust, pump_on):
     return count
 
 
+# ---------------------------------------------------------------- quasi-static motion (docs/analysis.md)
+@njit(cache=True)
+def _residual(drag, W, x, free, nfree, vb, wb, dw, buf, out):
+    for j in range(3):
+        vb[j] = x[j]
+        wb[j] = x[3 + j]
+    drag_wrench(drag, vb, wb, dw, buf)
+    for i in range(nfree):
+        out[i] = dw[free[i]] + W[free[i]]
+
+
+@njit(cache=True)
+def _solve_linear(J, f, n, dx):
+    """dx = -J^-1 f by Gaussian elimination with partial pivoting (n <= 6); a vanishing
+    pivot leaves its component at 0 (a minimum-change step in that direction)."""
+    A = J[:n, :n].copy()
+    b = f[:n].copy()
+    piv_ok = np.ones(n, np.bool_)
+    scale = 0.0
+    for i in range(n):
+        for j in range(n):
+            scale = max(scale, abs(A[i, j]))
+    for c in range(n):
+        p = c
+        for r in range(c + 1, n):
+            if abs(A[r, c]) > abs(A[p, c]):
+                p = r
+        if abs(A[p, c]) <= 1e-14 * scale:
+            piv_ok[c] = False
+            continue
+        if p != c:
+            for j in range(n):
+                A[c, j], A[p, j] = A[p, j], A[c, j]
+            b[c], b[p] = b[p], b[c]
+        for r in range(c + 1, n):
+            m = A[r, c] / A[c, c]
+            for j in range(c, n):
+                A[r, j] -= m * A[c, j]
+            b[r] -= m * b[c]
+    for c in range(n - 1, -1, -1):          # back substitution for y = J^-1 f, then dx = -y
+        if not piv_ok[c]:
+            dx[c] = 0.0
+            continue
+        t = b[c]
+        for j in range(c + 1, n):
+            t -= A[c, j] * dx[j]
+        dx[c] = t / A[c, c]
+    for c in range(n):
+        dx[c] = -dx[c]
+
+
+@njit(cache=True)
+def _solve_least_squares(J, f, n, dx):
+    """dx minimising |J dx + f| (regularised normal equations, so a singular J gives the
+    small step lstsq would)."""
+    A = np.zeros((6, 6))
+    b = np.zeros(6)
+    tr = 0.0
+    for i in range(n):
+        for j in range(n):
+            t = 0.0
+            for k in range(n):
+                t += J[k, i] * J[k, j]
+            A[i, j] = t
+        t = 0.0
+        for k in range(n):
+            t += J[k, i] * f[k]
+        b[i] = t
+        tr += A[i, i]
+    mu = 1e-13 * tr / n + 1e-300
+    for i in range(n):
+        A[i, i] += mu
+    _solve_linear(A, b, n, dx)
+
+
+@njit(cache=True)
+def terminal_twist(drag, axis_res, dim, W, twist):
+    """Body-frame twist (v, w) (6,) at which drag balances the wrench W (6,): damped
+    Newton from the axis-by-axis solution (central-difference Jacobian, backtracking).
+    Returns False if it did not converge.  2D: only v1, v2, w3 are free."""
+    scale = 0.0
+    for j in range(6):
+        twist[j] = 0.0
+        scale = max(scale, abs(W[j]))
+    if scale == 0.0:
+        return True
+    free = np.array([0, 1, 5]) if dim == 2 else np.arange(6)
+    n = free.shape[0]
+    vb, wb, dw, buf = np.zeros(3), np.zeros(3), np.zeros(6), np.zeros(24)
+    x = np.zeros(6)
+    for i in range(n):
+        c = free[i]
+        w_c = W[c]
+        x[c] = math.copysign(math.sqrt(abs(w_c) / axis_res[c]), w_c) if w_c != 0 else 0.0
+    f = np.zeros(6)
+    fp, fm, ft = np.zeros(6), np.zeros(6), np.zeros(6)
+    J = np.zeros((6, 6))
+    dx = np.zeros(6)
+    xt = np.zeros(6)
+    _residual(drag, W, x, free, n, vb, wb, dw, buf, f)
+    for _ in range(200):
+        err = 0.0
+        for i in range(n):
+            err = max(err, abs(f[i]))
+        if err <= 1e-11 * scale:
+            for j in range(6):
+                twist[j] = x[j]
+            return True
+        xmax = 0.0
+        for i in range(n):
+            xmax = max(xmax, abs(x[free[i]]))
+        h = 1e-7 * (xmax + 1e-12)
+        for k in range(n):
+            c = free[k]
+            x[c] += h
+            _residual(drag, W, x, free, n, vb, wb, dw, buf, fp)
+            x[c] -= 2 * h
+            _residual(drag, W, x, free, n, vb, wb, dw, buf, fm)
+            x[c] += h
+            for i in range(n):
+                J[i, k] = (fp[i] - fm[i]) / (2 * h)
+        _solve_least_squares(J, f, n, dx)
+        step = 1.0
+        for _ in range(30):
+            for j in range(6):
+                xt[j] = x[j]
+            for i in range(n):
+                xt[free[i]] = x[free[i]] + step * dx[i]
+            _residual(drag, W, xt, free, n, vb, wb, dw, buf, ft)
+            et = 0.0
+            for i in range(n):
+                et = max(et, abs(ft[i]))
+            if et <= (1 - 1e-4 * step) * err:
+                break
+            step *= 0.5
+        for j in range(6):
+            x[j] = xt[j]
+        for i in range(n):
+            f[i] = ft[i]
+    return False
+
+
+@njit(cache=True)
+def quasi_static_step(body, drag, axis_res, thrust, x, v, q, w, R, cache, cache_n):
+    """One control period at the terminal twist of ``thrust``: x += dt R v_b; q = normalise(q (1, dt w / 2)).
+    ``cache`` (C, 12): wrenches already solved and their twists (``cache_n`` (1,) entries used)."""
+    C = cache.shape[0]
+    found = -1
+    for i in range(min(cache_n[0], C)):
+        same = True
+        for j in range(6):
+            if cache[i, j] != thrust[j]:
+                same = False
+                break
+        if same:
+            found = i
+            break
+    if found < 0:
+        found = cache_n[0] % C
+        tw = np.zeros(6)
+        if not terminal_twist(drag, axis_res, body.dim, thrust, tw):
+            return False
+        for j in range(6):
+            cache[found, j] = thrust[j]
+            cache[found, 6 + j] = tw[j]
+        cache_n[0] += 1
+    for j in range(3):
+        w[j] = cache[found, 9 + j]
+    vb0, vb1, vb2 = cache[found, 6], cache[found, 7], cache[found, 8]
+    for j in range(3):
+        v[j] = R[j, 0] * vb0 + R[j, 1] * vb1 + R[j, 2] * vb2
+    h = body.dt
+    for j in range(3):
+        x[j] = x[j] + h * v[j]
+    hh = 0.5 * h
+    b1, b2, b3 = hh * w[0], hh * w[1], hh * w[2]
+    pw, px, py, pz = q[0], q[1], q[2], q[3]
+    qw = pw * 1.0 - px * b1 - py * b2 - pz * b3
+    qx = pw * b1 + px * 1.0 + py * b3 - pz * b2
+    qy = pw * b2 - px * b3 + py * 1.0 + pz * b1
+    qz = pw * b3 + px * b2 - py * b1 + pz * 1.0
+    nrm = math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
+    q[0], q[1], q[2], q[3] = qw / nrm, qx / nrm, qy / nrm, qz / nrm
+    return True
+
+
 # ---------------------------------------------------------------- trial loops
 @njit(cache=True, inline="always")
 def _goal_in_body(body, x, R, rel, g):
@@ -775,12 +961,14 @@ def _non_finite(out, b, k, x):
 
 
 @njit(cache=True, nogil=True)
-def run_boolean(body, drag, geom, sense, ctl, noise, work, seed, trials, q0, out, rec):
+def run_boolean(body, drag, axis_res, geom, sense, ctl, noise, work, seed, trials, q0, out, rec):
     """Run Boolean-controller trials ``trials`` (B,) from orientations q0 (B, 4).
 
     Writes ``out`` (per trial: done_step, reached, final_dist, pump_count, final_g,
     status) and, when ``rec.stride > 0``, every ``rec.stride``-th control step into
     ``rec`` (its first axis is the trial).  ``work``: scratch of :mod:`mhpsim.engine.plan`.
+    With ``body.quasi_static`` the robot moves at the terminal twist of each step's
+    wrench (``axis_res`` (6,): drag at unit speed along each body axis, the solver's start).
     """
     R = np.zeros((3, 3))
     g = np.zeros(3)
@@ -794,7 +982,10 @@ def run_boolean(body, drag, geom, sense, ctl, noise, work, seed, trials, q0, out
     noisy_a = noise.pa > 0.0
     key_s = np.uint64(0)
     key_a = np.uint64(0)
+    qs_cache = np.zeros((64, 12))
+    qs_n = np.zeros(1, np.int64)
     for b in range(trials.shape[0]):
+        qs_n[0] = 0
         x = np.zeros(3)
         v = np.zeros(3)
         w = np.zeros(3)
@@ -823,14 +1014,19 @@ def run_boolean(body, drag, geom, sense, ctl, noise, work, seed, trials, q0, out
                 for ln in range(rec.lines.shape[2]):
                     rec.lines[b, j, ln] = (lines >> ln) & 1 == 1
             count += n_on
-            integrate(body, drag, thrust, x, v, q, w, R, scratch)
+            if body.quasi_static:
+                if not quasi_static_step(body, drag, axis_res, thrust, x, v, q, w, R, qs_cache, qs_n):
+                    out.status[b] = NO_TWIST
+                    break
+            else:
+                integrate(body, drag, thrust, x, v, q, w, R, scratch)
             if _non_finite(out, b, k, x):
                 break
         out.pump_count[b] = count
 
 
 @njit(cache=True, nogil=True)
-def run_central(body, drag, geom, sense, cent, noise, work, seed, trials, q0, out, rec):
+def run_central(body, drag, axis_res, geom, sense, cent, noise, work, seed, trials, q0, out, rec):
     """As :func:`run_boolean`, for the centralized controller (``cent``)."""
     R = np.zeros((3, 3))
     g = np.zeros(3)
@@ -842,7 +1038,10 @@ def run_central(body, drag, geom, sense, cent, noise, work, seed, trials, q0, ou
     pump_on = np.zeros(F, np.int64)
     rd = np.zeros(F, np.bool_)
     key_a = np.uint64(0)
+    qs_cache = np.zeros((64, 12))
+    qs_n = np.zeros(1, np.int64)
     for b in range(trials.shape[0]):
+        qs_n[0] = 0
         x = np.zeros(3)
         v = np.zeros(3)
         w = np.zeros(3)
@@ -867,7 +1066,12 @@ def run_central(body, drag, geom, sense, cent, noise, work, seed, trials, q0, ou
                 for f in range(F):
                     rec.pumps[b, j, f] = pump_on[f] == 1
                 rec.d[b, j, :] = rd
-            integrate(body, drag, thrust, x, v, q, w, R, scratch)
+            if body.quasi_static:
+                if not quasi_static_step(body, drag, axis_res, thrust, x, v, q, w, R, qs_cache, qs_n):
+                    out.status[b] = NO_TWIST
+                    break
+            else:
+                integrate(body, drag, thrust, x, v, q, w, R, scratch)
             if _non_finite(out, b, k, x):
                 break
         out.pump_count[b] = count
@@ -885,3 +1089,28 @@ def sample_boolean_control(sense, geom, ctl, noise, work, g, seed, trials, step,
         c, ln = boolean_control(sense, geom, ctl, noise, g, key_s, key_a, work, thrust_out[b], False, rp, rd)
         count_out[b] = c
         lines_out[b] = ln
+
+
+@njit(cache=True)
+def boolean_at(sense, geom, ctl, noise, work, goals, wrench_out, count_out, lines_out, pumps_out, d_out):
+    """Noise-free :func:`boolean_control` at body-frame goals (B, 3): wrench (B, 6), count (B,),
+    lines (B,), pumps (B, F), goal readings (B, F)."""
+    key = np.uint64(0)
+    for b in range(goals.shape[0]):
+        c, ln = boolean_control(sense, geom, ctl, noise, goals[b], key, key, work, wrench_out[b], True,
+                                pumps_out[b], d_out[b])
+        count_out[b] = c
+        lines_out[b] = ln
+
+
+@njit(cache=True)
+def central_at(sense, geom, cent, work, goals, dt, wrench_out, count_out, pumps_out, d_out):
+    """:func:`central_control` at its first step (no rates) for body-frame goals (B, 3)."""
+    prev = np.zeros(6)
+    F = cent.face_mod.shape[0]
+    on = np.zeros(F, np.int64)
+    for b in range(goals.shape[0]):
+        count_out[b] = central_control(cent, goals[b], prev, True, dt, np.uint64(0), 0.0, wrench_out[b], on)
+        for f in range(F):
+            pumps_out[b, f] = on[f] == 1
+        true_readings(sense, geom, cent.face_mod, cent.face_bit, goals[b], work, d_out[b])

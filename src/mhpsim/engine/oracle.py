@@ -18,7 +18,7 @@ Random numbers: the same streams as the engine for initial orientations and
 actuation noise (so noise-free and actuation-noise trials are the same trials), one
 uniform per sensor for sensor noise (stream SENSOR; the engine draws the same
 distribution from its own stream, see docs/model.md "Noise").  Quasi-static motion
-(:mod:`mhpsim.physics.quasistatic`) runs here only.
+(:mod:`mhpsim.physics.quasistatic`, its own NumPy solver) runs here too.
 """
 from __future__ import annotations
 

@@ -37,7 +37,7 @@ from mhpsim.physics.sensing import face_offsets
 #: Largest table the noise-free class evaluation is tabulated into (entries).
 MAX_TABLE = 1 << 18
 
-Body = namedtuple("Body", "dim inv_mass inertia inertia_inv nsub h dt n_steps goal goal_radius")
+Body = namedtuple("Body", "dim inv_mass inertia inertia_inv nsub h dt n_steps goal goal_radius quasi_static")
 Body.__doc__ = """Rigid body and time: inertia (3, 3), inertia_inv (3, 3), goal (3,) world frame, cm."""
 
 Drag = namedtuple("Drag", "rects pre dcoef")
@@ -375,8 +375,11 @@ class Plan:
         goal = np.array([params.distance, 0.0, 0.0])
         self.body = Body(int(robot.dim), float(1.0 / robot.mass), _c(robot.inertia, float), _c(robot.inertia_inv, float),
                          int(self.substeps), float(params.dt / self.substeps), float(params.dt), int(params.n_steps),
-                         goal, float(params.goal_radius))
+                         goal, float(params.goal_radius), bool(params.quasi_static))
         self.drag = drag_rectangles(robot)._replace(dcoef=float(-0.5 * RHO * params.drag * robot.face_area))
+        eye = np.eye(6)
+        from mhpsim.physics.drag import drag_wrench
+        self.axis_res = _c(np.maximum(-np.diag(drag_wrench(robot, params.drag, eye[:, :3], eye[:, 3:])), 1e-300))
         self.geometry = geometry(robot)
         self.sense = sense_tables(robot)
         self.noise = noise_tables(robot, controller, params, self.sense)
@@ -413,7 +416,7 @@ class Plan:
         trials = np.array(trials, dtype=np.int64, order="C", copy=True)
         q0 = np.array(q0, dtype=float, order="C", copy=True)
         kernel = self.kernel
-        args = (self.body, self.drag, self.geometry, self.sense, self.control, self.noise)
+        args = (self.body, self.drag, self.axis_res, self.geometry, self.sense, self.control, self.noise)
 
         def work(a, b):
             sl = Out(*(o[a:b] for o in out))

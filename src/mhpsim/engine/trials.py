@@ -106,8 +106,6 @@ def plan_for(robot: Robot, controller, params: Params) -> Plan:
 def _which_path(params: Params, path: str) -> str:
     if path not in PATHS:
         raise MhpsimError(f"path must be one of {', '.join(PATHS)}, got {path!r}")
-    if params.quasi_static and path == "engine":
-        return "oracle"          # quasi-static motion is analysis tooling; it runs on the NumPy oracle
     return path
 
 
@@ -121,6 +119,8 @@ def simulate(robot: Robot, controller, params: Params, seed: int, idx: np.ndarra
         return oracle.run(robot, controller, params, seed, idx, q0), None, path
     plan = plan_for(robot, controller, params)
     out, rec = plan.run(seed, idx, q0, threads, stride)
+    if (out.status == 2).any():
+        raise MhpsimError("quasi-static motion: the terminal twist did not converge")
     if out.status.any():
         raise MhpsimError(f"simulation became non-finite (drag {params.drag!r}, dt {params.dt!r}); "
                           "choose a smaller --dt")
@@ -204,8 +204,6 @@ def rollout(robot: Robot, controller, params: Params | None = None, trials: int 
     if isinstance(stride, bool) or not isinstance(stride, (int, np.integer)) or not 1 <= stride <= params.n_steps + 1:
         raise MhpsimError(f"stride must be an integer in [1, {params.n_steps + 1}], got {stride!r}")
     seed, idx, q0 = _start(robot, params, seed, trials, orientations, first_trial)
-    if params.quasi_static:
-        raise MhpsimError("recordings of quasi-static motion are not supported (it runs on the NumPy oracle)")
     res, rec, used = simulate(robot, controller, params, seed, idx, q0, threads, int(stride))
     plan = plan_for(robot, controller, params)
     return _records(robot, controller, params, seed, idx, q0, res, used, plan.substeps), rec

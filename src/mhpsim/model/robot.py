@@ -18,7 +18,6 @@ Conventions (SPEC §2)
 from __future__ import annotations
 
 import json
-from collections import deque
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
@@ -27,7 +26,11 @@ import numpy as np
 
 from mhpsim.errors import MhpsimError
 
-RHO = 1.0  # g/cm^3, density of the fluid and of the modules (SPEC §1)
+RHO = 1.0  # g/cm^3, density of the fluid and of the modules (docs/model.md)
+#: Most modules a robot may have (a 100^3 box; docs/model.md "Limits").
+MAX_MODULES = 1_000_000
+#: Largest lattice coordinate span of a shape (so that occupancy grids stay small).
+MAX_SPAN = 4096
 
 #: Outward unit normal of face index 0..5 (faces 1..6).
 FACE_NORMALS = np.array(
@@ -64,36 +67,65 @@ class Robot:
 
     # ------------------------------------------------------------------ build
     def __post_init__(self):
-        if self.dim not in (2, 3):
+        if isinstance(self.dim, bool) or self.dim not in (2, 3):
             raise MhpsimError(f"dimension must be 2 or 3, got {self.dim!r}")
         s = self.module_size
-        if not (isinstance(s, (int, float, np.floating)) and np.isfinite(s) and s > 0):
+        if isinstance(s, bool) or not (isinstance(s, (int, float, np.floating)) and np.isfinite(s) and s > 0):
             raise MhpsimError(f"module size must be a positive finite number, got {s!r}")
+        if not 1e-6 <= s <= 1e6:
+            raise MhpsimError(f"module size must be in [1e-6, 1e6] cm, got {s!r}")
         cells = np.asarray(self.cells)
         if cells.size == 0:
             raise MhpsimError("robot shape is empty: it needs at least one module")
         if cells.ndim != 2 or cells.shape[1] not in (2, 3):
             raise MhpsimError(f"cells must be an (N, 2) or (N, 3) integer array, got shape {cells.shape}")
+        if len(cells) > MAX_MODULES:
+            raise MhpsimError(f"robot has {len(cells)} modules; the limit is {MAX_MODULES}")
+        if cells.dtype == object or not (np.issubdtype(cells.dtype, np.integer) or np.issubdtype(cells.dtype, np.floating)):
+            raise MhpsimError("cell coordinates must be integers")
         if not np.issubdtype(cells.dtype, np.integer):
             if not np.all(np.isfinite(cells)) or not np.all(cells == np.round(cells)):
                 raise MhpsimError("cell coordinates must be integers")
+        if np.abs(cells.astype(float)).max() > 2.0**52:
+            raise MhpsimError(f"cell coordinates must be below 2^52 in magnitude, got {np.abs(cells.astype(float)).max():.4g}")
         cells = cells.astype(np.int64)
         if cells.shape[1] == 2:
             cells = np.concatenate([cells, np.zeros((len(cells), 1), np.int64)], axis=1)
         if self.dim == 2 and np.any(cells[:, 2] != cells[0, 2]):
             raise MhpsimError("a 2D robot must be a single layer (all cells with the same z)")
         cells = cells - cells.min(axis=0)
-        uniq, counts = np.unique(cells, axis=0, return_counts=True)
-        if np.any(counts > 1):
-            raise MhpsimError(f"cell {tuple(int(v) for v in uniq[counts > 1][0])} is listed twice")
+        span = cells.max(axis=0) + 1
+        if span.max() > MAX_SPAN:
+            raise MhpsimError(f"shape spans {int(span.max())} cells along an axis; the limit is {MAX_SPAN}")
         order = np.lexsort((cells[:, 0], cells[:, 1], cells[:, 2]))
         cells = cells[order]
+        dup = np.nonzero(np.all(cells[1:] == cells[:-1], axis=1))[0]
+        if len(dup):
+            raise MhpsimError(f"cell {tuple(int(v) for v in cells[dup[0]])} is listed twice")
         cells.setflags(write=False)
         object.__setattr__(self, "cells", cells)
         object.__setattr__(self, "module_size", float(s))
         if not self.name:
             object.__setattr__(self, "name", "x".join(str(int(v)) for v in self.extent) if self.is_box else f"shape{len(cells)}")
-        _check_connected(cells, self.neighbours)
+        if not self.is_box:
+            _check_connected(cells, self.neighbours)
+
+    @classmethod
+    def _canonical(cls, cells: np.ndarray, dim: int, module_size: float, name: str) -> "Robot":
+        """A robot from cells already in canonical order, unique, at the origin and connected
+        (a box): the checks that cannot fail are skipped."""
+        s = module_size
+        if not (isinstance(s, (int, float, np.floating)) and not isinstance(s, bool) and np.isfinite(s) and s > 0):
+            raise MhpsimError(f"module size must be a positive finite number, got {s!r}")
+        if not 1e-6 <= s <= 1e6:
+            raise MhpsimError(f"module size must be in [1e-6, 1e6] cm, got {s!r}")
+        obj = object.__new__(cls)
+        cells.setflags(write=False)
+        object.__setattr__(obj, "cells", cells)
+        object.__setattr__(obj, "dim", dim)
+        object.__setattr__(obj, "module_size", float(s))
+        object.__setattr__(obj, "name", name)
+        return obj
 
     # ------------------------------------------------------------ topology
     @property
@@ -117,12 +149,17 @@ class Robot:
 
     @cached_property
     def neighbours(self) -> np.ndarray:
-        """(N, 6) int: index of the module joined at each face, -1 where none."""
-        lookup = {tuple(c): i for i, c in enumerate(self.cells.tolist())}
-        out = np.full((self.n_modules, 6), -1, dtype=np.int64)
+        """(N, 6) int: index of the module joined at each face, -1 where none.
+
+        Index arithmetic on a padded grid of module indices (no per-cell lookups)."""
+        ext = self.extent
+        grid = np.full(tuple(ext + 2), -1, dtype=np.int64)
+        c = self.cells + 1
+        grid[c[:, 0], c[:, 1], c[:, 2]] = np.arange(self.n_modules)
+        out = np.empty((self.n_modules, 6), dtype=np.int64)
         for f in range(6):
-            shifted = self.cells + FACE_NORMALS[f]
-            out[:, f] = [lookup.get(tuple(c), -1) for c in shifted.tolist()]
+            sh = c + FACE_NORMALS[f]
+            out[:, f] = grid[sh[:, 0], sh[:, 1], sh[:, 2]]
         out.setflags(write=False)
         return out
 
@@ -225,16 +262,16 @@ class Robot:
     def bounding_radius(self) -> float:
         """Largest distance from the centre of mass to any point of the robot, cm.
 
-        For a box this is the half-diagonal of SPEC §8.  In 2D only the in-plane
-        part counts (the robot and goal share the plane z = 0).
+        For a box this is the half-diagonal of docs/model.md "Trials".  In 2D only the
+        in-plane part counts (the robot and goal share the plane z = 0).  Per cell, the
+        farthest corner is the far end on every axis.
         """
-        corners = self.cells[:, None, :] + np.array(
-            [[i, j, k] for i in (0, 1) for j in (0, 1) for k in (0, 1)]
-        )[None]
-        r = (corners - self.com_lattice) * self.module_size
-        if self.dim == 2:
-            r = r[..., :2]
-        return float(np.sqrt((r**2).sum(-1)).max())
+        k = 2 if self.dim == 2 else 3
+        if self.is_box:
+            return float(np.sqrt(((0.5 * self.extent[:k]) ** 2).sum()) * self.module_size)
+        lo = self.cells[:, :k] - self.com_lattice[:k]
+        far = np.maximum(np.abs(lo), np.abs(lo + 1.0))
+        return float(np.sqrt((far * far).sum(axis=1).max()) * self.module_size)
 
     @cached_property
     def occupancy(self) -> np.ndarray:
@@ -251,16 +288,7 @@ class Robot:
 
 
 def _check_connected(cells: np.ndarray, neighbours: np.ndarray) -> None:
-    n = len(cells)
-    seen = np.zeros(n, dtype=bool)
-    seen[0] = True
-    queue = deque([0])
-    while queue:
-        i = queue.popleft()
-        for j in neighbours[i]:
-            if j >= 0 and not seen[j]:
-                seen[j] = True
-                queue.append(j)
+    seen = _reached_from_first(np.ascontiguousarray(neighbours))
     if not seen.all():
         lone = tuple(int(v) for v in cells[np.argmin(seen)])
         raise MhpsimError(
@@ -269,19 +297,31 @@ def _check_connected(cells: np.ndarray, neighbours: np.ndarray) -> None:
         )
 
 
+def _reached_from_first(neighbours: np.ndarray) -> np.ndarray:
+    from mhpsim.model._graph import reached_from_first
+    return reached_from_first(neighbours)
+
+
 # ---------------------------------------------------------------- constructors
 def box(size, module_size: float = 1.0) -> Robot:
-    """An ``a1 x a2`` (2D) or ``a1 x a2 x a3`` (3D) box of modules."""
+    """An ``a1 x a2`` (2D) or ``a1 x a2 x a3`` (3D) box of modules (at most :data:`MAX_MODULES`)."""
     size = tuple(size)
     if len(size) not in (2, 3):
         raise MhpsimError(f"size needs 2 (2D) or 3 (3D) numbers, got {len(size)}: {size}")
     for a in size:
-        if not (isinstance(a, (int, np.integer)) and a >= 1):
+        if isinstance(a, bool) or not (isinstance(a, (int, np.integer)) and a >= 1):
             raise MhpsimError(f"size must be positive integers, got {a!r}")
-    grids = np.meshgrid(*[np.arange(a) for a in size], indexing="ij")
-    cells = np.stack([g.ravel() for g in grids], axis=1)
-    return Robot(cells, dim=len(size), module_size=module_size,
-                 name="x".join(str(a) for a in size))
+    n = 1
+    for a in size:
+        n *= int(a)
+    if n > MAX_MODULES:
+        raise MhpsimError(f"size {'x'.join(map(str, size))} has {n} modules; the limit is {MAX_MODULES}")
+    a1, a2 = int(size[0]), int(size[1])
+    a3 = int(size[2]) if len(size) == 3 else 1
+    # canonical order (sorted by z, then y, then x): x varies fastest
+    z, y, x = np.indices((a3, a2, a1)).reshape(3, -1)
+    cells = np.stack([x, y, z], axis=1).astype(np.int64)
+    return Robot._canonical(cells, dim=len(size), module_size=module_size, name="x".join(str(a) for a in size))
 
 
 def load_shape(path, module_size: float = 1.0) -> Robot:

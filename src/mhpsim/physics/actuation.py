@@ -10,7 +10,6 @@ import numpy as np
 from mhpsim.model.robot import Robot
 from mhpsim.model.params import Params
 from mhpsim.model.rotation import cross
-from mhpsim.engine.sums import firstsum
 
 
 def face_wrenches(robot: Robot, params: Params) -> np.ndarray:
@@ -19,11 +18,3 @@ def face_wrenches(robot: Robot, params: Params) -> np.ndarray:
     r, n = robot.ext_centre[act], robot.ext_normal[act]
     force = -params.thrust(robot) * n
     return np.concatenate([force, cross(r, force)], axis=1)
-
-
-def pump_wrench(per_face: np.ndarray, pumps: np.ndarray) -> np.ndarray:
-    """(B, 6) body-frame wrench of the active pumps.
-
-    per_face: (F_act, 6) from :func:`face_wrenches`; pumps: (B, F_act) bool.
-    """
-    return firstsum(per_face[:, :, None] * pumps.T[:, None, :]).T

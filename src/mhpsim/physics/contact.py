@@ -1,4 +1,7 @@
-"""Goal contact (SPEC §8): distance to the occupied set, contact faces and region."""
+"""Goal contact (docs/model.md "Trials"): contact faces and region of a finished trial.
+
+The distance test itself is the engine's (:func:`mhpsim.engine.kernels.goal_distance_near`);
+the oracle has its own (:func:`mhpsim.engine.oracle.distance`)."""
 from __future__ import annotations
 
 import numpy as np
@@ -6,27 +9,6 @@ import numpy as np
 from mhpsim.model.robot import FACE_AXIS, FACE_SIGN, Robot
 
 REGIONS = {1: "face", 2: "edge", 3: "corner"}
-
-
-def _box_distance(lo: np.ndarray, hi: np.ndarray, g: np.ndarray) -> np.ndarray:
-    q = np.maximum(np.maximum(lo - g, g - hi), 0.0)
-    return np.sqrt((q * q).sum(axis=-1))
-
-
-def distance(robot: Robot, g: np.ndarray) -> np.ndarray:
-    """(B,) distance from body-frame goal centres g (B, 3) to the robot's occupied set."""
-    lo, hi = robot.bbox_body
-    d = _box_distance(lo, hi, g)
-    if robot.is_box:
-        return d
-    near = np.nonzero(d <= 4.0 * robot.module_size)[0]          # only these can be close
-    if len(near):
-        half = 0.5 * robot.module_size
-        c = robot.centres[robot.is_edge_cell]
-        per_cell = _box_distance(c - half, c + half, g[near][:, None, :])   # (b, n_edge)
-        d = d.copy()
-        d[near] = per_cell.min(axis=1)
-    return d
 
 
 def closest_point(robot: Robot, g: np.ndarray) -> np.ndarray:

@@ -5,15 +5,12 @@ through the fluid with u_f = v + omega x r_f: if u_f . n_f > 0 the face advances
 receives F_f = -1/2 rho c_d A (u_f . n_f) u_f at r_f.  Rotational drag emerges from
 the faces; there is no added mass and no interaction between modules.
 
-Two implementations of the same sum:
-
-* :func:`drag_wrench_reference`: face by face, literally the formula above;
-* :func:`drag_wrench`: the same sum regrouped by moments.  With a_f = -1/2 rho c_d A
-  max(u_f . n_f, 0), the force is  sum a_f u_f = S0 v + omega x S1  and the torque
-  sum a_f r_f x u_f = S1 x v + omega tr(S2) - S2 omega,  where S0 = sum a_f,
-  S1 = sum a_f r_f, S2 = sum a_f r_f r_f^T.  Equal to the reference up to rounding
-  (the tests check 1e-9 relative).  Its sums over faces use :func:`mhpsim.sums.firstsum`,
-  so every trial's drag is bit-for-bit the same whatever the batch size.
+* :func:`drag_wrench_reference`: face by face, literally the formula above (the
+  oracle's; also the quasi-static solver's, which runs on the oracle);
+* :func:`drag_wrench`: the engine's definition (:func:`mhpsim.engine.kernels.drag_wrench`,
+  moments summed in closed form over face rectangles) called from NumPy, for set-up
+  computations such as the step-stability check.  Equal to the reference up to
+  rounding (the tests check 1e-9 relative).
 """
 from __future__ import annotations
 
@@ -21,7 +18,7 @@ import numpy as np
 
 from mhpsim.model.robot import FACE_AXIS, FACE_SIGN, RHO, Robot
 from mhpsim.model.rotation import cross
-from mhpsim.engine.sums import firstsum, lastsum
+from mhpsim.engine.sums import lastsum
 
 
 def face_velocities(robot: Robot, v: np.ndarray, omega: np.ndarray) -> np.ndarray:
@@ -41,38 +38,16 @@ def drag_wrench_reference(robot: Robot, drag: float, v: np.ndarray, omega: np.nd
     return lastsum(np.swapaxes(np.concatenate([force, torque], axis=2), 1, 2))
 
 
-def _face_tables(robot: Robot):
-    """Per-face constants of the moment form (cached on the robot object)."""
-    cache = robot.__dict__.get("_drag_tables")
-    if cache is None:
-        f = robot.ext_face
-        a = FACE_AXIS[f]
-        a1, a2 = (a + 1) % 3, (a + 2) % 3
-        r = robot.ext_centre
-        idx = np.arange(len(f))
-        sgn = FACE_SIGN[f].astype(float)
-        # u . n = sign * (v_a + w_a1 r_a2 - w_a2 r_a1)
-        sr2 = (sgn * r[idx, a2])[:, None]
-        sr1 = (sgn * r[idx, a1])[:, None]
-        x, y, z = r[:, 0], r[:, 1], r[:, 2]
-        moments = np.stack([np.ones_like(x), x, y, z, x * x, y * y, z * z, x * y, x * z, y * z], axis=1)  # (F, 10)
-        cache = (a, a1, a2, sgn[:, None], sr1, sr2, moments[:, :, None])
-        robot.__dict__["_drag_tables"] = cache
-    return cache
-
-
 def drag_wrench(robot: Robot, drag: float, v: np.ndarray, omega: np.ndarray) -> np.ndarray:
-    """(B, 6) body-frame drag force and torque (moment form, see module docstring)."""
-    a, a1, a2, sgn, sr1, sr2, moments = _face_tables(robot)
-    vT, wT = v.T, omega.T
-    un = sgn * vT[a] + wT[a1] * sr2 - wT[a2] * sr1                      # (F, B)
-    coef = np.maximum(un, 0.0) * (-0.5 * RHO * drag * robot.face_area)
-    m = firstsum(coef[:, None, :] * moments)                            # (10, B)
-    s0, s1 = m[0], m[1:4].T
-    xx, yy, zz, xy, xz, yz = m[4], m[5], m[6], m[7], m[8], m[9]
-    wx, wy, wz = omega[:, 0], omega[:, 1], omega[:, 2]
-    trace = xx + yy + zz
-    s2w = np.stack([xx * wx + xy * wy + xz * wz, xy * wx + yy * wy + yz * wz, xz * wx + yz * wy + zz * wz], axis=1)
-    force = s0[:, None] * v + cross(omega, s1)
-    torque = cross(s1, v) + trace[:, None] * omega - s2w
-    return np.concatenate([force, torque], axis=1)
+    """(B, 6) body-frame drag force and torque by the engine's closed form (one definition:
+    :func:`mhpsim.engine.kernels.drag_wrench` on the robot's face rectangles)."""
+    from mhpsim.engine import kernels
+    from mhpsim.engine.plan import drag_rectangles
+    tables = drag_rectangles(robot)._replace(dcoef=float(-0.5 * RHO * drag * robot.face_area))
+    v = np.atleast_2d(np.asarray(v, float))
+    omega = np.atleast_2d(np.asarray(omega, float))
+    out = np.zeros((len(v), 6))
+    buf = np.zeros(24)
+    for b in range(len(v)):
+        kernels.drag_wrench(tables, np.ascontiguousarray(v[b]), np.ascontiguousarray(omega[b]), out[b], buf)
+    return out

@@ -15,7 +15,7 @@ from __future__ import annotations
 import numpy as np
 
 from mhpsim.model import rotation as rot
-from mhpsim.physics.drag import drag_wrench
+from mhpsim.physics.drag import drag_wrench_reference as drag_wrench
 from mhpsim.errors import MhpsimError
 from mhpsim.model.robot import Robot
 

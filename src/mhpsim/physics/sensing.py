@@ -2,18 +2,16 @@
 
 ``d_i = 1`` iff the goal centre is visible from the sensor at the centre of face ``i``:
 the segment from the goal to the sensor point (sensor point excluded) does not meet
-the robot's occupied set (closed cubes).  Three implementations:
+the robot's occupied set (closed cubes).
 
-* :func:`visible_box`: the half-space test ``(g - s_i) . n_i > 0`` on external faces,
-  exact for box (convex) robots;
-* :func:`visible_traversal`: the half-space test followed by a voxel traversal
-  (Amanatides & Woo 1987) of the segment through the robot's occupancy grid, for any
-  shape, vectorised over all (trial, face) segments at once;
+The engine's definition is compiled: the half-space test per plane rank and a voxel
+traversal (Amanatides & Woo 1987) of the faces that can be occluded at all
+(:mod:`mhpsim.engine.plan`, :func:`mhpsim.engine.kernels.sight_blocked`).  Here:
+
+* :func:`face_offsets`: s_i . n_i of every module face (the plane of each face);
 * :func:`visible_bruteforce`: the slab test of every segment against every cube,
-  the slow, obvious reference used by the tests.
-
-All take ``g`` as (B, 3) goal positions in the body frame (cm) and return (B, N, 2*dim)
-bool arrays, zero on joined faces.
+  the slow, obvious oracle used by the tests.  It takes ``g`` as (B, 3) goal
+  positions in the body frame (cm) and returns (B, N, 2*dim) bool, zero on joined faces.
 """
 from __future__ import annotations
 
@@ -29,71 +27,8 @@ def face_offsets(robot: Robot) -> np.ndarray:
     return sign * robot.centres[:, axis] + 0.5 * robot.module_size
 
 
-def halfspace(robot: Robot, g: np.ndarray) -> np.ndarray:
-    """(B, N, 2*dim): external face and goal strictly in front of its plane."""
-    nf = robot.n_faces
-    gn = g[:, FACE_AXIS[:nf]] * FACE_SIGN[:nf]              # (B, 2dim): g . n_i
-    front = gn[:, None, :] > face_offsets(robot)[None]      # (B, N, 2dim)
-    return front & ~robot.contact[None]
-
-
-def visible_box(robot: Robot, g: np.ndarray) -> np.ndarray:
-    """Exact goal visibility for a box robot (no face can be hidden by another module)."""
-    return halfspace(robot, g)
-
-
 def _lattice_points(robot: Robot, g: np.ndarray) -> np.ndarray:
     return g / robot.module_size + robot.com_lattice
-
-
-def visible_traversal(robot: Robot, g: np.ndarray) -> np.ndarray:
-    """Goal visibility for any shape by a vectorised voxel traversal."""
-    front = halfspace(robot, g)
-    if robot.is_box:
-        return front
-    b_idx, m_idx, f_idx = np.nonzero(front)
-    if len(b_idx) == 0:
-        return front
-    blocked = _segments_blocked(robot, m_idx, f_idx, _lattice_points(robot, g)[b_idx])
-    out = front.copy()
-    out[b_idx[blocked], m_idx[blocked], f_idx[blocked]] = False
-    return out
-
-
-def _segments_blocked(robot: Robot, m_idx, f_idx, goal_l) -> np.ndarray:
-    """For segments from the sensor of (module, face) outward to goal_l (lattice units),
-    whether the segment meets an occupied cell other than the sensor's own module."""
-    occ = robot.occupancy
-    ext = np.array(occ.shape)
-    normal = FACE_NORMALS[f_idx]
-    cell = robot.cells[m_idx]
-    p0 = cell + 0.5 + 0.5 * normal                                # sensor point
-    dirv = goal_l - p0
-    cur = cell + normal                                           # first cell entered
-    step = np.sign(dirv).astype(np.int64)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        inv = np.where(dirv != 0, 1.0 / np.abs(dirv), np.inf)
-        nxt = np.where(step > 0, cur + 1, cur)                    # next boundary per axis
-        tmax = np.where(dirv != 0, (nxt - p0) / np.where(dirv != 0, dirv, 1.0), np.inf)
-    K = len(m_idx)
-    blocked = np.zeros(K, dtype=bool)
-    alive = np.arange(K)
-    for _ in range(int(ext.sum()) + 3):
-        if len(alive) == 0:
-            break
-        c = cur[alive]
-        inside = np.all((c >= 0) & (c < ext), axis=1)
-        hit = np.zeros(len(alive), dtype=bool)
-        hit[inside] = occ[tuple(c[inside].T)]
-        blocked[alive[hit]] = True
-        tm = tmax[alive]
-        ax = np.argmin(tm, axis=1)
-        tnext = tm[np.arange(len(alive)), ax]
-        keep = inside & ~hit & (tnext <= 1.0)
-        alive, ax = alive[keep], ax[keep]
-        cur[alive, ax] += step[alive, ax]
-        tmax[alive, ax] += inv[alive, ax]
-    return blocked
 
 
 def visible_bruteforce(robot: Robot, g: np.ndarray) -> np.ndarray:
@@ -121,8 +56,3 @@ def visible_bruteforce(robot: Robot, g: np.ndarray) -> np.ndarray:
         meets = ((enter <= leave) & (leave > 0) & (enter <= 1)).any(axis=-1)
         out[b] = ~meets & ~robot.contact
     return out
-
-
-def goal_visibility(robot: Robot, g: np.ndarray) -> np.ndarray:
-    """(B, N, 2*dim) true goal-sensor readings: fast path for boxes, traversal otherwise."""
-    return visible_box(robot, g) if robot.is_box else visible_traversal(robot, g)

@@ -12,18 +12,14 @@ from mhpsim.model.robot import box
 from mhpsim.model.params import Params
 from mhpsim.engine.recording import record
 from mhpsim.analysis.states import faces_of, patterns, representative_goal
-from mhpsim.engine.trials import Setup
+from mhpsim.engine.probe import control_at
 from mhpsim.viz.pictures import animate, snapshot
 
 
 def _pose_readings(robot, ctl, goal_body):
     """Pumps, readings and lines with the robot at the origin (identity pose)."""
-    p = Params(distance=float(np.linalg.norm(goal_body)) + 1e-9)
-    setup = Setup(robot, ctl, p)
-    info = {}
-    mem = ctl.init_memory(1) if hasattr(ctl, "init_memory") else None
-    setup.control(goal_body[None], 0, np.array([0]), 0, mem, np.array([0]), info)
-    return info["pumps"][0], info["d"][0], info["lines"][0]
+    c = control_at(robot, ctl, goal_body[None])
+    return c.pumps[0], c.d[0], c.lines[0]
 
 
 def _save(fig, path: Path, dpi: int) -> Path:

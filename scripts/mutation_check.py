@@ -1,0 +1,72 @@
+"""Mutation check: do the tests catch deliberate mistakes in the physics?
+
+Copies ``src/mhpsim`` to a temporary directory, applies one textual mutation at a time
+(in the engine, and where noted in the oracle too, so that a test comparing the two
+cannot see it), runs the named tests against the copy and reports whether they fail
+(caught) or pass (missed).  Run from the repository root:
+
+    python scripts/mutation_check.py            # every mutation (a few minutes)
+    python scripts/mutation_check.py gyro-both  # one
+
+docs/model.md "Checks" lists the mutations and the tests that catch them.
+"""
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+K, D, P = "engine/kernels.py", "physics/dynamics.py", "engine/plan.py"
+
+#: name -> ([(file, old, new), ...], tests that must fail)
+MUTATIONS = {
+    "gyro-both": ([(K, "g0 = t0 - (w[1] * iw[2] - w[2] * iw[1])", "g0 = t0 + (w[1] * iw[2] - w[2] * iw[1])"),
+                   (K, "g1 = t1 - (w[2] * iw[0] - w[0] * iw[2])", "g1 = t1 + (w[2] * iw[0] - w[0] * iw[2])"),
+                   (K, "g2 = t2 - (w[0] * iw[1] - w[1] * iw[0])", "g2 = t2 + (w[0] * iw[1] - w[1] * iw[0])"),
+                   (D, "torque - rot.cross(w, rot.apply_const(I, w))", "torque + rot.cross(w, rot.apply_const(I, w))")],
+                  ["tests/test_invariants.py::test_free_rotation_conserves_world_angular_momentum_and_energy"]),
+    "drag-sign": ([(P, "dcoef=float(-0.5 * RHO", "dcoef=float(0.5 * RHO")],
+                  ["tests/test_invariants.py::test_terminal_speed"]),
+    "half-angle": ([(K, "        hh = 0.5 * h\n        b1, b2, b3 = hh * w[0], hh * w[1], hh * w[2]\n        pw",
+                     "        hh = 1.0 * h\n        b1, b2, b3 = hh * w[0], hh * w[1], hh * w[2]\n        pw")],
+                   ["tests/test_invariants.py::test_tumbling_box_follows_the_oracle_integrator"]),
+    "drag-lever-arm": ([(K, "        r1[a] = ra * t00", "        r1[a] = 0.5 * ra * t00")],
+                       ["tests/test_engine.py::test_closed_form_drag_equals_face_by_face"]),
+    "occlusion-off": ([(K, "            if sight_blocked(geom, sense.cells[m], f, gl):", "            if False:")],
+                      ["tests/test_sensing.py::test_nonconvex_readings_equal_bruteforce"]),
+    "wired-and": ([(K, "                lines |= ctl.line_table[tab_cls_idx[code, k]]",
+                    "                lines &= ctl.line_table[tab_cls_idx[code, k]]")],
+                  ["tests/test_engine.py::test_noise_free_and_actuation_noise_trials_identical_to_oracle"]),
+}
+
+
+def run(name: str) -> bool:
+    edits, tests = MUTATIONS[name]
+    with tempfile.TemporaryDirectory() as tmp:
+        pkg = Path(tmp) / "mhpsim"
+        shutil.copytree(ROOT / "src" / "mhpsim", pkg, ignore=shutil.ignore_patterns("__pycache__"))
+        for rel, old, new in edits:
+            f = pkg / rel
+            text = f.read_text()
+            if old not in text:
+                raise SystemExit(f"mutation {name}: {old!r} not found in {rel}")
+            f.write_text(text.replace(old, new))
+        env = {**os.environ, "PYTHONPATH": tmp, "NUMBA_CACHE_DIR": str(Path(tmp) / "numba-cache")}
+        res = subprocess.run([sys.executable, "-m", "pytest", "-q", "-x", "-p", "no:cacheprovider", *tests],
+                             cwd=ROOT, env=env, capture_output=True, text=True)
+        caught = res.returncode != 0
+        print(f"{name:16s} {'caught' if caught else 'MISSED'} by {', '.join(tests)}")
+        return caught
+
+
+if __name__ == "__main__":
+    names = sys.argv[1:] or list(MUTATIONS)
+    bad = [n for n in names if n not in MUTATIONS]
+    if bad:
+        raise SystemExit(f"unknown mutation {bad[0]!r} (known: {', '.join(MUTATIONS)})")
+    missed = [n for n in names if not run(n)]
+    sys.exit(1 if missed else 0)

@@ -1,0 +1,54 @@
+"""The engine's control step at given goal positions, for analysis and pictures.
+
+:func:`control_at` evaluates one noise-free control step of a controller on a robot
+for body-frame goal positions, with the same compiled code the trials run, so the
+analysis tools, the pose pictures and the trials share one definition of sensing,
+lines and pumps.
+"""
+from __future__ import annotations
+
+from collections import namedtuple
+
+import numpy as np
+
+from mhpsim.engine import kernels
+from mhpsim.engine.plan import Plan, new_work
+from mhpsim.errors import MhpsimError
+from mhpsim.model.params import Params
+
+Control = namedtuple("Control", "wrench count lines pumps d")
+Control.__doc__ = """wrench (B, 6) body frame; count (B,) active pumps; lines (B, M) bool;
+pumps (B, F) and d (B, F) bool per actuated outer face (``Robot.ext_active`` order)."""
+
+
+def control_at(robot, controller, goals, params: Params | None = None) -> Control:
+    """Noise-free control at body-frame goals (B, 3) (centralized: its first step, no rates)."""
+    goals = np.ascontiguousarray(np.atleast_2d(np.asarray(goals, dtype=float)))
+    if goals.ndim != 2 or goals.shape[1] != 3 or not np.all(np.isfinite(goals)):
+        raise MhpsimError(f"goals must be finite body-frame positions of shape (B, 3), got shape {goals.shape}")
+    base = params or Params()
+    far = float(robot.bounding_radius + base.goal_radius + 1.0)
+    p = Params(**{**base.as_dict(), "sensor_noise": 0.0, "actuation_noise": 0.0, "quasi_static": False,
+                  "distance": max(base.distance, far)})
+    plan = Plan(robot, controller, p)
+    B, F, M = len(goals), plan.n_faces, controller.num_lines
+    wrench, count = np.zeros((B, 6)), np.zeros(B, np.int64)
+    pumps, d = np.zeros((B, F), bool), np.zeros((B, F), bool)
+    work = new_work(robot, plan.sense)
+    if plan.kind == "boolean":
+        lines = np.zeros(B, np.int64)
+        kernels.boolean_at(plan.sense, plan.geometry, plan.control, plan.noise, work, goals, wrench, count, lines,
+                           pumps, d)
+        line_bits = (lines[:, None] >> np.arange(M)) & 1 == 1
+    else:
+        kernels.central_at(plan.sense, plan.geometry, plan.control, work, goals, p.dt, wrench, count, pumps, d)
+        line_bits = np.zeros((B, 0), bool)
+    return Control(wrench, count, line_bits, pumps, d)
+
+
+def goal_distance(robot, goals) -> np.ndarray:
+    """(B,) distance from body-frame goal centres (B, 3) to the robot's occupied set (the engine's)."""
+    from mhpsim.engine.plan import geometry
+    goals = np.ascontiguousarray(np.atleast_2d(np.asarray(goals, dtype=float)))
+    geom = geometry(robot)
+    return np.array([kernels.goal_distance_far(geom, g) for g in goals])

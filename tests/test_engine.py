@@ -1,0 +1,169 @@
+"""The engine against the independent NumPy oracle (mhpsim.engine.oracle)."""
+import numpy as np
+import pytest
+
+from mhpsim import controllers
+from mhpsim.engine import kernels, oracle, plan as plan_mod, rng
+from mhpsim.engine.plan import Plan, new_work
+from mhpsim.engine.trials import initial_quaternions, rollout, run_trials
+from mhpsim.model.params import Params
+from mhpsim.model.robot import Robot, box, parse_shape_text
+from mhpsim.physics.actuation import face_wrenches
+from mhpsim.physics.drag import drag_wrench, drag_wrench_reference
+
+KEYS = ("success", "reached", "time", "contact_faces", "contact_region", "q0", "pump_seconds")
+
+CORNER = Robot(np.array([(i, j, k) for i in range(3) for j in range(3) for k in range(2) if (i, j, k) != (0, 0, 0)]),
+               dim=3, name="corner")
+CUP = parse_shape_text("XXX\nXXX\nXXX\n---\nXXX\nX.X\nXXX\n", name="cup")
+TEE = parse_shape_text("XXX\n.X.\n.X.", name="T", module_size=0.8)
+ELL3 = parse_shape_text("XX\nX.\n---\nX.\n..", name="L3")
+
+
+def _compare(a, b):
+    assert len(a) == len(b)
+    for x, y in zip(a, b):
+        for k in KEYS:
+            assert x[k] == y[k], (k, x["trial"], x[k], y[k])
+        assert x["final_distance"] == pytest.approx(y["final_distance"], abs=1e-6)
+
+
+@pytest.mark.parametrize("robot", [box((10, 10, 10)), box((3, 4, 5), module_size=0.7), box((1, 1, 1)), box((7, 3)),
+                                   box((24, 24, 24)), CORNER, CUP, TEE, ELL3], ids=lambda r: r.name)
+def test_closed_form_drag_equals_face_by_face(robot):
+    g = np.random.default_rng(robot.n_modules)
+    B = 300
+    v = g.normal(size=(B, 3)) * g.choice([1e-3, 1, 30], size=(B, 1))
+    w = g.normal(size=(B, 3)) * g.choice([0, 1e-4, 1, 10], size=(B, 1))
+    w[:20] = 0                                  # pure translation
+    w[20:40, 1:] = 0                            # rotation about X1 only
+    v[40:60] = 0                                # pure rotation
+    v[60:70, 1:] = 0
+    w[60:70, :2] = 0                            # mixed, zero line parallel to a grid axis
+    if robot.dim == 2:
+        v[:, 2] = 0
+        w[:, :2] = 0
+    ref = drag_wrench_reference(robot, 17.0, v, w)
+    fast = drag_wrench(robot, 17.0, v, w)
+    scale = np.maximum(np.abs(ref).max(axis=1, keepdims=True), 1e-300)
+    assert np.all(np.abs(fast - ref) <= 1e-9 * scale)
+
+
+@pytest.mark.parametrize("name,robot", [("3d-0sp", box((4, 3, 2))), ("3d-2sp", box((3, 2, 4))),
+                                        ("3d-5sp", box((3, 3, 2))), ("centralized", box((4, 3, 2))),
+                                        ("3d-2sp", CORNER), ("3d-5sp", CUP), ("3d-0sp", ELL3), ("centralized", CUP),
+                                        ("2d-0sp", box((5, 4))), ("2d-1sp", TEE), ("2d-2sp", box((4, 6))),
+                                        ("2d-centralized", TEE)], ids=lambda x: getattr(x, "name", x))
+@pytest.mark.parametrize("pa", [0.0, 0.2])
+def test_noise_free_and_actuation_noise_trials_identical_to_oracle(name, robot, pa):
+    p = Params(distance=10.0, duration=100.0, actuation_noise=pa)
+    ctl = controllers.get(name)
+    eng = run_trials(robot, ctl, p, trials=6, seed=4)
+    ref = run_trials(robot, ctl, p, trials=6, seed=4, path="oracle")
+    assert {x["path"] for x in eng} == {"engine"}
+    assert pa > 0 or any(x["reached"] for x in ref)
+    _compare(ref, eng)
+
+
+def test_quasi_static_identical_to_oracle():
+    r, ctl = box((3, 2, 3)), controllers.get("3d-2sp")
+    p = Params(distance=r.bounding_radius + 3.0, duration=300.0, quasi_static=True)
+    _compare(run_trials(r, ctl, p, trials=6, seed=2, path="oracle"), run_trials(r, ctl, p, trials=6, seed=2))
+
+
+def test_table_and_class_evaluation_agree(monkeypatch):
+    """The tabulated noise-free evaluation and the per-step class evaluation are the same function."""
+    r, ctl = CORNER, controllers.get("3d-5sp")
+    p = Params(distance=10.0, duration=100.0, sensor_noise=0.05)
+    assert Plan(r, ctl, p).control.has_table
+    with_table = run_trials(r, ctl, p, trials=8, seed=1)
+    monkeypatch.setattr(plan_mod, "MAX_TABLE", 0)
+    from mhpsim.engine import trials as trials_mod
+    trials_mod._PLANS.clear()
+    assert not Plan(r, ctl, p).control.has_table
+    assert run_trials(r, ctl, p, trials=8, seed=1) == with_table
+    trials_mod._PLANS.clear()
+
+
+def _z(a, b):
+    se = np.sqrt(a.var() / len(a) + b.var() / len(b))
+    return 0.0 if se == 0 else abs(a.mean() - b.mean()) / se
+
+
+@pytest.mark.parametrize("name,robot,ps,pa,contact", [
+    ("3d-2sp", box((3, 2, 3)), 0.2, 0.1, False), ("3d-0sp", box((3, 3, 3)), 0.1, 0.0, False),
+    ("3d-5sp", CORNER, 0.3, 0.2, False), ("2d-1sp", box((4, 3)), 0.25, 0.1, False),
+    ("3d-2sp", CUP, 0.15, 0.0, True), ("2d-2sp", TEE, 0.3, 0.0, True)],
+    ids=lambda x: getattr(x, "name", str(x)))
+def test_grouped_noise_has_the_oracle_distribution(name, robot, ps, pa, contact):
+    """One control step, many independent draws: lines, pump count and wrench agree in distribution."""
+    ctl = controllers.get(name)
+    p = Params(sensor_noise=ps, actuation_noise=pa, contact_noise=contact, distance=20.0)
+    pl = Plan(robot, ctl, p)
+    n = 6000
+    g = np.array([30.0, 20.0, -25.0])
+    if robot.dim == 2:
+        g[2] = 0.0
+    count, lines, wrench = np.zeros(n, np.int64), np.zeros(n, np.int64), np.zeros((n, 6))
+    kernels.sample_boolean_control(pl.sense, pl.geometry, pl.control, pl.noise, new_work(robot, pl.sense), g,
+                                   np.uint64(1), np.arange(n, dtype=np.int64), 0, count, lines, wrench)
+    trials = np.arange(n)
+    G = np.broadcast_to(g, (n, 3)).copy()
+    c, d = oracle.sense(robot, p, G, 2, trials, 0)
+    pumps, ref_lines = oracle.boolean_act(robot, ctl, c, d)
+    if pa > 0:
+        pumps = rng.corrupt(pumps, pa, rng.uniforms(2, trials, 0, rng.ACTUATION, pumps.shape[1]))
+    ref_w = pumps.astype(float) @ face_wrenches(robot, p)
+    ref_count = pumps.sum(axis=1)
+    assert _z(count.astype(float), ref_count.astype(float)) < 4.5
+    for j in range(6):
+        assert _z(wrench[:, j], ref_w[:, j]) < 4.5, j
+    ref_code = (ref_lines.astype(np.int64) << np.arange(ctl.num_lines)).sum(axis=1)
+    for s in range(1 << ctl.num_lines):
+        assert _z((lines == s).astype(float), (ref_code == s).astype(float)) < 4.5, s
+    assert abs(count.var() - ref_count.var()) <= 0.1 * max(ref_count.var(), 1e-9) + 1e-9
+
+
+def test_noisy_trials_agree_with_oracle_statistically():
+    """Whole trials: success rate, completion times and pump-seconds, two independent samples."""
+    r, ctl = box((3, 3, 2)), controllers.get("3d-0sp")
+    p = Params(distance=8.0, duration=60.0, sensor_noise=0.1, actuation_noise=0.1)
+    n = 120
+    a = run_trials(r, ctl, p, trials=n, seed=11)
+    b = run_trials(r, ctl, p, trials=n, seed=11, path="oracle")
+    sa = np.array([x["success"] for x in a], float)
+    sb = np.array([x["success"] for x in b], float)
+    assert 0.1 < sb.mean() < 0.95
+    assert _z(sa, sb) < 4.0
+    assert _z(np.array([x["pump_seconds"] for x in a]), np.array([x["pump_seconds"] for x in b])) < 4.0
+
+
+def test_threads_batches_and_recording_do_not_change_results():
+    r, ctl = box((4, 4, 4)), controllers.get("3d-2sp")
+    p = Params(distance=20.0, duration=100.0, sensor_noise=0.05, actuation_noise=0.05)
+    one = run_trials(r, ctl, p, trials=12, seed=3, threads=1)
+    two = run_trials(r, ctl, p, trials=12, seed=3, threads=2, batch_size=5)
+    assert one == two and {x["path"] for x in one} == {"engine"}
+    assert run_trials(r, ctl, p, trials=4, seed=3, first_trial=8, threads=2) == one[8:]
+    rows, rec = rollout(r, ctl, p, trials=12, seed=3, stride=7)
+    assert rows == one
+    assert rec.valid[:, 0].all() and rec.pos.shape[:2] == rec.valid.shape
+
+
+def test_recording_agrees_with_oracle_capture():
+    r, ctl = CORNER, controllers.get("3d-2sp")
+    p = Params(distance=10.0, duration=60.0, actuation_noise=0.1)
+    rows, rec = rollout(r, ctl, p, trials=3, seed=5, stride=4)
+    got = {}
+
+    def capture(k, slots, state, info):
+        if k % 4 == 0:
+            got[k] = (slots.copy(), state.pos.copy(), info["pumps"].copy(), info["d"].copy(), info["lines"].copy())
+    oracle.run(r, ctl, p, 5, np.arange(3), initial_quaternions(r, 5, np.arange(3)), capture=capture)
+    for k, (slots, pos, pumps, d, lines) in got.items():
+        j = k // 4
+        assert rec.valid[slots, j].all()
+        np.testing.assert_array_equal(rec.pumps[slots, j], pumps)
+        np.testing.assert_array_equal(rec.d[slots, j], d)
+        np.testing.assert_array_equal(rec.lines[slots, j], lines)
+        np.testing.assert_allclose(rec.pos[slots, j], pos, atol=1e-9)
