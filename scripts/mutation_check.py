@@ -24,17 +24,17 @@ K, D, P = "engine/kernels.py", "physics/dynamics.py", "engine/plan.py"
 
 #: name -> ([(file, old, new), ...], tests that must fail)
 MUTATIONS = {
-    "gyro-both": ([(K, "g0 = t0 - (w[1] * iw[2] - w[2] * iw[1])", "g0 = t0 + (w[1] * iw[2] - w[2] * iw[1])"),
-                   (K, "g1 = t1 - (w[2] * iw[0] - w[0] * iw[2])", "g1 = t1 + (w[2] * iw[0] - w[0] * iw[2])"),
-                   (K, "g2 = t2 - (w[0] * iw[1] - w[1] * iw[0])", "g2 = t2 + (w[0] * iw[1] - w[1] * iw[0])"),
+    "gyro-both": ([(K, "g0 = t0 - (w1 * iw2 - w2 * iw1)", "g0 = t0 + (w1 * iw2 - w2 * iw1)"),
+                   (K, "g1 = t1 - (w2 * iw0 - w0 * iw2)", "g1 = t1 + (w2 * iw0 - w0 * iw2)"),
+                   (K, "g2 = t2 - (w0 * iw1 - w1 * iw0)", "g2 = t2 + (w0 * iw1 - w1 * iw0)"),
                    (D, "torque - rot.cross(w, rot.apply_const(I, w))", "torque + rot.cross(w, rot.apply_const(I, w))")],
                   ["tests/test_invariants.py::test_free_rotation_conserves_world_angular_momentum_and_energy"]),
     "drag-sign": ([(P, "dcoef=float(-0.5 * RHO", "dcoef=float(0.5 * RHO")],
                   ["tests/test_invariants.py::test_terminal_speed"]),
-    "half-angle": ([(K, "        hh = 0.5 * h\n        b1, b2, b3 = hh * w[0], hh * w[1], hh * w[2]\n        pw",
-                     "        hh = 1.0 * h\n        b1, b2, b3 = hh * w[0], hh * w[1], hh * w[2]\n        pw")],
+    "half-angle": ([(K, "        hh = 0.5 * h\n        b1, b2, b3 = hh * nw0, hh * nw1, hh * nw2",
+                     "        hh = 1.0 * h\n        b1, b2, b3 = hh * nw0, hh * nw1, hh * nw2")],
                    ["tests/test_invariants.py::test_tumbling_box_follows_the_oracle_integrator"]),
-    "drag-lever-arm": ([(K, "        r1[a] = ra * t00", "        r1[a] = 0.5 * ra * t00")],
+    "drag-lever-arm": ([(K, "_add_axis(a, ra * t00, s1x, s1y, s1z)", "_add_axis(a, 0.5 * ra * t00, s1x, s1y, s1z)")],
                        ["tests/test_engine.py::test_closed_form_drag_equals_face_by_face"]),
     "occlusion-off": ([(K, "            if sight_blocked(geom, sense.cells[m], f, gl):", "            if False:")],
                       ["tests/test_sensing.py::test_nonconvex_readings_equal_bruteforce"]),

@@ -46,13 +46,12 @@ class Stepper:
     def __init__(self, robot, drag, dt):
         p = Params(drag=drag, dt=dt, distance=robot.bounding_radius + 5.0, duration=max(dt, 1.0), substeps=1)
         self.plan = Plan(robot, controllers.get("3d-0sp" if robot.dim == 3 else "2d-0sp"), p)
-        self.scratch = np.zeros(36)
         self.R = np.zeros((3, 3))
 
     def run(self, x, v, q, w, thrust, steps):
         for _ in range(steps):
             self.R[:] = quat_to_matrix(q)
-            kernels.integrate(self.plan.body, self.plan.drag, thrust, x, v, q, w, self.R, self.scratch)
+            kernels.integrate(self.plan.body, self.plan.drag, thrust, x, v, q, w, self.R)
 
 
 ASYM = box((5, 3, 2))                               # three distinct principal moments
@@ -99,10 +98,9 @@ def test_drag_only_dissipates():
     assert energy[-1] < 0.5 * energy[0]
     # drag power F.u + tau.w <= 0 for any twist (body frame)
     g = np.random.default_rng(0)
-    out, buf = np.zeros(6), np.zeros(24)
     for _ in range(500):
         vb, wb = g.normal(size=3) * 3, g.normal(size=3) * 3
-        kernels.drag_wrench(st.plan.drag, vb, wb, out, buf)
+        out = np.array(kernels.drag_wrench(st.plan.drag, *vb, *wb))
         assert out[:3] @ vb + out[3:] @ wb <= 1e-12
 
 

@@ -116,45 +116,64 @@ def _positive_range(alpha, beta, x0, sp, n):
     return 0, hi
 
 
-@njit(cache=True)
-def drag_wrench(drag, v, w, out, buf):
-    """Body-frame drag wrench (6,) into ``out`` for body-frame v, w (3,).
+@njit(cache=True, inline="always")
+def _pick(a, x0, x1, x2):
+    if a == 0:
+        return x0
+    if a == 1:
+        return x1
+    return x2
+
+
+@njit(cache=True, inline="always")
+def _add_axis(a, val, x0, x1, x2):
+    if a == 0:
+        return x0 + val, x1, x2
+    if a == 1:
+        return x0, x1 + val, x2
+    return x0, x1, x2 + val
+
+
+@njit(cache=True, inline="always")
+def _add_pair(i, j, val, xy, xz, yz):
+    k = i + j          # {0, 1} -> 1, {0, 2} -> 2, {1, 2} -> 3
+    if k == 1:
+        return xy + val, xz, yz
+    if k == 2:
+        return xy, xz + val, yz
+    return xy, xz, yz + val
+
+
+@njit(cache=True, _nrt=False)
+def drag_wrench(drag, v0, v1, v2, w0, w1, w2):
+    """Body-frame drag wrench (f1, f2, f3, t1, t2, t3) for body-frame v, w.
 
     F_f = -1/2 rho c_d A (u_f . n_f)+ u_f at every outer face f (docs/model.md "Drag"),
     summed as moments: with a_f = -1/2 rho c_d A max(u_f . n_f, 0), S0 = sum a_f,
     S1 = sum a_f r_f, S2 = sum a_f r_f r_f^T, the force is S0 v + w x S1 and the torque
     S1 x v + w tr(S2) - S2 w.  The faces come in rectangles (``drag.rects`` (R, 11):
-    axis, sign, plane coordinate r_a, p axis, q axis, p0, q0, spacing, unused, n_p,
-    n_q; ``drag.pre`` (R, 2, 4, nmax + 1): prefix power sums of the p and q
-    coordinates); on a rectangle u.n = A + B q + C p is linear, so each moment is a
-    sum of a linear function times low powers over the part of the grid where it is
-    positive: whole rows at once from prefix sums, crossed rows (at most n - 1) one by
-    one.  ``buf`` (24,): scratch, so that the step loop allocates nothing.
+    axis a, sign, plane coordinate r_a, p axis (a + 1) % 3, q axis (a + 2) % 3, p0, q0,
+    spacing, unused, n_p, n_q; ``drag.pre`` (R, 2, 4, nmax + 1): prefix power sums of
+    the p and q coordinates); on a rectangle u.n = A + B q + C p is linear, so each
+    moment is a sum of a linear function times low powers over the part of the grid
+    where it is positive: whole rows at once from prefix sums, crossed rows (at most
+    n - 1) one by one.  Scalars only: nothing is allocated.
     """
-    sides, pre, dcoef = drag.rects, drag.pre, drag.dcoef
+    rects, pre = drag.rects, drag.pre
     m0 = 0.0
-    m1 = buf[0:3]
-    m2 = buf[3:9]         # xx, yy, zz, xy, xz, yz
-    coef = buf[9:12]
-    r1 = buf[12:15]
-    sq = buf[15:24]       # 3 x 3, row-major
-    m1[:] = 0.0
-    m2[:] = 0.0
-    for s in range(sides.shape[0]):
-        a = int(sides[s, 0])
-        sg = sides[s, 1]
-        ra = sides[s, 2]
-        pa = int(sides[s, 3])
-        qa = int(sides[s, 4])
-        sp = sides[s, 7]
-        # u.n = sg * (v_a + w_a1 r_a2 - w_a2 r_a1), with (a1, a2) = (a+1, a+2) mod 3
-        a1 = (a + 1) % 3
-        a2 = (a + 2) % 3
-        A = sg * v[a]
-        coef[a1] = -sg * w[a2]
-        coef[a2] = sg * w[a1]
-        B = coef[qa]
-        C = coef[pa]
+    s1x = s1y = s1z = 0.0
+    xx = yy = zz = xy = xz = yz = 0.0
+    for s in range(rects.shape[0]):
+        a = int(rects[s, 0])
+        sg = rects[s, 1]
+        ra = rects[s, 2]
+        pa = int(rects[s, 3])
+        qa = int(rects[s, 4])
+        sp = rects[s, 7]
+        # u.n = sg * (v_a + w_pa r_qa - w_qa r_pa): slope in q is sg w_pa, in p is -sg w_qa
+        A = sg * _pick(a, v0, v1, v2)
+        B = sg * _pick(pa, w0, w1, w2)
+        C = -sg * _pick(qa, w0, w1, w2)
         swap = abs(C) > abs(B)
         # rows run along the "row" axis (coordinate x, slope Cr); rows are indexed by y (slope Br)
         if swap:
@@ -163,12 +182,10 @@ def drag_wrench(drag, v, w, out, buf):
         else:
             xi, yi = 0, 1
             Br, Cr = B, C
-        x0 = sides[s, 5 + xi]
-        y0 = sides[s, 5 + yi]
-        nx = int(sides[s, 9 + xi])
-        ny = int(sides[s, 9 + yi])
-        X = pre[s, xi]
-        Y = pre[s, yi]
+        x0 = rects[s, 5 + xi]
+        y0 = rects[s, 5 + yi]
+        nx = int(rects[s, 9 + xi])
+        ny = int(rects[s, 9 + yi])
         xl = x0 + sp * (nx - 1)
         # rows wholly positive: both ends positive; any positive: either end
         lo1, hi1 = _positive_range(A + Cr * x0, Br, y0, sp, ny)
@@ -181,11 +198,11 @@ def drag_wrench(drag, v, w, out, buf):
             alo, ahi = lo1, hi1
         t00 = t10 = t01 = t20 = t02 = t11 = 0.0
         if fhi > flo:
-            F0, F1, F2, F3 = X[0, nx], X[1, nx], X[2, nx], X[3, nx]
-            Q0 = Y[0, fhi] - Y[0, flo]
-            Q1 = Y[1, fhi] - Y[1, flo]
-            Q2 = Y[2, fhi] - Y[2, flo]
-            Q3 = Y[3, fhi] - Y[3, flo]
+            F0, F1, F2, F3 = pre[s, xi, 0, nx], pre[s, xi, 1, nx], pre[s, xi, 2, nx], pre[s, xi, 3, nx]
+            Q0 = pre[s, yi, 0, fhi] - pre[s, yi, 0, flo]
+            Q1 = pre[s, yi, 1, fhi] - pre[s, yi, 1, flo]
+            Q2 = pre[s, yi, 2, fhi] - pre[s, yi, 2, flo]
+            Q3 = pre[s, yi, 3, fhi] - pre[s, yi, 3, flo]
             t00 += A * F0 * Q0 + Br * F0 * Q1 + Cr * F1 * Q0
             t10 += A * F1 * Q0 + Br * F1 * Q1 + Cr * F2 * Q0
             t20 += A * F2 * Q0 + Br * F2 * Q1 + Cr * F3 * Q0
@@ -204,10 +221,10 @@ def drag_wrench(drag, v, w, out, buf):
                 jlo, jhi = _positive_range(u0, Cr, x0, sp, nx)
                 if jhi <= jlo:
                     continue
-                P0 = X[0, jhi] - X[0, jlo]
-                P1 = X[1, jhi] - X[1, jlo]
-                P2 = X[2, jhi] - X[2, jlo]
-                P3 = X[3, jhi] - X[3, jlo]
+                P0 = pre[s, xi, 0, jhi] - pre[s, xi, 0, jlo]
+                P1 = pre[s, xi, 1, jhi] - pre[s, xi, 1, jlo]
+                P2 = pre[s, xi, 2, jhi] - pre[s, xi, 2, jlo]
+                P3 = pre[s, xi, 3, jhi] - pre[s, xi, 3, jlo]
                 r00 = u0 * P0 + Cr * P1
                 r10 = u0 * P1 + Cr * P2
                 r20 = u0 * P2 + Cr * P3
@@ -220,36 +237,28 @@ def drag_wrench(drag, v, w, out, buf):
         if swap:        # back to (p, q): x was q, y was p
             t10, t01 = t01, t10
             t20, t02 = t02, t20
-        # moments of this side: r = (r_a, p, q) on axes (a, pa, qa)
+        # moments of this rectangle: r = (r_a, p, q) on axes (a, pa, qa)
         m0 += t00
-        r1[a] = ra * t00
-        r1[pa] = t10
-        r1[qa] = t01
-        m1 += r1
-        sq[3 * a + a] = ra * ra * t00
-        sq[3 * pa + pa] = t20
-        sq[3 * qa + qa] = t02
-        sq[3 * a + pa] = sq[3 * pa + a] = ra * t10
-        sq[3 * a + qa] = sq[3 * qa + a] = ra * t01
-        sq[3 * pa + qa] = sq[3 * qa + pa] = t11
-        m2[0] += sq[0]
-        m2[1] += sq[4]
-        m2[2] += sq[8]
-        m2[3] += sq[1]
-        m2[4] += sq[2]
-        m2[5] += sq[5]
-    s0 = dcoef * m0
-    s1x, s1y, s1z = dcoef * m1[0], dcoef * m1[1], dcoef * m1[2]
-    xx, yy, zz = dcoef * m2[0], dcoef * m2[1], dcoef * m2[2]
-    xy, xz, yz = dcoef * m2[3], dcoef * m2[4], dcoef * m2[5]
-    wx, wy, wz = w[0], w[1], w[2]
+        s1x, s1y, s1z = _add_axis(a, ra * t00, s1x, s1y, s1z)
+        s1x, s1y, s1z = _add_axis(pa, t10, s1x, s1y, s1z)
+        s1x, s1y, s1z = _add_axis(qa, t01, s1x, s1y, s1z)
+        xx, yy, zz = _add_axis(a, ra * ra * t00, xx, yy, zz)
+        xx, yy, zz = _add_axis(pa, t20, xx, yy, zz)
+        xx, yy, zz = _add_axis(qa, t02, xx, yy, zz)
+        xy, xz, yz = _add_pair(a, pa, ra * t10, xy, xz, yz)
+        xy, xz, yz = _add_pair(a, qa, ra * t01, xy, xz, yz)
+        xy, xz, yz = _add_pair(pa, qa, t11, xy, xz, yz)
+    dc = drag.dcoef
+    s0 = dc * m0
+    s1x, s1y, s1z = dc * s1x, dc * s1y, dc * s1z
+    xx, yy, zz, xy, xz, yz = dc * xx, dc * yy, dc * zz, dc * xy, dc * xz, dc * yz
     trace = xx + yy + zz
-    out[0] = s0 * v[0] + (wy * s1z - wz * s1y)
-    out[1] = s0 * v[1] + (wz * s1x - wx * s1z)
-    out[2] = s0 * v[2] + (wx * s1y - wy * s1x)
-    out[3] = (s1y * v[2] - s1z * v[1]) + trace * wx - (xx * wx + xy * wy + xz * wz)
-    out[4] = (s1z * v[0] - s1x * v[2]) + trace * wy - (xy * wx + yy * wy + yz * wz)
-    out[5] = (s1x * v[1] - s1y * v[0]) + trace * wz - (xz * wx + yz * wy + zz * wz)
+    return (s0 * v0 + (w1 * s1z - w2 * s1y),
+            s0 * v1 + (w2 * s1x - w0 * s1z),
+            s0 * v2 + (w0 * s1y - w1 * s1x),
+            (s1y * v2 - s1z * v1) + trace * w0 - (xx * w0 + xy * w1 + xz * w2),
+            (s1z * v0 - s1x * v2) + trace * w1 - (xy * w0 + yy * w1 + yz * w2),
+            (s1x * v1 - s1y * v0) + trace * w2 - (xz * w0 + yz * w1 + zz * w2))
 
 
 # ---------------------------------------------------------------- rigid body
@@ -273,27 +282,26 @@ def apply_t(R, v, out):
         out[j] = R[0, j] * v[0] + R[1, j] * v[1] + R[2, j] * v[2]
 
 
-@njit(cache=True)
-def integrate(body, drag, thrust, x, v, q, w, R, scratch):
+@njit(cache=True, _nrt=False)
+def integrate(body, drag, thrust, x, v, q, w, R):
     """One control period with the pump wrench ``thrust`` (6,) held fixed.
 
     ``body.nsub`` sub-steps of length h: drag from the current twist, then
     v += h R F / m;  w += h I^-1 (tau - w x I w);  x += h v;  q = normalise(q (1, h w / 2)).
     2D robots zero the out-of-plane force and torque.  ``R`` must hold R(q) on entry.
     """
-    vb = scratch[0:3]
-    dw = scratch[3:9]
-    iw = scratch[9:12]
-    dbuf = scratch[12:36]
     I, Iinv = body.inertia, body.inertia_inv
     h = body.h
     for i in range(body.nsub):
         if i > 0:
             rot_matrix(q, R)
-        apply_t(R, v, vb)
-        drag_wrench(drag, vb, w, dw, dbuf)
-        f0, f1, f2 = thrust[0] + dw[0], thrust[1] + dw[1], thrust[2] + dw[2]
-        t0, t1, t2 = thrust[3] + dw[3], thrust[4] + dw[4], thrust[5] + dw[5]
+        vb0 = R[0, 0] * v[0] + R[1, 0] * v[1] + R[2, 0] * v[2]
+        vb1 = R[0, 1] * v[0] + R[1, 1] * v[1] + R[2, 1] * v[2]
+        vb2 = R[0, 2] * v[0] + R[1, 2] * v[1] + R[2, 2] * v[2]
+        w0, w1, w2 = w[0], w[1], w[2]
+        d0, d1, d2, d3, d4, d5 = drag_wrench(drag, vb0, vb1, vb2, w0, w1, w2)
+        f0, f1, f2 = thrust[0] + d0, thrust[1] + d1, thrust[2] + d2
+        t0, t1, t2 = thrust[3] + d3, thrust[4] + d4, thrust[5] + d5
         if body.dim == 2:
             f2 = 0.0
             t0 = 0.0
@@ -302,21 +310,22 @@ def integrate(body, drag, thrust, x, v, q, w, R, scratch):
         nv0 = v[0] + hm * (R[0, 0] * f0 + R[0, 1] * f1 + R[0, 2] * f2)
         nv1 = v[1] + hm * (R[1, 0] * f0 + R[1, 1] * f1 + R[1, 2] * f2)
         nv2 = v[2] + hm * (R[2, 0] * f0 + R[2, 1] * f1 + R[2, 2] * f2)
-        for j in range(3):
-            iw[j] = w[0] * I[j, 0] + w[1] * I[j, 1] + w[2] * I[j, 2]
-        g0 = t0 - (w[1] * iw[2] - w[2] * iw[1])
-        g1 = t1 - (w[2] * iw[0] - w[0] * iw[2])
-        g2 = t2 - (w[0] * iw[1] - w[1] * iw[0])
-        nw0 = w[0] + h * (g0 * Iinv[0, 0] + g1 * Iinv[0, 1] + g2 * Iinv[0, 2])
-        nw1 = w[1] + h * (g0 * Iinv[1, 0] + g1 * Iinv[1, 1] + g2 * Iinv[1, 2])
-        nw2 = w[2] + h * (g0 * Iinv[2, 0] + g1 * Iinv[2, 1] + g2 * Iinv[2, 2])
+        iw0 = w0 * I[0, 0] + w1 * I[0, 1] + w2 * I[0, 2]
+        iw1 = w0 * I[1, 0] + w1 * I[1, 1] + w2 * I[1, 2]
+        iw2 = w0 * I[2, 0] + w1 * I[2, 1] + w2 * I[2, 2]
+        g0 = t0 - (w1 * iw2 - w2 * iw1)
+        g1 = t1 - (w2 * iw0 - w0 * iw2)
+        g2 = t2 - (w0 * iw1 - w1 * iw0)
+        nw0 = w0 + h * (g0 * Iinv[0, 0] + g1 * Iinv[0, 1] + g2 * Iinv[0, 2])
+        nw1 = w1 + h * (g0 * Iinv[1, 0] + g1 * Iinv[1, 1] + g2 * Iinv[1, 2])
+        nw2 = w2 + h * (g0 * Iinv[2, 0] + g1 * Iinv[2, 1] + g2 * Iinv[2, 2])
         v[0], v[1], v[2] = nv0, nv1, nv2
         w[0], w[1], w[2] = nw0, nw1, nw2
-        x[0] = x[0] + h * v[0]
-        x[1] = x[1] + h * v[1]
-        x[2] = x[2] + h * v[2]
+        x[0] = x[0] + h * nv0
+        x[1] = x[1] + h * nv1
+        x[2] = x[2] + h * nv2
         hh = 0.5 * h
-        b1, b2, b3 = hh * w[0], hh * w[1], hh * w[2]
+        b1, b2, b3 = hh * nw0, hh * nw1, hh * nw2
         pw, px, py, pz = q[0], q[1], q[2], q[3]
         qw = pw * 1.0 - px * b1 - py * b2 - pz * b3
         qx = pw * b1 + px * 1.0 + py * b3 - pz * b2
@@ -335,7 +344,7 @@ def _box_dist(lo0, lo1, lo2, hi0, hi1, hi2, g):
     return math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def goal_distance_near(geom, g, radius):
     """Distance from the body-frame goal centre g (3,) to the occupied set if it is
     <= radius, else +inf.  A box: its bounding box; other shapes: the cells near g."""
@@ -346,15 +355,11 @@ def goal_distance_near(geom, g, radius):
     s = geom.module_size
     rl = radius / s
     best = np.inf
-    i0 = np.empty(3, np.int64)
-    i1 = np.empty(3, np.int64)
-    for j in range(3):
-        gl = g[j] / s + geom.com_lattice[j]
-        i0[j] = max(int(math.floor(gl - rl)) - 1, 0)
-        i1[j] = min(int(math.floor(gl + rl)), geom.grid.shape[j] - 1)
-    for a in range(i0[0], i1[0] + 1):
-        for b in range(i0[1], i1[1] + 1):
-            for c in range(i0[2], i1[2] + 1):
+    g0, g1, g2 = g[0] / s + geom.com_lattice[0], g[1] / s + geom.com_lattice[1], g[2] / s + geom.com_lattice[2]
+    e0, e1, e2 = geom.grid.shape
+    for a in range(max(int(math.floor(g0 - rl)) - 1, 0), min(int(math.floor(g0 + rl)), e0 - 1) + 1):
+        for b in range(max(int(math.floor(g1 - rl)) - 1, 0), min(int(math.floor(g1 + rl)), e1 - 1) + 1):
+            for c in range(max(int(math.floor(g2 - rl)) - 1, 0), min(int(math.floor(g2 + rl)), e2 - 1) + 1):
                 if geom.grid[a, b, c]:
                     l0 = (a - geom.com_lattice[0]) * s
                     l1 = (b - geom.com_lattice[1]) * s
@@ -365,7 +370,7 @@ def goal_distance_near(geom, g, radius):
     return best if best <= radius else np.inf
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def goal_distance_far(geom, g):
     """Distance from g (3,) to the occupied set (every outer cell; used once per trial)."""
     lo, hi = geom.lo, geom.hi
@@ -383,51 +388,51 @@ def goal_distance_far(geom, g):
     return best
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
+def _axis_start(c, n, gl):
+    """Voxel-traversal set-up along one axis: (first cell, step, 1/|d|, t of the next boundary)."""
+    p = c + 0.5 + 0.5 * n
+    cur = c + n
+    d = gl - p
+    if d > 0:
+        return cur, 1, 1.0 / d, (cur + 1 - p) / d
+    if d < 0:
+        return cur, -1, -1.0 / d, (cur - p) / d
+    return cur, 0, np.inf, np.inf
+
+
+@njit(cache=True, _nrt=False)
 def sight_blocked(geom, cell, face, gl):
     """Whether the segment from the sensor of (cell (3,), face 0..5) to the goal gl
     (3,), lattice units, meets an occupied cell: a voxel traversal (Amanatides & Woo
-    1987) from the cell the face opens onto."""
+    1987) from the cell the face opens onto.  Scalars only."""
     ax_f = face >> 1
     sgn = 1 if face & 1 else -1
-    p = np.empty(3)
-    cur = np.empty(3, np.int64)
-    stp = np.empty(3, np.int64)
-    inv = np.empty(3)
-    tmax = np.empty(3)
-    for j in range(3):
-        nj = sgn if j == ax_f else 0
-        p[j] = cell[j] + 0.5 + 0.5 * nj
-        cur[j] = cell[j] + nj
-        dj = gl[j] - p[j]
-        if dj > 0:
-            stp[j] = 1
-        elif dj < 0:
-            stp[j] = -1
-        else:
-            stp[j] = 0
-        if dj != 0:
-            inv[j] = 1.0 / abs(dj)
-            nxt = cur[j] + 1 if stp[j] > 0 else cur[j]
-            tmax[j] = (nxt - p[j]) / dj
-        else:
-            inv[j] = np.inf
-            tmax[j] = np.inf
-    ext = geom.grid.shape
-    for _ in range(ext[0] + ext[1] + ext[2] + 3):
-        if not (0 <= cur[0] < ext[0] and 0 <= cur[1] < ext[1] and 0 <= cur[2] < ext[2]):
+    c0, s0, i0, t0 = _axis_start(cell[0], sgn if ax_f == 0 else 0, gl[0])
+    c1, s1, i1, t1 = _axis_start(cell[1], sgn if ax_f == 1 else 0, gl[1])
+    c2, s2, i2, t2 = _axis_start(cell[2], sgn if ax_f == 2 else 0, gl[2])
+    e0, e1, e2 = geom.grid.shape
+    for _ in range(e0 + e1 + e2 + 3):
+        if not (0 <= c0 < e0 and 0 <= c1 < e1 and 0 <= c2 < e2):
             return False
-        if geom.grid[cur[0], cur[1], cur[2]]:
+        if geom.grid[c0, c1, c2]:
             return True
-        ax = 0
-        if tmax[1] < tmax[ax]:
-            ax = 1
-        if tmax[2] < tmax[ax]:
-            ax = 2
-        if tmax[ax] > 1.0:
-            return False
-        cur[ax] += stp[ax]
-        tmax[ax] += inv[ax]
+        # step along the axis whose boundary comes first (ties: the lowest axis)
+        if t0 <= t1 and t0 <= t2:
+            if t0 > 1.0:
+                return False
+            c0 += s0
+            t0 += i0
+        elif t1 <= t2:
+            if t1 > 1.0:
+                return False
+            c1 += s1
+            t1 += i1
+        else:
+            if t2 > 1.0:
+                return False
+            c2 += s2
+            t2 += i2
     return False
 
 
@@ -494,7 +499,7 @@ def _add_face(t0, t1, t2, t3, t4, t5, per_face, f, c):
 
 
 # ---------------------------------------------------------------- Boolean controllers
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def occlusion_exceptions(sense, geom, g, cls_idx, work, n_exc):
     """Clear the goal bit of every occludable face whose sight line is blocked.
 
@@ -526,7 +531,18 @@ def occlusion_exceptions(sense, geom, g, cls_idx, work, n_exc):
     return n_exc
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
+def _module_idx(ctl, sense, work, code, m, from_table):
+    """Input index (c | d << nf) of module m this step: its own if it is an exception,
+    else its class's (from the table row ``code`` or from ``work.cls_idx``)."""
+    mi = work.mod_idx[m]
+    if mi >= 0:
+        return mi
+    k = sense.mod_class[m]
+    return ctl.tab_cls_idx[code, k] if from_table else work.cls_idx[k]
+
+
+@njit(cache=True, _nrt=False)
 def boolean_control(sense, geom, ctl, noise, g, key_s, key_a, work, thrust, recording, rec_pumps, rec_d):
     """Pump wrench (into ``thrust``) of a Boolean controller for one trial-step.
 
@@ -537,63 +553,69 @@ def boolean_control(sense, geom, ctl, noise, g, key_s, key_a, work, thrust, reco
     noise) one draw for all interior modules from the exact law of their OR.  Pumps:
     the class sums plus a correction per exception and per replaced pump.  With
     ``recording``, each actuated face's pump state and goal reading go to
-    ``rec_pumps``/``rec_d`` (F,).
+    ``rec_pumps``/``rec_d`` (F,).  A box without sensor noise (no exception possible)
+    reads lines and class sums straight from the table.
     """
     nf = sense.nf
-    ranks = work.ranks
-    code = plane_ranks(sense, g, ranks)
-    if ctl.has_table:
-        cls_idx = ctl.tab_cls_idx[code]
-    else:
-        cls_idx = work.cls_idx
-        class_inputs(sense, ranks, cls_idx)
-    n_exc = occlusion_exceptions(sense, geom, g, cls_idx, work, 0)
-    K = cls_idx.shape[0]
-    lines = 0
-    int_noisy = False
-    if noise.ps > 0.0:
-        S = noise.surf_mod.shape[0]
-        if noise.int_class >= 0:
-            lines = draw(noise.int_cdf, uniform(key_s, S))
-            int_noisy = True
-        n_alias = noise.alias_prob.shape[0]
-        for j in range(S):
-            if uniform(key_s, j) >= noise.p_clean:
-                m = noise.surf_mod[j]
-                k = sense.mod_class[m]
-                x = uniform(key_s, S + 1 + j) * n_alias
-                jj = int(x)
-                e = (jj if x - jj < noise.alias_prob[jj] else noise.alias_of[jj]) + 1
-                mi = work.mod_idx[m]
-                cur = mi if mi >= 0 else cls_idx[k]
-                if mi < 0:
-                    work.exc_list[n_exc] = m
-                    n_exc += 1
-                    work.exc_count[k] += 1
-                work.mod_idx[m] = cur ^ (e << noise.shift)
-    if n_exc == 0 and not int_noisy and ctl.has_table:
+    code = plane_ranks(sense, g, work.ranks)
+    K = sense.cls_code.shape[0]
+    from_table = ctl.has_table and sense.occ_mod.shape[0] == 0 and noise.ps == 0.0
+    n_exc = 0
+    if from_table:
         lines = ctl.tab_lines[code]
     else:
-        for k in range(K):
-            live = sense.cls_count[k] - work.exc_count[k]
-            if int_noisy and k == noise.int_class:
-                live = 0
-            if live > 0:
-                lines |= ctl.line_table[cls_idx[k]]
-        for i in range(n_exc):
-            lines |= ctl.line_table[work.mod_idx[work.exc_list[i]]]
+        cls_idx = work.cls_idx
+        if ctl.has_table:
+            for k in range(K):
+                cls_idx[k] = ctl.tab_cls_idx[code, k]
+        else:
+            class_inputs(sense, work.ranks, cls_idx)
+        n_exc = occlusion_exceptions(sense, geom, g, cls_idx, work, 0)
+        lines = 0
+        int_noisy = False
+        if noise.ps > 0.0:
+            S = noise.surf_mod.shape[0]
+            if noise.int_class >= 0:
+                lines = draw(noise.int_cdf, uniform(key_s, S))
+                int_noisy = True
+            n_alias = noise.alias_prob.shape[0]
+            for j in range(S):
+                if uniform(key_s, j) >= noise.p_clean:
+                    m = noise.surf_mod[j]
+                    k = sense.mod_class[m]
+                    x = uniform(key_s, S + 1 + j) * n_alias
+                    jj = int(x)
+                    e = (jj if x - jj < noise.alias_prob[jj] else noise.alias_of[jj]) + 1
+                    mi = work.mod_idx[m]
+                    cur = mi if mi >= 0 else cls_idx[k]
+                    if mi < 0:
+                        work.exc_list[n_exc] = m
+                        n_exc += 1
+                        work.exc_count[k] += 1
+                    work.mod_idx[m] = cur ^ (e << noise.shift)
+        if n_exc == 0 and not int_noisy and ctl.has_table:
+            lines = ctl.tab_lines[code]
+        else:
+            for k in range(K):
+                live = sense.cls_count[k] - work.exc_count[k]
+                if int_noisy and k == noise.int_class:
+                    live = 0
+                if live > 0:
+                    lines |= ctl.line_table[cls_idx[k]]
+            for i in range(n_exc):
+                lines |= ctl.line_table[work.mod_idx[work.exc_list[i]]]
     high = lines << (2 * nf)
     if ctl.has_table:
         for j in range(6):
             thrust[j] = ctl.tab_wrench[code, lines, j]
         count = ctl.tab_count[code, lines]
     else:
-        count = class_pumps(ctl, cls_idx, lines, work.cls_pmask, thrust)
+        count = class_pumps(ctl, work.cls_idx, lines, work.cls_pmask, thrust)
     t0 = t1 = t2 = t3 = t4 = t5 = 0.0
     for i in range(n_exc):
         m = work.exc_list[i]
         nm = ctl.pump_table[work.mod_idx[m] | high]
-        tm = ctl.pump_table[cls_idx[sense.mod_class[m]] | high]
+        tm = ctl.pump_table[work.cls_idx[sense.mod_class[m]] | high]
         for t in range(ctl.mod_face_ptr[m], ctl.mod_face_ptr[m + 1]):
             f = ctl.mod_faces[t]
             bit = ctl.face_bit[f]
@@ -606,9 +628,7 @@ def boolean_control(sense, geom, ctl, noise, g, key_s, key_a, work, thrust, reco
         for f in range(ctl.face_mod.shape[0]):
             u = uniform(key_a, f)
             if u < pa:
-                m = ctl.face_mod[f]
-                mi = work.mod_idx[m]
-                idx = mi if mi >= 0 else cls_idx[sense.mod_class[m]]
+                idx = _module_idx(ctl, sense, work, code, ctl.face_mod[f], from_table)
                 mask = ctl.pump_table[idx | high]
                 c = (u >= half) - ((mask >> ctl.face_bit[f]) & 1)
                 count += c
@@ -621,9 +641,7 @@ def boolean_control(sense, geom, ctl, noise, g, key_s, key_a, work, thrust, reco
     thrust[5] += t5
     if recording:
         for f in range(ctl.face_mod.shape[0]):
-            m = ctl.face_mod[f]
-            mi = work.mod_idx[m]
-            idx = mi if mi >= 0 else cls_idx[sense.mod_class[m]]
+            idx = _module_idx(ctl, sense, work, code, ctl.face_mod[f], from_table)
             bit = ctl.face_bit[f]
             on = (ctl.pump_table[idx | high] >> bit) & 1
             if pa > 0.0:
@@ -640,6 +658,12 @@ def boolean_control(sense, geom, ctl, noise, g, key_s, key_a, work, thrust, reco
 
 
 @njit(cache=True)
+def boolean_control_call(sense, geom, ctl, noise, g, key_s, key_a, work, thrust, recording, rec_pumps, rec_d):
+    """:func:`boolean_control` as one compiled function (for the probes and tests)."""
+    return boolean_control(sense, geom, ctl, noise, g, key_s, key_a, work, thrust, recording, rec_pumps, rec_d)
+
+
+@njit(cache=True, _nrt=False)
 def true_readings(sense, geom, ctl_face_mod, ctl_face_bit, g, work, rec_d):
     """Noise-free goal reading of each actuated face (F,) into rec_d (for recordings)."""
     ranks = work.ranks
@@ -683,7 +707,7 @@ def fill_table(sense, ctl, work, tab_cls_idx, tab_lines, tab_wrench, tab_count):
 
 
 # ---------------------------------------------------------------- centralized controller
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def central_control(cent, g, prev, first, dt, key_a, pa, thrust, pump_on):
     """Centralized pumps for one trial-step (docs/controllers.md "Centralized"), then
     actuation noise per pump; the wrench goes to ``thrust``, each pump's state to
@@ -738,23 +762,26 @@ def central_control(cent, g, prev, first, dt, key_a, pa, thrust, pump_on):
 
 
 # ---------------------------------------------------------------- quasi-static motion (docs/analysis.md)
-@njit(cache=True)
-def _residual(drag, W, x, free, nfree, vb, wb, dw, buf, out):
-    for j in range(3):
-        vb[j] = x[j]
-        wb[j] = x[3 + j]
-    drag_wrench(drag, vb, wb, dw, buf)
-    for i in range(nfree):
-        out[i] = dw[free[i]] + W[free[i]]
+@njit(cache=True, inline="always")
+def _free(dim, i):
+    """The i-th free twist component: all six in 3D; v1, v2, w3 in 2D."""
+    if dim == 2:
+        return 0 if i == 0 else (1 if i == 1 else 5)
+    return i
+
+
+@njit(cache=True, inline="always")
+def _residual(drag, W, x, dim, n, out):
+    d = drag_wrench(drag, x[0], x[1], x[2], x[3], x[4], x[5])
+    for i in range(n):
+        c = _free(dim, i)
+        out[i] = d[c] + W[c]
 
 
 @njit(cache=True)
-def _solve_linear(J, f, n, dx):
-    """dx = -J^-1 f by Gaussian elimination with partial pivoting (n <= 6); a vanishing
-    pivot leaves its component at 0 (a minimum-change step in that direction)."""
-    A = J[:n, :n].copy()
-    b = f[:n].copy()
-    piv_ok = np.ones(n, np.bool_)
+def _solve_linear(A, b, n, dx, piv):
+    """dx = -A^-1 b by Gaussian elimination with partial pivoting (n <= 6, A and b are
+    overwritten); a vanishing pivot leaves its component at 0."""
     scale = 0.0
     for i in range(n):
         for j in range(n):
@@ -764,8 +791,8 @@ def _solve_linear(J, f, n, dx):
         for r in range(c + 1, n):
             if abs(A[r, c]) > abs(A[p, c]):
                 p = r
-        if abs(A[p, c]) <= 1e-14 * scale:
-            piv_ok[c] = False
+        piv[c] = abs(A[p, c]) > 1e-14 * scale
+        if not piv[c]:
             continue
         if p != c:
             for j in range(n):
@@ -776,8 +803,8 @@ def _solve_linear(J, f, n, dx):
             for j in range(c, n):
                 A[r, j] -= m * A[c, j]
             b[r] -= m * b[c]
-    for c in range(n - 1, -1, -1):          # back substitution for y = J^-1 f, then dx = -y
-        if not piv_ok[c]:
+    for c in range(n - 1, -1, -1):          # back substitution for y = A^-1 b, then dx = -y
+        if not piv[c]:
             dx[c] = 0.0
             continue
         t = b[c]
@@ -789,11 +816,9 @@ def _solve_linear(J, f, n, dx):
 
 
 @njit(cache=True)
-def _solve_least_squares(J, f, n, dx):
+def _solve_least_squares(J, f, n, dx, A, b, piv):
     """dx minimising |J dx + f| (regularised normal equations, so a singular J gives the
     small step lstsq would)."""
-    A = np.zeros((6, 6))
-    b = np.zeros(6)
     tr = 0.0
     for i in range(n):
         for j in range(n):
@@ -809,34 +834,32 @@ def _solve_least_squares(J, f, n, dx):
     mu = 1e-13 * tr / n + 1e-300
     for i in range(n):
         A[i, i] += mu
-    _solve_linear(A, b, n, dx)
+    _solve_linear(A, b, n, dx, piv)
 
 
 @njit(cache=True)
-def terminal_twist(drag, axis_res, dim, W, twist):
+def terminal_twist(drag, axis_res, dim, W, twist, ws, wm):
     """Body-frame twist (v, w) (6,) at which drag balances the wrench W (6,): damped
     Newton from the axis-by-axis solution (central-difference Jacobian, backtracking).
-    Returns False if it did not converge.  2D: only v1, v2, w3 are free."""
+    Returns False if it did not converge.  2D: only v1, v2, w3 are free.
+    Scratch: ``ws`` (64,), ``wm`` (12, 6)."""
     scale = 0.0
     for j in range(6):
         twist[j] = 0.0
         scale = max(scale, abs(W[j]))
     if scale == 0.0:
         return True
-    free = np.array([0, 1, 5]) if dim == 2 else np.arange(6)
-    n = free.shape[0]
-    vb, wb, dw, buf = np.zeros(3), np.zeros(3), np.zeros(6), np.zeros(24)
-    x = np.zeros(6)
+    n = 3 if dim == 2 else 6
+    x, f, fp, fm, ft, dx, xt, b = ws[0:6], ws[6:12], ws[12:18], ws[18:24], ws[24:30], ws[30:36], ws[36:42], ws[42:48]
+    piv = ws[48:54]
+    J, A = wm[0:6], wm[6:12]
+    for j in range(6):
+        x[j] = 0.0
     for i in range(n):
-        c = free[i]
+        c = _free(dim, i)
         w_c = W[c]
         x[c] = math.copysign(math.sqrt(abs(w_c) / axis_res[c]), w_c) if w_c != 0 else 0.0
-    f = np.zeros(6)
-    fp, fm, ft = np.zeros(6), np.zeros(6), np.zeros(6)
-    J = np.zeros((6, 6))
-    dx = np.zeros(6)
-    xt = np.zeros(6)
-    _residual(drag, W, x, free, n, vb, wb, dw, buf, f)
+    _residual(drag, W, x, dim, n, f)
     for _ in range(200):
         err = 0.0
         for i in range(n):
@@ -847,25 +870,25 @@ def terminal_twist(drag, axis_res, dim, W, twist):
             return True
         xmax = 0.0
         for i in range(n):
-            xmax = max(xmax, abs(x[free[i]]))
+            xmax = max(xmax, abs(x[_free(dim, i)]))
         h = 1e-7 * (xmax + 1e-12)
         for k in range(n):
-            c = free[k]
+            c = _free(dim, k)
             x[c] += h
-            _residual(drag, W, x, free, n, vb, wb, dw, buf, fp)
+            _residual(drag, W, x, dim, n, fp)
             x[c] -= 2 * h
-            _residual(drag, W, x, free, n, vb, wb, dw, buf, fm)
+            _residual(drag, W, x, dim, n, fm)
             x[c] += h
             for i in range(n):
                 J[i, k] = (fp[i] - fm[i]) / (2 * h)
-        _solve_least_squares(J, f, n, dx)
+        _solve_least_squares(J, f, n, dx, A, b, piv)
         step = 1.0
         for _ in range(30):
             for j in range(6):
                 xt[j] = x[j]
             for i in range(n):
-                xt[free[i]] = x[free[i]] + step * dx[i]
-            _residual(drag, W, xt, free, n, vb, wb, dw, buf, ft)
+                xt[_free(dim, i)] = x[_free(dim, i)] + step * dx[i]
+            _residual(drag, W, xt, dim, n, ft)
             et = 0.0
             for i in range(n):
                 et = max(et, abs(ft[i]))
@@ -880,7 +903,7 @@ def terminal_twist(drag, axis_res, dim, W, twist):
 
 
 @njit(cache=True)
-def quasi_static_step(body, drag, axis_res, thrust, x, v, q, w, R, cache, cache_n):
+def quasi_static_step(body, drag, axis_res, thrust, x, v, q, w, R, cache, cache_n, ws, wm):
     """One control period at the terminal twist of ``thrust``: x += dt R v_b; q = normalise(q (1, dt w / 2)).
     ``cache`` (C, 12): wrenches already solved and their twists (``cache_n`` (1,) entries used)."""
     C = cache.shape[0]
@@ -896,8 +919,8 @@ def quasi_static_step(body, drag, axis_res, thrust, x, v, q, w, R, cache, cache_
             break
     if found < 0:
         found = cache_n[0] % C
-        tw = np.zeros(6)
-        if not terminal_twist(drag, axis_res, body.dim, thrust, tw):
+        tw = ws[56:62]
+        if not terminal_twist(drag, axis_res, body.dim, thrust, tw, ws, wm):
             return False
         for j in range(6):
             cache[found, j] = thrust[j]
@@ -960,36 +983,33 @@ def _non_finite(out, b, k, x):
     return True
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, _nrt=False)
 def run_boolean(body, drag, axis_res, geom, sense, ctl, noise, work, seed, trials, q0, out, rec):
     """Run Boolean-controller trials ``trials`` (B,) from orientations q0 (B, 4).
 
     Writes ``out`` (per trial: done_step, reached, final_dist, pump_count, final_g,
     status) and, when ``rec.stride > 0``, every ``rec.stride``-th control step into
-    ``rec`` (its first axis is the trial).  ``work``: scratch of :mod:`mhpsim.engine.plan`.
+    ``rec`` (its first axis is the trial).  ``work``: all scratch (:func:`mhpsim.engine.plan.new_work`),
+    so the loop allocates nothing and is compiled without reference counting.
     With ``body.quasi_static`` the robot moves at the terminal twist of each step's
     wrench (``axis_res`` (6,): drag at unit speed along each body axis, the solver's start).
     """
-    R = np.zeros((3, 3))
-    g = np.zeros(3)
-    rel = np.zeros(3)
-    thrust = np.zeros(6)
-    scratch = np.zeros(36)
-    F = ctl.face_mod.shape[0]
-    rp = np.zeros(F, np.bool_)
-    rd = np.zeros(F, np.bool_)
+    R, g, rel, thrust = work.R, work.g, work.rel, work.thrust
+    rp, rd = work.rec_pumps, work.rec_d
+    x, v, w, q = work.x, work.v, work.w, work.q
+    qs_cache, qs_n = work.qs_cache, work.qs_n
     noisy_s = noise.ps > 0.0
     noisy_a = noise.pa > 0.0
     key_s = np.uint64(0)
     key_a = np.uint64(0)
-    qs_cache = np.zeros((64, 12))
-    qs_n = np.zeros(1, np.int64)
     for b in range(trials.shape[0]):
         qs_n[0] = 0
-        x = np.zeros(3)
-        v = np.zeros(3)
-        w = np.zeros(3)
-        q = q0[b].copy()
+        for j in range(3):
+            x[j] = 0.0
+            v[j] = 0.0
+            w[j] = 0.0
+        for j in range(4):
+            q[j] = q0[b, j]
         count = 0
         out.status[b] = OK
         for k in range(body.n_steps + 1):
@@ -1009,43 +1029,40 @@ def run_boolean(body, drag, axis_res, geom, sense, ctl, noise, work, seed, trial
             if recording:
                 j = k // rec.stride
                 _record_state(rec, b, j, x, v, q, w)
-                rec.pumps[b, j, :] = rp
-                rec.d[b, j, :] = rd
+                for f in range(rp.shape[0]):
+                    rec.pumps[b, j, f] = rp[f]
+                    rec.d[b, j, f] = rd[f]
                 for ln in range(rec.lines.shape[2]):
                     rec.lines[b, j, ln] = (lines >> ln) & 1 == 1
             count += n_on
             if body.quasi_static:
-                if not quasi_static_step(body, drag, axis_res, thrust, x, v, q, w, R, qs_cache, qs_n):
+                if not quasi_static_step(body, drag, axis_res, thrust, x, v, q, w, R, qs_cache, qs_n, work.qs_ws, work.qs_wm):
                     out.status[b] = NO_TWIST
                     break
             else:
-                integrate(body, drag, thrust, x, v, q, w, R, scratch)
+                integrate(body, drag, thrust, x, v, q, w, R)
             if _non_finite(out, b, k, x):
                 break
         out.pump_count[b] = count
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, _nrt=False)
 def run_central(body, drag, axis_res, geom, sense, cent, noise, work, seed, trials, q0, out, rec):
     """As :func:`run_boolean`, for the centralized controller (``cent``)."""
-    R = np.zeros((3, 3))
-    g = np.zeros(3)
-    rel = np.zeros(3)
-    thrust = np.zeros(6)
-    scratch = np.zeros(36)
-    prev = np.zeros(6)
+    R, g, rel, thrust, prev = work.R, work.g, work.rel, work.thrust, work.prev
     F = cent.face_mod.shape[0]
-    pump_on = np.zeros(F, np.int64)
-    rd = np.zeros(F, np.bool_)
+    pump_on, rd = work.pump_on, work.rec_d
+    x, v, w, q = work.x, work.v, work.w, work.q
+    qs_cache, qs_n = work.qs_cache, work.qs_n
     key_a = np.uint64(0)
-    qs_cache = np.zeros((64, 12))
-    qs_n = np.zeros(1, np.int64)
     for b in range(trials.shape[0]):
         qs_n[0] = 0
-        x = np.zeros(3)
-        v = np.zeros(3)
-        w = np.zeros(3)
-        q = q0[b].copy()
+        for j in range(3):
+            x[j] = 0.0
+            v[j] = 0.0
+            w[j] = 0.0
+        for j in range(4):
+            q[j] = q0[b, j]
         count = 0
         out.status[b] = OK
         for k in range(body.n_steps + 1):
@@ -1065,13 +1082,13 @@ def run_central(body, drag, axis_res, geom, sense, cent, noise, work, seed, tria
                 true_readings(sense, geom, cent.face_mod, cent.face_bit, g, work, rd)
                 for f in range(F):
                     rec.pumps[b, j, f] = pump_on[f] == 1
-                rec.d[b, j, :] = rd
+                    rec.d[b, j, f] = rd[f]
             if body.quasi_static:
-                if not quasi_static_step(body, drag, axis_res, thrust, x, v, q, w, R, qs_cache, qs_n):
+                if not quasi_static_step(body, drag, axis_res, thrust, x, v, q, w, R, qs_cache, qs_n, work.qs_ws, work.qs_wm):
                     out.status[b] = NO_TWIST
                     break
             else:
-                integrate(body, drag, thrust, x, v, q, w, R, scratch)
+                integrate(body, drag, thrust, x, v, q, w, R)
             if _non_finite(out, b, k, x):
                 break
         out.pump_count[b] = count

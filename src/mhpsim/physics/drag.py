@@ -47,7 +47,6 @@ def drag_wrench(robot: Robot, drag: float, v: np.ndarray, omega: np.ndarray) -> 
     v = np.atleast_2d(np.asarray(v, float))
     omega = np.atleast_2d(np.asarray(omega, float))
     out = np.zeros((len(v), 6))
-    buf = np.zeros(24)
     for b in range(len(v)):
-        kernels.drag_wrench(tables, np.ascontiguousarray(v[b]), np.ascontiguousarray(omega[b]), out[b], buf)
+        out[b] = kernels.drag_wrench(tables, *(float(c) for c in v[b]), *(float(c) for c in omega[b]))
     return out
