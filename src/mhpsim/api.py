@@ -107,13 +107,24 @@ def run(robot: Robot, controller, params: Params | None = None, *, trials: int =
 
 
 def _frame(rows):
+    """DataFrame of trial records: one column per key, dtypes from :data:`COLUMNS` (others inferred)."""
     import pandas as pd
-    df = pd.DataFrame(rows)
-    df["time"] = df["time"].astype("float64")
-    for col, dt in COLUMNS.items():
-        if col in df and dt != "object":
-            df[col] = df[col].astype(dt)
-    return df
+    if not rows:
+        return pd.DataFrame({k: pd.Series(dtype=v) for k, v in COLUMNS.items()})
+    data = {}
+    for key in rows[0]:
+        vals = [r[key] for r in rows]
+        dt = COLUMNS.get(key)
+        if key == "time":
+            data[key] = np.array([np.nan if v is None else v for v in vals], dtype=np.float64)
+        elif dt == "object" or isinstance(vals[0], (list, str)) or vals[0] is None:
+            col = np.empty(len(vals), dtype=object)
+            for i, v in enumerate(vals):        # element by element: lists stay lists
+                col[i] = v
+            data[key] = col
+        else:
+            data[key] = np.array(vals, dtype=dt) if dt else np.array(vals)
+    return pd.DataFrame(data, copy=False)
 
 
 @dataclass(frozen=True)

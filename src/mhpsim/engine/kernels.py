@@ -1131,3 +1131,10 @@ def central_at(sense, geom, cent, work, goals, dt, wrench_out, count_out, pumps_
         for f in range(F):
             pumps_out[b, f] = on[f] == 1
         true_readings(sense, geom, cent.face_mod, cent.face_bit, goals[b], work, d_out[b])
+
+
+@njit(cache=True)
+def goal_distances(geom, goals, out):
+    """:func:`goal_distance_far` for many body-frame goals (B, 3) into out (B,)."""
+    for b in range(goals.shape[0]):
+        out[b] = goal_distance_far(geom, goals[b])

@@ -363,6 +363,22 @@ def noise_tables(robot: Robot, ctl, params, sense: Sense) -> Noise:
 
 
 # ---------------------------------------------------------------- the plan
+def _notice_compile(kernel) -> None:
+    """One line on a terminal's stderr when a kernel is about to be compiled (first use after
+    an install: Numba then caches it on disk)."""
+    import sys
+    if kernel.signatures or not sys.stderr.isatty():
+        return
+    try:
+        index = kernel._cache._cache_file._index_path
+    except AttributeError:          # another Numba version: say nothing rather than guess
+        return
+    if not os.path.exists(index):
+        print("mhpsim: compiling the engine on first use (about 20 s, once; cached afterwards)",
+              file=sys.stderr, flush=True)
+
+
+
 class Plan:
     """Everything the engine needs for one (robot, controller, params)."""
 
@@ -423,6 +439,7 @@ class Plan:
         trials = np.array(trials, dtype=np.int64, order="C", copy=True)
         q0 = np.array(q0, dtype=float, order="C", copy=True)
         kernel = self.kernel
+        _notice_compile(kernel)
         args = (self.body, self.drag, self.axis_res, self.geometry, self.sense, self.control, self.noise)
 
         def work(a, b):

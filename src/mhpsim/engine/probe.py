@@ -51,4 +51,6 @@ def goal_distance(robot, goals) -> np.ndarray:
     from mhpsim.engine.plan import geometry
     goals = np.ascontiguousarray(np.atleast_2d(np.asarray(goals, dtype=float)))
     geom = geometry(robot)
-    return np.array([kernels.goal_distance_far(geom, g) for g in goals])
+    out = np.zeros(len(goals))
+    kernels.goal_distances(geom, goals, out)
+    return out

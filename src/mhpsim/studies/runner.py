@@ -201,6 +201,22 @@ def chunks(study: Study, size: int = CHUNK) -> list[Chunk]:
     return out
 
 
+_RESOLVED: dict = {}
+
+
+def _resolved(setting: dict):
+    """(robot, params) of a setting, kept per process: a worker builds each robot once, and
+    the engine's plan for it (cached per robot object) is reused by every chunk."""
+    key = json.dumps(setting, sort_keys=True, default=str)
+    hit = _RESOLVED.get(key)
+    if hit is None:
+        hit = resolve_setting(setting)
+        if len(_RESOLVED) >= 64:
+            _RESOLVED.pop(next(iter(_RESOLVED)))
+        _RESOLVED[key] = hit
+    return hit
+
+
 def run_chunk(study_dict: dict, chunk: tuple, threads: int | None = None) -> list[dict]:
     """Rows of one chunk (a top-level function, so worker processes can import it).
 
@@ -211,7 +227,7 @@ def run_chunk(study_dict: dict, chunk: tuple, threads: int | None = None) -> lis
     study = Study.from_dict(study_dict)
     i, cname, first, n = chunk
     setting = study.settings[i]
-    robot, params = resolve_setting(setting)
+    robot, params = _resolved(setting)
     ctl = registry.get(cname)
     rows = run_trials(robot, ctl, params, trials=n, seed=study.seed, first_trial=first, threads=threads)
     extra = {"study": study.name, "setting": i, "label": setting["label"],
@@ -350,14 +366,36 @@ def run_study(study: Study, out, workers: int | None = None, scheduler: str | No
     return df
 
 
-def _run_processes(sd, todo, finished, workers):
-    from concurrent.futures import ProcessPoolExecutor, as_completed
+_POOL: dict = {}
+
+
+def worker_pool(workers: int):
+    """A process pool kept for the life of this process (``reproduce`` runs all its studies on
+    one pool, so workers keep their compiled kernels, robots and plans); shut down at exit."""
+    from concurrent.futures import ProcessPoolExecutor
+    import atexit
     import multiprocessing as mp
-    ctx = mp.get_context("spawn")
-    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as ex:
-        futs = {ex.submit(run_chunk, sd, (c.setting, c.controller, c.first, c.n), 1): c for c in todo}
+    ex = _POOL.get(workers)
+    if ex is None:
+        ex = ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn"))
+        _POOL[workers] = ex
+        atexit.register(ex.shutdown, wait=False, cancel_futures=True)
+    return ex
+
+
+def _run_processes(sd, todo, finished, workers):
+    from concurrent.futures import as_completed
+    ex = worker_pool(workers)
+    futs = {ex.submit(run_chunk, sd, (c.setting, c.controller, c.first, c.n), 1): c for c in todo}
+    try:
         for f in as_completed(futs):
             finished(futs[f], f.result())
+    except BaseException:
+        for f in futs:
+            f.cancel()
+        _POOL.pop(workers, None)
+        ex.shutdown(wait=False, cancel_futures=True)
+        raise
 
 
 def _run_dask(sd, todo, finished, scheduler, dask_local):
