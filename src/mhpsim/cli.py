@@ -113,6 +113,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest="command", parser_class=_Parser)
 
     r = sub.add_parser("run", help="run trials and print a summary (or JSON lines)")
+    r.set_defaults(func=_cmd_run)
     r.add_argument("--controller", default="3d-2sp", help="registered name or path to a .ctl file (default 3d-2sp)")
     _robot_options(r)
     r.add_argument("--drag", type=_nonneg, default=20.0, metavar="CD", help="drag coefficient c_d (default 20)")
@@ -137,11 +138,13 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--record-stride", type=_int(1), default=10, metavar="K", help="record every K-th step (default 10)")
 
     info = sub.add_parser("robot", help="describe a robot: mass, inertia, faces, terminal speed, step stability")
+    info.set_defaults(func=_cmd_robot)
     _robot_options(info)
     info.add_argument("--drag", type=_nonneg, default=20.0, metavar="CD", help="drag coefficient c_d (default 20)")
     info.add_argument("--dt", type=_positive, default=0.1, help="control period in s (default 0.1)")
 
     an = sub.add_parser("analyze", help="global sensing-state graph of a Boolean controller on a box robot")
+    an.set_defaults(func=_cmd_analyze)
     an.add_argument("controller", help="registered name or path to a .ctl file")
     an.add_argument("--size", nargs="+", type=_int(1, "integer size"), metavar="A",
                     help="box size (default 10 10 10, or 10 10 for 2D controllers)")
@@ -153,6 +156,7 @@ def build_parser() -> argparse.ArgumentParser:
     an.add_argument("--png", metavar="FILE", help="draw the graph (Fig. 3 style) to a PNG file")
 
     sy = sub.add_parser("study", help="run, list or plot studies (grids of settings x controllers x trials)")
+    sy.set_defaults(func=_cmd_study)
     ssub = sy.add_subparsers(dest="action", parser_class=_Parser)
     ssub.add_parser("list", help="the built-in studies")
     srun = ssub.add_parser("run", help="run (or resume) a study into a directory")
@@ -162,16 +166,19 @@ def build_parser() -> argparse.ArgumentParser:
     splot.add_argument("dir")
 
     res = sub.add_parser("results", help="summaries of a run directory")
+    res.set_defaults(func=_cmd_results)
     rsub = res.add_subparsers(dest="action", parser_class=_Parser)
     rsum = rsub.add_parser("summary", help="per-setting success rates and median times")
     rsum.add_argument("dir")
     rsum.add_argument("--csv", metavar="FILE", help="also write the summary as CSV")
 
     rep = sub.add_parser("reproduce", help="run the paper's five studies and write the report")
+    rep.set_defaults(func=_cmd_reproduce)
     rep.add_argument("--quick", action="store_true", help="fewer trials and levels (a few minutes)")
     _run_dir_options(rep, trials_default=None)
 
     rd = sub.add_parser("render", help="a picture of a robot: from a recording, or in a given pose")
+    rd.set_defaults(func=_cmd_render)
     rd.add_argument("--out", required=True, metavar="FILE.png|.svg")
     rd.add_argument("--recording", metavar="FILE.npz", help="a file written by mhpsim run --record")
     rd.add_argument("--trial", type=_int(0), default=0, help="trial of the recording (default 0)")
@@ -184,6 +191,7 @@ def build_parser() -> argparse.ArgumentParser:
                     help="for a pose: goal distance in cm (default 3 x the bounding radius)")
 
     an2 = sub.add_parser("animate", help="a GIF of a recorded trial (mhpsim run --record)")
+    an2.set_defaults(func=_cmd_animate)
     an2.add_argument("recording", metavar="FILE.npz")
     an2.add_argument("--out", required=True, metavar="FILE.gif")
     an2.add_argument("--trial", type=_int(0), default=0)
@@ -191,25 +199,30 @@ def build_parser() -> argparse.ArgumentParser:
     an2.add_argument("--seconds", type=_positive, default=15.0, help="clip length (default 15 s)")
 
     vw = sub.add_parser("view", help="a self-contained HTML page replaying a recorded trial in 3D")
+    vw.set_defaults(func=_cmd_view)
     vw.add_argument("recording", metavar="FILE.npz")
     vw.add_argument("--out", required=True, metavar="FILE.html")
     vw.add_argument("--trial", type=_int(0), default=0)
 
     gal = sub.add_parser("gallery", help="make every image of docs/gallery.md")
+    gal.set_defaults(func=_cmd_gallery)
     gal.add_argument("--out", default="docs/img/gallery", metavar="DIR")
     gal.add_argument("--no-animations", action="store_true")
 
     st = sub.add_parser("states", help="net force and torque of a Boolean controller in every global sensing state")
+    st.set_defaults(func=_cmd_states)
     st.add_argument("controller")
     st.add_argument("--size", nargs="+", type=_int(1, "integer size"), metavar="A")
     st.add_argument("--json", action="store_true")
 
     cal = sub.add_parser("calibrate", help="grid-search the centralized controller's gains")
+    cal.set_defaults(func=_cmd_calibrate)
     cal.add_argument("what", choices=["centralized"])
     cal.add_argument("--trials", type=_int(1), default=20, help="trials per calibration set and grid point (default 20)")
     cal.add_argument("--out", default="centralized.json", help="gains file to write (default ./centralized.json)")
 
     c = sub.add_parser("controllers", help="list or show the registered controllers")
+    c.set_defaults(func=_cmd_controllers)
     csub = c.add_subparsers(dest="action", parser_class=_Parser)
     csub.add_parser("list", help="list registered controllers")
     show = csub.add_parser("show", help="a controller's equations, lines and pump statistics")
@@ -520,32 +533,8 @@ def main(argv=None) -> int:
     parser = build_parser()
     try:
         a = parser.parse_args(argv)
-        if a.command == "run":
-            return _cmd_run(a)
-        if a.command == "analyze":
-            return _cmd_analyze(a)
-        if a.command == "study":
-            return _cmd_study(a)
-        if a.command == "results":
-            return _cmd_results(a)
-        if a.command == "reproduce":
-            return _cmd_reproduce(a)
-        if a.command == "gallery":
-            return _cmd_gallery(a)
-        if a.command == "view":
-            return _cmd_view(a)
-        if a.command == "animate":
-            return _cmd_animate(a)
-        if a.command == "render":
-            return _cmd_render(a)
-        if a.command == "states":
-            return _cmd_states(a)
-        if a.command == "calibrate":
-            return _cmd_calibrate(a)
-        if a.command == "robot":
-            return _cmd_robot(a)
-        if a.command == "controllers":
-            return _cmd_controllers(a)
+        if getattr(a, "func", None) is not None:
+            return a.func(a)
         parser.print_help()
         return 0
     except MhpsimError as e:

@@ -220,7 +220,7 @@ def _resolved(setting: dict):
 def run_chunk(study_dict: dict, chunk: tuple, threads: int | None = None) -> list[dict]:
     """Rows of one chunk (a top-level function, so worker processes can import it).
 
-    ``threads``: threads of the compiled path (1 in worker processes, which already
+    ``threads``: threads of the engine (1 in worker processes, which already
     use every core between them; the rows do not depend on it)."""
     from mhpsim import controllers as registry
     from mhpsim.engine.trials import run_trials
