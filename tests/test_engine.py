@@ -167,3 +167,43 @@ def test_recording_agrees_with_oracle_capture():
         np.testing.assert_array_equal(rec.d[slots, j], d)
         np.testing.assert_array_equal(rec.lines[slots, j], lines)
         np.testing.assert_allclose(rec.pos[slots, j], pos, atol=1e-9)
+
+
+def test_public_api_shapes_errors_and_equality():
+    import mhpsim
+    r, c = mhpsim.box((3, 2, 2)), mhpsim.controller("3d-2sp")
+    p = mhpsim.Params(distance=8.0, duration=40.0, sensor_noise=0.05)
+    df = mhpsim.run(r, c, p, trials=5, seed=2)
+    assert list(df.trial) == list(range(5)) and df["time"].dtype == np.float64
+    assert df.loc[~df.reached, "time"].isna().all()
+    rows = run_trials(r, c, p, trials=5, seed=2)
+    assert [x["success"] for x in rows] == df.success.tolist()
+    ro = mhpsim.rollout(r, c, p, trials=5, seed=2, stride=4)
+    assert ro.pos.shape == (5, 400 // 4 + 1, 3) and ro.pumps.shape[:2] == ro.valid.shape
+    assert ro.records.success.tolist() == df.success.tolist() and ro.records.time.equals(df.time)
+    mhpsim.check_controller(c)
+    mhpsim.check_controller(mhpsim.controller("centralized"))
+    cells = mhpsim.shape([[0, 0, 0], [1, 0, 0], [1, 1, 0]])
+    assert cells.n_modules == 3 and cells.dim == 3
+    for call, arg in [(lambda: mhpsim.run("x", c), "robot"), (lambda: mhpsim.run(r, c, p, threads=0), "threads"),
+                      (lambda: mhpsim.run(r, c, p, seed=-1), "seed"), (lambda: mhpsim.run(r, c, {"drag": 1}), "params"),
+                      (lambda: mhpsim.run(r, c, p, orientations=[[1, 2, 3]]), "orientations"),
+                      (lambda: mhpsim.rollout(r, c, p, stride=0), "stride"), (lambda: mhpsim.box("abc"), "size"),
+                      (lambda: mhpsim.shape([[0.5, 1]]), "path_or_cells"),
+                      (lambda: mhpsim.run(r, mhpsim.controller("2d-0sp"), p), "controller"),
+                      (lambda: mhpsim.check_controller(object()), "controller")]:
+        with pytest.raises(mhpsim.ArgumentError) as e:
+            call()
+        assert e.value.argument == arg
+
+
+def test_check_controller_catches_a_corrupted_table():
+    import dataclasses
+    import mhpsim
+    c = mhpsim.controller("3d-0sp")
+    bad = dataclasses.replace(c)
+    table = c.pump_table.copy()
+    table[5] ^= 1
+    object.__setattr__(bad, "pump_table", table)
+    with pytest.raises(mhpsim.ArgumentError, match="pump_table disagrees"):
+        mhpsim.check_controller(bad)

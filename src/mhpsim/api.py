@@ -77,6 +77,18 @@ def controller(name_or_path: str):
     return _wrap("name_or_path", controllers.get, name_or_path)
 
 
+def _check_run_args(robot, seed, threads, orientations, first_trial):
+    from mhpsim.engine import rng
+    from mhpsim.engine.trials import _check_threads, check_orientations
+    _wrap("seed", rng.check_seed, seed)
+    _wrap("threads", _check_threads, threads)
+    if orientations is not None:
+        _wrap("orientations", check_orientations, robot, orientations)
+    if isinstance(first_trial, bool) or not isinstance(first_trial, (int, np.integer)) or not 0 <= first_trial < 2**62:
+        raise ArgumentError("first_trial", f"must be a non-negative integer, got {first_trial!r}")
+    return "orientations" if orientations is not None else "trials"
+
+
 def _check_call(robot, ctl, params):
     if not isinstance(robot, Robot):
         raise ArgumentError("robot", f"expected a robot (mhpsim.box or mhpsim.shape), got {type(robot).__name__}")
@@ -98,10 +110,10 @@ def run(robot: Robot, controller, params: Params | None = None, *, trials: int =
     """Run trials; a DataFrame with one row per trial (columns: :data:`COLUMNS`, then every
     :class:`Params` field, ``substeps_used``, ``path``, ``version``).  ``time`` is NaN
     when the goal was not reached.  The rows do not depend on ``threads``."""
-    import pandas as pd
     from mhpsim.engine.trials import run_trials
     ctl, params = _check_call(robot, controller, params)
-    rows = _wrap("trials", run_trials, robot, ctl, params, trials=trials, seed=seed, orientations=orientations,
+    what = _check_run_args(robot, seed, threads, orientations, first_trial)
+    rows = _wrap(what, run_trials, robot, ctl, params, trials=trials, seed=seed, orientations=orientations,
                  first_trial=first_trial, threads=threads, path=path)
     return _frame(rows)
 
@@ -158,7 +170,8 @@ def rollout(robot: Robot, controller, params: Params | None = None, *, trials: i
     ctl, params = _check_call(robot, controller, params)
     if isinstance(stride, bool) or not isinstance(stride, (int, np.integer)) or not 1 <= stride <= params.n_steps + 1:
         raise ArgumentError("stride", f"must be an integer in [1, {params.n_steps + 1}], got {stride!r}")
-    rows, rec = _wrap("trials", _rollout, robot, ctl, params, trials=trials, seed=seed, stride=int(stride),
+    what = _check_run_args(robot, seed, threads, orientations, first_trial)
+    rows, rec = _wrap(what, _rollout, robot, ctl, params, trials=trials, seed=seed, stride=int(stride),
                       orientations=orientations, first_trial=first_trial, threads=threads)
     T = rec.valid.shape[1]
     return Rollout(np.arange(T) * stride * params.dt, rec.valid, rec.pos, rec.quat, rec.vel, rec.omega,

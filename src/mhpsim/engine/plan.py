@@ -204,7 +204,16 @@ def sense_tables(robot: Robot) -> Sense:
         stride[i] = stride[i - 1] * (n_planes[i - 1] + 1)
     code = (contact.astype(np.int64) << np.arange(nf)).sum(1)
     key = np.concatenate([code[:, None], plane_of], axis=1)
-    uniq, mod_class = np.unique(key, axis=0, return_inverse=True)
+    # classes: one integer per key (mixed radix) where it fits in 62 bits, else rows
+    radix = [1 << nf] + [int(n) + 1 for n in n_planes]
+    if float(np.prod([float(x) for x in radix])) < 2.0**62:
+        packed = np.zeros(N, dtype=np.int64)
+        for col, base in zip(key.T, radix):
+            packed = packed * base + np.where(col >= (1 << 30), base - 1, col)
+        _, first, mod_class = np.unique(packed, return_index=True, return_inverse=True)
+        uniq = key[first]
+    else:
+        uniq, mod_class = np.unique(key, axis=0, return_inverse=True)
     mod_class = mod_class.reshape(-1)
     # occludable: an outer face with some cell strictly in front of its plane
     cells = robot.cells

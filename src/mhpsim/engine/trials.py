@@ -71,7 +71,17 @@ def _count(name, v, lo=1):
     return int(v)
 
 
+def _check_threads(threads):
+    if threads is None:
+        return None
+    if isinstance(threads, bool) or not isinstance(threads, (int, np.integer)) or not 1 <= threads <= 1024:
+        raise MhpsimError(f"threads must be None or an integer in [1, 1024], got {threads!r}")
+    return int(threads)
+
+
 def _start(robot, params, seed, trials, orientations, first_trial):
+    if not isinstance(robot, Robot):
+        raise MhpsimError(f"robot must be a mhpsim robot (mhpsim.box or mhpsim.shape), got {type(robot).__name__}")
     seed = rng.check_seed(seed)
     if isinstance(first_trial, bool) or not isinstance(first_trial, (int, np.integer)) or not 0 <= first_trial < 2**62:
         raise MhpsimError(f"first trial index must be a non-negative integer, got {first_trial!r}")
@@ -176,6 +186,7 @@ def run_trials(robot: Robot, controller, params: Params | None = None, trials: i
     if not isinstance(params, Params):
         raise MhpsimError(f"params must be a mhpsim.Params, got {type(params).__name__}")
     seed, idx, q0 = _start(robot, params, seed, trials, orientations, first_trial)
+    threads = _check_threads(threads)
     n = len(idx)
     bs = n if batch_size is None else _count("batch size", batch_size)
     rows = []
@@ -204,6 +215,7 @@ def rollout(robot: Robot, controller, params: Params | None = None, trials: int 
     if isinstance(stride, bool) or not isinstance(stride, (int, np.integer)) or not 1 <= stride <= params.n_steps + 1:
         raise MhpsimError(f"stride must be an integer in [1, {params.n_steps + 1}], got {stride!r}")
     seed, idx, q0 = _start(robot, params, seed, trials, orientations, first_trial)
+    threads = _check_threads(threads)
     res, rec, used = simulate(robot, controller, params, seed, idx, q0, threads, int(stride))
     plan = plan_for(robot, controller, params)
     return _records(robot, controller, params, seed, idx, q0, res, used, plan.substeps), rec
