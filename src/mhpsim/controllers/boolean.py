@@ -91,7 +91,7 @@ class BooleanController:
         out.setflags(write=False)
         return out
 
-    # ---------------------------------------------------------------- SPEC §10 API
+    # ---------------------------------------------------------------- docs/api.md API
     def _index(self, *arrays) -> np.ndarray:
         bits = np.concatenate([np.asarray(a, dtype=bool) for a in arrays], axis=-1)
         weights = (1 << np.arange(bits.shape[-1], dtype=np.int64))

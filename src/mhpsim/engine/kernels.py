@@ -983,6 +983,32 @@ def _non_finite(out, b, k, x):
     return True
 
 
+@njit(cache=True)
+def _start_trial(work, q0, b, out):
+    """At rest at the origin in orientation q0[b]; an empty quasi-static cache."""
+    work.qs_n[0] = 0
+    for j in range(3):
+        work.x[j] = 0.0
+        work.v[j] = 0.0
+        work.w[j] = 0.0
+    for j in range(4):
+        work.q[j] = q0[b, j]
+    out.status[b] = OK
+
+
+@njit(cache=True)
+def _advance(body, drag, axis_res, thrust, work, out, b, k):
+    """One control period of motion (dynamics, or quasi-static); False if the trial stops."""
+    if body.quasi_static:
+        if not quasi_static_step(body, drag, axis_res, thrust, work.x, work.v, work.q, work.w, work.R,
+                                 work.qs_cache, work.qs_n, work.qs_ws, work.qs_wm):
+            out.status[b] = NO_TWIST
+            return False
+    else:
+        integrate(body, drag, thrust, work.x, work.v, work.q, work.w, work.R)
+    return not _non_finite(out, b, k, work.x)
+
+
 @njit(cache=True, nogil=True, _nrt=False)
 def run_boolean(body, drag, axis_res, geom, sense, ctl, noise, work, seed, trials, q0, out, rec):
     """Run Boolean-controller trials ``trials`` (B,) from orientations q0 (B, 4).
@@ -997,21 +1023,13 @@ def run_boolean(body, drag, axis_res, geom, sense, ctl, noise, work, seed, trial
     R, g, rel, thrust = work.R, work.g, work.rel, work.thrust
     rp, rd = work.rec_pumps, work.rec_d
     x, v, w, q = work.x, work.v, work.w, work.q
-    qs_cache, qs_n = work.qs_cache, work.qs_n
     noisy_s = noise.ps > 0.0
     noisy_a = noise.pa > 0.0
     key_s = np.uint64(0)
     key_a = np.uint64(0)
     for b in range(trials.shape[0]):
-        qs_n[0] = 0
-        for j in range(3):
-            x[j] = 0.0
-            v[j] = 0.0
-            w[j] = 0.0
-        for j in range(4):
-            q[j] = q0[b, j]
+        _start_trial(work, q0, b, out)
         count = 0
-        out.status[b] = OK
         for k in range(body.n_steps + 1):
             rot_matrix(q, R)
             _goal_in_body(body, x, R, rel, g)
@@ -1035,13 +1053,7 @@ def run_boolean(body, drag, axis_res, geom, sense, ctl, noise, work, seed, trial
                 for ln in range(rec.lines.shape[2]):
                     rec.lines[b, j, ln] = (lines >> ln) & 1 == 1
             count += n_on
-            if body.quasi_static:
-                if not quasi_static_step(body, drag, axis_res, thrust, x, v, q, w, R, qs_cache, qs_n, work.qs_ws, work.qs_wm):
-                    out.status[b] = NO_TWIST
-                    break
-            else:
-                integrate(body, drag, thrust, x, v, q, w, R)
-            if _non_finite(out, b, k, x):
+            if not _advance(body, drag, axis_res, thrust, work, out, b, k):
                 break
         out.pump_count[b] = count
 
@@ -1053,18 +1065,10 @@ def run_central(body, drag, axis_res, geom, sense, cent, noise, work, seed, tria
     F = cent.face_mod.shape[0]
     pump_on, rd = work.pump_on, work.rec_d
     x, v, w, q = work.x, work.v, work.w, work.q
-    qs_cache, qs_n = work.qs_cache, work.qs_n
     key_a = np.uint64(0)
     for b in range(trials.shape[0]):
-        qs_n[0] = 0
-        for j in range(3):
-            x[j] = 0.0
-            v[j] = 0.0
-            w[j] = 0.0
-        for j in range(4):
-            q[j] = q0[b, j]
+        _start_trial(work, q0, b, out)
         count = 0
-        out.status[b] = OK
         for k in range(body.n_steps + 1):
             rot_matrix(q, R)
             _goal_in_body(body, x, R, rel, g)
@@ -1083,13 +1087,7 @@ def run_central(body, drag, axis_res, geom, sense, cent, noise, work, seed, tria
                 for f in range(F):
                     rec.pumps[b, j, f] = pump_on[f] == 1
                     rec.d[b, j, f] = rd[f]
-            if body.quasi_static:
-                if not quasi_static_step(body, drag, axis_res, thrust, x, v, q, w, R, qs_cache, qs_n, work.qs_ws, work.qs_wm):
-                    out.status[b] = NO_TWIST
-                    break
-            else:
-                integrate(body, drag, thrust, x, v, q, w, R)
-            if _non_finite(out, b, k, x):
+            if not _advance(body, drag, axis_res, thrust, work, out, b, k):
                 break
         out.pump_count[b] = count
 

@@ -1,7 +1,7 @@
 """Counter-based random numbers: every draw is a pure function of its coordinates.
 
 A trial's randomness (initial orientation, sensor noise, actuation noise) is a
-function of ``(base seed, trial index, step, stream, element)`` only (SPEC §8), so a
+function of ``(base seed, trial index, step, stream, element)`` only (docs/model.md §8), so a
 result never depends on batch size, chunking, worker count or the order in which
 trials run.  The generator is SplitMix64 (Steele, Lea & Flood 2014): the key for one
 (seed, trial, step, stream) is a chain of SplitMix64 finalisers; the elements are the
@@ -84,7 +84,7 @@ def _weyl(n: int) -> np.ndarray:
 
 
 def corrupt(bits: np.ndarray, p: float, u: np.ndarray) -> np.ndarray:
-    """SPEC noise model: with probability p a bit is replaced by a uniformly random bit.
+    """The replace noise model (docs/model.md §3, §5): with probability p a bit is replaced by a uniformly random bit.
 
     One uniform per bit: u < p/2 gives 0, p/2 <= u < p gives 1, otherwise the true bit.
     """

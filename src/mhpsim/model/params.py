@@ -1,6 +1,6 @@
 """Trial parameters: everything about a trial that is not the robot or the controller.
 
-A :class:`Params` never changes during a trial.  Defaults are the paper's (SPEC §9).
+A :class:`Params` never changes during a trial.  Defaults are the paper's (docs/studies.md).
 """
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ from dataclasses import asdict, dataclass
 from mhpsim.errors import MhpsimError
 from mhpsim.model.robot import RHO, Robot
 
-C_REF = 1.0   # reference drag coefficient of the thrust normalisation (SPEC §5)
+C_REF = 1.0   # reference drag coefficient of the thrust normalisation (docs/model.md §5)
 V_REF = 1.0   # cm/s: reference speed of the thrust normalisation
 MAX_SUBSTEPS = 1000
 
@@ -19,14 +19,14 @@ MAX_SUBSTEPS = 1000
 class Params:
     """Fixed trial settings.
 
-    drag            c_d, dimensionless drag coefficient of a face (SPEC §6)
+    drag            c_d, dimensionless drag coefficient of a face (docs/model.md §6)
     distance        D, cm: initial distance from the robot's centre to the goal centre
     duration        T, s: time limit of a trial
     dt              s: control period and (by default) integration step
     actuation_noise P in [0, 1]: a pump takes a random on/off value with probability P
     sensor_noise    P in [0, 1]: a goal sensor reports a random bit with probability P
     contact_noise   also apply the sensor noise to contact sensors
-    goal_radius     cm, radius of the static spherical goal (SPEC §1: 0.5)
+    goal_radius     cm, radius of the static spherical goal (docs/model.md §1: 0.5)
     substeps        physics sub-steps per control step; 0 chooses automatically
                     (1 whenever the default step is stable, see dynamics.auto_substeps)
     quasi_static    move at the terminal twist of the current wrench instead of
@@ -73,7 +73,7 @@ class Params:
         return int(math.floor(self.duration / self.dt + 1e-9))
 
     def thrust(self, robot: Robot) -> float:
-        """f_p = 1/2 rho c_ref A v_ref^2 (SPEC §5), dyn."""
+        """f_p = 1/2 rho c_ref A v_ref^2 (docs/model.md §5), dyn."""
         return 0.5 * RHO * C_REF * robot.face_area * V_REF**2
 
     def check_distance(self, robot: Robot) -> None:

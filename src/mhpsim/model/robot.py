@@ -5,7 +5,7 @@ cells of the cubic lattice (3D) or of the square lattice (2D), the module size `
 and, derived from those, the rigid-body properties (mass, centre of mass, inertia
 tensor) and the external faces (centre, normal, area) that sense, pump and feel drag.
 
-Conventions (SPEC §2)
+Conventions (docs/model.md §2)
 ---------------------
 * Cell ``(i, j, k)`` occupies ``[i, i+1] x [j, j+1] x [k, k+1]`` in lattice units
   (multiply by ``s`` for cm).  2D robots are one layer thick: every cell has ``k = 0``.
@@ -165,7 +165,7 @@ class Robot:
 
     @cached_property
     def contact(self) -> np.ndarray:
-        """(N, 2*dim) bool: contact sensor bits c_i (SPEC §3)."""
+        """(N, 2*dim) bool: contact sensor bits c_i (docs/model.md §3)."""
         c = self.neighbours[:, : self.n_faces] >= 0
         c.setflags(write=False)
         return c

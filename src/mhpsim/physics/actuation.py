@@ -1,4 +1,4 @@
-"""Pump forces (SPEC §5).
+"""Pump forces (docs/model.md §5).
 
 An active pump on an external face produces thrust ``f_p`` along ``-n`` at the face
 centre; pumps on joined faces move fluid between modules and produce nothing.

@@ -1,4 +1,4 @@
-"""Quadratic drag on the exposed faces (SPEC §6).
+"""Quadratic drag on the exposed faces (docs/model.md §6).
 
 For each external face f (centre r_f, outward normal n_f, area A, body frame) moving
 through the fluid with u_f = v + omega x r_f: if u_f . n_f > 0 the face advances and

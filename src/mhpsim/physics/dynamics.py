@@ -1,8 +1,8 @@
-"""Rigid-body state and time stepping (SPEC §7).
+"""Rigid-body state and time stepping (docs/model.md §7).
 
 ``step(robot, params, state, thrust)`` is a pure function: it returns the state one
 control period later, with the pumps' body-frame wrench ``thrust`` held fixed and
-drag recomputed at every (sub-)step.  The default (one sub-step) is exactly SPEC §7:
+drag recomputed at every (sub-)step.  The default (one sub-step) is exactly docs/model.md §7:
 
     v += dt R(q) F / m
     w += dt I^-1 (tau - w x I w)

@@ -1,4 +1,4 @@
-"""Quasi-static motion (paper Section IV, assumption (ii); SPEC §7).
+"""Quasi-static motion (paper Section IV, assumption (ii); docs/model.md §7).
 
 The robot is always at rest or moving at the terminal twist of its current wrench:
 the body-frame (v, omega) at which the drag exactly cancels the pumps,

@@ -1,4 +1,4 @@
-"""Goal sensors (SPEC §3).
+"""Goal sensors (docs/model.md §3).
 
 ``d_i = 1`` iff the goal centre is visible from the sensor at the centre of face ``i``:
 the segment from the goal to the sensor point (sensor point excluded) does not meet

@@ -1,4 +1,4 @@
-"""The paper's five simulation studies as data (SPEC §9).
+"""The paper's five simulation studies as data (docs/studies.md).
 
 A study is a list of settings; a setting is a dict of overrides of the defaults
 (``size``, ``module_size`` and any :class:`mhpsim.params.Params` field).  Running

@@ -1,4 +1,4 @@
-"""The reproduction report: the five studies, their figures, and every SPEC §9 claim
+"""The reproduction report: the five studies, their figures, and every docs/studies.md claim
 checked against the data by an explicit criterion written next to it.
 
 ``reproduce(out, quick=False)`` runs (or resumes) the five studies into
@@ -233,7 +233,7 @@ def claims_actuation(df, summ) -> list[Claim]:
         out.append(Claim("actuation-noise", "from P = 0.5 no controller reaches the goal in time",
                          "no trial reached at P >= 0.5: holds; <= 5%: partly", v, f"{reached}/{n} reached at P >= 0.5",
                          "" if v == HOLDS else
-                         "in this model (SPEC §5) a random pump is as likely on as off and random pumps push equally in "
+                         "in this model (docs/model.md §5) a random pump is as likely on as off and random pumps push equally in "
                          "opposite directions, so on average noise only removes a fraction P of the controlled thrust: "
                          "the terminal speed falls as sqrt(1 - P) (0.71 v_t at P = 0.5) and translation takes 1/sqrt(1 - P) "
                          "as long (1.4x at P = 0.5), which still fits in T = 1200 s. The paper's steeper decline suggests "
@@ -357,7 +357,7 @@ def _markdown(out, sections, claims, figs, quick, wall) -> str:
         L.append("")
     L.append("## Setup")
     L.append("")
-    L.append("Model: `docs/model.md` (SPEC §1-8). Defaults (SPEC §9): 10x10x10 robot of 1 cm modules, c_d = 20, "
+    L.append("Model: `docs/model.md` (docs/model.md §1-8). Defaults (docs/studies.md): 10x10x10 robot of 1 cm modules, c_d = 20, "
              "D = 85.5 cm, T = 1200 s, dt = 0.1 s; initial orientation uniform on SO(3); base seed 0 for every "
              "setting (trial i of every setting starts from the same orientation). Controllers: 3d-0sp, 3d-2sp "
              "(paper Eqs. 20-33), 3d-5sp (our design, docs/controllers.md), centralized (calibrated gains).")

@@ -85,7 +85,7 @@ _TITLES = {
 
 
 def builtin(name: str, trials: int = 100, seed: int = 0) -> Study:
-    """One of the paper's five studies (SPEC §9)."""
+    """One of the paper's five studies (docs/studies.md)."""
     if name not in STUDIES:
         raise MhpsimError(f"unknown study {name!r} (built in: {', '.join(STUDIES)}, or a .toml file)")
     sets = []
