@@ -36,7 +36,7 @@ MUTATIONS = {
                    ["tests/test_invariants.py::test_tumbling_box_follows_the_oracle_integrator"]),
     "drag-lever-arm": ([(K, "_add_axis(a, ra * t00, s1x, s1y, s1z)", "_add_axis(a, 0.5 * ra * t00, s1x, s1y, s1z)")],
                        ["tests/test_engine.py::test_closed_form_drag_equals_face_by_face"]),
-    "occlusion-off": ([(K, "            if sight_blocked(geom, sense.cells[m], f, gl):", "            if False:")],
+    "occlusion-off": ([(K, "            if wc >= 0:\n                if mi < 0:", "            if False:\n                if mi < 0:")],
                       ["tests/test_sensing.py::test_nonconvex_readings_equal_bruteforce"]),
     "wired-and": ([(K, "                lines |= ctl.line_table[tab_cls_idx[code, k]]",
                     "                lines &= ctl.line_table[tab_cls_idx[code, k]]")],

@@ -174,6 +174,24 @@ def drag_wrench(drag, v0, v1, v2, w0, w1, w2):
         A = sg * _pick(a, v0, v1, v2)
         B = sg * _pick(pa, w0, w1, w2)
         C = -sg * _pick(qa, w0, w1, w2)
+        if rects[s, 9] == 1.0 and rects[s, 10] == 1.0:       # a single face: its own terms
+            pp, qq = rects[s, 5], rects[s, 6]
+            un = A + B * qq + C * pp
+            if not un > 0.0:
+                continue
+            t00, t10, t01 = un, un * pp, un * qq
+            t20, t02, t11 = un * pp * pp, un * qq * qq, un * pp * qq
+            m0 += t00
+            s1x, s1y, s1z = _add_axis(a, ra * t00, s1x, s1y, s1z)
+            s1x, s1y, s1z = _add_axis(pa, t10, s1x, s1y, s1z)
+            s1x, s1y, s1z = _add_axis(qa, t01, s1x, s1y, s1z)
+            xx, yy, zz = _add_axis(a, ra * ra * t00, xx, yy, zz)
+            xx, yy, zz = _add_axis(pa, t20, xx, yy, zz)
+            xx, yy, zz = _add_axis(qa, t02, xx, yy, zz)
+            xy, xz, yz = _add_pair(a, pa, ra * t10, xy, xz, yz)
+            xy, xz, yz = _add_pair(a, qa, ra * t01, xy, xz, yz)
+            xy, xz, yz = _add_pair(pa, qa, t11, xy, xz, yz)
+            continue
         swap = abs(C) > abs(B)
         # rows run along the "row" axis (coordinate x, slope Cr); rows are indexed by y (slope Br)
         if swap:
@@ -403,9 +421,9 @@ def _axis_start(c, n, gl):
 
 @njit(cache=True, _nrt=False)
 def sight_blocked(geom, cell, face, gl):
-    """Whether the segment from the sensor of (cell (3,), face 0..5) to the goal gl
-    (3,), lattice units, meets an occupied cell: a voxel traversal (Amanatides & Woo
-    1987) from the cell the face opens onto.  Scalars only."""
+    """The first occupied cell (flat index a e1 e2 + b e2 + c) that the segment from the
+    sensor of (cell (3,), face 0..5) to the goal gl (3,), lattice units, meets, or -1:
+    a voxel traversal (Amanatides & Woo 1987) from the cell the face opens onto."""
     ax_f = face >> 1
     sgn = 1 if face & 1 else -1
     c0, s0, i0, t0 = _axis_start(cell[0], sgn if ax_f == 0 else 0, gl[0])
@@ -414,26 +432,49 @@ def sight_blocked(geom, cell, face, gl):
     e0, e1, e2 = geom.grid.shape
     for _ in range(e0 + e1 + e2 + 3):
         if not (0 <= c0 < e0 and 0 <= c1 < e1 and 0 <= c2 < e2):
-            return False
+            return -1
         if geom.grid[c0, c1, c2]:
-            return True
+            return (c0 * e1 + c1) * e2 + c2
         # step along the axis whose boundary comes first (ties: the lowest axis)
         if t0 <= t1 and t0 <= t2:
             if t0 > 1.0:
-                return False
+                return -1
             c0 += s0
             t0 += i0
         elif t1 <= t2:
             if t1 > 1.0:
-                return False
+                return -1
             c1 += s1
             t1 += i1
         else:
             if t2 > 1.0:
-                return False
+                return -1
             c2 += s2
             t2 += i2
-    return False
+    return -1
+
+
+@njit(cache=True, _nrt=False)
+def segment_meets_cell(geom, cell, face, gl, flat):
+    """Whether the segment from the sensor of (cell, face) to gl (t in (0, 1]) meets the
+    closed cube of the cell with flat index ``flat`` (the slab test)."""
+    e1, e2 = geom.grid.shape[1], geom.grid.shape[2]
+    lo = (flat // (e1 * e2), (flat // e2) % e1, flat % e2)
+    ax_f = face >> 1
+    sgn = 1 if face & 1 else -1
+    enter, leave = -np.inf, np.inf
+    for j in range(3):
+        p = cell[j] + 0.5 + (0.5 * sgn if j == ax_f else 0.0)
+        d = gl[j] - p
+        if d == 0.0:
+            if p < lo[j] or p > lo[j] + 1:
+                return False
+            continue
+        t1 = (lo[j] - p) / d
+        t2 = (lo[j] + 1 - p) / d
+        enter = max(enter, min(t1, t2))
+        leave = min(leave, max(t1, t2))
+    return enter <= leave and leave > 0.0 and enter <= 1.0
 
 
 # ---------------------------------------------------------------- goal sensing per contact class
@@ -522,7 +563,12 @@ def occlusion_exceptions(sense, geom, g, cls_idx, work, n_exc):
         cur = mi if mi >= 0 else cls_idx[k]
         bit = 1 << (nf + f)
         if cur & bit:
-            if sight_blocked(geom, sense.cells[m], f, gl):
+            # the cell that blocked this face last time is tried first (a slab test); else trace
+            wc = work.occ_witness[o]
+            if not (wc >= 0 and segment_meets_cell(geom, sense.cells[m], f, gl, wc)):
+                wc = sight_blocked(geom, sense.cells[m], f, gl)
+                work.occ_witness[o] = wc
+            if wc >= 0:
                 if mi < 0:
                     work.exc_list[n_exc] = m
                     n_exc += 1
@@ -987,6 +1033,8 @@ def _non_finite(out, b, k, x):
 def _start_trial(work, q0, b, out):
     """At rest at the origin in orientation q0[b]; an empty quasi-static cache."""
     work.qs_n[0] = 0
+    for o in range(work.occ_witness.shape[0]):
+        work.occ_witness[o] = -1
     for j in range(3):
         work.x[j] = 0.0
         work.v[j] = 0.0
@@ -1099,6 +1147,7 @@ def sample_boolean_control(sense, geom, ctl, noise, work, g, seed, trials, step,
     rp = np.zeros(F, np.bool_)
     rd = np.zeros(F, np.bool_)
     for b in range(trials.shape[0]):
+        work.occ_witness[:] = -1
         key_s = stream_key(seed, trials[b], step, SENSOR_GROUPED)
         key_a = stream_key(seed, trials[b], step, ACTUATION)
         c, ln = boolean_control(sense, geom, ctl, noise, g, key_s, key_a, work, thrust_out[b], False, rp, rd)
@@ -1112,6 +1161,7 @@ def boolean_at(sense, geom, ctl, noise, work, goals, wrench_out, count_out, line
     lines (B,), pumps (B, F), goal readings (B, F)."""
     key = np.uint64(0)
     for b in range(goals.shape[0]):
+        work.occ_witness[:] = -1                # each goal on its own (no history)
         c, ln = boolean_control(sense, geom, ctl, noise, goals[b], key, key, work, wrench_out[b], True,
                                 pumps_out[b], d_out[b])
         count_out[b] = c
@@ -1125,6 +1175,7 @@ def central_at(sense, geom, cent, work, goals, dt, wrench_out, count_out, pumps_
     F = cent.face_mod.shape[0]
     on = np.zeros(F, np.int64)
     for b in range(goals.shape[0]):
+        work.occ_witness[:] = -1
         count_out[b] = central_control(cent, goals[b], prev, True, dt, np.uint64(0), 0.0, wrench_out[b], on)
         for f in range(F):
             pumps_out[b, f] = on[f] == 1

@@ -72,7 +72,7 @@ p_clean: probability that none of a module's sensors is replaced-and-flipped; al
 int_class: the interior modules' class (-1: none); int_cdf (2^M,) CDF of their lines' OR."""
 
 Work = namedtuple("Work", "ranks cls_idx cls_pmask exc_list mod_idx exc_count gl R g rel thrust x v w q rec_pumps "
-                           "rec_d pump_on prev qs_cache qs_n qs_ws qs_wm")
+                           "rec_d pump_on prev qs_cache qs_n qs_ws qs_wm occ_witness")
 Work.__doc__ = """Scratch of one thread: per-class and per-module buffers, the body state and recording rows."""
 Out = namedtuple("Out", "done_step reached final_dist pump_count final_g status")
 Rec = namedtuple("Rec", "stride valid pos quat vel omega pumps d lines")
@@ -249,7 +249,7 @@ def new_work(robot: Robot, sense: Sense) -> Work:
                 np.zeros(N, np.int64), np.full(N, -1, np.int64), np.zeros(K, np.int64), z3[0], np.zeros((3, 3)),
                 z3[1], z3[2], np.zeros(6), z3[3], z3[4], z3[5], np.zeros(4), np.zeros(F, np.bool_), np.zeros(F, np.bool_),
                 np.zeros(F, np.int64), np.zeros(6), np.zeros((64, 12)), np.zeros(1, np.int64), np.zeros(64),
-                np.zeros((12, 6)))
+                np.zeros((12, 6)), np.full(len(sense.occ_mod), -1, np.int64))
 
 
 # ---------------------------------------------------------------- controller structures

@@ -29,8 +29,10 @@ from mhpsim.errors import MhpsimError
 RHO = 1.0  # g/cm^3, density of the fluid and of the modules (docs/model.md)
 #: Most modules a robot may have (a 100^3 box; docs/model.md "Limits").
 MAX_MODULES = 1_000_000
-#: Largest lattice coordinate span of a shape (so that occupancy grids stay small).
+#: Largest lattice coordinate span of a shape along an axis, and largest bounding-box
+#: volume in cells (occupancy grids are allocated over the bounding box: 2^27 cells = 128 MiB).
 MAX_SPAN = 4096
+MAX_GRID = 1 << 27
 
 #: Outward unit normal of face index 0..5 (faces 1..6).
 FACE_NORMALS = np.array(
@@ -97,6 +99,9 @@ class Robot:
         span = cells.max(axis=0) + 1
         if span.max() > MAX_SPAN:
             raise MhpsimError(f"shape spans {int(span.max())} cells along an axis; the limit is {MAX_SPAN}")
+        if int(np.prod(span.astype(object))) > MAX_GRID:
+            raise MhpsimError(f"shape's bounding box {'x'.join(str(int(v)) for v in span)} has more than {MAX_GRID} "
+                              f"cells (the limit)")
         order = np.lexsort((cells[:, 0], cells[:, 1], cells[:, 2]))
         cells = cells[order]
         dup = np.nonzero(np.all(cells[1:] == cells[:-1], axis=1))[0]
