@@ -181,6 +181,11 @@ def test_public_api_shapes_errors_and_equality():
     ro = mhpsim.rollout(r, c, p, trials=5, seed=2, stride=4)
     assert ro.pos.shape == (5, 400 // 4 + 1, 3) and ro.pumps.shape[:2] == ro.valid.shape
     assert ro.records.success.tolist() == df.success.tolist() and ro.records.time.equals(df.time)
+    import dataclasses
+    for f in dataclasses.fields(ro):
+        assert getattr(ro, f.name).shape[0] == 5, f.name          # the trial is the first axis everywhere
+    assert ro.success.tolist() == df.success.tolist() and np.array_equal(ro.time, df.time.to_numpy(), equal_nan=True)
+    assert ro.stride == 4 and ro.t[0, 1] == pytest.approx(0.4)
     mhpsim.check_controller(c)
     mhpsim.check_controller(mhpsim.controller("centralized"))
     cells = mhpsim.shape([[0, 0, 0], [1, 0, 0], [1, 1, 0]])

@@ -141,15 +141,21 @@ def _frame(rows):
 
 @dataclass(frozen=True)
 class Rollout:
-    """Trials with their trajectories; n trials, T recorded steps (every ``stride``-th), F
-    actuated outer faces (``robot.ext_active`` order), M lines.
+    """Trials with their trajectories: every field is a NumPy array whose first axis is
+    the trial (n trials, T recorded steps: every ``stride``-th control step; F actuated
+    outer faces in ``robot.ext_active`` order; M lines).
 
-    t (T,) s; valid (n, T) the trial was still running; pos (n, T, 3) world frame, cm;
-    quat (n, T, 4) body -> world (w, x, y, z); vel (n, T, 3) world, cm/s; omega (n, T, 3)
-    body, rad/s; pumps (n, T, F), d (n, T, F), lines (n, T, M) bool (after noise);
-    records: :func:`run`'s DataFrame for the same trials (identical to :func:`run`'s).
+    trial (n,) indices; q0 (n, 4) initial orientation; t (n, T) time of each recorded
+    step, s; valid (n, T) the trial was still running (control applied); pos (n, T, 3)
+    world frame, cm; quat (n, T, 4) body -> world (w, x, y, z); vel (n, T, 3) world, cm/s;
+    omega (n, T, 3) body, rad/s; pumps (n, T, F), d (n, T, F), lines (n, T, M) bool (after
+    noise); success, reached (n,) bool; time (n,) contact time, NaN if not reached;
+    pump_seconds, final_distance (n,).  ``records`` is :func:`run`'s DataFrame for the
+    same trials (identical to it) and ``stride`` the recording stride; neither is a field.
     """
 
+    trial: np.ndarray
+    q0: np.ndarray
     t: np.ndarray
     valid: np.ndarray
     pos: np.ndarray
@@ -159,8 +165,19 @@ class Rollout:
     pumps: np.ndarray
     d: np.ndarray
     lines: np.ndarray
-    records: object
-    stride: int
+    success: np.ndarray
+    reached: np.ndarray
+    time: np.ndarray
+    pump_seconds: np.ndarray
+    final_distance: np.ndarray
+
+    @property
+    def records(self):
+        return _frame(self.__dict__["_rows"])
+
+    @property
+    def stride(self) -> int:
+        return self.__dict__["_stride"]
 
 
 def rollout(robot: Robot, controller, params: Params | None = None, *, trials: int = 1, seed: int = 0,
@@ -173,9 +190,16 @@ def rollout(robot: Robot, controller, params: Params | None = None, *, trials: i
     what = _check_run_args(robot, seed, threads, orientations, first_trial)
     rows, rec = _wrap(what, _rollout, robot, ctl, params, trials=trials, seed=seed, stride=int(stride),
                       orientations=orientations, first_trial=first_trial, threads=threads)
-    T = rec.valid.shape[1]
-    return Rollout(np.arange(T) * stride * params.dt, rec.valid, rec.pos, rec.quat, rec.vel, rec.omega,
-                   rec.pumps, rec.d, rec.lines, _frame(rows), int(stride))
+    n, T = rec.valid.shape
+    t = np.broadcast_to(np.arange(T) * stride * params.dt, (n, T))
+    col = lambda k, dt: np.array([r[k] for r in rows], dtype=dt)
+    ro = Rollout(col("trial", np.int64), np.array([r["q0"] for r in rows], dtype=float), t, rec.valid, rec.pos,
+                 rec.quat, rec.vel, rec.omega, rec.pumps, rec.d, rec.lines, col("success", bool),
+                 col("reached", bool), np.array([np.nan if r["time"] is None else r["time"] for r in rows]),
+                 col("pump_seconds", float), col("final_distance", float))
+    ro.__dict__["_rows"] = rows
+    ro.__dict__["_stride"] = int(stride)
+    return ro
 
 
 def check_controller(controller) -> None:

@@ -354,7 +354,8 @@ def noise_tables(robot: Robot, ctl, params, sense: Sense) -> Noise:
     int_class = int(interior[0]) if len(interior) else -1
     surf = np.nonzero(sense.mod_class != int_class)[0] if int_class >= 0 else np.arange(robot.n_modules)
     if ps == 0 or not getattr(ctl, "uses_sensors", True) or not hasattr(ctl, "line_table"):
-        return Noise(0.0, pa, nf, 1.0, np.zeros(1), np.zeros(1, np.int64), _c(surf, np.int64), -1, np.zeros(1))
+        # sensor noise off: the sampler's tables are empty (never read)
+        return Noise(0.0, pa, nf, 1.0, np.zeros(0), np.zeros(0, np.int64), _c(surf, np.int64), -1, np.zeros(0))
     bits = 2 * nf if params.contact_noise else nf
     shift = 0 if params.contact_noise else nf
     probs = flip_probs(bits, ps)
