@@ -391,7 +391,7 @@ def _markdown(out, sections, claims, figs, quick, wall) -> str:
     L.append("")
     counts = {v: sum(c.verdict == v for c in claims) for v in (HOLDS, PARTLY, FAILS, MISSING)}
     L.append(f"{counts[HOLDS]} hold, {counts[PARTLY]} partly, {counts[FAILS]} do not hold, {counts[MISSING]} not measured. "
-             "Each verdict is computed by the criterion in its row (code: `src/mhpsim/report.py`).")
+             "Each verdict is computed by the criterion in its row (code: `src/mhpsim/studies/report.py`).")
     L.append("")
     L.append("| study | claim (paper) | criterion | measured | verdict |")
     L.append("| --- | --- | --- | --- | --- |")
