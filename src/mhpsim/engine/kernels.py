@@ -1000,6 +1000,20 @@ def _goal_in_body(body, x, R, rel, g):
 
 
 @njit(cache=True, inline="always")
+def _contact_check(body, geom, work, out, b, k):
+    """R(q) into ``work.R``, the goal in the body frame into ``work.g``, then the contact check
+    at t = k dt; True (outcome written) if the trial ends here: contact, or k = n_steps."""
+    rot_matrix(work.q, work.R)
+    _goal_in_body(body, work.x, work.R, work.rel, work.g)
+    dist = goal_distance_near(geom, work.g, body.goal_radius)
+    hit = dist <= body.goal_radius
+    if hit or k == body.n_steps:
+        _finish(out, geom, b, k, hit, dist, work.g)
+        return True
+    return False
+
+
+@njit(cache=True, inline="always")
 def _finish(out, geom, b, k, hit, dist, g):
     out.done_step[b] = k
     out.reached[b] = hit
@@ -1068,7 +1082,7 @@ def run_boolean(body, drag, axis_res, geom, sense, ctl, noise, work, seed, trial
     With ``body.quasi_static`` the robot moves at the terminal twist of each step's
     wrench (``axis_res`` (6,): drag at unit speed along each body axis, the solver's start).
     """
-    R, g, rel, thrust = work.R, work.g, work.rel, work.thrust
+    g, thrust = work.g, work.thrust
     rp, rd = work.rec_pumps, work.rec_d
     x, v, w, q = work.x, work.v, work.w, work.q
     noisy_s = noise.ps > 0.0
@@ -1079,12 +1093,7 @@ def run_boolean(body, drag, axis_res, geom, sense, ctl, noise, work, seed, trial
         _start_trial(work, q0, b, out)
         count = 0
         for k in range(body.n_steps + 1):
-            rot_matrix(q, R)
-            _goal_in_body(body, x, R, rel, g)
-            dist = goal_distance_near(geom, g, body.goal_radius)
-            hit = dist <= body.goal_radius
-            if hit or k == body.n_steps:
-                _finish(out, geom, b, k, hit, dist, g)
+            if _contact_check(body, geom, work, out, b, k):
                 break
             recording = rec.stride > 0 and k % rec.stride == 0
             if noisy_s:
@@ -1109,7 +1118,7 @@ def run_boolean(body, drag, axis_res, geom, sense, ctl, noise, work, seed, trial
 @njit(cache=True, nogil=True, _nrt=False)
 def run_central(body, drag, axis_res, geom, sense, cent, noise, work, seed, trials, q0, out, rec):
     """As :func:`run_boolean`, for the centralized controller (``cent``)."""
-    R, g, rel, thrust, prev = work.R, work.g, work.rel, work.thrust, work.prev
+    g, thrust, prev = work.g, work.thrust, work.prev
     F = cent.face_mod.shape[0]
     pump_on, rd = work.pump_on, work.rec_d
     x, v, w, q = work.x, work.v, work.w, work.q
@@ -1118,12 +1127,7 @@ def run_central(body, drag, axis_res, geom, sense, cent, noise, work, seed, tria
         _start_trial(work, q0, b, out)
         count = 0
         for k in range(body.n_steps + 1):
-            rot_matrix(q, R)
-            _goal_in_body(body, x, R, rel, g)
-            dist = goal_distance_near(geom, g, body.goal_radius)
-            hit = dist <= body.goal_radius
-            if hit or k == body.n_steps:
-                _finish(out, geom, b, k, hit, dist, g)
+            if _contact_check(body, geom, work, out, b, k):
                 break
             if noise.pa > 0.0:
                 key_a = stream_key(seed, trials[b], k, ACTUATION)

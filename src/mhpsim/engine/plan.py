@@ -21,6 +21,7 @@ same compiled function the general case calls.
 """
 from __future__ import annotations
 
+import functools
 import math
 import os
 from collections import namedtuple
@@ -101,11 +102,23 @@ def _c(a, dtype=None):
 
 
 # ---------------------------------------------------------------- robot-only structures
+def _per_robot(build):
+    """Cache ``build(robot)`` on the (immutable) robot object."""
+    key = f"_engine_{build.__name__}"
+
+    @functools.wraps(build)
+    def cached(robot: Robot):
+        hit = robot.__dict__.get(key)
+        if hit is None:
+            hit = build(robot)
+            robot.__dict__[key] = hit
+        return hit
+    return cached
+
+
+@_per_robot
 def drag_rectangles(robot: Robot) -> Drag:
     """The robot's outer faces (all six directions) grouped into rectangles (dcoef 0)."""
-    cache = robot.__dict__.get("_engine_drag")
-    if cache is not None:
-        return cache
     s = robot.module_size
     com = robot.com_lattice
     rows, coords = [], []
@@ -138,9 +151,7 @@ def drag_rectangles(robot: Robot) -> Drag:
             for m in range(4):
                 pre[i, j, m, 1:len(vals) + 1] = np.cumsum(vals**m)
                 pre[i, j, m, len(vals) + 1:] = pre[i, j, m, len(vals)]
-    cache = Drag(_c(np.array(rows, dtype=float)), _c(pre), 0.0)
-    robot.__dict__["_engine_drag"] = cache
-    return cache
+    return Drag(_c(np.array(rows, dtype=float)), _c(pre), 0.0)
 
 
 def _rectangles(grid: np.ndarray):
@@ -168,22 +179,17 @@ def _rectangles(grid: np.ndarray):
     return out
 
 
+@_per_robot
 def geometry(robot: Robot) -> Geometry:
-    cache = robot.__dict__.get("_engine_geometry")
-    if cache is None:
-        lo, hi = robot.bbox_body
-        outer = robot.cells[robot.is_edge_cell]
-        cache = Geometry(bool(robot.is_box), _c(robot.occupancy), _c(robot.com_lattice, float),
-                         float(robot.module_size), _c(lo, float), _c(hi, float), _c(outer, np.int64))
-        robot.__dict__["_engine_geometry"] = cache
-    return cache
+    lo, hi = robot.bbox_body
+    outer = robot.cells[robot.is_edge_cell]
+    return Geometry(bool(robot.is_box), _c(robot.occupancy), _c(robot.com_lattice, float),
+                    float(robot.module_size), _c(lo, float), _c(hi, float), _c(outer, np.int64))
 
 
+@_per_robot
 def sense_tables(robot: Robot) -> Sense:
     """Plane ranks, contact classes and occludable faces of a robot (cached on it)."""
-    cache = robot.__dict__.get("_engine_sense")
-    if cache is not None:
-        return cache
     nf = robot.n_faces
     N = robot.n_modules
     contact = robot.contact
@@ -228,11 +234,9 @@ def sense_tables(robot: Robot) -> Sense:
             occ_f.append(np.full(int(front.sum()), i))
     occ_m = np.concatenate(occ_m) if occ_m else np.zeros(0, np.int64)
     occ_f = np.concatenate(occ_f) if occ_f else np.zeros(0, np.int64)
-    cache = Sense(nf, _c(plane_arr), _c(n_planes), _c(stride), _c(uniq[:, 0], np.int64), _c(uniq[:, 1:], np.int64),
-                  _c(np.bincount(mod_class, minlength=len(uniq)), np.int64), _c(mod_class, np.int64),
-                  _c(occ_m, np.int64), _c(occ_f, np.int64), _c(cells, np.int64))
-    robot.__dict__["_engine_sense"] = cache
-    return cache
+    return Sense(nf, _c(plane_arr), _c(n_planes), _c(stride), _c(uniq[:, 0], np.int64), _c(uniq[:, 1:], np.int64),
+                 _c(np.bincount(mod_class, minlength=len(uniq)), np.int64), _c(mod_class, np.int64),
+                 _c(occ_m, np.int64), _c(occ_f, np.int64), _c(cells, np.int64))
 
 
 def faces_of(robot: Robot):
