@@ -29,7 +29,8 @@ __all__ = ["box", "shape", "controller", "Params", "run", "rollout", "check_cont
 COLUMNS = {
     "trial": "int64", "seed": "uint64", "q0": "object", "success": "bool", "reached": "bool",
     "time": "float64", "contact_faces": "object", "contact_region": "object", "pump_seconds": "float64",
-    "final_distance": "float64", "controller": "object", "dim": "int64", "robot": "object", "modules": "int64",
+    "final_distance": "float64", "waypoints_reached": "int64", "waypoint_times": "object",
+    "controller": "object", "dim": "int64", "robot": "object", "modules": "int64",
     "module_size": "float64",
 }
 
@@ -149,7 +150,7 @@ class Rollout:
     step, s; valid (n, T) the trial was still running (control applied); pos (n, T, 3)
     world frame, cm; quat (n, T, 4) body -> world (w, x, y, z); vel (n, T, 3) world, cm/s;
     omega (n, T, 3) body, rad/s; pumps (n, T, F), d (n, T, F), lines (n, T, M) bool (after
-    noise); success, reached (n,) bool; time (n,) contact time, NaN if not reached;
+    noise); goal (n, T, 3) the goal's position, world frame, cm; success, reached (n,) bool; time (n,) contact time, NaN if not reached;
     pump_seconds, final_distance (n,).  ``records`` is :func:`run`'s DataFrame for the
     same trials (identical to it) and ``stride`` the recording stride; neither is a field.
     """
@@ -165,6 +166,7 @@ class Rollout:
     pumps: np.ndarray
     d: np.ndarray
     lines: np.ndarray
+    goal: np.ndarray
     success: np.ndarray
     reached: np.ndarray
     time: np.ndarray
@@ -194,7 +196,7 @@ def rollout(robot: Robot, controller, params: Params | None = None, *, trials: i
     t = np.broadcast_to(np.arange(T) * stride * params.dt, (n, T))
     col = lambda k, dt: np.array([r[k] for r in rows], dtype=dt)
     ro = Rollout(col("trial", np.int64), np.array([r["q0"] for r in rows], dtype=float), t, rec.valid, rec.pos,
-                 rec.quat, rec.vel, rec.omega, rec.pumps, rec.d, rec.lines, col("success", bool),
+                 rec.quat, rec.vel, rec.omega, rec.pumps, rec.d, rec.lines, rec.goal, col("success", bool),
                  col("reached", bool), np.array([np.nan if r["time"] is None else r["time"] for r in rows]),
                  col("pump_seconds", float), col("final_distance", float))
     ro.__dict__["_rows"] = rows

@@ -33,7 +33,7 @@ import math
 import numpy as np
 from numba import njit
 
-from mhpsim.engine.rng import ACTUATION, SENSOR_GROUPED
+from mhpsim.engine.rng import ACTUATION, GOAL, SENSOR_GROUPED
 
 _GOLDEN = np.uint64(0x9E3779B97F4A7C15)
 _M1 = np.uint64(0xBF58476D1CE4E5B9)
@@ -42,6 +42,8 @@ _U30, _U27, _U31, _U11 = np.uint64(30), np.uint64(27), np.uint64(31), np.uint64(
 _INV53 = 1.0 / 9007199254740992.0
 #: status codes of a trial
 OK, NON_FINITE, NO_TWIST = 0, 1, 2
+#: goal motion kinds (:data:`mhpsim.model.goal.CODES`)
+STATIC, LINEAR, CIRCLE, RANDOM_WALK, WAYPOINTS = 0, 1, 2, 3, 4
 
 
 # ---------------------------------------------------------------- random numbers
@@ -992,21 +994,149 @@ def quasi_static_step(body, drag, axis_res, thrust, x, v, q, w, R, cache, cache_
     return True
 
 
+# ---------------------------------------------------------------- goal motion (docs/model.md "Moving goals")
+@njit(cache=True, inline="always")
+def _normal(key, e):
+    """A standard normal from elements e, e + 1 of a stream (Box-Muller, cosine branch)."""
+    u1 = uniform(key, e)
+    u2 = uniform(key, e + 1)
+    return math.sqrt(-2.0 * math.log(1.0 - u1)) * math.cos(2.0 * math.pi * u2)
+
+
+@njit(cache=True, inline="always")
+def _random_unit(key, dim, u):
+    """A uniform random unit vector (2D: in the X1-X2 plane) from a stream's first elements."""
+    if dim == 2:
+        phi = 2.0 * math.pi * uniform(key, 0)
+        u[0], u[1], u[2] = math.cos(phi), math.sin(phi), 0.0
+    else:
+        z = 2.0 * uniform(key, 0) - 1.0
+        phi = 2.0 * math.pi * uniform(key, 1)
+        r = math.sqrt(max(0.0, 1.0 - z * z))
+        u[0], u[1], u[2] = r * math.cos(phi), r * math.sin(phi), z
+
+
+@njit(cache=True)
+def _goal_start(motion, body, work, seed, trial):
+    """The goal at t = 0 into ``work.goal_w``, its heading into ``work.goal_u``; waypoint 0."""
+    work.goal_i[0] = 0
+    for j in range(3):
+        work.goal_w[j] = body.goal[j]
+        work.goal_u[j] = motion.direction[j]
+    if motion.random_direction:
+        _random_unit(stream_key(seed, trial, 0, GOAL), body.dim, work.goal_u)
+
+
+@njit(cache=True, inline="always")
+def _goal_step(motion, body, work, seed, trial, k):
+    """Move ``work.goal_w`` to its position at step k >= 1 (static and waypoint goals stay)."""
+    kind = motion.kind
+    gw, u = work.goal_w, work.goal_u
+    if kind == LINEAR:
+        t = k * body.dt
+        for j in range(3):
+            gw[j] = body.goal[j] + motion.speed * t * u[j]
+    elif kind == CIRCLE:
+        a = motion.omega * (k * body.dt)
+        ca, sa = math.cos(a) - 1.0, math.sin(a)
+        for j in range(3):
+            gw[j] = body.goal[j] + motion.radius * (ca * motion.e1[j] + sa * motion.e2[j])
+    elif kind == RANDOM_WALK:
+        h = motion.speed * body.dt
+        for j in range(3):
+            gw[j] += h * u[j]
+        key = stream_key(seed, trial, k, GOAL)
+        sd = motion.turn * math.sqrt(body.dt)
+        if body.dim == 2:
+            a = sd * _normal(key, 0)
+            c, s = math.cos(a), math.sin(a)
+            u0 = c * u[0] - s * u[1]
+            u1 = s * u[0] + c * u[1]
+            u[0], u[1] = u0, u1
+        else:
+            x0, x1, x2 = _normal(key, 0), _normal(key, 2), _normal(key, 4)
+            dot = x0 * u[0] + x1 * u[1] + x2 * u[2]
+            n0 = u[0] + sd * (x0 - dot * u[0])
+            n1 = u[1] + sd * (x1 - dot * u[1])
+            n2 = u[2] + sd * (x2 - dot * u[2])
+            nrm = math.sqrt(n0 * n0 + n1 * n1 + n2 * n2)
+            u[0], u[1], u[2] = n0 / nrm, n1 / nrm, n2 / nrm
+
+
+@njit(cache=True, _nrt=False)
+def face1_touches(geom, g, radius):
+    """Whether face 1 (the -X1 side) is among the contact faces for the body-frame goal g (3,)
+    in contact (its distance to the robot at most ``radius``):
+    an outer -X1 module face contains the robot's closest point to g and g is not behind it
+    (the rule of :func:`mhpsim.physics.contact.contact_faces`, tolerance 1e-9 of the size)."""
+    lo, hi = geom.lo, geom.hi
+    tol = 1e-9 * max(1.0, 0.5 * max(hi[0] - lo[0], max(hi[1] - lo[1], hi[2] - lo[2])))
+    if geom.is_box:
+        return g[0] <= lo[0] + tol
+    s = geom.module_size
+    cl = geom.com_lattice
+    e0, e1, e2 = geom.grid.shape
+    # the closest point: over the cells near g (the contact distance is at most the goal radius)
+    best, p0, p1, p2 = np.inf, 0.0, 0.0, 0.0
+    span = 1.0 + radius / s
+    g0, g1, g2 = g[0] / s + cl[0], g[1] / s + cl[1], g[2] / s + cl[2]
+    for a in range(max(int(math.floor(g0 - span)), 0), min(int(math.floor(g0 + span)), e0 - 1) + 1):
+        for b in range(max(int(math.floor(g1 - span)), 0), min(int(math.floor(g1 + span)), e1 - 1) + 1):
+            for c in range(max(int(math.floor(g2 - span)), 0), min(int(math.floor(g2 + span)), e2 - 1) + 1):
+                if geom.grid[a, b, c]:
+                    l0, l1, l2 = (a - cl[0]) * s, (b - cl[1]) * s, (c - cl[2]) * s
+                    dd = _box_dist(l0, l1, l2, l0 + s, l1 + s, l2 + s, g)
+                    if dd < best:
+                        best = dd
+                        p0 = min(max(g[0], l0), l0 + s)
+                        p1 = min(max(g[1], l1), l1 + s)
+                        p2 = min(max(g[2], l2), l2 + s)
+    if not g[0] <= p0 + tol:
+        return False
+    u = p0 / s + cl[0]
+    ia = int(math.floor(u + 0.5))
+    if abs(u - ia) * s > tol or ia < 0 or ia >= e0:
+        return False
+    v1, v2 = p1 / s + cl[1], p2 / s + cl[2]
+    t1, t2 = tol / s, tol / s
+    for b in range(int(math.floor(v1 - t1)), int(math.floor(v1 + t1)) + 1):
+        for c in range(int(math.floor(v2 - t2)), int(math.floor(v2 + t2)) + 1):
+            if 0 <= b < e1 and 0 <= c < e2 and geom.grid[ia, b, c] and (ia == 0 or not geom.grid[ia - 1, b, c]):
+                return True
+    return False
+
+
 # ---------------------------------------------------------------- trial loops
 @njit(cache=True, inline="always")
-def _goal_in_body(body, x, R, rel, g):
-    rel[0], rel[1], rel[2] = body.goal[0] - x[0], body.goal[1] - x[1], body.goal[2] - x[2]
-    apply_t(R, rel, g)
+def _goal_in_body(work):
+    gw, x = work.goal_w, work.x
+    work.rel[0], work.rel[1], work.rel[2] = gw[0] - x[0], gw[1] - x[1], gw[2] - x[2]
+    apply_t(work.R, work.rel, work.g)
 
 
 @njit(cache=True, inline="always")
-def _contact_check(body, geom, work, out, b, k):
-    """R(q) into ``work.R``, the goal in the body frame into ``work.g``, then the contact check
-    at t = k dt; True (outcome written) if the trial ends here: contact, or k = n_steps."""
+def _contact_check(body, geom, motion, work, out, seed, trial, b, k):
+    """The goal at step k (moving goals), R(q) into ``work.R``, the goal in the body frame into
+    ``work.g``, then the contact check at t = k dt; True (outcome written) if the trial ends
+    here: contact (of the last waypoint, or a touch by a face other than 1), or k = n_steps."""
+    if k > 0 and motion.kind != STATIC:
+        _goal_step(motion, body, work, seed, trial, k)
     rot_matrix(work.q, work.R)
-    _goal_in_body(body, work.x, work.R, work.rel, work.g)
+    _goal_in_body(work)
     dist = goal_distance_near(geom, work.g, body.goal_radius)
     hit = dist <= body.goal_radius
+    while hit and motion.kind == WAYPOINTS and face1_touches(geom, work.g, body.goal_radius):
+        i = work.goal_i[0]
+        out.goal_steps[b, i] = k
+        out.goals_reached[b] = i + 1
+        if i + 1 == motion.waypoints.shape[0]:
+            break                                  # the course is complete
+        work.goal_i[0] = i + 1                     # the goal moves on; sense the next one
+        for j in range(3):
+            work.goal_w[j] = motion.waypoints[i + 1, j]
+        _goal_in_body(work)
+        dist = goal_distance_near(geom, work.g, body.goal_radius)
+        hit = dist <= body.goal_radius
     if hit or k == body.n_steps:
         _finish(out, geom, b, k, hit, dist, work.g)
         return True
@@ -1022,9 +1152,10 @@ def _finish(out, geom, b, k, hit, dist, g):
 
 
 @njit(cache=True, inline="always")
-def _record_state(rec, b, j, x, v, q, w):
+def _record_state(rec, b, j, x, v, q, w, gw):
     rec.valid[b, j] = True
     for i in range(3):
+        rec.goal[b, j, i] = gw[i]
         rec.pos[b, j, i] = x[i]
         rec.vel[b, j, i] = v[i]
         rec.omega[b, j, i] = w[i]
@@ -1044,8 +1175,10 @@ def _non_finite(out, b, k, x):
 
 
 @njit(cache=True)
-def _start_trial(work, q0, b, out):
-    """At rest at the origin in orientation q0[b]; an empty quasi-static cache."""
+def _start_trial(motion, body, work, seed, trials, q0, b, out):
+    """At rest at the origin in orientation q0[b], the goal at its start; an empty quasi-static cache."""
+    _goal_start(motion, body, work, seed, trials[b])
+    out.goals_reached[b] = 0
     work.qs_n[0] = 0
     for o in range(work.occ_witness.shape[0]):
         work.occ_witness[o] = -1
@@ -1072,12 +1205,13 @@ def _advance(body, drag, axis_res, thrust, work, out, b, k):
 
 
 @njit(cache=True, nogil=True, _nrt=False)
-def run_boolean(body, drag, axis_res, geom, sense, ctl, noise, work, seed, trials, q0, out, rec):
+def run_boolean(body, motion, drag, axis_res, geom, sense, ctl, noise, work, seed, trials, q0, out, rec):
     """Run Boolean-controller trials ``trials`` (B,) from orientations q0 (B, 4).
 
     Writes ``out`` (per trial: done_step, reached, final_dist, pump_count, final_g,
     status) and, when ``rec.stride > 0``, every ``rec.stride``-th control step into
-    ``rec`` (its first axis is the trial).  ``work``: all scratch (:func:`mhpsim.engine.plan.new_work`),
+    ``rec`` (its first axis is the trial).  ``motion``: how the goal moves
+    (:class:`mhpsim.engine.plan.Motion`).  ``work``: all scratch (:func:`mhpsim.engine.plan.new_work`),
     so the loop allocates nothing and is compiled without reference counting.
     With ``body.quasi_static`` the robot moves at the terminal twist of each step's
     wrench (``axis_res`` (6,): drag at unit speed along each body axis, the solver's start).
@@ -1090,10 +1224,10 @@ def run_boolean(body, drag, axis_res, geom, sense, ctl, noise, work, seed, trial
     key_s = np.uint64(0)
     key_a = np.uint64(0)
     for b in range(trials.shape[0]):
-        _start_trial(work, q0, b, out)
+        _start_trial(motion, body, work, seed, trials, q0, b, out)
         count = 0
         for k in range(body.n_steps + 1):
-            if _contact_check(body, geom, work, out, b, k):
+            if _contact_check(body, geom, motion, work, out, seed, trials[b], b, k):
                 break
             recording = rec.stride > 0 and k % rec.stride == 0
             if noisy_s:
@@ -1103,7 +1237,7 @@ def run_boolean(body, drag, axis_res, geom, sense, ctl, noise, work, seed, trial
             n_on, lines = boolean_control(sense, geom, ctl, noise, g, key_s, key_a, work, thrust, recording, rp, rd)
             if recording:
                 j = k // rec.stride
-                _record_state(rec, b, j, x, v, q, w)
+                _record_state(rec, b, j, x, v, q, w, work.goal_w)
                 for f in range(rp.shape[0]):
                     rec.pumps[b, j, f] = rp[f]
                     rec.d[b, j, f] = rd[f]
@@ -1116,7 +1250,7 @@ def run_boolean(body, drag, axis_res, geom, sense, ctl, noise, work, seed, trial
 
 
 @njit(cache=True, nogil=True, _nrt=False)
-def run_central(body, drag, axis_res, geom, sense, cent, noise, work, seed, trials, q0, out, rec):
+def run_central(body, motion, drag, axis_res, geom, sense, cent, noise, work, seed, trials, q0, out, rec):
     """As :func:`run_boolean`, for the centralized controller (``cent``)."""
     g, thrust, prev = work.g, work.thrust, work.prev
     F = cent.face_mod.shape[0]
@@ -1124,17 +1258,17 @@ def run_central(body, drag, axis_res, geom, sense, cent, noise, work, seed, tria
     x, v, w, q = work.x, work.v, work.w, work.q
     key_a = np.uint64(0)
     for b in range(trials.shape[0]):
-        _start_trial(work, q0, b, out)
+        _start_trial(motion, body, work, seed, trials, q0, b, out)
         count = 0
         for k in range(body.n_steps + 1):
-            if _contact_check(body, geom, work, out, b, k):
+            if _contact_check(body, geom, motion, work, out, seed, trials[b], b, k):
                 break
             if noise.pa > 0.0:
                 key_a = stream_key(seed, trials[b], k, ACTUATION)
             count += central_control(cent, g, prev, k == 0, body.dt, key_a, noise.pa, thrust, pump_on)
             if rec.stride > 0 and k % rec.stride == 0:
                 j = k // rec.stride
-                _record_state(rec, b, j, x, v, q, w)
+                _record_state(rec, b, j, x, v, q, w, work.goal_w)
                 true_readings(sense, geom, cent.face_mod, cent.face_bit, g, work, rd)
                 for f in range(F):
                     rec.pumps[b, j, f] = pump_on[f] == 1

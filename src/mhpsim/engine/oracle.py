@@ -12,12 +12,16 @@ formula with :mod:`mhpsim.engine.kernels`:
   (:meth:`~mhpsim.controllers.centralized.CentralizedController.act`);
 * drag face by face (:func:`mhpsim.physics.drag.drag_wrench_reference`), pumps face
   by face, integration with NumPy quaternions (:func:`mhpsim.physics.dynamics.step`);
-* contact: the distance to every cube.
+* contact: the distance to every cube; waypoint touches by face 1 from
+  :func:`mhpsim.physics.contact.contact_faces`;
+* goal motion (:class:`GoalPath`): positions from the closed forms of
+  :mod:`mhpsim.model.goal`, the random walk with NumPy vectors.
 
 Random numbers: the same streams as the engine for initial orientations and
 actuation noise (so noise-free and actuation-noise trials are the same trials), one
 uniform per sensor for sensor noise (stream SENSOR; the engine draws the same
-distribution from its own stream, see docs/model.md "Noise").  Quasi-static motion
+distribution from its own stream, see docs/model.md "Noise"), and the engine's goal stream
+(GOAL) for random goal motion.  Quasi-static motion
 (:mod:`mhpsim.physics.quasistatic`, its own NumPy solver) runs here too.
 """
 from __future__ import annotations
@@ -31,6 +35,7 @@ from mhpsim.model import rotation as rot
 from mhpsim.model.params import Params
 from mhpsim.model.robot import Robot
 from mhpsim.physics import quasistatic
+from mhpsim.physics.contact import contact_faces
 from mhpsim.physics.actuation import face_wrenches
 from mhpsim.physics.drag import drag_wrench_reference
 from mhpsim.physics.dynamics import State, auto_substeps, step
@@ -77,6 +82,62 @@ def boolean_act(robot: Robot, ctl, c: np.ndarray, d: np.ndarray):
     return pumps[:, robot.ext_module[act], robot.ext_face[act]], lines
 
 
+class GoalPath:
+    """World-frame goal of each running trial (B, 3), stepped as docs/model.md "Moving goals" says."""
+
+    def __init__(self, motion, params: Params, dim: int, seed: int, trials: np.ndarray):
+        self.m, self.dt, self.dim, self.seed, self.trials = motion, params.dt, dim, seed, trials
+        B = len(trials)
+        self.g0 = motion.start(params.distance)
+        self.pos = np.tile(self.g0, (B, 1))
+        self.index = np.zeros(B, np.int64)             # current waypoint
+        self.u = np.zeros((B, 3))
+        if motion.kind == "linear" and motion.direction is not None:
+            self.u[:] = motion.direction
+        elif motion.kind in ("linear", "random-walk"):
+            r = rng.uniforms(seed, trials, 0, rng.GOAL, 2)
+            if dim == 2:
+                phi = 2 * np.pi * r[:, 0]
+                self.u = np.stack([np.cos(phi), np.sin(phi), np.zeros(B)], axis=1)
+            else:
+                z, phi = 2 * r[:, 0] - 1, 2 * np.pi * r[:, 1]
+                rho = np.sqrt(np.maximum(0.0, 1 - z * z))
+                self.u = np.stack([rho * np.cos(phi), rho * np.sin(phi), z], axis=1)
+
+    def take(self, keep: np.ndarray) -> None:
+        self.pos, self.index, self.u, self.trials = self.pos[keep], self.index[keep], self.u[keep], self.trials[keep]
+
+    def at(self, k: int) -> np.ndarray:
+        """Move to step k (called for k = 0, 1, 2, ... in order) and return (B, 3)."""
+        m = self.m
+        if k == 0 or m.kind in ("static", "waypoints"):
+            return self.pos
+        t = k * self.dt
+        if m.kind == "linear":
+            self.pos = self.g0[None] + m.speed * t * self.u
+        elif m.kind == "circle":
+            e1 = np.array([1.0, 0.0, 0.0])
+            e2 = np.array([0.0, 1.0, 0.0]) if m.plane == "xy" else np.array([0.0, 0.0, 1.0])
+            centre = self.g0 - m.radius * e1
+            a = 2 * np.pi / m.period * t
+            self.pos = np.tile(centre + m.radius * (np.cos(a) * e1 + np.sin(a) * e2), (len(self.pos), 1))
+        else:                                           # random walk: move, then turn
+            self.pos = self.pos + m.speed * self.dt * self.u
+            r = rng.uniforms(self.seed, self.trials, k, rng.GOAL, 6)
+            normal = np.sqrt(-2 * np.log(1 - r[:, 0::2])) * np.cos(2 * np.pi * r[:, 1::2])   # (B, 3)
+            sd = m.turn * np.sqrt(self.dt)
+            if self.dim == 2:
+                a = sd * normal[:, 0]
+                c, s = np.cos(a), np.sin(a)
+                self.u = np.stack([c * self.u[:, 0] - s * self.u[:, 1], s * self.u[:, 0] + c * self.u[:, 1],
+                                   self.u[:, 2]], axis=1)
+            else:
+                tangent = normal - (normal * self.u).sum(1, keepdims=True) * self.u
+                n = self.u + sd * tangent
+                self.u = n / np.linalg.norm(n, axis=1, keepdims=True)
+        return self.pos
+
+
 def run(robot: Robot, controller, params: Params, seed: int, trials: np.ndarray, q0: np.ndarray,
         capture=None) -> dict:
     """Run the trials to the end; arrays ``done_step, reached, final_dist, pump_count, final_g``.
@@ -91,20 +152,33 @@ def run(robot: Robot, controller, params: Params, seed: int, trials: np.ndarray,
     B = len(trials)
     n_sub = auto_substeps(robot, params)
     per_face = face_wrenches(robot, params)
-    goal = np.array([params.distance, 0.0, 0.0])
+    path = GoalPath(params.goal_motion, params, robot.dim, seed, trials)
+    course = params.goal_motion.waypoints
     act = robot.ext_active
     mods, faces = robot.ext_module[act], robot.ext_face[act]
     state = State.at_rest(q0)
     pos = np.arange(B)
     out = {"done_step": np.zeros(B, np.int64), "reached": np.zeros(B, bool), "final_dist": np.zeros(B),
-           "pump_count": np.zeros(B, np.int64), "final_g": np.zeros((B, 3))}
+           "pump_count": np.zeros(B, np.int64), "final_g": np.zeros((B, 3)),
+           "goal_steps": np.full((B, len(course)), -1, np.int64)}
     twists = quasistatic.TwistCache(robot, params.drag) if params.quasi_static else None
     memory = controller.init_memory(B) if controller.kind == "centralized" else None
     for k in range(params.n_steps + 1):
         R = state.rot
-        g = rot.apply_t(R, goal[None] - state.pos)
+        goal = path.at(k)
+        g = rot.apply_t(R, goal - state.pos)
         dist = distance(robot, g)
         hit = dist <= params.goal_radius
+        for j in np.nonzero(hit)[0] if course else ():       # waypoints: face 1 moves the goal on
+            while hit[j] and 1 in contact_faces(robot, g[j]):
+                out["goal_steps"][pos[j], path.index[j]] = k
+                if path.index[j] + 1 == len(course):
+                    break
+                path.index[j] += 1
+                path.pos[j] = course[path.index[j]]
+                g[j] = rot.apply_t(R[j:j + 1], path.pos[j:j + 1] - state.pos[j:j + 1])[0]
+                dist[j] = distance(robot, g[j:j + 1])[0]
+                hit[j] = dist[j] <= params.goal_radius
         end = hit | (k == params.n_steps)
         if end.any():
             i = pos[end]
@@ -112,6 +186,7 @@ def run(robot: Robot, controller, params: Params, seed: int, trials: np.ndarray,
             out["final_dist"][i], out["final_g"][i] = dist[end], g[end]
             keep = ~end
             pos, state, g, R = pos[keep], state.take(keep), g[keep], R[keep]
+            path.take(keep)
             if len(pos) == 0:
                 break
         if controller.kind == "centralized":
@@ -126,7 +201,7 @@ def run(robot: Robot, controller, params: Params, seed: int, trials: np.ndarray,
             u = rng.uniforms(seed, trials[pos], k, rng.ACTUATION, pumps.shape[1])
             pumps = rng.corrupt(pumps, params.actuation_noise, u)
         if capture is not None:
-            capture(k, pos, state, {"pumps": pumps, "lines": lines, "d": d})
+            capture(k, pos, state, {"pumps": pumps, "lines": lines, "d": d, "goal": path.pos})
         out["pump_count"][pos] += pumps.sum(axis=1)
         wrench = np.zeros((len(pos), 6))
         for f in range(len(per_face)):                      # face by face

@@ -41,6 +41,11 @@ MAX_TABLE = 1 << 18
 Body = namedtuple("Body", "dim inv_mass inertia inertia_inv nsub h dt n_steps goal goal_radius quasi_static")
 Body.__doc__ = """Rigid body and time: inertia (3, 3), inertia_inv (3, 3), goal (3,) world frame, cm."""
 
+Motion = namedtuple("Motion", "kind speed direction random_direction radius omega e1 e2 turn waypoints")
+Motion.__doc__ = """How the goal moves (:mod:`mhpsim.model.goal`): kind (0 static, 1 linear, 2 circle,
+3 random walk, 4 waypoints); speed cm/s; direction (3,) unit (linear; unused when random_direction);
+radius cm, omega rad/s, e1, e2 (3,) the circle's plane axes; turn rad/sqrt(s); waypoints (W, 3) cm."""
+
 Drag = namedtuple("Drag", "rects pre dcoef")
 Drag.__doc__ = """Outer faces as rectangles: rects (R, 11), pre (R, 2, 4, nmax + 1); dcoef = -rho c_d A / 2."""
 
@@ -73,12 +78,16 @@ p_clean: probability that none of a module's sensors is replaced-and-flipped; al
 int_class: the interior modules' class (-1: none); int_cdf (2^M,) CDF of their lines' OR."""
 
 Work = namedtuple("Work", "ranks cls_idx cls_pmask exc_list mod_idx exc_count gl R g rel thrust x v w q rec_pumps "
-                           "rec_d pump_on prev qs_cache qs_n qs_ws qs_wm occ_witness")
+                           "rec_d pump_on prev qs_cache qs_n qs_ws qs_wm occ_witness goal_w goal_u goal_i")
 Work.__doc__ = """Scratch of one thread: per-class and per-module buffers, the body state and recording rows."""
-Out = namedtuple("Out", "done_step reached final_dist pump_count final_g status")
-Rec = namedtuple("Rec", "stride valid pos quat vel omega pumps d lines")
+Out = namedtuple("Out", "done_step reached final_dist pump_count final_g status goals_reached goal_steps")
+Out.__doc__ = """Per trial (B,): done_step, reached, final_dist, pump_count, final_g (B, 3) body frame,
+status; goals_reached (B,) and goal_steps (B, W) the waypoints touched by face 1 and when (W = 0
+unless the goal follows waypoints)."""
+Rec = namedtuple("Rec", "stride valid pos quat vel omega pumps d lines goal")
 Rec.__doc__ = """Recording, first axis the trial: valid (B, T), pos (B, T, 3), quat (B, T, 4), vel (B, T, 3),
-omega (B, T, 3), pumps (B, T, F), d (B, T, F), lines (B, T, M); stride 0: nothing recorded."""
+omega (B, T, 3), pumps (B, T, F), d (B, T, F), lines (B, T, M), goal (B, T, 3) the goal's position
+(world frame); stride 0: nothing recorded."""
 
 _MAX_THREADS_ENV = "MHPSIM_THREADS"
 
@@ -253,7 +262,8 @@ def new_work(robot: Robot, sense: Sense) -> Work:
                 np.zeros(N, np.int64), np.full(N, -1, np.int64), np.zeros(K, np.int64), z3[0], np.zeros((3, 3)),
                 z3[1], z3[2], np.zeros(6), z3[3], z3[4], z3[5], np.zeros(4), np.zeros(F, np.bool_), np.zeros(F, np.bool_),
                 np.zeros(F, np.int64), np.zeros(6), np.zeros((64, 12)), np.zeros(1, np.int64), np.zeros(64),
-                np.zeros((12, 6)), np.full(len(sense.occ_mod), -1, np.int64))
+                np.zeros((12, 6)), np.full(len(sense.occ_mod), -1, np.int64), np.zeros(3), np.zeros(3),
+                np.zeros(1, np.int64))
 
 
 # ---------------------------------------------------------------- controller structures
@@ -376,6 +386,20 @@ def noise_tables(robot: Robot, ctl, params, sense: Sense) -> Noise:
                  _c(int_cdf))
 
 
+# ---------------------------------------------------------------- goal motion
+def motion_tables(motion) -> Motion:
+    """The engine's form of a :class:`mhpsim.model.goal.GoalMotion`."""
+    from mhpsim.model.goal import CODES
+    direction = np.zeros(3) if motion.direction is None else np.array(motion.direction, float)
+    random_direction = motion.kind == "random-walk" or (motion.kind == "linear" and motion.direction is None)
+    e1 = np.array([1.0, 0.0, 0.0])
+    e2 = np.array([0.0, 1.0, 0.0]) if motion.plane == "xy" else np.array([0.0, 0.0, 1.0])
+    omega = 2.0 * math.pi / motion.period if motion.kind == "circle" else 0.0
+    wp = np.array(motion.waypoints, float).reshape(-1, 3)
+    return Motion(int(CODES[motion.kind]), float(motion.speed), _c(direction), bool(random_direction),
+                  float(motion.radius), float(omega), e1, e2, float(motion.turn), _c(wp))
+
+
 # ---------------------------------------------------------------- the plan
 def _notice_compile(kernel) -> None:
     """One line on a terminal's stderr when a kernel is about to be compiled (first use after
@@ -409,7 +433,8 @@ class Plan:
                               f"(expected a Boolean or the centralized controller)")
         per_face = face_wrenches(robot, params)
         self.per_face = per_face
-        goal = np.array([params.distance, 0.0, 0.0])
+        goal = _c(params.goal_motion.start(params.distance), float)
+        self.motion = motion_tables(params.goal_motion)
         self.body = Body(int(robot.dim), float(1.0 / robot.mass), _c(robot.inertia, float), _c(robot.inertia_inv, float),
                          int(self.substeps), float(params.dt / self.substeps), float(params.dt), int(params.n_steps),
                          goal, float(params.goal_radius), bool(params.quasi_static))
@@ -432,19 +457,21 @@ class Plan:
         return kernels.run_boolean if self.kind == "boolean" else kernels.run_central
 
     def new_out(self, B: int) -> Out:
+        W = len(self.motion.waypoints) if self.params.goal_motion.kind == "waypoints" else 0
         return Out(np.zeros(B, np.int64), np.zeros(B, np.bool_), np.zeros(B), np.zeros(B, np.int64),
-                   np.zeros((B, 3)), np.zeros(B, np.int64))
+                   np.zeros((B, 3)), np.zeros(B, np.int64), np.zeros(B, np.int64), np.full((B, W), -1, np.int64))
 
     def new_rec(self, B: int, stride: int) -> Rec:
         if stride <= 0:
             z = np.zeros((0, 0), np.bool_)
             return Rec(0, z, np.zeros((0, 0, 3)), np.zeros((0, 0, 4)), np.zeros((0, 0, 3)), np.zeros((0, 0, 3)),
-                       np.zeros((0, 0, 0), np.bool_), np.zeros((0, 0, 0), np.bool_), np.zeros((0, 0, 0), np.bool_))
+                       np.zeros((0, 0, 0), np.bool_), np.zeros((0, 0, 0), np.bool_), np.zeros((0, 0, 0), np.bool_),
+                       np.zeros((0, 0, 3)))
         T = self.params.n_steps // stride + 1
         F, M = self.n_faces, self.controller.num_lines
         return Rec(int(stride), np.zeros((B, T), np.bool_), np.full((B, T, 3), np.nan), np.full((B, T, 4), np.nan),
                    np.full((B, T, 3), np.nan), np.full((B, T, 3), np.nan), np.zeros((B, T, F), np.bool_),
-                   np.zeros((B, T, F), np.bool_), np.zeros((B, T, M), np.bool_))
+                   np.zeros((B, T, F), np.bool_), np.zeros((B, T, M), np.bool_), np.full((B, T, 3), np.nan))
 
     def run(self, seed: int, trials: np.ndarray, q0: np.ndarray, threads: int | None = None, stride: int = 0):
         """(Out, Rec) for the trials (indices (B,), initial quaternions (B, 4))."""
@@ -454,7 +481,7 @@ class Plan:
         q0 = np.array(q0, dtype=float, order="C", copy=True)
         kernel = self.kernel
         _notice_compile(kernel)
-        args = (self.body, self.drag, self.axis_res, self.geometry, self.sense, self.control, self.noise)
+        args = (self.body, self.motion, self.drag, self.axis_res, self.geometry, self.sense, self.control, self.noise)
 
         def work(a, b):
             sl = Out(*(o[a:b] for o in out))

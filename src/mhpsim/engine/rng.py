@@ -19,8 +19,9 @@ _M2 = np.uint64(0x94D049BB133111EB)
 _S30, _S27, _S31, _S11 = np.uint64(30), np.uint64(27), np.uint64(31), np.uint64(11)
 
 #: Stream ids: one per kind of randomness.  SENSOR_GROUPED is the engine's
-#: sensor noise (one draw per outer module, see :mod:`mhpsim.engine.kernels`).
-INIT, SENSOR, CONTACT, ACTUATION, SENSOR_GROUPED = 1, 2, 3, 4, 5
+#: sensor noise (one draw per outer module, see :mod:`mhpsim.engine.kernels`); GOAL
+#: the goal's random motion (docs/model.md "Moving goals").
+INIT, SENSOR, CONTACT, ACTUATION, SENSOR_GROUPED, GOAL = 1, 2, 3, 4, 5, 6
 
 
 def _mix(z: np.ndarray) -> np.ndarray:

@@ -151,21 +151,33 @@ def _records(robot, controller, params, seed, idx, q0, res, path, substeps) -> l
         "path": path,
         "version": __version__,
     }
+    course = params.goal_motion.kind == "waypoints"
+    n_goals = len(params.goal_motion.waypoints) if course else 1
     rows = []
     for i in range(len(idx)):
         reached = bool(res["reached"][i])
         faces = contact_faces(robot, res["final_g"][i]) if reached else []
+        time = float(round(int(res["done_step"][i]) * dt, 9)) if reached else None
+        if course:      # the engine decided which touches were by face 1 (docs/model.md "Moving goals")
+            steps = [int(k) for k in res["goal_steps"][i] if k >= 0]
+            success = len(steps) == n_goals
+            goal_times = [float(round(k * dt, 9)) for k in steps]
+        else:
+            success = bool(reached and 1 in faces)
+            goal_times = [time] if success else []
         rows.append({
             "trial": int(idx[i]),
             "seed": int(seed),
             "q0": [float(v) for v in q0[i]],
-            "success": bool(reached and 1 in faces),
+            "success": success,
             "reached": reached,
-            "time": float(round(int(res["done_step"][i]) * dt, 9)) if reached else None,
+            "time": time,
             "contact_faces": faces,
             "contact_region": region(faces) if reached else None,
             "pump_seconds": float(int(res["pump_count"][i]) * dt),
             "final_distance": float(res["final_dist"][i]),
+            "waypoints_reached": len(goal_times),
+            "waypoint_times": goal_times,
             **common,
         })
     return rows

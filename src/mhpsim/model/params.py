@@ -5,9 +5,10 @@ A :class:`Params` never changes during a trial.  Defaults are the paper's (docs/
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass, fields
 
 from mhpsim.errors import MhpsimError
+from mhpsim.model.goal import GoalMotion, parse as parse_goal_motion
 from mhpsim.model.robot import RHO, Robot
 
 C_REF = 1.0   # reference drag coefficient of the thrust normalisation (docs/model.md §5)
@@ -31,6 +32,8 @@ class Params:
                     (1 whenever the default step is stable, see dynamics.auto_substeps)
     quasi_static    move at the terminal twist of the current wrench instead of
                     integrating the dynamics (the paper's proof assumption; analysis)
+    goal_motion     how the goal moves (:mod:`mhpsim.model.goal`): a GoalMotion or its
+                    text form, e.g. ``"linear:0.1"``; default ``"static"`` (the paper's)
     """
 
     drag: float = 20.0
@@ -43,8 +46,10 @@ class Params:
     goal_radius: float = 0.5
     substeps: int = 0
     quasi_static: bool = False
+    goal_motion: GoalMotion = GoalMotion()
 
     def __post_init__(self):
+        object.__setattr__(self, "goal_motion", parse_goal_motion(self.goal_motion))
         def finite(name, v):
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
                 raise MhpsimError(f"{name} must be a finite number, got {v!r}")
@@ -78,6 +83,9 @@ class Params:
 
     def check_distance(self, robot: Robot) -> None:
         need = robot.bounding_radius + self.goal_radius
+        self.goal_motion.check(robot.dim, need)
+        if self.goal_motion.kind == "waypoints":
+            return                              # the course replaces (D, 0, 0)
         if not self.distance > need:
             raise MhpsimError(
                 f"distance {self.distance!r} is too small for robot {robot.name}: it must exceed "
@@ -85,4 +93,7 @@ class Params:
             )
 
     def as_dict(self) -> dict:
-        return asdict(self)
+        """Every field; the goal motion as its text form (:attr:`GoalMotion.spec`)."""
+        d = {f.name: getattr(self, f.name) for f in fields(self)}
+        d["goal_motion"] = self.goal_motion.spec
+        return d
