@@ -127,6 +127,9 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--contact-noise", action="store_true", help="apply --sensor-noise to contact sensors too")
     r.add_argument("--orientation", action="append", type=_orientation, metavar="W,X,Y,Z",
                    help="initial orientation (repeatable; one trial each); 2D: heading in radians. Use --orientation=... for negative values")
+    r.add_argument("--goal-motion", default="static", metavar="MOTION",
+                   help="static (default) | linear:SPEED[:DX,DY,DZ] | circle:RADIUS:PERIOD[:xy|xz] | "
+                        "random-walk:SPEED:TURN | waypoints:FILE (speeds cm/s; docs/model.md 'Moving goals')")
     r.add_argument("--substeps", type=_int(0), default=0, help="physics sub-steps per control step (0: automatic)")
     r.add_argument("--batch-size", type=_int(1), default=None, help="trials per batch (results do not depend on it)")
     r.add_argument("--quasi-static", action="store_true",
@@ -251,7 +254,9 @@ def _cmd_run(a) -> int:
         orientations = [o if want == 4 else o[0] for o in a.orientation]
     params = Params(drag=a.drag, distance=a.distance, duration=a.duration, dt=a.dt,
                     actuation_noise=a.actuation_noise, sensor_noise=a.sensor_noise,
-                    contact_noise=a.contact_noise, substeps=a.substeps, quasi_static=a.quasi_static)
+                    contact_noise=a.contact_noise, substeps=a.substeps, quasi_static=a.quasi_static,
+                    goal_motion=_goal_motion(a.goal_motion))
+    params.check_distance(robot)
     if params.sensor_noise > 0 and not ctl.uses_sensors:
         print(f"mhpsim: note: {ctl.name} has no sensors; --sensor-noise {params.sensor_noise:g} does not apply to it",
               file=sys.stderr)
@@ -281,7 +286,24 @@ def _cmd_run(a) -> int:
     print(f"reached  {s['reached']}/{s['trials']} = {100 * s['reached_rate']:.1f}%")
     mt = s["median_time_success"]
     print(f"median completion time (successful trials): {'-' if mt is None else f'{mt:.1f} s'}")
+    gm = params.goal_motion
+    if gm.kind == "waypoints":
+        import numpy as np
+        n = len(gm.waypoints)
+        counts = [r["waypoints_reached"] for r in rows]
+        print(f"goal: {n} waypoints; reached in order with face 1: median {float(np.median(counts)):g}, "
+              f"all {n} in {sum(c == n for c in counts)}/{len(rows)} trials")
+    elif not gm.is_static:
+        print(f"goal motion: {gm.spec}")
     return 0
+
+
+def _goal_motion(text: str):
+    from mhpsim.model.goal import parse
+    try:
+        return parse(text)
+    except MhpsimError as e:
+        raise MhpsimError(f"argument --goal-motion: {e}") from None
 
 
 def _cmd_robot(a) -> int:
@@ -360,10 +382,12 @@ def _cmd_study(a) -> int:
         st = _study_arg(a.study, a.trials)
         df = run_study(st, a.out, workers=a.workers, scheduler=a.scheduler, dask_local=a.dask_local, quiet=a.quiet)
         plot_study(df, st, a.out)
+        _extra_figures(df, st, a.out)
         _print_summary(df)
         return 0
     if a.action == "plot":
-        paths = plot_study(load_results(a.dir), study_of(a.dir), a.dir)
+        df, st = load_results(a.dir), study_of(a.dir)
+        paths = plot_study(df, st, a.dir) + _extra_figures(df, st, a.dir)
         print("\n".join(str(p) for p in paths))
         return 0
     from mhpsim.studies.runner import builtin
@@ -371,6 +395,14 @@ def _cmd_study(a) -> int:
         st = builtin(name)
         print(f"{name:16s} {len(st.settings):3d} settings x {len(st.controllers)} controllers x {st.trials} trials  {st.title}")
     return 0
+
+
+def _extra_figures(df, st, out) -> list:
+    """Figures a study has beyond the standard one (moving goals: success against goal speed)."""
+    if "goal_speed_vinf" in df.columns and df["goal_motion"].astype(str).str.startswith("linear").any():
+        from mhpsim.studies.figures import plot_goal_speed
+        return [plot_goal_speed(df, st, out)]
+    return []
 
 
 def _print_summary(df, csv=None):

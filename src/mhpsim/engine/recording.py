@@ -13,6 +13,7 @@ file (no pickles) with these arrays, n trials by T recorded steps:
     pumps    (n, T, F)     pump state of each actuated external face (after noise)
     d        (n, T, F)     goal reading of each actuated external face
     lines    (n, T, M)     power-line states
+    goal     (n, T, 3)     the goal's position, world frame, cm (moves with --goal-motion)
     face_module (F,), face_index (F,)   which module and face (0..5) each column is
     cells    (N, 3)        the robot's cells;  meta: a JSON string (controller, dim,
                            module size, parameters, seed, trial indices, goal, rows)
@@ -35,10 +36,11 @@ def record(robot, controller, params, seed: int = 0, trials: int = 1, orientatio
     T = rec.valid.shape[1]
     out = {"t": np.arange(T) * stride * params.dt, "valid": rec.valid, "pos": rec.pos, "quat": rec.quat,
            "vel": rec.vel, "omega": rec.omega, "pumps": rec.pumps, "d": rec.d, "lines": rec.lines,
-           "face_module": robot.ext_module[act], "face_index": robot.ext_face[act], "cells": robot.cells}
+           "goal": rec.goal, "face_module": robot.ext_module[act], "face_index": robot.ext_face[act], "cells": robot.cells}
     out["meta"] = json.dumps({"controller": controller.name, "dim": robot.dim, "module_size": robot.module_size,
                               "robot": robot.name, "params": params.as_dict(), "seed": seed, "stride": stride,
-                              "goal": [params.distance, 0.0, 0.0], "rows": rows})
+                              "goal": [float(v) for v in params.goal_motion.start(params.distance)],
+                              "rows": rows})
     return out
 
 
@@ -57,4 +59,23 @@ def load(path) -> dict:
     except (OSError, ValueError) as e:
         raise MhpsimError(f"cannot read recording {str(path)!r}: {e}") from None
     rec["meta"] = json.loads(str(rec["meta"]))
+    if "goal" in rec and rec["goal"].shape != rec["pos"].shape:
+        raise MhpsimError(f"recording {str(path)!r}: goal has shape {rec['goal'].shape}, expected {rec['pos'].shape}")
     return rec
+
+
+def goal_at(rec: dict, trial: int, j: int):
+    """The goal's position (3,) at recorded step j (recordings before moving goals: the static goal)."""
+    if "goal" in rec:
+        return rec["goal"][trial, j]
+    return rec["meta"]["goal"]
+
+
+def goal_path(rec: dict, trial: int):
+    """(K, 3) the goal's recorded positions in a trial if it moves, else None."""
+    if "goal" not in rec:
+        return None
+    g = rec["goal"][trial][rec["valid"][trial]]
+    if len(g) < 2 or np.all(g == g[0]):
+        return None
+    return g

@@ -1,4 +1,4 @@
-"""The paper's five simulation studies as data (docs/studies.md).
+"""The paper's five simulation studies, and the studies beyond the paper, as data (docs/studies.md).
 
 A study is a list of settings; a setting is a dict of overrides of the defaults
 (``size``, ``module_size`` and any :class:`mhpsim.params.Params` field).  Running
@@ -16,8 +16,30 @@ def _noise_levels():
     return [round(0.05 * i, 10) for i in range(21)]
 
 
+#: moving-goal study: linear goal speeds as fractions of v_inf = 1/sqrt(c_d), circle radii in
+#: body lengths and their speeds, the waypoint course (docs/moving-goals.md)
+GOAL_SPEEDS = (0.0, 0.05, 0.1, 0.2, 0.3, 0.5, 0.7, 0.9)
+CIRCLES = ((2, 0.25), (2, 0.5), (8, 0.25), (8, 0.5))
+BODY_LENGTH = 10.0
+COURSE = ((40.0, 0.0, 0.0), (40.0, 40.0, 0.0), (40.0, 40.0, 40.0), (80.0, 40.0, 40.0), (80.0, 80.0, 40.0))
+COURSE_DURATION = 3000.0
+
+
+def _moving_goal() -> list[dict]:
+    import json
+    import math
+    v = 1.0 / math.sqrt(DEFAULTS["drag"])
+    out = [{"label": f"linear {f:g} v_inf", "goal_motion": f"linear:{f * v!r}"} for f in GOAL_SPEEDS]
+    for bl, f in CIRCLES:
+        r = bl * BODY_LENGTH
+        out.append({"label": f"circle r={bl} BL, {f:g} v_inf", "goal_motion": f"circle:{r!r}:{2 * math.pi * r / (f * v)!r}"})
+    out.append({"label": "5 waypoints, 4 BL apart", "duration": COURSE_DURATION,
+                "goal_motion": "waypoints:" + json.dumps([list(p) for p in COURSE])})
+    return out
+
+
 def settings(study: str) -> list[dict]:
-    """The settings of a paper study, each with a short label."""
+    """The settings of a study, each with a short label."""
     if study == "drag":
         return [{"label": f"c_d=1.2^{k}", "drag": 1.2**k} for k in range(1, 31)]
     if study == "distance":
@@ -30,10 +52,26 @@ def settings(study: str) -> list[dict]:
     if study == "sensor-noise":
         levels = [0.0, 0.001, 0.01] + _noise_levels()[1:]
         return [{"label": f"P={p:g}", "sensor_noise": p} for p in levels]
+    if study == "moving-goal":
+        return _moving_goal()
     raise KeyError(study)
 
 
-STUDIES = ("drag", "distance", "resolution", "actuation-noise", "sensor-noise")
+#: The paper's studies, then ours (same runner, report and figures).
+PAPER_STUDIES = ("drag", "distance", "resolution", "actuation-noise", "sensor-noise")
+STUDIES = PAPER_STUDIES + ("moving-goal",)
+
+
+def goal_speed(params) -> float:
+    """The goal's nominal speed, cm/s (linear, random walk: its speed; circle: 2 pi r / |period|;
+    static 0; waypoints NaN)."""
+    import math
+    m = params.goal_motion
+    if m.kind in ("linear", "random-walk"):
+        return float(m.speed)
+    if m.kind == "circle":
+        return 2 * math.pi * m.radius / abs(m.period)
+    return 0.0 if m.kind == "static" else math.nan
 
 
 def resolve(setting: dict):

@@ -116,3 +116,53 @@ def plot_study(df, study, out_dir, stem: str | None = None) -> list[Path]:
     fig.savefig(paths[1])
     plt.close(fig)
     return paths
+
+
+def plot_goal_speed(df, study, out_dir, stem: str = "fig-moving-goal-speed") -> Path:
+    """Success and completion time against the speed of a linearly moving goal (fractions of
+    v_inf), per controller, with the pure-pursuit reference (docs/moving-goals.md)."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from mhpsim.analysis.pursuit import caught_fraction
+    from mhpsim.model.goal import terminal_speed
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    first = df.groupby("setting").first()
+    lin = first[first["goal_motion"].astype(str).str.startswith("linear")]
+    summ = summary_table(df[df["setting"].isin(lin.index)])
+    f_of = lin["goal_speed_vinf"].to_dict()
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4.2))
+    ctls = [c for c in study.controllers if c in set(summ["controller"])]
+    for j, c in enumerate(ctls):
+        s = summ[summ["controller"] == c].assign(f=lambda x: x["setting"].map(f_of)).sort_values("f")
+        rate = 100 * s["success_rate"].to_numpy()
+        err = np.vstack([rate - 100 * s["ci_low"].to_numpy(), 100 * s["ci_high"].to_numpy() - rate])
+        ax1.errorbar(s["f"] + 0.004 * (j - len(ctls) / 2), rate, yerr=err, fmt="o-", ms=4, capsize=2,
+                     color=COLOURS.get(c), label=c)
+        ax2.plot(s["f"], s["median_time"], "o-", ms=4, color=COLOURS.get(c), label=c)
+    if len(lin):
+        row = lin.iloc[0]
+        gap = float(row["distance"]) - 0.5 * float(row["module_size"]) * float(np.max(row["size"])) - float(row["goal_radius"])
+        fs = np.linspace(0, 0.99, 200)
+        v = terminal_speed(float(row["drag"]))
+        ref = [100 * caught_fraction(gap, v, f, float(row["duration"])) for f in fs]
+        ax1.plot(fs, ref, "k--", lw=1, label="pure pursuit at v_inf")
+    ax1.set_xlabel("goal speed / v_inf (random direction)")
+    ax1.set_ylabel("successful trials (%)")
+    ax1.set_ylim(-3, 103)
+    ax1.grid(alpha=0.3)
+    ax1.legend(fontsize=8)
+    ax2.set_xlabel("goal speed / v_inf (random direction)")
+    ax2.set_ylabel("median completion time (s), successful trials")
+    ax2.grid(alpha=0.3)
+    trials = int(summ["trials"].max()) if len(summ) else 0
+    fig.suptitle(f"Catching a goal in linear motion — {trials} trials per point; bars: 95% Wilson intervals",
+                 fontsize=10)
+    fig.tight_layout()
+    paths = [out_dir / f"{stem}.png", out_dir / f"{stem}.svg"]
+    fig.savefig(paths[0], dpi=110)
+    fig.savefig(paths[1])
+    plt.close(fig)
+    return paths[0]

@@ -31,6 +31,7 @@ QUICK_LEVELS = {
     "resolution": [0, 2, 5, 7],                            # 2, 4, 10, 20 modules per side
     "actuation-noise": [0, 8, 10, 16],                     # P = 0, 0.4, 0.5, 0.8
     "sensor-noise": [0, 3, 19],                            # P = 0, 0.05, 0.85
+    "moving-goal": [0, 3, 5, 7, 10, 12],                   # 0, 0.2, 0.5, 0.9 v_inf; a circle; the course
 }
 
 
@@ -313,8 +314,61 @@ def claims_analysis(quick: bool) -> list[Claim]:
     return out
 
 
+def claims_moving_goal(df, summ, static=None) -> list[Claim]:
+    """Our claims about moving goals (not the paper's; docs/moving-goals.md), each checked by code.
+
+    ``static``: the distance study's results, if run, for the zero-speed identity check."""
+    from mhpsim.analysis.pursuit import largest_speed
+    from mhpsim.model.goal import terminal_speed
+    from mhpsim.studies.catalog import DEFAULTS
+    out = []
+    first = df.groupby("setting").first()
+    lin = first[first["goal_motion"].str.startswith("linear")]
+    f_of = lin["goal_speed_vinf"].round(6).to_dict()
+    summ = summ[summ["setting"].isin(f_of)].assign(f=lambda s: s["setting"].map(f_of))
+    v = terminal_speed(DEFAULTS["drag"])
+    gap = DEFAULTS["distance"] - DEFAULTS["size"][0] / 2 - 0.5
+    bound = largest_speed(gap, v, DEFAULTS["duration"], 0.9)
+    rows, ok, monotone = [], True, True
+    for c in sorted(set(summ["controller"]), key=list(summ["controller"]).index):
+        s = summ[summ["controller"] == c].sort_values("f")
+        good = s[s["success_rate"] >= 0.9]["f"]
+        # the largest measured speed below which every measured speed succeeds in >= 90%
+        f90 = 0.0 if not len(s) or s["success_rate"].iloc[0] < 0.9 else None
+        if f90 is None:
+            below = s[s["success_rate"] < 0.9]["f"]
+            f90 = float(good[good < below.min()].max()) if len(below) else float(good.max())
+        ok &= f90 <= bound + 1e-9
+        lo_hi = s["ci_high"].to_numpy()
+        monotone &= bool(np.all(s["ci_low"].to_numpy()[1:] <= np.minimum.accumulate(lo_hi)[:-1] + 1e-12))
+        rows.append(f"{c}: {f90:g} v_inf")
+    if rows:
+        out.append(Claim("moving-goal", "no reactive controller beats the pure-pursuit reference: the largest linear goal "
+                         "speed at which a controller still succeeds in >= 90% of trials is at most the speed at which "
+                         "an ideal pursuer at v_inf catches 90% of random-direction goals in T",
+                         f"measured f90 <= {bound:.2f} v_inf for every controller (f90: the largest measured speed "
+                         "up to which every speed has >= 90% success)", HOLDS if ok else FAILS,
+                         "; ".join(rows) + f" (pursuit reference {bound:.2f} v_inf)"))
+        out.append(Claim("moving-goal", "success does not rise with goal speed",
+                         "at each speed, the 95% interval's low end is not above the high end at some slower speed",
+                         HOLDS if monotone else FAILS, _fmt_rates(summ.assign(label=summ["f"].map(lambda x: f"{x:g} v_inf")))))
+    zero = lin[lin["goal_speed_vinf"] == 0]
+    if static is not None and len(zero):
+        ref = static[(static["distance"] == DEFAULTS["distance"]) & (static["duration"] == DEFAULTS["duration"])]
+        mine = df[df["setting"].isin(zero.index)]
+        keys = ["controller", "trial"]
+        both = mine.merge(ref, on=keys, suffixes=("", "_s"))
+        same = bool(len(both)) and all((both[k] == both[k + "_s"]).all() for k in ("success", "reached", "pump_seconds"))
+        same &= bool((both["time"].fillna(-1) == both["time_s"].fillna(-1)).all()) if len(both) else False
+        out.append(Claim("moving-goal", "a goal moving at speed 0 gives exactly the static task's trials",
+                         "every trial of the speed-0 setting equals the distance study's 8-body-length trial "
+                         "(success, reached, time, pump-seconds)", HOLDS if same else FAILS,
+                         f"{len(both)} trials compared"))
+    return out
+
+
 CHECKS = {"drag": claims_drag, "distance": claims_distance, "resolution": claims_resolution,
-          "actuation-noise": claims_actuation, "sensor-noise": claims_sensor}
+          "actuation-noise": claims_actuation, "sensor-noise": claims_sensor, "moving-goal": claims_moving_goal}
 
 
 # ---------------------------------------------------------------- report
@@ -329,7 +383,13 @@ def reproduce(out, quick: bool = False, trials: int | None = None, workers=None,
         png, _svg = plot_study(df, st, out / st.name)
         figs[st.name] = png
         summ = summary_table(df)
-        claims += CHECKS[st.name](df, summ)
+        if st.name == "moving-goal":
+            from mhpsim.studies.figures import plot_goal_speed
+            figs["moving-goal-speed"] = plot_goal_speed(df, st, out / st.name)
+            dist = next((d for s_, d, _ in sections if s_.name == "distance"), None)
+            claims += claims_moving_goal(df, summ, dist)
+        else:
+            claims += CHECKS[st.name](df, summ)
         sections.append((st, df, summ))
     claims += claims_analysis(quick)
     wall = time.perf_counter() - t0
@@ -371,6 +431,13 @@ def _markdown(out, sections, claims, figs, quick, wall) -> str:
         L.append("")
         L.append(f"![{st.name}]({st.name}/{figs[st.name].name})")
         L.append("")
+        if st.name == "moving-goal":
+            L.append(f"![goal speed]({st.name}/{figs['moving-goal-speed'].name})")
+            L.append("")
+            L.append("Goal speeds are fractions of v_inf = 1/sqrt(c_d) (0.224 cm/s at c_d = 20); linear motion in a "
+                     "random direction per trial; circles through the start goal; the course's trials succeed when "
+                     "face 1 touches all five waypoints in order within 3000 s. Analysis: docs/moving-goals.md.")
+            L.append("")
         L.append("| setting | " + " | ".join(st.controllers) + " |")
         L.append("| --- |" + " --- |" * len(st.controllers))
         for i, s in enumerate(st.settings):
@@ -387,7 +454,7 @@ def _markdown(out, sections, claims, figs, quick, wall) -> str:
         L.append("")
         L.append("Cells: successful/trials, median completion time of the successful trials.")
         L.append("")
-    L.append("## The paper's claims")
+    L.append("## The claims")
     L.append("")
     counts = {v: sum(c.verdict == v for c in claims) for v in (HOLDS, PARTLY, FAILS, MISSING)}
     L.append(f"{counts[HOLDS]} hold, {counts[PARTLY]} partly, {counts[FAILS]} do not hold, {counts[MISSING]} not measured. "

@@ -28,10 +28,11 @@ from pathlib import Path
 
 from mhpsim import __version__
 from mhpsim.errors import MhpsimError
-from mhpsim.studies.catalog import CONTROLLERS, DEFAULTS, STUDIES, resolve, settings as paper_settings
+from mhpsim.model.goal import terminal_speed
+from mhpsim.studies.catalog import CONTROLLERS, DEFAULTS, STUDIES, goal_speed, resolve, settings as paper_settings
 
 PARAM_KEYS = {"drag", "distance", "duration", "dt", "actuation_noise", "sensor_noise", "contact_noise",
-              "goal_radius", "substeps", "quasi_static"}
+              "goal_radius", "substeps", "quasi_static", "goal_motion"}
 SETTING_KEYS = PARAM_KEYS | {"size", "module_size", "label"}
 CHUNK = 25
 
@@ -74,6 +75,7 @@ _AXES = {
     "resolution": ("modules_per_side", "modules per side (robot 10 cm; module size 10/k cm)", True),
     "actuation-noise": ("actuation_noise", "actuation noise P", False),
     "sensor-noise": ("sensor_noise", "sensor noise P", False),
+    "moving-goal": ("", "goal motion", False),
 }
 _TITLES = {
     "drag": "Impact of drag (paper Fig. 4)",
@@ -81,11 +83,19 @@ _TITLES = {
     "resolution": "Impact of modular resolution (paper Fig. 6)",
     "actuation-noise": "Impact of actuation noise (paper Fig. 7)",
     "sensor-noise": "Impact of sensor noise (paper Fig. 8)",
+    "moving-goal": "Moving goals: linear, circular, a waypoint course (beyond the paper)",
 }
 
 
+def _controllers(name: str) -> tuple:
+    if name == "moving-goal":        # every registered 3D controller
+        from mhpsim import controllers as registry
+        return tuple(n for n in registry.all_names() if registry.get(n).dim == 3)
+    return CONTROLLERS
+
+
 def builtin(name: str, trials: int = 100, seed: int = 0) -> Study:
-    """One of the paper's five studies (docs/studies.md)."""
+    """A built-in study: the paper's five, then ours (docs/studies.md)."""
     if name not in STUDIES:
         raise MhpsimError(f"unknown study {name!r} (built in: {', '.join(STUDIES)}, or a .toml file)")
     sets = []
@@ -95,7 +105,7 @@ def builtin(name: str, trials: int = 100, seed: int = 0) -> Study:
             s["size"] = list(s["size"])
         sets.append(s)
     skip = {"centralized": "the centralized controller has no sensors"} if name == "sensor-noise" else {}
-    ctls = tuple(c for c in CONTROLLERS if c not in skip)
+    ctls = tuple(c for c in _controllers(name) if c not in skip)
     axis, label, log = _AXES[name]
     return Study(name=name, settings=tuple(sets), controllers=ctls, trials=trials, seed=seed,
                  title=_TITLES[name], axis=axis, axis_label=label, log_axis=log, skip=skip)
@@ -151,7 +161,9 @@ def load_toml(path) -> Study:
     if not sets:
         sets = [{**base, "label": "default"}]
     for s in sets:
-        resolve_setting(s)          # validate now: a bad value is an error before anything runs
+        _, params = resolve_setting(s)   # validate now: a bad value is an error before anything runs
+        if "goal_motion" in s:           # a waypoint file's contents, not its name, define the study
+            s["goal_motion"] = params.goal_motion.spec
     unknown = {k for k in data} - {"name", "title", "controllers", "trials", "seed", "base", "settings", "grid"}
     if unknown:
         raise MhpsimError(f"{path}: unknown key(s) {', '.join(sorted(unknown))}")
@@ -230,9 +242,11 @@ def run_chunk(study_dict: dict, chunk: tuple, threads: int | None = None) -> lis
     robot, params = _resolved(setting)
     ctl = registry.get(cname)
     rows = run_trials(robot, ctl, params, trials=n, seed=study.seed, first_trial=first, threads=threads)
+    speed = goal_speed(params)
     extra = {"study": study.name, "setting": i, "label": setting["label"],
              "size": [int(v) for v in robot.extent[: robot.dim]],
-             "modules_per_side": int(robot.extent[0])}
+             "modules_per_side": int(robot.extent[0]),
+             "goal_speed": speed, "goal_speed_vinf": speed / terminal_speed(params.drag)}
     return [{**extra, **r} for r in rows]
 
 

@@ -14,6 +14,7 @@ import numpy as np
 from mhpsim.model import rotation as rot
 from mhpsim.errors import MhpsimError
 from mhpsim.model.robot import FACE_AXIS, Robot
+from mhpsim.engine.recording import goal_at, goal_path
 
 BLUE, YELLOW, GREY, ORANGE, GREEN = "#1f5fbf", "#f2c418", "#c8c8c8", "#f07f12", "#1a9a3a"
 MAX_ARROWS = 150
@@ -29,8 +30,9 @@ def _face_corners(robot: Robot, idx) -> np.ndarray:
 
 
 def snapshot(robot: Robot, pos, quat, goal, pumps=None, d=None, title: str = "", out=None, ax=None,
-             frame_goal: bool = False):
-    """Draw one pose.  ``pumps``/``d``: (F_act,) bools for the actuated external faces.
+             frame_goal: bool = False, goal_path=None):
+    """Draw one pose.  ``pumps``/``d``: (F_act,) bools for the actuated external faces;
+    ``goal_path`` (K, 3): a moving goal's path, drawn as a thin orange line.
 
     The view is centred on the robot (half-width 1.6 x its bounding radius), with the
     goal drawn when inside it and otherwise its direction and distance; with
@@ -56,6 +58,9 @@ def snapshot(robot: Robot, pos, quat, goal, pumps=None, d=None, title: str = "",
     if frame_goal:
         view = 0.5 * (pos + goal)
         L = max(L, 0.5 * float(np.linalg.norm(goal - pos)) + robot.bounding_radius + 1.0)
+    if goal_path is not None:       # only the part inside the view (mplot3d does not clip lines)
+        goal_path = np.array(goal_path, float)
+        goal_path[~np.all(np.abs(goal_path - view) <= L, axis=1)] = np.nan
     own = ax is None
     if robot.dim == 3:
         from mpl_toolkits.mplot3d.art3d import Poly3DCollection
@@ -81,6 +86,8 @@ def snapshot(robot: Robot, pos, quat, goal, pumps=None, d=None, title: str = "",
         if len(on):
             ax.quiver(*centres[on].T, *(thrust[on] * robot.module_size * 1.2).T, color=BLUE, linewidth=0.8)
         _goal_marks_3d(ax, pos, goal, L if not frame_goal else 1e300)
+        if goal_path is not None:
+            ax.plot(*goal_path.T, color=ORANGE, lw=0.8, alpha=0.6)
         for k, setter in enumerate((ax.set_xlim, ax.set_ylim, ax.set_zlim)):
             setter(view[k] - L, view[k] + L)
         ax.set_box_aspect((1, 1, 1))
@@ -107,6 +114,8 @@ def snapshot(robot: Robot, pos, quat, goal, pumps=None, d=None, title: str = "",
         far = dist > L and not frame_goal
         end = pos[:2] + (gv / dist * L * 0.95 if far else gv)
         ax.plot([pos[0], end[0]], [pos[1], end[1]], color=ORANGE, lw=1, ls="--")
+        if goal_path is not None:
+            ax.plot(goal_path[:, 0], goal_path[:, 1], color=ORANGE, lw=0.8, alpha=0.6)
         if not far:
             ax.add_patch(plt.Circle(goal[:2], 0.5, color=ORANGE))
         else:
@@ -161,8 +170,10 @@ def render_recording(rec: dict, robot: Robot, trial: int, time: float | None, ou
     meta = rec["meta"]
     title = (f"{meta['controller']}  t = {rec['t'][j]:.1f} s  lines "
              f"{''.join('1' if b else '0' for b in rec['lines'][trial, j]) or '-'}")
-    snapshot(robot, rec["pos"][trial, j], rec["quat"][trial, j], meta["goal"], rec["pumps"][trial, j],
-             rec["d"][trial, j], title=title, out=out)
+    path = goal_path(rec, trial)
+    snapshot(robot, rec["pos"][trial, j], rec["quat"][trial, j], goal_at(rec, trial, j), rec["pumps"][trial, j],
+             rec["d"][trial, j], title=title, out=out, frame_goal=path is not None,
+             goal_path=None if path is None else path[: int(np.searchsorted(steps, j)) + 1])
     return Path(out)
 
 
@@ -184,15 +195,16 @@ def animate(rec: dict, robot: Robot, trial: int, out, fps: int = 12, seconds: fl
     n = max(2, min(len(steps), int(fps * seconds)))
     frames = steps[np.linspace(0, len(steps) - 1, n).round().astype(int)]
     meta = rec["meta"]
+    path = goal_path(rec, trial)
     fig = plt.figure(figsize=(5.5, 5.5))
     ax = fig.add_subplot(projection="3d") if robot.dim == 3 else fig.add_subplot()
 
     def draw(j):
         ax.clear()
         lines = "".join("1" if b else "0" for b in rec["lines"][trial, j]) or "-"
-        snapshot(robot, rec["pos"][trial, j], rec["quat"][trial, j], meta["goal"], rec["pumps"][trial, j],
+        snapshot(robot, rec["pos"][trial, j], rec["quat"][trial, j], goal_at(rec, trial, j), rec["pumps"][trial, j],
                  rec["d"][trial, j], title=f"{meta['controller']}   t = {rec['t'][j]:7.1f} s   lines {lines}", ax=ax,
-                 frame_goal=True)
+                 frame_goal=True, goal_path=path)
         return []
 
     anim = FuncAnimation(fig, draw, frames=frames, blit=False)

@@ -17,6 +17,7 @@ import numpy as np
 
 from mhpsim.errors import MhpsimError
 from mhpsim.model.robot import Robot
+from mhpsim.engine.recording import goal_at, goal_path
 from mhpsim.viz.pictures import _face_corners
 
 
@@ -44,9 +45,12 @@ def page(rec: dict, robot: Robot, trial: int = 0, max_frames: int = 600) -> str:
                     "p": [round(float(x), 5) for x in rec["pos"][trial, j]],
                     "q": [round(float(x), 7) for x in rec["quat"][trial, j]],
                     "pumps": _bits(rec["pumps"][trial, j]), "d": _bits(rec["d"][trial, j]),
-                    "lines": "".join("1" if b else "0" for b in rec["lines"][trial, j])}
+                    "lines": "".join("1" if b else "0" for b in rec["lines"][trial, j]),
+                    "g": [round(float(x), 5) for x in goal_at(rec, trial, j)]}
                    for j in steps],
     }
+    path = goal_path(rec, trial)
+    data["goal_path"] = [] if path is None else np.round(path[:: max(1, len(path) // 2000)], 4).tolist()
     payload = json.dumps(data, separators=(",", ":")).replace("</", "<\\/")
     title = html.escape(f"mhpsim: {meta['controller']} trial {trial}")
     return _TEMPLATE.replace("__TITLE__", title).replace("__DATA__", payload)
@@ -131,7 +135,11 @@ function draw(k) {
     ctx.fillStyle = f.pumps[P.i] ? "#1f5fbf" : (f.d[P.i] ? "#f2c418" : "#c8c8c8"); ctx.fill();
     ctx.strokeStyle = D.pref[P.i] ? "#1a9a3a" : "#7a7a7a"; ctx.lineWidth = D.pref[P.i] ? 1.2 : 0.3; ctx.stroke();
   }
-  const g = D.goal, gv = [g[0] - c[0], g[1] - c[1], g[2] - c[2]], gd = Math.hypot(gv[0], gv[1], gv[2]);
+  if (D.goal_path.length > 1) {          // a moving goal's path (orange, thin)
+    ctx.strokeStyle = "rgba(240,127,18,0.55)"; ctx.lineWidth = 1; ctx.beginPath();
+    D.goal_path.forEach((w, i) => { const p = proj(w); if (i === 0) ctx.moveTo(p[0], p[1]); else ctx.lineTo(p[0], p[1]); });
+    ctx.stroke(); }
+  const g = f.g || D.goal, gv = [g[0] - c[0], g[1] - c[1], g[2] - c[2]], gd = Math.hypot(gv[0], gv[1], gv[2]);
   const far = gd > L, end = far ? [c[0] + gv[0] / gd * L * 0.9, c[1] + gv[1] / gd * L * 0.9, c[2] + gv[2] / gd * L * 0.9] : g;
   const a = proj(c), e = proj(end);
   ctx.setLineDash([6, 4]); ctx.strokeStyle = "#f07f12"; ctx.lineWidth = 1.5;
