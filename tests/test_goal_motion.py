@@ -228,3 +228,20 @@ def test_cli_goal_motion_and_bad_input(tmp_path):
         res = cli("--goal-motion", bad)
         assert res.returncode == 2 and res.stdout == "" and len(res.stderr.strip().splitlines()) == 1, (bad, res.stderr)
         assert "Traceback" not in res.stderr
+
+
+def test_pure_pursuit_capture_time_against_a_direct_simulation():
+    from mhpsim.analysis.pursuit import capture_time, caught_fraction, largest_speed
+    v, gap, dt = 1.0, 10.0, 1e-4
+    for f, a in ((0.0, 0.0), (0.5, 0.0), (0.5, np.pi), (0.6, 1.0), (0.8, 2.5)):
+        p, g = np.zeros(2), np.array([gap, 0.0])
+        vg = f * v * np.array([np.cos(a), np.sin(a)])
+        t = 0.0
+        while np.linalg.norm(g - p) > 1e-3 and t < 1e3:
+            p += dt * v * (g - p) / np.linalg.norm(g - p)
+            g += dt * vg
+            t += dt
+        assert t == pytest.approx(float(capture_time(gap, v, f, np.cos(a))), rel=2e-3), (f, a)
+    assert caught_fraction(gap, v, 0.5, 1e9) == 1.0 and caught_fraction(gap, v, 1.0, 1e9) == 0.0
+    f90 = largest_speed(gap, v, 30.0, 0.9)
+    assert caught_fraction(gap, v, f90, 30.0) == pytest.approx(0.9, abs=1e-6)

@@ -996,14 +996,6 @@ def quasi_static_step(body, drag, axis_res, thrust, x, v, q, w, R, cache, cache_
 
 # ---------------------------------------------------------------- goal motion (docs/model.md "Moving goals")
 @njit(cache=True, inline="always")
-def _normal(key, e):
-    """A standard normal from elements e, e + 1 of a stream (Box-Muller, cosine branch)."""
-    u1 = uniform(key, e)
-    u2 = uniform(key, e + 1)
-    return math.sqrt(-2.0 * math.log(1.0 - u1)) * math.cos(2.0 * math.pi * u2)
-
-
-@njit(cache=True, inline="always")
 def _random_unit(key, dim, u):
     """A uniform random unit vector (2D: in the X1-X2 plane) from a stream's first elements."""
     if dim == 2:
@@ -1024,11 +1016,13 @@ def _goal_start(motion, body, work, seed, trial):
         work.goal_w[j] = body.goal[j]
         work.goal_u[j] = motion.direction[j]
     if motion.random_direction:
-        _random_unit(stream_key(seed, trial, 0, GOAL), body.dim, work.goal_u)
+        key = stream_key(seed, trial, 0, GOAL)
+        work.goal_key[0] = key
+        _random_unit(key, body.dim, work.goal_u)
 
 
 @njit(cache=True, inline="always")
-def _goal_step(motion, body, work, seed, trial, k):
+def _goal_step(motion, body, work, k):
     """Move ``work.goal_w`` to its position at step k >= 1 (static and waypoint goals stay)."""
     kind = motion.kind
     gw, u = work.goal_w, work.goal_u
@@ -1045,22 +1039,25 @@ def _goal_step(motion, body, work, seed, trial, k):
         h = motion.speed * body.dt
         for j in range(3):
             gw[j] += h * u[j]
-        key = stream_key(seed, trial, k, GOAL)
-        sd = motion.turn * math.sqrt(body.dt)
+        # turn by the fixed angle delta towards a random tangent direction (element k + 1)
+        r = uniform(work.goal_key[0], k + 1)
+        c, s = motion.cos_turn, motion.sin_turn
+        u0, u1, u2 = u[0], u[1], u[2]
         if body.dim == 2:
-            a = sd * _normal(key, 0)
-            c, s = math.cos(a), math.sin(a)
-            u0 = c * u[0] - s * u[1]
-            u1 = s * u[0] + c * u[1]
-            u[0], u[1] = u0, u1
-        else:
-            x0, x1, x2 = _normal(key, 0), _normal(key, 2), _normal(key, 4)
-            dot = x0 * u[0] + x1 * u[1] + x2 * u[2]
-            n0 = u[0] + sd * (x0 - dot * u[0])
-            n1 = u[1] + sd * (x1 - dot * u[1])
-            n2 = u[2] + sd * (x2 - dot * u[2])
-            nrm = math.sqrt(n0 * n0 + n1 * n1 + n2 * n2)
-            u[0], u[1], u[2] = n0 / nrm, n1 / nrm, n2 / nrm
+            sg = s if r < 0.5 else -s
+            n0, n1, n2 = c * u0 - sg * u1, c * u1 + sg * u0, 0.0
+        else:                                   # tangent basis of u (Duff et al. 2017)
+            sign = 1.0 if u2 >= 0.0 else -1.0
+            a_ = -1.0 / (sign + u2)
+            b_ = u0 * u1 * a_
+            phi = 2.0 * math.pi * r
+            cp, sp = math.cos(phi), math.sin(phi)
+            t0 = cp * (1.0 + sign * u0 * u0 * a_) + sp * b_
+            t1 = cp * (sign * b_) + sp * (sign + u1 * u1 * a_)
+            t2 = cp * (-sign * u0) + sp * (-u1)
+            n0, n1, n2 = c * u0 + s * t0, c * u1 + s * t1, c * u2 + s * t2
+        nrm = math.sqrt(n0 * n0 + n1 * n1 + n2 * n2)
+        u[0], u[1], u[2] = n0 / nrm, n1 / nrm, n2 / nrm
 
 
 @njit(cache=True, _nrt=False)
@@ -1120,7 +1117,7 @@ def _contact_check(body, geom, motion, work, out, seed, trial, b, k):
     ``work.g``, then the contact check at t = k dt; True (outcome written) if the trial ends
     here: contact (of the last waypoint, or a touch by a face other than 1), or k = n_steps."""
     if k > 0 and motion.kind != STATIC:
-        _goal_step(motion, body, work, seed, trial, k)
+        _goal_step(motion, body, work, k)
     rot_matrix(work.q, work.R)
     _goal_in_body(work)
     dist = goal_distance_near(geom, work.g, body.goal_radius)

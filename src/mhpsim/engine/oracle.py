@@ -82,6 +82,18 @@ def boolean_act(robot: Robot, ctl, c: np.ndarray, d: np.ndarray):
     return pumps[:, robot.ext_module[act], robot.ext_face[act]], lines
 
 
+def _tangent_basis(u: np.ndarray):
+    """Orthonormal (b1, b2) (B, 3) perpendicular to unit vectors u (B, 3) (Duff et al. 2017,
+    "Building an orthonormal basis, revisited"), the basis the random walk turns in."""
+    x, y, z = u[:, 0], u[:, 1], u[:, 2]
+    sign = np.where(z >= 0, 1.0, -1.0)
+    a = -1.0 / (sign + z)
+    b = x * y * a
+    b1 = np.stack([1.0 + sign * x * x * a, sign * b, -sign * x], axis=1)
+    b2 = np.stack([b, sign + y * y * a, -y], axis=1)
+    return b1, b2
+
+
 class GoalPath:
     """World-frame goal of each running trial (B, 3), stepped as docs/model.md "Moving goals" says."""
 
@@ -123,18 +135,17 @@ class GoalPath:
             self.pos = np.tile(centre + m.radius * (np.cos(a) * e1 + np.sin(a) * e2), (len(self.pos), 1))
         else:                                           # random walk: move, then turn
             self.pos = self.pos + m.speed * self.dt * self.u
-            r = rng.uniforms(self.seed, self.trials, k, rng.GOAL, 6)
-            normal = np.sqrt(-2 * np.log(1 - r[:, 0::2])) * np.cos(2 * np.pi * r[:, 1::2])   # (B, 3)
-            sd = m.turn * np.sqrt(self.dt)
+            r = rng.element(self.seed, self.trials, 0, rng.GOAL, k + 1)
+            delta = m.turn_angle(self.dim, self.dt)
             if self.dim == 2:
-                a = sd * normal[:, 0]
-                c, s = np.cos(a), np.sin(a)
-                self.u = np.stack([c * self.u[:, 0] - s * self.u[:, 1], s * self.u[:, 0] + c * self.u[:, 1],
-                                   self.u[:, 2]], axis=1)
+                side = np.where(r < 0.5, 1.0, -1.0)[:, None]
+                perp = np.stack([-self.u[:, 1], self.u[:, 0], np.zeros(len(r))], axis=1)
+                n = np.cos(delta) * self.u + np.sin(delta) * side * perp
             else:
-                tangent = normal - (normal * self.u).sum(1, keepdims=True) * self.u
-                n = self.u + sd * tangent
-                self.u = n / np.linalg.norm(n, axis=1, keepdims=True)
+                b1, b2 = _tangent_basis(self.u)
+                phi = 2 * np.pi * r[:, None]
+                n = np.cos(delta) * self.u + np.sin(delta) * (np.cos(phi) * b1 + np.sin(phi) * b2)
+            self.u = n / np.linalg.norm(n, axis=1, keepdims=True)
         return self.pos
 
 

@@ -41,10 +41,11 @@ MAX_TABLE = 1 << 18
 Body = namedtuple("Body", "dim inv_mass inertia inertia_inv nsub h dt n_steps goal goal_radius quasi_static")
 Body.__doc__ = """Rigid body and time: inertia (3, 3), inertia_inv (3, 3), goal (3,) world frame, cm."""
 
-Motion = namedtuple("Motion", "kind speed direction random_direction radius omega e1 e2 turn waypoints")
+Motion = namedtuple("Motion", "kind speed direction random_direction radius omega e1 e2 cos_turn sin_turn waypoints")
 Motion.__doc__ = """How the goal moves (:mod:`mhpsim.model.goal`): kind (0 static, 1 linear, 2 circle,
 3 random walk, 4 waypoints); speed cm/s; direction (3,) unit (linear; unused when random_direction);
-radius cm, omega rad/s, e1, e2 (3,) the circle's plane axes; turn rad/sqrt(s); waypoints (W, 3) cm."""
+radius cm, omega rad/s, e1, e2 (3,) the circle's plane axes; cos_turn, sin_turn: the random walk's
+turn per step; waypoints (W, 3) cm."""
 
 Drag = namedtuple("Drag", "rects pre dcoef")
 Drag.__doc__ = """Outer faces as rectangles: rects (R, 11), pre (R, 2, 4, nmax + 1); dcoef = -rho c_d A / 2."""
@@ -78,7 +79,7 @@ p_clean: probability that none of a module's sensors is replaced-and-flipped; al
 int_class: the interior modules' class (-1: none); int_cdf (2^M,) CDF of their lines' OR."""
 
 Work = namedtuple("Work", "ranks cls_idx cls_pmask exc_list mod_idx exc_count gl R g rel thrust x v w q rec_pumps "
-                           "rec_d pump_on prev qs_cache qs_n qs_ws qs_wm occ_witness goal_w goal_u goal_i")
+                           "rec_d pump_on prev qs_cache qs_n qs_ws qs_wm occ_witness goal_w goal_u goal_i goal_key")
 Work.__doc__ = """Scratch of one thread: per-class and per-module buffers, the body state and recording rows."""
 Out = namedtuple("Out", "done_step reached final_dist pump_count final_g status goals_reached goal_steps")
 Out.__doc__ = """Per trial (B,): done_step, reached, final_dist, pump_count, final_g (B, 3) body frame,
@@ -263,7 +264,7 @@ def new_work(robot: Robot, sense: Sense) -> Work:
                 z3[1], z3[2], np.zeros(6), z3[3], z3[4], z3[5], np.zeros(4), np.zeros(F, np.bool_), np.zeros(F, np.bool_),
                 np.zeros(F, np.int64), np.zeros(6), np.zeros((64, 12)), np.zeros(1, np.int64), np.zeros(64),
                 np.zeros((12, 6)), np.full(len(sense.occ_mod), -1, np.int64), np.zeros(3), np.zeros(3),
-                np.zeros(1, np.int64))
+                np.zeros(1, np.int64), np.zeros(1, np.uint64))
 
 
 # ---------------------------------------------------------------- controller structures
@@ -387,8 +388,8 @@ def noise_tables(robot: Robot, ctl, params, sense: Sense) -> Noise:
 
 
 # ---------------------------------------------------------------- goal motion
-def motion_tables(motion) -> Motion:
-    """The engine's form of a :class:`mhpsim.model.goal.GoalMotion`."""
+def motion_tables(motion, dim: int, dt: float) -> Motion:
+    """The engine's form of a :class:`mhpsim.model.goal.GoalMotion` for a robot of dimension dim."""
     from mhpsim.model.goal import CODES
     direction = np.zeros(3) if motion.direction is None else np.array(motion.direction, float)
     random_direction = motion.kind == "random-walk" or (motion.kind == "linear" and motion.direction is None)
@@ -396,8 +397,9 @@ def motion_tables(motion) -> Motion:
     e2 = np.array([0.0, 1.0, 0.0]) if motion.plane == "xy" else np.array([0.0, 0.0, 1.0])
     omega = 2.0 * math.pi / motion.period if motion.kind == "circle" else 0.0
     wp = np.array(motion.waypoints, float).reshape(-1, 3)
+    delta = motion.turn_angle(dim, dt)
     return Motion(int(CODES[motion.kind]), float(motion.speed), _c(direction), bool(random_direction),
-                  float(motion.radius), float(omega), e1, e2, float(motion.turn), _c(wp))
+                  float(motion.radius), float(omega), e1, e2, math.cos(delta), math.sin(delta), _c(wp))
 
 
 # ---------------------------------------------------------------- the plan
@@ -434,7 +436,7 @@ class Plan:
         per_face = face_wrenches(robot, params)
         self.per_face = per_face
         goal = _c(params.goal_motion.start(params.distance), float)
-        self.motion = motion_tables(params.goal_motion)
+        self.motion = motion_tables(params.goal_motion, robot.dim, params.dt)
         self.body = Body(int(robot.dim), float(1.0 / robot.mass), _c(robot.inertia, float), _c(robot.inertia_inv, float),
                          int(self.substeps), float(params.dt / self.substeps), float(params.dt), int(params.n_steps),
                          goal, float(params.goal_radius), bool(params.quasi_static))

@@ -69,6 +69,14 @@ def uniforms(seed: int, trials: np.ndarray, step: int, stream: int, n: int) -> n
     return out
 
 
+def element(seed: int, trials: np.ndarray, step: int, stream: int, e: int) -> np.ndarray:
+    """(B,) float64 in [0, 1): element ``e`` alone of each trial's stream at ``step``."""
+    k = keys(seed, trials, step, stream)
+    with np.errstate(over="ignore"):
+        bits = _mix(k + np.uint64(e) * _GOLDEN) >> _S11
+    return bits.astype(np.float64) * (1.0 / 9007199254740992.0)
+
+
 _WEYL: dict = {}
 
 

@@ -16,10 +16,11 @@ starts at its first waypoint.  With t = k dt at control step k:
     counter-clockwise about the plane's normal (a negative PERIOD turns the other way).
     RADIUS = D puts the centre at the robot's start: the goal orbits it.
 ``random-walk:SPEED:TURN``
-    constant speed, a heading that diffuses: g_k = g_{k-1} + SPEED dt u_{k-1} and
-    u_k = normalise(u_{k-1} + TURN sqrt(dt) (xi - (xi . u) u)) with xi ~ N(0, I3) (2D: the
-    heading angle gains TURN sqrt(dt) N(0, 1)); TURN in rad/sqrt(s) (rotational
-    diffusion coefficient TURN^2/2); u_0 uniform random, all from the trial's goal stream.
+    constant speed, a heading that diffuses: g_k = g_{k-1} + SPEED dt u_{k-1}, and at each
+    step the heading turns by the fixed angle delta = TURN sqrt((N - 1) dt) (N = 2, 3) towards
+    a uniformly random direction perpendicular to it (2D: left or right), so that
+    <u(0) . u(t)> = cos(delta)^(t/dt) ~ exp(-(N - 1) TURN^2 t / 2): rotational diffusion with
+    coefficient TURN^2/2, TURN in rad/sqrt(s); u_0 uniform random; all from the trial's goal stream.
 ``waypoints:FILE``
     a list of positions (CSV ``x,y[,z]`` lines or a JSON list); the goal sits at the
     first; when face 1 touches it the goal moves to the next one (docs/model.md).
@@ -143,6 +144,10 @@ class GoalMotion:
             if not math.hypot(*p) > clearance:
                 raise MhpsimError(f"waypoint {i + 1} {_fmt(p)} is inside the robot at start: it must be farther "
                                   f"than {clearance:.4g} cm from the origin")
+
+    def turn_angle(self, dim: int, dt: float) -> float:
+        """The random walk's turn per step, delta = TURN sqrt((dim - 1) dt), rad (0 otherwise)."""
+        return self.turn * math.sqrt((dim - 1) * dt) if self.kind == "random-walk" else 0.0
 
     def start(self, distance: float) -> np.ndarray:
         """Goal position at t = 0, (3,)."""

@@ -1,0 +1,93 @@
+"""Engine speed with a moving goal against the static goal, in the same run (issue target: <= 1.2x).
+
+CPU time per trial-step on one thread (``time.process_time`` around a single-threaded
+engine call), median of ``--repeats`` runs, the runs of all motions interleaved so that
+machine load hits them alike; ratios against the static goal of the same robot and
+controller.  Two kinds of rows:
+
+* *same trajectory*: ``linear:0``, ``random-walk:0:0`` and a circle of radius 1e-9 cm
+  do all of a moving goal's per-step work (closed form, or normals drawn and the heading
+  turned) while the trials stay the static ones: the ratio is the engine's overhead alone;
+* *moving*: linear at 0.5 v_inf, a circle of radius 2 body lengths at 0.5 v_inf, a
+  random walk at 0.5 v_inf, the 5-waypoint course: what users run (trials differ, so the
+  per-step cost may also differ through the robot's sensing states).
+
+Usage::
+
+    python benchmarks/bench_goal_motion.py [--repeats 5] [--trials 40] [--json out.json]
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import statistics
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+import mhpsim
+from mhpsim.engine.trials import initial_quaternions, plan_for
+from mhpsim.studies.catalog import COURSE
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--trials", type=int, default=40)
+    ap.add_argument("--json", help="write the results to this JSON file")
+    a = ap.parse_args(argv)
+    load0 = os.getloadavg()
+    v = 20 ** -0.5
+    motions = {
+        "static": "static",
+        "linear:0 (same trajectory)": "linear:0",
+        "random-walk:0:0 (same trajectory)": "random-walk:0:0",
+        "circle r=1e-9 (same trajectory)": f"circle:1e-9:{1e3!r}",
+        "linear 0.5 v_inf": f"linear:{0.5 * v!r}",
+        "circle r=20 cm, 0.5 v_inf": f"circle:20.0:{2 * math.pi * 20 / (0.5 * v)!r}",
+        "random-walk 0.5 v_inf, turn 0.1": f"random-walk:{0.5 * v!r}:0.1",
+        "5 waypoints (T 3000 s)": "waypoints:" + json.dumps([list(p) for p in COURSE]),
+    }
+    cases = [("box 10^3", mhpsim.box((10, 10, 10)), "3d-2sp"), ("box 10^3", mhpsim.box((10, 10, 10)), "3d-0sp"),
+             ("box 10^3", mhpsim.box((10, 10, 10)), "centralized")]
+    res, rows = {}, []
+    for rname, robot, cname in cases:
+        ctl = mhpsim.controller(cname)
+        plans = {}
+        for label, spec in motions.items():
+            dur = 3000.0 if spec.startswith("waypoints") else 1200.0
+            plans[label] = plan_for(robot, ctl, mhpsim.Params(goal_motion=spec, duration=dur))
+        idx = np.arange(a.trials)
+        q0 = initial_quaternions(robot, 0, idx)
+        for p in plans.values():
+            p.run(0, idx[:1], q0[:1], threads=1)            # compile / warm
+        cpu = {k: [] for k in plans}
+        steps = {}
+        for _ in range(a.repeats):
+            for label, p in plans.items():                  # interleaved
+                c0 = time.process_time()
+                out, _ = p.run(0, idx, q0, threads=1)
+                cpu[label].append(time.process_time() - c0)
+                steps[label] = int(out.done_step.sum())
+        base = statistics.median(cpu["static"]) / steps["static"] * 1e9
+        for label in plans:
+            ns = statistics.median(cpu[label]) / steps[label] * 1e9
+            key = f"{rname} {cname}: {label}"
+            res[key] = {"cpu_ns_per_trial_step": ns, "ratio_to_static": ns / base, "trial_steps": steps[label]}
+            rows.append(f"{key:62s} {ns:7.0f} ns/trial-step  {ns / base:5.2f}x static  {steps[label]:>9,} trial-steps")
+    load1 = os.getloadavg()
+    head = (f"mhpsim {mhpsim.__version__} moving-goal benchmark, {os.cpu_count()} cores, Python {sys.version.split()[0]}; "
+            f"{a.trials} trials per case, medians of {a.repeats} interleaved runs; load average before "
+            f"{load0[0]:.2f} {load0[1]:.2f} {load0[2]:.2f}, after {load1[0]:.2f} {load1[1]:.2f} {load1[2]:.2f}")
+    print(head)
+    print("\n".join(rows))
+    if a.json:
+        Path(a.json).write_text(json.dumps({"header": head, "results": res}, indent=1))
+
+
+if __name__ == "__main__":
+    main()
