@@ -97,10 +97,21 @@ def animations(out: Path, seconds: float = 8.0, fps: int = 8) -> list[Path]:
     return paths
 
 
+def moving_goal_animation(out: Path, seconds: float = 8.0, fps: int = 8) -> Path:
+    """3D-5SP chasing a goal that moves sideways at 0.3 v_inf (docs/moving-goals.md)."""
+    import json
+    robot = box((10, 10, 10))
+    v = 0.3 / 20.0 ** 0.5
+    p = Params(distance=25.5, duration=600.0, goal_motion=f"linear:{v!r}:0,1,0.5")
+    rec = record(robot, controllers.get("3d-5sp"), p, seed=0, orientations=[START], stride=2)
+    rec["meta"] = json.loads(rec["meta"])
+    return animate(rec, robot, 0, out / "anim-3d-5sp-moving-goal.gif", fps=fps, seconds=seconds)
+
+
 def make(out, animate_too: bool = True) -> list[Path]:
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     paths = [fig1(out), fig2(out), fig3(out)]
     if animate_too:
-        paths += animations(out)
+        paths += animations(out) + [moving_goal_animation(out)]
     return paths
