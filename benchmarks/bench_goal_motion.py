@@ -10,7 +10,8 @@ controller.  Two kinds of rows:
   turned) while the trials stay the static ones: the ratio is the engine's overhead alone;
 * *moving*: linear at 0.5 v_inf, a circle of radius 2 body lengths at 0.5 v_inf, a
   random walk at 0.5 v_inf, the 5-waypoint course: what users run (trials differ, so the
-  per-step cost may also differ through the robot's sensing states).
+  per-step cost also differs through the robot's motion: a rotating step costs more drag
+  work than a translating one, so each row also reports the fraction of rotating steps).
 
 Usage::
 
@@ -34,6 +35,13 @@ from mhpsim.engine.trials import initial_quaternions, plan_for
 from mhpsim.studies.catalog import COURSE
 
 
+def _rotating_fraction(robot, ctl, params, trials):
+    """Fraction of control steps with |omega| > 1e-3 rad/s (rotating steps cost more drag work)."""
+    ro = mhpsim.rollout(robot, ctl, params, trials=trials, stride=1)
+    w = np.linalg.norm(ro.omega, axis=2)[ro.valid]
+    return float((w > 1e-3).mean())
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=5)
@@ -52,8 +60,9 @@ def main(argv=None):
         "random-walk 0.5 v_inf, turn 0.1": f"random-walk:{0.5 * v!r}:0.1",
         "5 waypoints (T 3000 s)": "waypoints:" + json.dumps([list(p) for p in COURSE]),
     }
-    cases = [("box 10^3", mhpsim.box((10, 10, 10)), "3d-2sp"), ("box 10^3", mhpsim.box((10, 10, 10)), "3d-0sp"),
-             ("box 10^3", mhpsim.box((10, 10, 10)), "centralized")]
+    b10 = mhpsim.box((10, 10, 10))
+    cases = [("box 10^3", b10, "3d-2sp"), ("box 10^3", b10, "3d-0sp"), ("box 10^3", b10, "3d-5sp"),
+             ("box 10^3", b10, "centralized")]
     res, rows = {}, []
     for rname, robot, cname in cases:
         ctl = mhpsim.controller(cname)
@@ -75,10 +84,13 @@ def main(argv=None):
                 steps[label] = int(out.done_step.sum())
         base = statistics.median(cpu["static"]) / steps["static"] * 1e9
         for label in plans:
+            rotating = _rotating_fraction(robot, ctl, plans[label].params, min(a.trials, 10))
             ns = statistics.median(cpu[label]) / steps[label] * 1e9
             key = f"{rname} {cname}: {label}"
-            res[key] = {"cpu_ns_per_trial_step": ns, "ratio_to_static": ns / base, "trial_steps": steps[label]}
-            rows.append(f"{key:62s} {ns:7.0f} ns/trial-step  {ns / base:5.2f}x static  {steps[label]:>9,} trial-steps")
+            res[key] = {"cpu_ns_per_trial_step": ns, "ratio_to_static": ns / base, "trial_steps": steps[label],
+                        "rotating_fraction": rotating}
+            rows.append(f"{key:62s} {ns:7.0f} ns/trial-step  {ns / base:5.2f}x static  {steps[label]:>9,} trial-steps"
+                        f"  rotating {100 * rotating:3.0f}% of steps")
     load1 = os.getloadavg()
     head = (f"mhpsim {mhpsim.__version__} moving-goal benchmark, {os.cpu_count()} cores, Python {sys.version.split()[0]}; "
             f"{a.trials} trials per case, medians of {a.repeats} interleaved runs; load average before "

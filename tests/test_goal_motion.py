@@ -245,3 +245,40 @@ def test_pure_pursuit_capture_time_against_a_direct_simulation():
     assert caught_fraction(gap, v, 0.5, 1e9) == 1.0 and caught_fraction(gap, v, 1.0, 1e9) == 0.0
     f90 = largest_speed(gap, v, 30.0, 0.9)
     assert caught_fraction(gap, v, f90, 30.0) == pytest.approx(0.9, abs=1e-6)
+
+
+def test_moving_goal_study_claims_and_figure(tmp_path):
+    from mhpsim.studies.catalog import GOAL_SPEEDS
+    from mhpsim.studies.figures import plot_goal_speed, summary_table
+    from mhpsim.studies.report import FAILS, HOLDS, claims_moving_goal
+    from mhpsim.studies.runner import builtin, run_study
+    full = builtin("moving-goal")
+    assert [s["label"] for s in full.settings][:len(GOAL_SPEEDS)] == [f"linear {f:g} v_inf" for f in GOAL_SPEEDS]
+    assert set(full.controllers) == {"3d-0sp", "3d-2sp", "3d-5sp", "centralized"}
+    st = full.with_(settings=[full.settings[i] for i in (0, 5, 7)], controllers=["3d-5sp", "centralized"], trials=6)
+    df = run_study(st, tmp_path / "mg", workers=1, quiet=True)
+    assert {"goal_speed", "goal_speed_vinf", "waypoints_reached"} <= set(df.columns)
+    assert sorted(df.groupby("setting")["goal_speed_vinf"].first().round(9)) == [0.0, 0.5, 0.9]
+    claims = claims_moving_goal(df, summary_table(df))
+    assert [c.verdict for c in claims] == [HOLDS, HOLDS]
+    # a controller that caught every goal up to 0.9 v_inf would beat pure pursuit: the claim must fail
+    cheat = df.assign(success=True)
+    assert claims_moving_goal(cheat, summary_table(cheat))[0].verdict == FAILS
+    # success rising with speed must fail the monotonicity claim
+    rising = df.assign(success=df["goal_speed_vinf"] > 0)
+    assert claims_moving_goal(rising, summary_table(rising))[1].verdict == FAILS
+    assert plot_goal_speed(df, st, tmp_path).exists()
+
+
+def test_study_file_goal_motion_waypoints_are_stored_inline(tmp_path):
+    from mhpsim.studies.runner import load_toml
+    wp = tmp_path / "course.csv"
+    wp.write_text("30,0,0\n30,30,0\n")
+    toml = tmp_path / "s.toml"
+    toml.write_text(f'name = "c"\ncontrollers = ["3d-2sp"]\ntrials = 2\n[base]\nsize = [3, 3, 3]\n'
+                    f'[[settings]]\ngoal_motion = "waypoints:{wp}"\n[[settings]]\ngoal_motion = "linear:-1"\n')
+    with pytest.raises(MhpsimError, match="speed must be >= 0"):
+        load_toml(toml)
+    toml.write_text(toml.read_text().replace('goal_motion = "linear:-1"', 'goal_motion = "circle:5:100"'))
+    st = load_toml(toml)
+    assert st.settings[0]["goal_motion"] == "waypoints:[[30.0, 0.0, 0.0], [30.0, 30.0, 0.0]]"

@@ -329,19 +329,20 @@ def claims_moving_goal(df, summ, static=None) -> list[Claim]:
     v = terminal_speed(DEFAULTS["drag"])
     gap = DEFAULTS["distance"] - DEFAULTS["size"][0] / 2 - 0.5
     bound = largest_speed(gap, v, DEFAULTS["duration"], 0.9)
-    rows, ok, monotone = [], True, True
+    rows, curves, ok, monotone = [], [], True, True
     for c in sorted(set(summ["controller"]), key=list(summ["controller"]).index):
         s = summ[summ["controller"] == c].sort_values("f")
         good = s[s["success_rate"] >= 0.9]["f"]
         # the largest measured speed below which every measured speed succeeds in >= 90%
-        f90 = 0.0 if not len(s) or s["success_rate"].iloc[0] < 0.9 else None
-        if f90 is None:
-            below = s[s["success_rate"] < 0.9]["f"]
-            f90 = float(good[good < below.min()].max()) if len(below) else float(good.max())
-        ok &= f90 <= bound + 1e-9
-        lo_hi = s["ci_high"].to_numpy()
-        monotone &= bool(np.all(s["ci_low"].to_numpy()[1:] <= np.minimum.accumulate(lo_hi)[:-1] + 1e-12))
-        rows.append(f"{c}: {f90:g} v_inf")
+        f90 = None if not len(s) or s["success_rate"].iloc[0] < 0.9 else float(good.max())
+        below = s[s["success_rate"] < 0.9]["f"]
+        if f90 is not None and len(below):
+            f90 = float(good[good < below.min()].max())
+        ok &= f90 is None or f90 <= bound + 1e-9
+        hi = s["ci_high"].to_numpy()
+        monotone &= bool(np.all(s["ci_low"].to_numpy()[1:] <= np.minimum.accumulate(hi)[:-1] + 1e-12))
+        rows.append(f"{c}: " + ("below 90% already at speed 0" if f90 is None else f"{f90:g} v_inf"))
+        curves.append(f"{c}: " + ", ".join(f"{r.f:g}: {r.success}/{r.trials}" for r in s.itertuples()))
     if rows:
         out.append(Claim("moving-goal", "no reactive controller beats the pure-pursuit reference: the largest linear goal "
                          "speed at which a controller still succeeds in >= 90% of trials is at most the speed at which "
@@ -351,7 +352,7 @@ def claims_moving_goal(df, summ, static=None) -> list[Claim]:
                          "; ".join(rows) + f" (pursuit reference {bound:.2f} v_inf)"))
         out.append(Claim("moving-goal", "success does not rise with goal speed",
                          "at each speed, the 95% interval's low end is not above the high end at some slower speed",
-                         HOLDS if monotone else FAILS, _fmt_rates(summ.assign(label=summ["f"].map(lambda x: f"{x:g} v_inf")))))
+                         HOLDS if monotone else FAILS, "; ".join(curves) + " (speed in v_inf: successes/trials)"))
     zero = lin[lin["goal_speed_vinf"] == 0]
     if static is not None and len(zero):
         ref = static[(static["distance"] == DEFAULTS["distance"]) & (static["duration"] == DEFAULTS["duration"])]
