@@ -21,6 +21,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 K, D, P = "engine/kernels.py", "physics/dynamics.py", "engine/plan.py"
+G, O = "model/goal.py", "engine/oracle.py"
 
 #: name -> ([(file, old, new), ...], tests that must fail)
 MUTATIONS = {
@@ -41,6 +42,13 @@ MUTATIONS = {
     "wired-and": ([(K, "                lines |= ctl.line_table[tab_cls_idx[code, k]]",
                     "                lines &= ctl.line_table[tab_cls_idx[code, k]]")],
                   ["tests/test_engine.py::test_noise_free_and_actuation_noise_trials_identical_to_oracle"]),
+    "walk-turn-both": ([(G, "self.turn * math.sqrt((dim - 1) * dt)", "self.turn * math.sqrt(dim * dt)")],
+                       ["tests/test_goal_motion.py::test_random_walk_speed_isotropy_and_heading_decorrelation"]),
+    "circle-sense-both": ([(K, "ca, sa = math.cos(a) - 1.0, math.sin(a)", "ca, sa = math.cos(a) - 1.0, -math.sin(a)"),
+                           (O, "np.sin(a) * e2", "-np.sin(a) * e2")],
+                          ["tests/test_goal_motion.py::test_goal_path_follows_its_closed_forms"]),
+    "face1-off-plane": ([(K, "if abs(u - ia) * s > tol or", "if abs(u - ia) * s > 0.5 * s or")],
+                        ["tests/test_goal_motion.py::test_face1_rule_agrees_with_contact_faces"]),
 }
 
 

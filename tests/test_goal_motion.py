@@ -282,3 +282,10 @@ def test_study_file_goal_motion_waypoints_are_stored_inline(tmp_path):
     toml.write_text(toml.read_text().replace('goal_motion = "linear:-1"', 'goal_motion = "circle:5:100"'))
     st = load_toml(toml)
     assert st.settings[0]["goal_motion"] == "waypoints:[[30.0, 0.0, 0.0], [30.0, 30.0, 0.0]]"
+
+
+def test_waypoint_entries_are_limited():
+    pts = [[20.0 + i, 0.0, 0.0] for i in range(2000)]
+    p = Params(goal_motion="waypoints:" + json.dumps(pts), duration=1.0)
+    with pytest.raises(MhpsimError, match="waypoint times exceed"):
+        run_trials(box((3, 3, 3)), controllers.get("3d-2sp"), p, trials=6000)

@@ -31,6 +31,8 @@ from mhpsim.physics.contact import contact_faces, region
 PATHS = ("engine", "oracle")
 #: Most trials one call may run (each needs a few hundred bytes of results).
 MAX_TRIALS = 10_000_000
+#: Most (trial, waypoint) entries one call may hold (the per-waypoint times of a course).
+MAX_WAYPOINT_ENTRIES = 10_000_000
 
 
 def initial_quaternions(robot: Robot, seed: int, trials: np.ndarray) -> np.ndarray:
@@ -94,6 +96,10 @@ def _start(robot, params, seed, trials, orientations, first_trial):
         n = _count("trials", trials)
         idx = np.arange(first_trial, first_trial + n, dtype=np.int64)
         q0 = initial_quaternions(robot, seed, idx)
+    W = len(params.goal_motion.waypoints)
+    if n * W > MAX_WAYPOINT_ENTRIES:
+        raise MhpsimError(f"{n} trials x {W} waypoints = {n * W:,} waypoint times exceed the {MAX_WAYPOINT_ENTRIES:,} "
+                          "one call may hold; run fewer trials per call (first_trial=...)")
     return seed, idx, q0
 
 
