@@ -183,15 +183,17 @@ class Rollout:
 
 
 def rollout(robot: Robot, controller, params: Params | None = None, *, trials: int = 1, seed: int = 0,
-            stride: int = 10, orientations=None, first_trial: int = 0, threads: int | None = None) -> Rollout:
-    """Run trials on the engine and keep every ``stride``-th control step (:class:`Rollout`)."""
+            stride: int = 10, orientations=None, first_trial: int = 0, threads: int | None = None,
+            max_bytes: int | None = None) -> Rollout:
+    """Run trials on the engine and keep every ``stride``-th control step (:class:`Rollout`);
+    refused before running when the arrays would exceed ``max_bytes`` (default 2 GiB)."""
     from mhpsim.engine.trials import rollout as _rollout
     ctl, params = _check_call(robot, controller, params)
     if isinstance(stride, bool) or not isinstance(stride, (int, np.integer)) or not 1 <= stride <= params.n_steps + 1:
         raise ArgumentError("stride", f"must be an integer in [1, {params.n_steps + 1}], got {stride!r}")
     what = _check_run_args(robot, seed, threads, orientations, first_trial)
     rows, rec = _wrap(what, _rollout, robot, ctl, params, trials=trials, seed=seed, stride=int(stride),
-                      orientations=orientations, first_trial=first_trial, threads=threads)
+                      orientations=orientations, first_trial=first_trial, threads=threads, max_bytes=max_bytes)
     n, T = rec.valid.shape
     t = np.broadcast_to(np.arange(T) * stride * params.dt, (n, T))
     col = lambda k, dt: np.array([r[k] for r in rows], dtype=dt)

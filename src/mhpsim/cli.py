@@ -12,6 +12,8 @@ import sys
 from mhpsim import __version__
 from mhpsim.errors import MhpsimError
 
+MAX_TRIALS = 1_000_000          # trials of one `mhpsim run` (mhpsim.engine.trials.MAX_TRIALS)
+
 
 class _Parser(argparse.ArgumentParser):
     def error(self, message):  # one line, exit 2 (argparse's default prints usage too)
@@ -49,16 +51,53 @@ def _probability(text: str) -> float:
     return v
 
 
-def _int(lo: int, what: str = "integer"):
+def _int(lo: int, what: str = "integer", hi: int | None = None):
     def conv(text: str) -> int:
+        if len(text) > 40:
+            raise argparse.ArgumentTypeError(f"expected an {what}, got a {len(text)}-character value")
         try:
             v = int(text)
         except ValueError:
             raise argparse.ArgumentTypeError(f"expected an {what}, got {text!r}") from None
         if v < lo:
             raise argparse.ArgumentTypeError(f"must be >= {lo}, got {text!r}")
+        if hi is not None and v > hi:
+            raise argparse.ArgumentTypeError(f"must be <= {hi:,}, got {text!r}")
         return v
     return conv
+
+
+def _out(*suffixes: str):
+    """An output file: checked when the arguments are parsed, before any work."""
+    def conv(text: str) -> str:
+        from mhpsim.fileio import check_output
+        try:
+            check_output(text, "output file", suffixes)
+        except MhpsimError as e:
+            raise argparse.ArgumentTypeError(str(e)) from None
+        return text
+    return conv
+
+
+def _out_dir(text: str) -> str:
+    """An output directory: not empty, not an existing file, its parent existing."""
+    from pathlib import Path
+    if not text.strip():
+        raise argparse.ArgumentTypeError("empty directory path")
+    p = Path(text)
+    if p.exists() and not p.is_dir():
+        raise argparse.ArgumentTypeError(f"{text!r} exists and is not a directory")
+    parent = p.parent if str(p.parent) else Path(".")
+    if not p.exists() and not parent.is_dir():
+        raise argparse.ArgumentTypeError(f"{text!r}: directory {str(parent)!r} does not exist")
+    return text
+
+
+def _scheduler(text: str) -> str:
+    import re
+    if not re.fullmatch(r"(tcp|tls|inproc|ucx)://[^\s:/]+(:\d{1,5})?", text):
+        raise argparse.ArgumentTypeError(f"expected a Dask scheduler address such as tcp://HOST:PORT, got {text!r}")
+    return text
 
 
 def _orientation(text: str) -> list[float]:
@@ -80,11 +119,13 @@ def _orientation(text: str) -> list[float]:
 
 
 def _run_dir_options(p, trials_default=None):
-    p.add_argument("--out", required=True, metavar="DIR", help="run directory (created; resumed if it exists)")
-    p.add_argument("--trials", type=_int(1), default=trials_default, metavar="N", help="trials per setting and controller")
-    p.add_argument("--workers", type=_int(1), default=None, metavar="W", help="local worker processes (default: all cores)")
-    p.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="run on this Dask distributed scheduler")
-    p.add_argument("--dask-local", type=_int(1), default=None, metavar="N", help="start a local Dask cluster of N workers")
+    from mhpsim.studies.runner import MAX_STUDY_TRIALS
+    p.add_argument("--out", required=True, type=_out_dir, metavar="DIR", help="run directory (created; resumed if it exists)")
+    p.add_argument("--trials", type=_int(1, hi=MAX_STUDY_TRIALS), default=trials_default, metavar="N",
+                   help="trials per setting and controller")
+    p.add_argument("--workers", type=_int(1, hi=1024), default=None, metavar="W", help="local worker processes (default: all cores)")
+    p.add_argument("--scheduler", type=_scheduler, metavar="tcp://HOST:PORT", help="run on this Dask distributed scheduler")
+    p.add_argument("--dask-local", type=_int(1, hi=1024), default=None, metavar="N", help="start a local Dask cluster of N workers")
     p.add_argument("--quiet", action="store_true", help="no progress output")
 
 
@@ -97,9 +138,11 @@ def _robot_options(p):
 
 def _robot(a, dim: int):
     from mhpsim.model.robot import box, load_shape
-    if a.shape and a.size:
+    if a.shape is not None and a.size:
         raise MhpsimError("give either --size or --shape, not both")
-    if a.shape:
+    if a.shape is not None:
+        if not a.shape.strip():
+            raise MhpsimError("argument --shape: empty path")
         return load_shape(a.shape, module_size=a.module_size)
     size = a.size or ([10, 10, 10] if dim == 3 else [10, 10])
     if len(size) not in (2, 3):
@@ -120,8 +163,9 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--distance", type=_positive, default=85.5, metavar="D", help="initial goal distance in cm (default 85.5)")
     r.add_argument("--duration", type=_positive, default=1200.0, metavar="T", help="time limit in s (default 1200)")
     r.add_argument("--dt", type=_positive, default=0.1, help="control period in s (default 0.1)")
-    r.add_argument("--trials", type=_int(1), default=10, metavar="N", help="number of trials (default 10)")
-    r.add_argument("--seed", type=_int(0, "non-negative integer"), default=0, metavar="S", help="base seed (default 0)")
+    r.add_argument("--trials", type=_int(1, hi=MAX_TRIALS), default=10, metavar="N", help="number of trials (default 10)")
+    r.add_argument("--seed", type=_int(0, "non-negative integer", 2**64 - 1), default=0, metavar="S",
+                   help="base seed (default 0)")
     r.add_argument("--actuation-noise", type=_probability, default=0.0, metavar="P")
     r.add_argument("--sensor-noise", type=_probability, default=0.0, metavar="P")
     r.add_argument("--contact-noise", action="store_true", help="apply --sensor-noise to contact sensors too")
@@ -130,15 +174,15 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--goal-motion", default="static", metavar="MOTION",
                    help="static (default) | linear:SPEED[:DX,DY,DZ] | circle:RADIUS:PERIOD[:xy|xz] | "
                         "random-walk:SPEED:TURN | waypoints:FILE (speeds cm/s; docs/model.md 'Moving goals')")
-    r.add_argument("--substeps", type=_int(0), default=0, help="physics sub-steps per control step (0: automatic)")
-    r.add_argument("--batch-size", type=_int(1), default=None, help="trials per batch (results do not depend on it)")
+    r.add_argument("--substeps", type=_int(0, hi=1000), default=0, help="physics sub-steps per control step (0: automatic)")
+    r.add_argument("--batch-size", type=_int(1, hi=MAX_TRIALS), default=None, help="trials per batch (results do not depend on it)")
     r.add_argument("--quasi-static", action="store_true",
                    help="move at the terminal velocity of the current wrench (the paper's proof assumption)")
     r.add_argument("--path", choices=["engine", "oracle"], default="engine",
                    help="engine (default) or the slow NumPy test oracle (docs/performance.md)")
     r.add_argument("--json", action="store_true", help="print one JSON object per trial per line")
-    r.add_argument("--record", metavar="FILE.npz", help="also record the trajectories (see mhpsim.recording)")
-    r.add_argument("--record-stride", type=_int(1), default=10, metavar="K", help="record every K-th step (default 10)")
+    r.add_argument("--record", type=_out(".npz"), metavar="FILE.npz", help="also record the trajectories (see mhpsim.recording)")
+    r.add_argument("--record-stride", type=_int(1, hi=10**9), default=10, metavar="K", help="record every K-th step (default 10)")
 
     info = sub.add_parser("robot", help="describe a robot: mass, inertia, faces, terminal speed, step stability")
     info.set_defaults(func=_cmd_robot)
@@ -152,11 +196,11 @@ def build_parser() -> argparse.ArgumentParser:
     an.add_argument("--size", nargs="+", type=_int(1, "integer size"), metavar="A",
                     help="box size (default 10 10 10, or 10 10 for 2D controllers)")
     an.add_argument("--drag", type=_positive, default=20.0, metavar="CD", help="drag coefficient c_d (default 20)")
-    an.add_argument("--samples", type=_int(1), default=300, help="sampled goal positions per state (default 300)")
-    an.add_argument("--seed", type=_int(0, "non-negative integer"), default=0)
+    an.add_argument("--samples", type=_int(1, hi=100_000), default=300, help="sampled goal positions per state (default 300)")
+    an.add_argument("--seed", type=_int(0, "non-negative integer", 2**64 - 1), default=0)
     an.add_argument("--json", action="store_true", help="print the graph as JSON")
-    an.add_argument("--dot", metavar="FILE", help="write the graph in Graphviz DOT format")
-    an.add_argument("--png", metavar="FILE", help="draw the graph (Fig. 3 style) to a PNG file")
+    an.add_argument("--dot", type=_out(".dot", ".gv"), metavar="FILE", help="write the graph in Graphviz DOT format")
+    an.add_argument("--png", type=_out(".png"), metavar="FILE", help="draw the graph (Fig. 3 style) to a PNG file")
 
     sy = sub.add_parser("study", help="run, list or plot studies (grids of settings x controllers x trials)")
     sy.set_defaults(func=_cmd_study)
@@ -173,7 +217,7 @@ def build_parser() -> argparse.ArgumentParser:
     rsub = res.add_subparsers(dest="action", parser_class=_Parser)
     rsum = rsub.add_parser("summary", help="per-setting success rates and median times")
     rsum.add_argument("dir")
-    rsum.add_argument("--csv", metavar="FILE", help="also write the summary as CSV")
+    rsum.add_argument("--csv", type=_out(".csv"), metavar="FILE", help="also write the summary as CSV")
 
     rep = sub.add_parser("reproduce", help="run the paper's five studies and write the report")
     rep.set_defaults(func=_cmd_reproduce)
@@ -182,8 +226,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     rd = sub.add_parser("render", help="a picture of a robot: from a recording, or in a given pose")
     rd.set_defaults(func=_cmd_render)
-    rd.add_argument("--out", required=True, metavar="FILE.png|.svg")
-    rd.add_argument("--recording", metavar="FILE.npz", help="a file written by mhpsim run --record")
+    rd.add_argument("recording_file", nargs="?", metavar="FILE.npz", help="a recording (as for animate and view)")
+    rd.add_argument("--out", required=True, type=_out(".png", ".svg", ".pdf"), metavar="FILE.png|.svg")
+    rd.add_argument("--recording", metavar="FILE.npz", help="a file written by mhpsim run --record (same as FILE.npz)")
     rd.add_argument("--trial", type=_int(0), default=0, help="trial of the recording (default 0)")
     rd.add_argument("--time", type=_nonneg, default=None, metavar="T", help="time in s (default: the last recorded step)")
     rd.add_argument("--controller", default="3d-2sp", help="for a pose: the controller whose pumps are shown")
@@ -196,20 +241,20 @@ def build_parser() -> argparse.ArgumentParser:
     an2 = sub.add_parser("animate", help="a GIF of a recorded trial (mhpsim run --record)")
     an2.set_defaults(func=_cmd_animate)
     an2.add_argument("recording", metavar="FILE.npz")
-    an2.add_argument("--out", required=True, metavar="FILE.gif")
+    an2.add_argument("--out", required=True, type=_out(".gif"), metavar="FILE.gif")
     an2.add_argument("--trial", type=_int(0), default=0)
-    an2.add_argument("--fps", type=_int(1), default=12)
-    an2.add_argument("--seconds", type=_positive, default=15.0, help="clip length (default 15 s)")
+    an2.add_argument("--fps", type=_int(1, hi=60), default=12, help="frames per second (1..60, default 12)")
+    an2.add_argument("--seconds", type=_positive, default=15.0, help="clip length (default 15 s; frames are at most 3,600)")
 
     vw = sub.add_parser("view", help="a self-contained HTML page replaying a recorded trial in 3D")
     vw.set_defaults(func=_cmd_view)
     vw.add_argument("recording", metavar="FILE.npz")
-    vw.add_argument("--out", required=True, metavar="FILE.html")
+    vw.add_argument("--out", required=True, type=_out(".html", ".htm"), metavar="FILE.html")
     vw.add_argument("--trial", type=_int(0), default=0)
 
     gal = sub.add_parser("gallery", help="make every image of docs/gallery.md")
     gal.set_defaults(func=_cmd_gallery)
-    gal.add_argument("--out", default="docs/img/gallery", metavar="DIR")
+    gal.add_argument("--out", default="docs/img/gallery", type=_out_dir, metavar="DIR")
     gal.add_argument("--no-animations", action="store_true")
 
     st = sub.add_parser("states", help="net force and torque of a Boolean controller in every global sensing state")
@@ -221,8 +266,8 @@ def build_parser() -> argparse.ArgumentParser:
     cal = sub.add_parser("calibrate", help="grid-search the centralized controller's gains")
     cal.set_defaults(func=_cmd_calibrate)
     cal.add_argument("what", choices=["centralized"])
-    cal.add_argument("--trials", type=_int(1), default=20, help="trials per calibration set and grid point (default 20)")
-    cal.add_argument("--out", default="centralized.json", help="gains file to write (default ./centralized.json)")
+    cal.add_argument("--trials", type=_int(1, hi=100_000), default=20, help="trials per calibration set and grid point (default 20)")
+    cal.add_argument("--out", default="centralized.json", type=_out(".json"), help="gains file to write (default ./centralized.json)")
 
     c = sub.add_parser("controllers", help="list or show the registered controllers")
     c.set_defaults(func=_cmd_controllers)
@@ -338,10 +383,9 @@ def _cmd_analyze(a) -> int:
     if a.dot:
         _write(a.dot, to_dot(g))
     if a.png:
-        try:
-            draw(g, a.png)
-        except OSError as e:
-            raise MhpsimError(f"cannot write {a.png!r}: {e.strerror}") from None
+        from mhpsim.fileio import atomic_output
+        with atomic_output(a.png) as tmp:
+            draw(g, tmp)
     if a.json:
         print(json.dumps(g.as_dict()))
     else:
@@ -358,11 +402,9 @@ def _box_size(size, ctl) -> list:
 
 
 def _write(path, text):
-    try:
-        with open(path, "w") as fh:
-            fh.write(text)
-    except OSError as e:
-        raise MhpsimError(f"cannot write {path!r}: {e.strerror}") from None
+    from mhpsim.fileio import atomic_output
+    with atomic_output(path) as tmp:
+        tmp.write_text(text)
 
 
 def _study_arg(name: str, trials):
@@ -414,15 +456,16 @@ def _print_summary(df, csv=None):
         print(f"{r.label[:28]:28s} {r.controller:14s} {r.success:4d}/{r.trials:<4d} {100 * r.ci_low:5.1f}-{100 * r.ci_high:5.1f}% "
               f"{r.reached:8d} {mt:>12s}")
     if csv:
-        try:
-            summ.to_csv(csv, index=False)
-        except OSError as e:
-            raise MhpsimError(f"cannot write {csv!r}: {e.strerror}") from None
+        from mhpsim.fileio import atomic_output
+        with atomic_output(csv) as tmp:
+            summ.to_csv(tmp, index=False)
 
 
 def _cmd_results(a) -> int:
     from pathlib import Path
     from mhpsim.studies.runner import load_results
+    if a.action is None:
+        raise MhpsimError("results needs an action: mhpsim results summary DIR")
     if not (Path(a.dir) / "manifest.json").exists():
         raise MhpsimError(f"{a.dir!r} is not a run directory (no manifest.json)")
     _print_summary(load_results(a.dir), a.csv)
@@ -471,8 +514,11 @@ def _cmd_render(a) -> int:
     import numpy as np
     from mhpsim import controllers
     from mhpsim.viz.pictures import render_recording, snapshot
-    if a.recording:
-        rec, robot = _load_recording(a.recording)
+    if a.recording and a.recording_file and a.recording != a.recording_file:
+        raise MhpsimError("give the recording once: FILE.npz or --recording FILE.npz")
+    recording = a.recording or a.recording_file
+    if recording is not None:
+        rec, robot = _load_recording(recording)
         render_recording(rec, robot, a.trial, a.time, a.out)
         print(a.out)
         return 0
@@ -483,6 +529,10 @@ def _cmd_render(a) -> int:
     robot = _robot(a, ctl.dim)
     if robot.dim != ctl.dim:
         raise MhpsimError(f"the robot is {robot.dim}D but controller {ctl.name} is {ctl.dim}D")
+    if a.orientation is not None and len(a.orientation) != (4 if robot.dim == 3 else 1):
+        raise MhpsimError(f"argument --orientation: a {robot.dim}D robot needs "
+                          f"{'W,X,Y,Z' if robot.dim == 3 else 'a heading in radians'}, got "
+                          f"{','.join(f'{v:g}' for v in a.orientation)}")
     o = a.orientation or ([1.0, 0.0, 0.0, 0.0] if robot.dim == 3 else [0.0])
     q = check_orientations(robot, [o if robot.dim == 3 else o[0]])[0]
     dist = a.distance or 3.0 * robot.bounding_radius

@@ -189,11 +189,6 @@ def from_text(text: str, source: str = "<text>", name: str | None = None) -> Boo
 
 
 def load(path) -> BooleanController:
-    p = Path(path)
-    try:
-        text = p.read_text()
-    except OSError as e:
-        raise MhpsimError(f"cannot read controller file {str(path)!r}: {e.strerror}") from None
-    except UnicodeDecodeError:
-        raise MhpsimError(f"controller file {str(path)!r} is not UTF-8 text") from None
+    from mhpsim.fileio import read_text
+    text = read_text(path, "controller file", 1 << 20)
     return from_text(text, source=str(path), name=None)

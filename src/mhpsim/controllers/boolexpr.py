@@ -48,9 +48,17 @@ class Equation:
     line: int
 
 
+#: Deepest nesting of parentheses and negations in one expression, and the longest line.
+MAX_DEPTH = 64
+MAX_LINE = 10_000
+
+
 class _Parser:
     def __init__(self, text: str, source: str, lineno: int, col0: int):
         self.source, self.lineno = source, lineno
+        self.depth = 0
+        if len(text) > MAX_LINE:
+            self.fail(col0, f"expression is {len(text)} characters long; at most {MAX_LINE} are allowed")
         self.toks: list[tuple[str, str, int]] = []  # (kind, value, column)
         pos = 0
         while True:
@@ -114,14 +122,26 @@ class _Parser:
 
     def factor(self):
         kind, val, col = self.take()
-        if kind == "op" and val in "~!":
+        if kind == "op" and val in "~!(":
+            self.depth += 1
+            if self.depth > MAX_DEPTH:
+                self.fail(col, f"expression nested deeper than {MAX_DEPTH} levels of '(' and '~'")
+            try:
+                return self._nested(kind, val, col)
+            finally:
+                self.depth -= 1
+        return self._leaf(kind, val, col)
+
+    def _nested(self, kind, val, col):
+        if val in "~!":
             return ("not", self.factor())
-        if kind == "op" and val == "(":
-            e = self.expr()
-            k2, v2, c2 = self.take()
-            if not (k2 == "op" and v2 == ")"):
-                self.fail(c2, f"expected ')' to close the '(' at column {col + 1}, got {v2 or 'end of line'!r}")
-            return e
+        e = self.expr()
+        k2, v2, c2 = self.take()
+        if not (k2 == "op" and v2 == ")"):
+            self.fail(c2, f"expected ')' to close the '(' at column {col + 1}, got {v2 or 'end of line'!r}")
+        return e
+
+    def _leaf(self, kind, val, col):
         if kind == "const":
             return ("const", val == "1")
         if kind == "name":

@@ -159,6 +159,7 @@ def run(robot: Robot, controller, params: Params, seed: int, trials: np.ndarray,
     if controller.dim != robot.dim:
         raise MhpsimError(f"controller {controller.name} is {controller.dim}D but the robot {robot.name} is {robot.dim}D")
     params.check_distance(robot)
+    params.check_step(robot)
     trials = np.asarray(trials, dtype=np.int64)
     B = len(trials)
     n_sub = auto_substeps(robot, params)

@@ -427,6 +427,7 @@ class Plan:
             raise MhpsimError(f"controller {controller.name} is {controller.dim}D but the robot {robot.name} "
                               f"is {robot.dim}D")
         params.check_distance(robot)
+        params.check_step(robot)
         self.robot, self.controller, self.params = robot, controller, params
         self.substeps = auto_substeps(robot, params)
         self.kind = getattr(controller, "kind", None)

@@ -29,8 +29,8 @@ from mhpsim.model.robot import Robot
 from mhpsim.physics.contact import contact_faces, region
 
 PATHS = ("engine", "oracle")
-#: Most trials one call may run (each needs a few hundred bytes of results).
-MAX_TRIALS = 10_000_000
+#: Most trials one call may run (each trial's record takes a few KB as a Python dict).
+MAX_TRIALS = 1_000_000
 #: Most (trial, waypoint) entries one call may hold (the per-waypoint times of a course).
 MAX_WAYPOINT_ENTRIES = 10_000_000
 
@@ -219,21 +219,39 @@ def run_trials(robot: Robot, controller, params: Params | None = None, trials: i
     return rows
 
 
+#: Largest recording one call may allocate, bytes (``max_bytes`` overrides it).
+MAX_RECORDING_BYTES = 2 << 30
+
+
+def recording_bytes(n_trials: int, n_steps: int, stride: int, n_faces: int, n_lines: int) -> int:
+    """Bytes of a recording's arrays: n trials x T steps x (16 floats + F + F + M bools + 1)."""
+    T = n_steps // stride + 1
+    return n_trials * T * (16 * 8 + 2 * n_faces + n_lines + 1)
+
+
 def rollout(robot: Robot, controller, params: Params | None = None, trials: int = 1, seed: int = 0,
-            stride: int = 10, orientations=None, first_trial: int = 0, threads: int | None = None):
+            stride: int = 10, orientations=None, first_trial: int = 0, threads: int | None = None,
+            max_bytes: int | None = None):
     """Run trials on the engine and keep every ``stride``-th control step.
 
     Returns ``(rows, rec)``: one record per trial and the recording
     (:class:`mhpsim.engine.plan.Rec`: ``valid (n, T)``, ``pos (n, T, 3)``, ``quat (n, T, 4)``,
     ``vel (n, T, 3)``, ``omega (n, T, 3)``, ``pumps (n, T, F)``, ``d (n, T, F)``,
     ``lines (n, T, M)``; T = n_steps // stride + 1).  The records are identical to
-    :func:`run_trials`' for the same arguments.
+    :func:`run_trials`' for the same arguments.  A recording larger than ``max_bytes``
+    (default :data:`MAX_RECORDING_BYTES`, 2 GiB) is refused before anything runs.
     """
     params = params or Params()
     if isinstance(stride, bool) or not isinstance(stride, (int, np.integer)) or not 1 <= stride <= params.n_steps + 1:
         raise MhpsimError(f"stride must be an integer in [1, {params.n_steps + 1}], got {stride!r}")
     seed, idx, q0 = _start(robot, params, seed, trials, orientations, first_trial)
     threads = _check_threads(threads)
+    limit = MAX_RECORDING_BYTES if max_bytes is None else max_bytes
+    need = recording_bytes(len(idx), params.n_steps, int(stride), int(robot.ext_active.sum()), controller.num_lines)
+    if need > limit:
+        raise MhpsimError(f"the recording would take {need / 2**30:.3g} GiB ({len(idx)} trials x "
+                          f"{params.n_steps // stride + 1} steps); the limit is {limit / 2**30:.3g} GiB "
+                          "(max_bytes): record fewer trials or every K-th step (--record-stride K)")
     res, rec, used = simulate(robot, controller, params, seed, idx, q0, threads, int(stride))
     plan = plan_for(robot, controller, params)
     return _records(robot, controller, params, seed, idx, q0, res, used, plan.substeps), rec

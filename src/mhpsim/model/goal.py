@@ -145,6 +145,16 @@ class GoalMotion:
                 raise MhpsimError(f"waypoint {i + 1} {_fmt(p)} is inside the robot at start: it must be farther "
                                   f"than {clearance:.4g} cm from the origin")
 
+    @property
+    def nominal_speed(self) -> float:
+        """The goal's speed, cm/s: linear and random walk their speed, a circle 2 pi r / |period|,
+        static and waypoints 0 (a waypoint goal jumps; it does not move)."""
+        if self.kind in ("linear", "random-walk"):
+            return float(self.speed)
+        if self.kind == "circle":
+            return 2 * math.pi * self.radius / abs(self.period)
+        return 0.0
+
     def turn_angle(self, dim: int, dt: float) -> float:
         """The random walk's turn per step, delta = TURN sqrt((dim - 1) dt), rad (0 otherwise)."""
         return self.turn * math.sqrt((dim - 1) * dt) if self.kind == "random-walk" else 0.0
@@ -193,16 +203,9 @@ def _points(rows, what: str) -> tuple:
 def load_waypoints(path) -> tuple:
     """Waypoints from a file: JSON (a list of [x, y(, z)] or {"waypoints": [...]}) or CSV
     (one ``x,y[,z]`` per line; ``#`` comments and one header line allowed)."""
+    from mhpsim.fileio import read_text
     p = Path(path)
-    try:
-        size = p.stat().st_size
-        if size > MAX_WAYPOINT_FILE:
-            raise MhpsimError(f"waypoint file {str(path)!r} is {size} bytes, at most {MAX_WAYPOINT_FILE} are read")
-        text = p.read_text()
-    except OSError as e:
-        raise MhpsimError(f"cannot read waypoint file {str(path)!r}: {e.strerror}") from None
-    except UnicodeDecodeError:
-        raise MhpsimError(f"waypoint file {str(path)!r} is not text") from None
+    text = read_text(path, "waypoint file", MAX_WAYPOINT_FILE)
     what = f"waypoint file {str(path)!r}"
     if not text.strip():
         raise MhpsimError(f"{what} is empty")
@@ -211,6 +214,8 @@ def load_waypoints(path) -> tuple:
             data = json.loads(text)
         except json.JSONDecodeError as e:
             raise MhpsimError(f"{what} is not valid JSON: {e.msg} at line {e.lineno}") from None
+        except RecursionError:
+            raise MhpsimError(f"{what}: JSON nested too deeply") from None
         if isinstance(data, dict):
             data = data.get("waypoints")
         if not isinstance(data, list):
@@ -257,8 +262,8 @@ def parse(spec) -> GoalMotion:
         if rest.lstrip().startswith("["):
             try:
                 data = json.loads(rest)
-            except json.JSONDecodeError as e:
-                raise MhpsimError(f"goal motion waypoints: inline list is not valid JSON: {e.msg}") from None
+            except (json.JSONDecodeError, RecursionError) as e:
+                raise MhpsimError(f"goal motion waypoints: inline list is not valid JSON: {getattr(e, 'msg', e)}") from None
             if not isinstance(data, list):
                 raise MhpsimError("goal motion waypoints: expected a list of [x, y(, z)]")
             return GoalMotion("waypoints", waypoints=_points(data, "waypoints"))

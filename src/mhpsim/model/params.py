@@ -7,6 +7,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, fields
 
+import numpy as np
+
 from mhpsim.errors import MhpsimError
 from mhpsim.model.goal import GoalMotion, parse as parse_goal_motion
 from mhpsim.model.robot import RHO, Robot
@@ -14,6 +16,8 @@ from mhpsim.model.robot import RHO, Robot
 C_REF = 1.0   # reference drag coefficient of the thrust normalisation (docs/model.md §5)
 V_REF = 1.0   # cm/s: reference speed of the thrust normalisation
 MAX_SUBSTEPS = 1000
+#: Largest drag coefficient accepted (docs/model.md "Limits").
+MAX_DRAG = 1e6
 
 
 @dataclass(frozen=True)
@@ -56,6 +60,13 @@ class Params:
 
         for name in ("drag", "distance", "duration", "dt", "actuation_noise", "sensor_noise", "goal_radius"):
             finite(name, getattr(self, name))
+        for name in ("contact_noise", "quasi_static"):
+            if not isinstance(getattr(self, name), (bool, np.bool_)):
+                raise MhpsimError(f"{name} must be true or false, got {getattr(self, name)!r}")
+            object.__setattr__(self, name, bool(getattr(self, name)))
+        if self.drag > MAX_DRAG:
+            raise MhpsimError(f"drag must be <= {MAX_DRAG:g} (beyond it the step needs more than {MAX_SUBSTEPS} "
+                              f"sub-steps and the drag force overflows), got {self.drag!r}")
         if self.drag < 0:
             raise MhpsimError(f"drag must be >= 0, got {self.drag!r}")
         for name in ("duration", "dt", "goal_radius"):
@@ -91,6 +102,23 @@ class Params:
                 f"distance {self.distance!r} is too small for robot {robot.name}: it must exceed "
                 f"the half-diagonal plus the goal radius, {need:.4g} cm"
             )
+
+    def check_step(self, robot: Robot) -> None:
+        """Refuse a control period in which the robot and the goal can close more than the goal
+        radius: contact is checked once per step (docs/model.md §8), so a longer step could
+        carry the robot through the goal unseen.  The robot's speed is bounded by
+        sqrt(dim) v_inf (each axis's thrust and drag balance separately, v_inf = 1/sqrt(c_d));
+        with c_d = 0 nothing bounds it and no check is made."""
+        if self.drag <= 0:
+            return
+        v_robot = math.sqrt(robot.dim) * V_REF * math.sqrt(C_REF / self.drag)
+        closing = v_robot + self.goal_motion.nominal_speed
+        if closing * self.dt > self.goal_radius:
+            raise MhpsimError(
+                f"dt {self.dt!r} s is too long: robot (up to {v_robot:.3g} cm/s) and goal "
+                f"({self.goal_motion.nominal_speed:.3g} cm/s) can close {closing * self.dt:.3g} cm per control step, "
+                f"more than the goal radius {self.goal_radius:g} cm, so contact could be missed; use dt <= "
+                f"{self.goal_radius / closing:.3g} s")
 
     def as_dict(self) -> dict:
         """Every field; the goal motion as its text form (:attr:`GoalMotion.spec`)."""

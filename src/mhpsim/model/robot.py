@@ -338,17 +338,17 @@ def load_shape(path, module_size: float = 1.0) -> Robot:
     Layers (z = 0, 1, ...) are separated by a line ``---``.  ``#`` starts a comment.
     A ``dim: 3`` line makes a single layer a 3D robot (default: 2D for one layer).
     """
+    from mhpsim.fileio import read_text
     p = Path(path)
-    try:
-        text = p.read_text()
-    except OSError as e:
-        raise MhpsimError(f"cannot read shape file {str(path)!r}: {e.strerror}") from None
+    text = read_text(path, "shape file")
     name = p.stem
     if p.suffix.lower() == ".json":
         try:
             data = json.loads(text)
         except json.JSONDecodeError as e:
             raise MhpsimError(f"{path}: not valid JSON (line {e.lineno}, column {e.colno}): {e.msg}") from None
+        except RecursionError:
+            raise MhpsimError(f"{path}: JSON nested too deeply") from None
         if not isinstance(data, dict) or "cells" not in data:
             raise MhpsimError(f"{path}: JSON shape needs an object with a 'cells' list")
         cells = data["cells"]

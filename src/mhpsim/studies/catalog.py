@@ -65,13 +65,8 @@ STUDIES = PAPER_STUDIES + ("moving-goal",)
 def goal_speed(params) -> float:
     """The goal's nominal speed, cm/s (linear, random walk: its speed; circle: 2 pi r / |period|;
     static 0; waypoints NaN)."""
-    import math
     m = params.goal_motion
-    if m.kind in ("linear", "random-walk"):
-        return float(m.speed)
-    if m.kind == "circle":
-        return 2 * math.pi * m.radius / abs(m.period)
-    return 0.0 if m.kind == "static" else math.nan
+    return float("nan") if m.kind == "waypoints" else m.nominal_speed
 
 
 def resolve(setting: dict):

@@ -17,6 +17,18 @@ COLOURS = {"3d-0sp": "#1b9e77", "3d-2sp": "#d95f02", "3d-5sp": "#7570b3", "centr
            "2d-0sp": "#1b9e77", "2d-1sp": "#66a61e", "2d-2sp": "#d95f02", "2d-centralized": "#e7298a"}
 
 
+def _save(fig, paths) -> None:
+    """PNG and SVG, each written atomically; the figure is closed."""
+    import matplotlib.pyplot as plt
+    from mhpsim.fileio import atomic_output
+    try:
+        for p in paths:
+            with atomic_output(p) as tmp:
+                fig.savefig(tmp, dpi=110, format=p.suffix.lstrip("."))
+    finally:
+        plt.close(fig)
+
+
 def summary_table(df):
     """Per (setting, controller): trials, successes, rate, Wilson CI, reached, median time."""
     import pandas as pd
@@ -112,9 +124,7 @@ def plot_study(df, study, out_dir, stem: str | None = None) -> list[Path]:
         ax1.set_xticklabels([labels[i] for i in settings], rotation=30, ha="right", fontsize=7)
     fig.tight_layout()
     paths = [out_dir / f"{stem}.png", out_dir / f"{stem}.svg"]
-    fig.savefig(paths[0], dpi=110)
-    fig.savefig(paths[1])
-    plt.close(fig)
+    _save(fig, paths)
     return paths
 
 
@@ -162,7 +172,5 @@ def plot_goal_speed(df, study, out_dir, stem: str = "fig-moving-goal-speed") -> 
                  fontsize=10)
     fig.tight_layout()
     paths = [out_dir / f"{stem}.png", out_dir / f"{stem}.svg"]
-    fig.savefig(paths[0], dpi=110)
-    fig.savefig(paths[1])
-    plt.close(fig)
+    _save(fig, paths)
     return paths[0]

@@ -395,9 +395,11 @@ def reproduce(out, quick: bool = False, trials: int | None = None, workers=None,
     claims += claims_analysis(quick)
     wall = time.perf_counter() - t0
     md = _markdown(out, sections, claims, figs, quick, wall)
-    (out / "report.md").write_text(md)
-    (out / "report.html").write_text(_html(md, figs, out))
-    (out / "claims.json").write_text(json.dumps([c.__dict__ for c in claims], indent=1))
+    from mhpsim.fileio import atomic_output
+    for name, text in (("report.md", md), ("report.html", _html(md, figs, out)),
+                       ("claims.json", json.dumps([c.__dict__ for c in claims], indent=1))):
+        with atomic_output(out / name) as tmp:
+            tmp.write_text(text)
     return out / "report.md"
 
 

@@ -35,6 +35,9 @@ PARAM_KEYS = {"drag", "distance", "duration", "dt", "actuation_noise", "sensor_n
               "goal_radius", "substeps", "quasi_static", "goal_motion"}
 SETTING_KEYS = PARAM_KEYS | {"size", "module_size", "label"}
 CHUNK = 25
+#: Most trials per setting and controller, and most settings, of one study (docs/studies.md).
+MAX_STUDY_TRIALS = 10_000_000
+MAX_SETTINGS = 10_000
 
 
 @dataclass(frozen=True)
@@ -119,14 +122,18 @@ def load_toml(path) -> Study:
         import tomllib
     except ModuleNotFoundError:  # Python 3.10
         import tomli as tomllib
+    from mhpsim.fileio import read_text
     p = Path(path)
     try:
-        data = tomllib.loads(p.read_text())
-    except OSError as e:
-        raise MhpsimError(f"cannot read study file {str(path)!r}: {e.strerror}") from None
+        data = tomllib.loads(read_text(path, "study file", 1 << 20))
     except tomllib.TOMLDecodeError as e:
         raise MhpsimError(f"{path}: not valid TOML: {e}") from None
+    except RecursionError:
+        raise MhpsimError(f"{path}: TOML nested too deeply") from None
     from mhpsim import controllers as registry
+    for key, kind in (("name", str), ("title", str), ("settings", list), ("base", dict), ("grid", dict)):
+        if key in data and not isinstance(data[key], kind):
+            raise MhpsimError(f"{path}: '{key}' must be a {_KIND_NAMES[kind]}, got {_show(data[key])}")
     name = data.get("name", p.stem)
     ctls = data.get("controllers")
     if not isinstance(ctls, list) or not ctls or not all(isinstance(c, str) for c in ctls):
@@ -134,10 +141,10 @@ def load_toml(path) -> Study:
     for c in ctls:
         registry.get(c)
     trials, seed = data.get("trials", 100), data.get("seed", 0)
-    if isinstance(trials, bool) or not isinstance(trials, int) or trials < 1:
-        raise MhpsimError(f"{path}: 'trials' must be a positive integer, got {trials!r}")
-    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-        raise MhpsimError(f"{path}: 'seed' must be a non-negative integer, got {seed!r}")
+    if isinstance(trials, bool) or not isinstance(trials, int) or not 1 <= trials <= MAX_STUDY_TRIALS:
+        raise MhpsimError(f"{path}: 'trials' must be an integer in [1, {MAX_STUDY_TRIALS}], got {_show(trials)}")
+    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**64:
+        raise MhpsimError(f"{path}: 'seed' must be an integer in [0, 2^64), got {_show(seed)}")
     base = data.get("base", {})
     _check_keys(path, "base", base)
     sets = []
@@ -146,6 +153,8 @@ def load_toml(path) -> Study:
         return ", ".join(f"{k}={_fmt(v)}" for k, v in own.items() if k != "label") or "default"
 
     for i, s in enumerate(data.get("settings", [])):
+        if not isinstance(s, dict):
+            raise MhpsimError(f"{path}: settings[{i}] must be a table ([[settings]]), got {_show(s)}")
         _check_keys(path, f"settings[{i}]", s)
         sets.append({**base, "label": label(s), **s})
     grid = data.get("grid", {})
@@ -155,11 +164,20 @@ def load_toml(path) -> Study:
         for k in keys:
             if not isinstance(grid[k], list) or not grid[k]:
                 raise MhpsimError(f"{path}: grid.{k} must be a non-empty list")
+        n_combos = 1
+        for k in keys:
+            n_combos *= len(grid[k])
+            for v in grid[k]:
+                _check_value(path, f"grid.{k}", k, v)
+        if n_combos > MAX_SETTINGS:
+            raise MhpsimError(f"{path}: the grid has {n_combos:,} settings; at most {MAX_SETTINGS:,} are allowed")
         for combo in itertools.product(*[grid[k] for k in keys]):
             own = dict(zip(keys, combo))
             sets.append({**base, **own, "label": label(own)})
     if not sets:
         sets = [{**base, "label": "default"}]
+    if len(sets) > MAX_SETTINGS:
+        raise MhpsimError(f"{path}: {len(sets):,} settings; at most {MAX_SETTINGS:,} are allowed")
     for s in sets:
         _, params = resolve_setting(s)   # validate now: a bad value is an error before anything runs
         if "goal_motion" in s:           # a waypoint file's contents, not its name, define the study
@@ -175,6 +193,33 @@ def _fmt(v):
     return "x".join(map(str, v)) if isinstance(v, list) else f"{v:g}" if isinstance(v, float) else str(v)
 
 
+_KIND_NAMES = {str: "string", list: "list", dict: "table", bool: "boolean (true or false)", int: "integer",
+               float: "number"}
+#: the type of every setting key (numbers: int or float, never a boolean or a string)
+_VALUE_KINDS = {"label": str, "goal_motion": str, "contact_noise": bool, "quasi_static": bool, "substeps": int,
+                "size": list}
+
+
+def _show(v) -> str:
+    text = repr(v)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+def _check_value(path, where, key, v):
+    kind = _VALUE_KINDS.get(key, float)
+    if kind is float:
+        ok = isinstance(v, (int, float)) and not isinstance(v, bool)
+    elif kind is int:
+        ok = isinstance(v, int) and not isinstance(v, bool)
+    else:
+        ok = isinstance(v, kind)
+    if not ok:
+        raise MhpsimError(f"{path}: {where}: '{key}' must be a {_KIND_NAMES[kind]}, got {_show(v)}")
+    if key == "size" and (not 2 <= len(v) <= 3 or not all(isinstance(x, int) and not isinstance(x, bool) and x >= 1
+                                                        for x in v)):
+        raise MhpsimError(f"{path}: {where}: 'size' must be a list of 2 or 3 positive integers, got {_show(v)}")
+
+
 def _check_keys(path, where, table):
     if not isinstance(table, dict):
         raise MhpsimError(f"{path}: {where} must be a table")
@@ -182,6 +227,12 @@ def _check_keys(path, where, table):
     if bad:
         raise MhpsimError(f"{path}: {where}: unknown option(s) {', '.join(sorted(bad))} "
                           f"(allowed: {', '.join(sorted(SETTING_KEYS))})")
+    for k, v in table.items():
+        if where.startswith("grid"):
+            if not isinstance(v, list) or not v:
+                raise MhpsimError(f"{path}: grid.{k} must be a non-empty list, got {_show(v)}")
+        else:
+            _check_value(path, where, k, v)
 
 
 def resolve_setting(setting: dict):
@@ -310,8 +361,33 @@ def _write_chunk(out: Path, chunk: Chunk, rows: list[dict]) -> None:
     os.replace(tmp, final)
 
 
-def _done(out: Path) -> set:
-    return {p.name[: -len(".parquet")] for p in (out / "chunks").glob("*.parquet")}
+def _chunk_ok(path: Path) -> bool:
+    """A finished chunk: a Parquet file with its magic bytes at both ends (a truncated or
+    zero-byte file, e.g. from a full disk, is not one)."""
+    try:
+        size = path.stat().st_size
+        if size < 12:
+            return False
+        with open(path, "rb") as fh:
+            head = fh.read(4)
+            fh.seek(-4, os.SEEK_END)
+            return head == b"PAR1" and fh.read(4) == b"PAR1"
+    except OSError:
+        return False
+
+
+def _done(out: Path, repair: bool = False) -> set:
+    """Keys of the finished chunks; with ``repair``, corrupt chunk files are reported and
+    removed (their trials are computed again)."""
+    done = set()
+    for p in (out / "chunks").glob("*.parquet"):
+        if _chunk_ok(p):
+            done.add(p.name[: -len(".parquet")])
+        elif repair:
+            print(f"mhpsim: {p} is corrupt (not a complete Parquet file); its trials are run again",
+                  file=sys.stderr, flush=True)
+            p.unlink(missing_ok=True)
+    return done
 
 
 def _progress(total: int, quiet: bool):
@@ -340,7 +416,8 @@ def run_study(study: Study, out, workers: int | None = None, scheduler: str | No
     manifest = _prepare(out, cfg)
     for stale in (out / "chunks").glob(".*.tmp"):       # half-written by a killed run: redone below
         stale.unlink(missing_ok=True)
-    todo = [c for c in chunks(study, chunk_size) if c.key not in _done(out)]
+    finished_keys = _done(out, repair=True)
+    todo = [c for c in chunks(study, chunk_size) if c.key not in finished_keys]
     todo.sort(key=lambda c: -_cost(study, c))      # longest first: shorter tail in parallel
     total = study.trials * len(study.settings) * len(study.controllers)
     done_trials = total - sum(c.n for c in todo)
@@ -442,8 +519,21 @@ def load_results(out):
         files = [out / "results.parquet"]     # a finished run pruned to its combined table
     if not files:
         raise MhpsimError(f"{out} holds no results (no chunks/*.parquet)")
-    df = pd.concat([pq.read_table(f).to_pandas() for f in files], ignore_index=True)
-    manifest = json.loads((out / "manifest.json").read_text())
+    tables = []
+    for f in files:
+        try:
+            if not _chunk_ok(f):
+                raise ValueError("not a complete Parquet file")
+            tables.append(pq.read_table(f).to_pandas())
+        except Exception as e:        # pyarrow raises several types for damaged files
+            raise MhpsimError(f"{f} is corrupt ({str(e).splitlines()[0][:80]}); run `mhpsim study run` "
+                              "on the directory again to recompute it") from None
+    df = pd.concat(tables, ignore_index=True)
+    try:
+        manifest = json.loads((out / "manifest.json").read_text())
+        manifest["config"]["study"]["controllers"]
+    except (OSError, ValueError, KeyError, TypeError):
+        raise MhpsimError(f"{out / 'manifest.json'} is missing or corrupt") from None
     order = {c: i for i, c in enumerate(manifest["config"]["study"]["controllers"])}
     df["_c"] = df["controller"].map(lambda c: order.get(c, len(order)))
     df = df.sort_values(["setting", "_c", "trial"], kind="stable").drop(columns="_c").reset_index(drop=True)
@@ -451,5 +541,8 @@ def load_results(out):
 
 
 def study_of(out) -> Study:
-    manifest = json.loads((Path(out) / "manifest.json").read_text())
-    return Study.from_dict(manifest["config"]["study"])
+    try:
+        manifest = json.loads((Path(out) / "manifest.json").read_text())
+        return Study.from_dict(manifest["config"]["study"])
+    except (OSError, ValueError, KeyError, TypeError):
+        raise MhpsimError(f"{str(out)!r} is not a run directory (its manifest.json is missing or corrupt)") from None

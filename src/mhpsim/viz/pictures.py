@@ -16,6 +16,9 @@ from mhpsim.errors import MhpsimError
 from mhpsim.model.robot import FACE_AXIS, Robot
 from mhpsim.engine.recording import goal_at, goal_path
 
+#: Most frames of one animation (``--fps`` x ``--seconds``).
+MAX_FRAMES = 3600
+
 BLUE, YELLOW, GREY, ORANGE, GREEN = "#1f5fbf", "#f2c418", "#c8c8c8", "#f07f12", "#1a9a3a"
 MAX_ARROWS = 150
 
@@ -127,13 +130,16 @@ def snapshot(robot: Robot, pos, quat, goal, pumps=None, d=None, title: str = "",
         ax.set_ylabel("y (cm)")
     ax.set_title(title, fontsize=9)
     if own and out is not None:
+        from mhpsim.fileio import atomic_output
         fig = ax.figure
         fig.tight_layout()
         try:
-            fig.savefig(out, dpi=110)
-        except OSError as e:
-            raise MhpsimError(f"cannot write {str(out)!r}: {e.strerror}") from None
-        plt.close(fig)
+            with atomic_output(out) as tmp:
+                fig.savefig(tmp, dpi=110, format=Path(out).suffix.lstrip(".").lower() or "png")
+        except ValueError as e:
+            raise MhpsimError(f"cannot write {str(out)!r}: {e}") from None
+        finally:
+            plt.close(fig)
     return ax
 
 
@@ -191,6 +197,8 @@ def animate(rec: dict, robot: Robot, trial: int, out, fps: int = 12, seconds: fl
         raise MhpsimError(f"trial {trial} is not in the recording (it has {len(valid)})")
     if not str(out).lower().endswith(".gif"):
         raise MhpsimError(f"animations are written as GIF; got {str(out)!r}")
+    if not 1 <= fps <= 60 or not 0 < seconds or fps * seconds > MAX_FRAMES:
+        raise MhpsimError(f"an animation has at most {MAX_FRAMES} frames at 1..60 fps; got {fps} fps x {seconds:g} s")
     steps = np.nonzero(valid[trial])[0]
     n = max(2, min(len(steps), int(fps * seconds)))
     frames = steps[np.linspace(0, len(steps) - 1, n).round().astype(int)]
@@ -207,11 +215,11 @@ def animate(rec: dict, robot: Robot, trial: int, out, fps: int = 12, seconds: fl
                  frame_goal=True, goal_path=path)
         return []
 
+    from mhpsim.fileio import atomic_output
     anim = FuncAnimation(fig, draw, frames=frames, blit=False)
     try:
-        anim.save(out, writer=PillowWriter(fps=fps))
-    except OSError as e:
-        raise MhpsimError(f"cannot write {str(out)!r}: {e.strerror}") from None
+        with atomic_output(out) as tmp:
+            anim.save(tmp, writer=PillowWriter(fps=fps))
     finally:
         plt.close(fig)
     return Path(out)

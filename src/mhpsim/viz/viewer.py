@@ -57,11 +57,11 @@ def page(rec: dict, robot: Robot, trial: int = 0, max_frames: int = 600) -> str:
 
 
 def write(path, rec: dict, robot: Robot, trial: int = 0) -> None:
-    try:
-        with open(path, "w") as fh:
-            fh.write(page(rec, robot, trial))
-    except OSError as e:
-        raise MhpsimError(f"cannot write {str(path)!r}: {e.strerror}") from None
+    """Write the page atomically (an existing file is replaced only by a complete page)."""
+    from mhpsim.fileio import atomic_output
+    text = page(rec, robot, trial)
+    with atomic_output(path) as tmp:
+        tmp.write_text(text)
 
 
 _TEMPLATE = r"""<!DOCTYPE html>
