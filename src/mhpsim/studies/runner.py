@@ -310,6 +310,21 @@ def _digest(cfg: dict) -> str:
     return hashlib.sha256(json.dumps(cfg, sort_keys=True).encode()).hexdigest()[:16]
 
 
+def _differences(old, new, where="") -> list[str]:
+    """The fields where two configurations differ (``study.trials: 100 -> 20``)."""
+    if isinstance(old, dict) and isinstance(new, dict):
+        out = []
+        for k in sorted(set(old) | set(new), key=str):
+            out += _differences(old.get(k, "<absent>"), new.get(k, "<absent>"), f"{where}.{k}" if where else str(k))
+        return out
+    if isinstance(old, list) and isinstance(new, list) and len(old) == len(new):
+        return [d for i, (a, b) in enumerate(zip(old, new)) for d in _differences(a, b, f"{where}[{i}]")]
+    if old != new:
+        show = lambda v: (repr(v) if len(repr(v)) <= 40 else repr(v)[:37] + "...")
+        return [f"{where}: {show(old)} -> {show(new)}"]
+    return []
+
+
 def _prepare(out: Path, cfg: dict) -> dict:
     out.mkdir(parents=True, exist_ok=True)
     (out / "chunks").mkdir(exist_ok=True)
@@ -318,12 +333,15 @@ def _prepare(out: Path, cfg: dict) -> dict:
     if mpath.exists():
         try:
             manifest = json.loads(mpath.read_text())
-        except json.JSONDecodeError:
-            raise MhpsimError(f"{mpath} is not valid JSON; remove the directory or use another --out") from None
+            manifest["digest"]
+        except (ValueError, KeyError, TypeError):
+            raise MhpsimError(f"{mpath} is not a valid manifest; remove the directory or use another --out") from None
         if manifest.get("digest") != digest:
+            diff = _differences(manifest.get("config", {}), json.loads(json.dumps(cfg)))
+            shown = "; ".join(diff[:3]) + (f"; and {len(diff) - 3} more" if len(diff) > 3 else "")
             raise MhpsimError(
-                f"run directory {out} holds a different configuration (study {manifest.get('config', {}).get('study', {}).get('name')!r}, "
-                f"digest {manifest.get('digest')} vs {digest}); use another --out instead of mixing results")
+                f"run directory {out} holds a different configuration ({shown or 'digest ' + str(manifest.get('digest'))}); "
+                "use another --out instead of mixing results")
         manifest.setdefault("runs", []).append({"started": _now(), "version": __version__})
     else:
         manifest = {"digest": digest, "config": cfg, "version": __version__, "created": _now(),
@@ -331,6 +349,68 @@ def _prepare(out: Path, cfg: dict) -> dict:
                     "python": sys.version.split()[0]}
     _atomic_text(mpath, json.dumps(manifest, indent=1))
     return manifest
+
+
+class _Lock:
+    """``DIR/.lock`` holding the owner's PID: a second runner on the same directory is refused;
+    a lock whose process is gone (a killed run) is taken over."""
+
+    def __init__(self, out: Path):
+        self.path = out / ".lock"
+
+    def __enter__(self):
+        for _ in range(2):
+            try:
+                fd = os.open(self.path, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
+            except FileExistsError:
+                try:
+                    pid = int(self.path.read_text().strip() or 0)
+                except (OSError, ValueError):
+                    pid = 0
+                if pid and pid != os.getpid() and _alive(pid):
+                    raise MhpsimError(f"run directory {self.path.parent} is in use by process {pid} "
+                                      f"(lock {self.path}); wait for it or stop it") from None
+                self.path.unlink(missing_ok=True)          # stale: its owner is gone
+                continue
+            with os.fdopen(fd, "w") as fh:
+                fh.write(str(os.getpid()))
+            return self
+        raise MhpsimError(f"cannot lock run directory {self.path.parent}")
+
+    def __exit__(self, *exc):
+        try:
+            if self.path.read_text().strip() == str(os.getpid()):
+                self.path.unlink()
+        except OSError:
+            pass
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def validate(study: Study) -> None:
+    """Every setting builds a robot and parameters every controller can run (before any file
+    is written), so a bad study never leaves a manifest behind."""
+    from mhpsim import controllers as registry
+    ctls = [registry.get(c) for c in study.controllers]
+    for i, s in enumerate(study.settings):
+        robot, params = resolve_setting(s)
+        try:
+            params.check_distance(robot)
+            params.check_step(robot)
+        except MhpsimError as e:
+            raise MhpsimError(f"study {study.name}: setting {i} ({s.get('label', '')}): {e}") from None
+        for c in ctls:
+            if c.dim != robot.dim:
+                raise MhpsimError(f"study {study.name}: controller {c.name} is {c.dim}D but setting {i} "
+                                  f"({s.get('label', '')}) has a {robot.dim}D robot")
 
 
 def _now() -> str:
@@ -411,9 +491,18 @@ def _cost(study: Study, chunk: Chunk) -> float:
 def run_study(study: Study, out, workers: int | None = None, scheduler: str | None = None,
               dask_local: int | None = None, quiet: bool = False, chunk_size: int = CHUNK):
     """Run (or resume) a study into directory ``out``; returns the results DataFrame."""
+    if out is None or not str(out).strip():
+        raise MhpsimError("run directory: empty path")
     out = Path(out)
+    validate(study)
     cfg = config_of(study, chunk_size)
-    manifest = _prepare(out, cfg)
+    out.mkdir(parents=True, exist_ok=True)
+    with _Lock(out):
+        return _run_locked(study, out, cfg, workers, scheduler, dask_local, quiet, chunk_size)
+
+
+def _run_locked(study, out, cfg, workers, scheduler, dask_local, quiet, chunk_size):
+    _prepare(out, cfg)
     for stale in (out / "chunks").glob(".*.tmp"):       # half-written by a killed run: redone below
         stale.unlink(missing_ok=True)
     finished_keys = _done(out, repair=True)
@@ -468,10 +557,37 @@ def worker_pool(workers: int):
     import multiprocessing as mp
     ex = _POOL.get(workers)
     if ex is None:
-        ex = ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn"))
+        ex = ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn"),
+                                 initializer=_watch_parent, initargs=(os.getpid(),))
         _POOL[workers] = ex
         atexit.register(ex.shutdown, wait=False, cancel_futures=True)
     return ex
+
+
+def _watch_parent(parent: int) -> None:
+    """In a worker: exit within a second once the parent process is gone (even SIGKILLed)."""
+    import threading
+
+    def watch():
+        while True:
+            time.sleep(0.5)
+            if os.getppid() != parent:
+                os._exit(0)
+    threading.Thread(target=watch, daemon=True).start()
+
+
+def _stop_pool(workers: int, ex) -> None:
+    """Cancel queued chunks and stop the workers at once (finished chunks are already on disk)."""
+    _POOL.pop(workers, None)
+    procs = list(getattr(ex, "_processes", {}).values())
+    ex.shutdown(wait=False, cancel_futures=True)
+    for p in procs:
+        try:
+            p.terminate()
+        except Exception:
+            pass
+    for p in procs:
+        p.join(timeout=1.0)
 
 
 def _run_processes(sd, todo, finished, workers):
@@ -484,8 +600,7 @@ def _run_processes(sd, todo, finished, workers):
     except BaseException:
         for f in futs:
             f.cancel()
-        _POOL.pop(workers, None)
-        ex.shutdown(wait=False, cancel_futures=True)
+        _stop_pool(workers, ex)
         raise
 
 
