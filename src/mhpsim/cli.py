@@ -379,6 +379,9 @@ def _cmd_analyze(a) -> int:
 
     ctl = controllers.get(a.controller)
     size = _box_size(a.size, ctl)
+    if sys.stderr.isatty():
+        print(f"mhpsim: sampling {a.samples} goal positions per sensing state and following each (about half a minute)",
+              file=sys.stderr, flush=True)
     g = sensing_graph(ctl, box(size), Params(drag=a.drag), samples=a.samples, seed=a.seed)
     if a.dot:
         _write(a.dot, to_dot(g))

@@ -92,10 +92,11 @@ def plot_study(df, study, out_dir, stem: str | None = None) -> list[Path]:
     ax1.set_ylabel("successful trials (%)")
     ax1.set_ylim(-3, 103)
     ax1.grid(alpha=0.3)
-    ax1.legend(loc="best", fontsize=8, ncol=max(1, n))
+    # above the panel, outside the data (a legend inside can hide a line)
+    ax1.legend(loc="lower center", bbox_to_anchor=(0.5, 1.0), fontsize=8, ncol=max(1, n), frameon=False)
     trials = int(summ["trials"].max()) if len(summ) else 0
-    ax1.set_title(f"{study.title or study.name} — {trials} trials per setting and controller; "
-                  f"bars: 95% Wilson intervals", fontsize=10)
+    fig.suptitle(f"{study.title or study.name} — {trials} trials per setting and controller; "
+                 f"bars: 95% Wilson intervals", fontsize=10)
     # box plots of completion times (successful trials)
     pos_all, data_all, col_all = [], [], []
     for j, c in enumerate(ctls):
@@ -122,7 +123,7 @@ def plot_study(df, study, out_dir, stem: str | None = None) -> list[Path]:
     else:
         ax1.set_xticks(xs)
         ax1.set_xticklabels([labels[i] for i in settings], rotation=30, ha="right", fontsize=7)
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0, 1, 0.97))
     paths = [out_dir / f"{stem}.png", out_dir / f"{stem}.svg"]
     _save(fig, paths)
     return paths

@@ -33,7 +33,7 @@ def _face_corners(robot: Robot, idx) -> np.ndarray:
 
 
 def snapshot(robot: Robot, pos, quat, goal, pumps=None, d=None, title: str = "", out=None, ax=None,
-             frame_goal: bool = False, goal_path=None):
+             frame_goal: bool = False, goal_path=None, legend: bool = True):
     """Draw one pose.  ``pumps``/``d``: (F_act,) bools for the actuated external faces;
     ``goal_path`` (K, 3): a moving goal's path, drawn as a thin orange line.
 
@@ -129,6 +129,13 @@ def snapshot(robot: Robot, pos, quat, goal, pumps=None, d=None, title: str = "",
         ax.set_xlabel("x (cm)")
         ax.set_ylabel("y (cm)")
     ax.set_title(title, fontsize=9)
+    if legend:
+        from matplotlib.lines import Line2D
+        from matplotlib.patches import Patch
+        handles = [Patch(color=BLUE, label="pump on"), Patch(color=YELLOW, label="sees the goal"),
+                   Patch(color=GREY, label="other outer face"), Line2D([], [], color=GREEN, label="face 1 (preferred)"),
+                   Line2D([], [], color=ORANGE, marker="o", ls="--", label="goal")]
+        ax.legend(handles=handles, loc="upper left", fontsize=6.5, framealpha=0.85)
     if own and out is not None:
         from mhpsim.fileio import atomic_output
         fig = ax.figure
@@ -215,11 +222,19 @@ def animate(rec: dict, robot: Robot, trial: int, out, fps: int = 12, seconds: fl
                  frame_goal=True, goal_path=path)
         return []
 
+    import sys
     from mhpsim.fileio import atomic_output
     anim = FuncAnimation(fig, draw, frames=frames, blit=False)
+    bar = None
+    if sys.stderr.isatty():                   # progress on a terminal only
+        from tqdm import tqdm
+        bar = tqdm(total=len(frames), unit="frame", desc="animate", file=sys.stderr, leave=False)
     try:
         with atomic_output(out) as tmp:
-            anim.save(tmp, writer=PillowWriter(fps=fps))
+            anim.save(tmp, writer=PillowWriter(fps=fps),
+                      progress_callback=(lambda i, n: bar.update(1)) if bar is not None else None)
     finally:
+        if bar is not None:
+            bar.close()
         plt.close(fig)
     return Path(out)
