@@ -280,3 +280,21 @@ def test_interrupted_study_stops_fast_keeps_chunks_and_resumes_identically(tmp_p
     fresh = run_study(study, tmp_path / "fresh", workers=1, quiet=True)
     import pandas as pd
     pd.testing.assert_frame_equal(resumed, fresh)
+
+
+@pytest.mark.skipif(sys.platform != "linux", reason="address-space limit via setrlimit")
+def test_memory_stays_bounded_under_an_address_space_limit(tmp_path):
+    import resource
+
+    def limit():
+        resource.setrlimit(resource.RLIMIT_AS, (3 << 30, 3 << 30))
+    for args in (["run", "--duration", "100000", "--record-stride", "1", "--record", str(tmp_path / "x.npz"),
+                  "--trials", "100"],
+                 ["run", "--size", "2000", "2000", "200"],
+                 ["states", "3d-2sp", "--size", "1000", "1000", "1000"],
+                 ["run", "--goal-motion", "waypoints:" + str([[20.0 + i, 0, 0] for i in range(5000)]).replace(" ", ""),
+                  "--trials", "5000", "--duration", "1"]):
+        r = subprocess.run([sys.executable, "-m", "mhpsim", *args], preexec_fn=limit, capture_output=True, text=True,
+                           timeout=120)
+        assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1 and "Traceback" not in r.stderr, \
+            (args[:3], r.stderr[-300:])
