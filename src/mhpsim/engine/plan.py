@@ -317,8 +317,11 @@ def alias_table(prob: np.ndarray):
     """Walker/Vose alias table (threshold (n,), alias (n,)) for a distribution over 0..n-1."""
     prob = np.asarray(prob, float)
     n = len(prob)
-    if not prob.sum() > 0:              # underflow (P ~ 1e-300): any valid table; never consulted
+    top = prob.max() if n else 0.0
+    if not top > 0:                     # underflow (P ~ 1e-300): any valid table; never consulted
         prob = np.ones(n)
+        top = 1.0
+    prob = prob / top                   # largest entry 1: no overflow for subnormal probabilities
     scaled = prob * (n / prob.sum())
     thr, alias = np.ones(n), np.arange(n, dtype=np.int64)
     small = [i for i in range(n) if scaled[i] < 1.0]
