@@ -69,3 +69,25 @@ def main():
 
 if __name__ == "__main__":
     main()
+
+
+def thumbnails(out_dir: Path) -> None:
+    """docs/img/shapes/NAME.png: a small picture of every library shape."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from mhpsim.model import library
+    from mhpsim.viz.pictures import shape_picture
+    out_dir.mkdir(parents=True, exist_ok=True)
+    for name in library.names():
+        r = library.load(name)
+        fig = plt.figure(figsize=(2.6, 2.6))
+        ax = fig.add_subplot(projection="3d") if r.dim == 3 else fig.add_subplot()
+        shape_picture(r, ax, title=f"{name} ({r.n_modules})")
+        fig.tight_layout()
+        fig.savefig(out_dir / f"{name}.png", dpi=72)
+        plt.close(fig)
+
+
+if __name__ == "__main__" and "--thumbnails" in __import__("sys").argv:
+    thumbnails(Path(__file__).resolve().parents[1] / "docs" / "img" / "shapes")

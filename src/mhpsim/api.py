@@ -53,13 +53,14 @@ def box(size, module_size: float = 1.0) -> Robot:
 
 
 def shape(path_or_cells, module_size: float = 1.0, dim: int | None = None, name: str | None = None) -> Robot:
-    """A robot from a shape file (``.json`` or the text format, docs/shapes.md) or a list of
+    """A robot from a library name (``mhpsim shapes list``, ``NAME@K`` scaled), a shape file
+    (``.json`` or the text format, docs/shapes.md) or a list of
     integer cells ``[[x, y(, z)], ...]`` (``dim``: 2 or 3; default from the cells' length)."""
-    from mhpsim.model.robot import load_shape
+    from mhpsim.model.library import resolve
     if isinstance(path_or_cells, (str, Path)):
         if not str(path_or_cells).strip():
             raise ArgumentError("path_or_cells", "empty path")
-        return _wrap("path_or_cells", load_shape, path_or_cells, module_size)
+        return _wrap("path_or_cells", resolve, path_or_cells, module_size)
     try:
         cells = np.asarray(path_or_cells)
     except (TypeError, ValueError):

@@ -132,7 +132,8 @@ def _run_dir_options(p, trials_default=None):
 def _robot_options(p):
     p.add_argument("--size", nargs="+", type=_int(1, "integer size"), metavar="A",
                    help="box size A1 A2 (2D) or A1 A2 A3 (3D); default 10 10 10 (10 10 for 2D controllers)")
-    p.add_argument("--shape", help="robot shape file (.json or text, see docs/model.md) instead of --size")
+    p.add_argument("--shape", help="robot shape: a library name (mhpsim shapes list; NAME@K scales it) or a "
+                                   "shape file (.json or text, docs/shapes.md), instead of --size")
     p.add_argument("--module-size", type=_positive, default=1.0, metavar="S", help="module side in cm (default 1)")
 
 
@@ -143,7 +144,8 @@ def _robot(a, dim: int):
     if a.shape is not None:
         if not a.shape.strip():
             raise MhpsimError("argument --shape: empty path")
-        return load_shape(a.shape, module_size=a.module_size)
+        from mhpsim.model.library import resolve
+        return resolve(a.shape, module_size=a.module_size)
     size = a.size or ([10, 10, 10] if dim == 3 else [10, 10])
     if len(size) not in (2, 3):
         raise MhpsimError(f"argument --size: needs 2 (2D) or 3 (3D) integers, got {len(size)}: {' '.join(map(str, size))}")
@@ -268,6 +270,25 @@ def build_parser() -> argparse.ArgumentParser:
     cal.add_argument("what", choices=["centralized"])
     cal.add_argument("--trials", type=_int(1, hi=100_000), default=20, help="trials per calibration set and grid point (default 20)")
     cal.add_argument("--out", default="centralized.json", type=_out(".json"), help="gains file to write (default ./centralized.json)")
+
+    sh = sub.add_parser("shapes", help="the shape library: list, show, render, and random polycubes")
+    sh.set_defaults(func=_cmd_shapes)
+    shsub = sh.add_subparsers(dest="action", parser_class=_Parser)
+    shl = shsub.add_parser("list", help="one library shape per line: name, dim, modules, title")
+    shl.add_argument("--dim", type=int, choices=[2, 3], default=None)
+    shs = shsub.add_parser("show", help="a shape's geometry: convexity, occludable faces, hull deficiency")
+    shs.add_argument("name", help="library name (NAME@K scales it) or shape file")
+    shs.add_argument("--json", action="store_true")
+    shr = shsub.add_parser("render", help="a picture of a shape (PNG or SVG)")
+    shr.add_argument("name", help="library name (NAME@K scales it) or shape file")
+    shr.add_argument("--out", required=True, type=_out(".png", ".svg", ".pdf"), metavar="FILE.png|.svg")
+    shrand = shsub.add_parser("random", help="a random polycube grown by face attachment, written as JSON")
+    from mhpsim.model.robot import MAX_MODULES
+    shrand.add_argument("--modules", type=_int(1, hi=MAX_MODULES), required=True, metavar="N")
+    shrand.add_argument("--seed", type=_int(0, "non-negative integer", 2**64 - 1), required=True, metavar="S")
+    shrand.add_argument("--orthoconvex", action="store_true", help="keep every axis-parallel line in one segment")
+    shrand.add_argument("--dim", type=int, choices=[2, 3], default=3)
+    shrand.add_argument("--out", required=True, type=_out(".json"), metavar="FILE.json")
 
     c = sub.add_parser("controllers", help="list or show the registered controllers")
     c.set_defaults(func=_cmd_controllers)
@@ -597,6 +618,53 @@ def _cmd_calibrate(a) -> int:
     g, sc = result["gains"], result["score"]
     print(f"best gains: lam = {g['lam']:g}, tau_t = {g['tau_t']:g} s, tau_r = {g['tau_r']:g} s "
           f"({sc['success']}/{sc['of']} successful, mean time {sc['mean_time']:.1f} s); written to {a.out}")
+    return 0
+
+
+def _cmd_shapes(a) -> int:
+    from mhpsim.analysis.geometry import describe
+    from mhpsim.model import library
+    if a.action in (None, "list"):
+        for name in library.names(getattr(a, "dim", None)):
+            e = library.entry(name)
+            print(f"{name:16s} {e['dim']}D {len(e['cells']):6d} modules  {e['title']}")
+        return 0
+    if a.action == "random":
+        from mhpsim.fileio import atomic_output
+        from mhpsim.model.polycube import random_polycube
+        r = random_polycube(a.modules, a.seed, dim=a.dim, orthoconvex=a.orthoconvex)
+        data = {"name": r.name, "dim": r.dim, "cells": r.cells[:, :r.dim].tolist(),
+                "generator": {"modules": a.modules, "seed": a.seed, "orthoconvex": a.orthoconvex, "dim": a.dim}}
+        with atomic_output(a.out) as tmp:
+            tmp.write_text(json.dumps(data, separators=(",", ":")) + "\n")
+        print(a.out)
+        return 0
+    robot = library.resolve(a.name)
+    if a.action == "show":
+        d = describe(robot)
+        if a.json:
+            print(json.dumps(d))
+            return 0
+        print(f"{d['name']}: {d['dim']}D, {d['modules']} modules, extent {' x '.join(map(str, d['extent']))}")
+        print(f"convex: {'yes' if d['convex'] else 'no'}; orthogonally convex: {'yes' if d['orthoconvex'] else 'no'}")
+        print(f"occludable outer faces: {d['occludable_faces']} of {d['outer_faces']}")
+        print(f"convex hull: {d['hull_volume']:g} module volumes; hull deficiency 1 - V/V_hull = {d['hull_deficiency']:.3f}")
+        return 0
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from mhpsim.fileio import atomic_output
+    from mhpsim.viz.pictures import shape_picture
+    fig = plt.figure(figsize=(5, 5))
+    ax = fig.add_subplot(projection="3d") if robot.dim == 3 else fig.add_subplot()
+    shape_picture(robot, ax, title=f"{robot.name}: {robot.n_modules} modules")
+    fig.tight_layout()
+    try:
+        with atomic_output(a.out) as tmp:
+            fig.savefig(tmp, dpi=110, format=a.out.rsplit(".", 1)[-1].lower())
+    finally:
+        plt.close(fig)
+    print(a.out)
     return 0
 
 

@@ -150,6 +150,34 @@ def snapshot(robot: Robot, pos, quat, goal, pumps=None, d=None, title: str = "",
     return ax
 
 
+def shape_picture(robot: Robot, ax, title: str = "") -> None:
+    """A shape alone (thumbnails, ``mhpsim shapes render``): every outer face shaded by its
+    direction, the view fitted to the shape, no goal."""
+    act = np.arange(len(robot.ext_face))
+    corners = _face_corners(robot, act)
+    shade = np.array(["#9fb6d6", "#6f8fbf", "#c9d6e8", "#8ea6cc", "#e3eaf4", "#5a7bb0"])
+    colours = shade[robot.ext_face]
+    lo, hi = corners.reshape(-1, 3).min(axis=0), corners.reshape(-1, 3).max(axis=0)
+    mid, half = 0.5 * (lo + hi), 0.5 * float((hi - lo).max())
+    if robot.dim == 3:
+        from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+        ax.add_collection3d(Poly3DCollection(corners, facecolors=colours, edgecolor="#4a4a4a", linewidth=0.2))
+        for k, setter in enumerate((ax.set_xlim, ax.set_ylim, ax.set_zlim)):
+            setter(mid[k] - half, mid[k] + half)
+        ax.set_box_aspect((1, 1, 1))
+    else:
+        from matplotlib.collections import PolyCollection
+        s = robot.module_size
+        sq = np.array([[-1, -1], [1, -1], [1, 1], [-1, 1]]) * 0.5 * s
+        ax.add_collection(PolyCollection(robot.centres[:, None, :2] + sq[None], facecolors="#9fb6d6",
+                                         edgecolors="#4a4a4a", linewidths=0.3))
+        ax.set_xlim(mid[0] - half, mid[0] + half)
+        ax.set_ylim(mid[1] - half, mid[1] + half)
+        ax.set_aspect("equal")
+    ax.set_axis_off()
+    ax.set_title(title, fontsize=9)
+
+
 def _edge_segments(corners):
     """2D: the outer edge of each face square seen from above (the segment at z > 0 side)."""
     # for faces 1-4 the square spans z in [-s/2, s/2]; its top edge is corners 2->3 or 1->2
