@@ -120,3 +120,29 @@ def test_shapes_cli(tmp_path):
                           "--distance", "12", "--duration", "50", "--trials", "2", "--json"],
                          capture_output=True, text=True)
     assert run.returncode == 0 and json.loads(run.stdout.splitlines()[0])["robot"] == "u2"
+
+
+def test_shapes_study_settings_controllers_and_claims(tmp_path):
+    from mhpsim.studies.catalog import RANDOM_SHAPES
+    from mhpsim.studies.figures import plot_shapes, summary_table
+    from mhpsim.studies.report import FAILS, HOLDS, claims_shapes
+    from mhpsim.studies.runner import builtin, chunks, run_study
+    st = builtin("shapes", trials=2)
+    labels = [s["label"] for s in st.settings]
+    assert set(library.names()) <= set(labels) and len(RANDOM_SHAPES) == 20
+    assert sum(oc for _, _, oc in RANDOM_SHAPES) == 10
+    for c in chunks(st):
+        r = library.resolve(st.settings[c.setting]["shape"])
+        assert mhpsim.controller(c.controller).dim == r.dim
+    small = st.with_(settings=[s for s in st.settings if s["label"] in ("diamond2", "u2", "s-tetromino")], trials=3)
+    df = run_study(small, tmp_path / "s", workers=1, quiet=True)
+    assert {"shape", "convex", "orthoconvex", "hull_deficiency"} <= set(df.columns)
+    assert df.groupby("label")["orthoconvex"].first().to_dict() == {"diamond2": True, "s-tetromino": True, "u2": False}
+    verdicts = {c.statement: c.verdict for c in claims_shapes(df, summary_table(df))}
+    assert len(verdicts) == 3
+    never = df.assign(reached=df["reached"] & (df["label"] != "diamond2"))        # a 2D-0SP miss on diamond2
+    first = claims_shapes(never, summary_table(never))[0]
+    assert first.verdict == FAILS
+    perfect = df.assign(success=True, reached=True)
+    assert all(c.verdict == HOLDS for c in claims_shapes(perfect, summary_table(perfect)))
+    assert plot_shapes(df, small, tmp_path).exists()

@@ -464,7 +464,11 @@ def _cmd_study(a) -> int:
 
 
 def _extra_figures(df, st, out) -> list:
-    """Figures a study has beyond the standard one (moving goals: success against goal speed)."""
+    """Figures a study has beyond the standard one (moving goals: success against goal speed;
+    shapes: success per shape with thumbnails)."""
+    if "shape" in df.columns and df["shape"].notna().any():
+        from mhpsim.studies.figures import plot_shapes
+        return [plot_shapes(df, st, out)]
     if "goal_speed_vinf" in df.columns and df["goal_motion"].astype(str).str.startswith("linear").any():
         from mhpsim.studies.figures import plot_goal_speed
         return [plot_goal_speed(df, st, out)]

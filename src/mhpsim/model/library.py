@@ -2,12 +2,15 @@
 
 ``names()`` lists them, ``load(name)`` builds the robot.  A name may carry a scale,
 ``NAME@K`` (K = 1..16): every module becomes a K x K x K block (K x K in 2D), the same
-shape at a finer resolution.  ``resolve(spec)`` is what ``--shape`` does: an existing
+shape at a finer resolution.  Random polycubes are named by their generator's arguments,
+``random-N-sS`` (3D), ``random2d-N-sS``, with ``-oc`` for the orthogonally convex variant
+(:mod:`mhpsim.model.polycube`): the name alone rebuilds the shape.  ``resolve(spec)`` is what ``--shape`` does: an existing
 file path is loaded as a shape file, otherwise the library is asked.
 """
 from __future__ import annotations
 
 import json
+import re
 from functools import lru_cache
 from importlib import resources
 from pathlib import Path
@@ -62,11 +65,22 @@ def split(spec: str) -> tuple[str, int]:
     return name, scale
 
 
+_RANDOM = re.compile(r"random(2d)?-(\d{1,7})-s(\d{1,20})(-oc)?")
+
+
 def load(spec: str, module_size: float = 1.0) -> Robot:
-    """The library robot ``NAME`` or ``NAME@K`` (module side ``module_size`` cm)."""
+    """The library robot ``NAME`` or ``NAME@K`` (module side ``module_size`` cm), or a
+    random polycube by its name (module docstring)."""
     name, scale = split(spec)
-    e = entry(name)
-    cells = np.array(e["cells"], dtype=np.int64)
+    m = _RANDOM.fullmatch(name)
+    if m:
+        from mhpsim.model.polycube import random_cells
+        dim = 2 if m.group(1) else 3
+        cells = random_cells(int(m.group(2)), int(m.group(3)), dim=dim, orthoconvex=bool(m.group(4)))
+        e = {"dim": dim}
+    else:
+        e = entry(name)
+        cells = np.array(e["cells"], dtype=np.int64)
     if scale > 1:
         d = cells.shape[1]
         offs = np.stack(np.meshgrid(*[np.arange(scale)] * d, indexing="ij"), axis=-1).reshape(-1, d)

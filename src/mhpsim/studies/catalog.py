@@ -54,12 +54,42 @@ def settings(study: str) -> list[dict]:
         return [{"label": f"P={p:g}", "sensor_noise": p} for p in levels]
     if study == "moving-goal":
         return _moving_goal()
+    if study == "shapes":
+        return _shapes()
     raise KeyError(study)
+
+
+#: shapes study: the random polycubes (N modules, seed; half orthogonally convex) and the
+#: controllers of each dimension (docs/shapes.md, docs/studies.md)
+RANDOM_SHAPES = tuple((n, seed, oc) for n, seed in zip(range(100, 1001, 100), range(1, 11)) for oc in (False, True))
+
+
+def shape_setting(name: str, module_size: float = 1.0) -> dict:
+    """A setting for one shape: D = 8 body lengths from face 1 (D = 8 L + L/2 + r_g, L the
+    largest extent; the paper's 85.5 cm for its 10 cm box) and T = 1200 s x D / 85.5 cm
+    (at least 300 s), the distance study's 8-body-length setting scaled to the shape."""
+    import math
+    from mhpsim.model.library import load
+    r = load(name, module_size)
+    L = float(r.extent.max() * module_size)
+    d = 8 * L + L / 2 + 0.5
+    d = max(d, math.ceil((r.bounding_radius + 0.5) * 10 + 1) / 10)
+    t = max(300.0, round(1200.0 * d / 85.5, 1))
+    from mhpsim import controllers as registry
+    ctls = [c for c in registry.all_names() if registry.get(c).dim == r.dim]
+    return {"label": name, "shape": name, "distance": round(d, 6), "duration": t, "controllers": list(ctls)}
+
+
+def _shapes() -> list[dict]:
+    from mhpsim.model.library import names
+    out = [shape_setting(n) for n in names()]
+    out += [shape_setting(f"random-{n}-s{seed}{'-oc' if oc else ''}") for n, seed, oc in RANDOM_SHAPES]
+    return out
 
 
 #: The paper's studies, then ours (same runner, report and figures).
 PAPER_STUDIES = ("drag", "distance", "resolution", "actuation-noise", "sensor-noise")
-STUDIES = PAPER_STUDIES + ("moving-goal",)
+STUDIES = PAPER_STUDIES + ("moving-goal", "shapes")
 
 
 def goal_speed(params) -> float:
@@ -74,6 +104,11 @@ def resolve(setting: dict):
     from mhpsim.model.robot import box
     from mhpsim.model.params import Params
 
-    full = {**DEFAULTS, **{k: v for k, v in setting.items() if k != "label"}}
-    robot = box(tuple(full.pop("size")), module_size=full.pop("module_size"))
+    full = {**DEFAULTS, **{k: v for k, v in setting.items() if k not in ("label", "controllers")}}
+    size, module_size = full.pop("size"), full.pop("module_size")
+    if "shape" in full:
+        from mhpsim.model.library import resolve as resolve_shape
+        robot = resolve_shape(full.pop("shape"), module_size=module_size)
+    else:
+        robot = box(tuple(size), module_size=module_size)
     return robot, Params(**full)

@@ -175,3 +175,55 @@ def plot_goal_speed(df, study, out_dir, stem: str = "fig-moving-goal-speed") -> 
     paths = [out_dir / f"{stem}.png", out_dir / f"{stem}.svg"]
     _save(fig, paths)
     return paths[0]
+
+
+def plot_shapes(df, study, out_dir, stem: str = "fig-shapes") -> Path:
+    """Success per shape (rows, each with a thumbnail) and controller (columns), one panel per
+    dimension; cells coloured by success rate and labelled successes/trials."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from mhpsim.model.library import resolve
+    from mhpsim.viz.pictures import shape_picture
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    summ = summary_table(df)
+    first = df.groupby("setting")[["label", "dim"]].first()
+    panels = [(d, first[first["dim"] == d]) for d in (3, 2) if (first["dim"] == d).any()]
+    rows_total = sum(len(p) for _, p in panels)
+    fig = plt.figure(figsize=(9, 0.42 * rows_total + 1.2 * len(panels) + 1.0))
+    top = 1.0 - 0.5 / fig.get_figheight()
+    for dim, part in panels:
+        ctls = [c for c in study.controllers if c in set(summ[summ["setting"].isin(part.index)]["controller"])]
+        h = (0.42 * len(part) + 0.6) / fig.get_figheight()
+        ax = fig.add_axes((0.22, top - h + 0.25 / fig.get_figheight(), 0.7, h - 0.55 / fig.get_figheight()))
+        grid = np.full((len(part), len(ctls)), np.nan)
+        for i, sid in enumerate(part.index):
+            for j, c in enumerate(ctls):
+                r = summ[(summ["setting"] == sid) & (summ["controller"] == c)]
+                if len(r):
+                    grid[i, j] = r["success_rate"].iloc[0]
+                    ax.text(j, i, f"{r['success'].iloc[0]}/{r['trials'].iloc[0]}", ha="center", va="center", fontsize=7)
+        ax.imshow(grid, cmap="RdYlGn", vmin=0, vmax=1, aspect="auto")
+        ax.set_xticks(range(len(ctls)))
+        ax.set_xticklabels(ctls, fontsize=8)
+        ax.xaxis.tick_top()
+        ax.set_yticks(range(len(part)))
+        ax.set_yticklabels(part["label"], fontsize=7)
+        # a thumbnail left of each row
+        for i, lab in enumerate(part["label"]):
+            y0 = ax.get_position().y1 - (i + 1) * ax.get_position().height / len(part)
+            hh = ax.get_position().height / len(part)
+            tax = fig.add_axes((0.02, y0, 0.07, hh), projection="3d" if dim == 3 else None)
+            try:
+                shape_picture(resolve(lab), tax)
+            except Exception:           # a label that is not a shape name: no thumbnail
+                tax.set_axis_off()
+        top -= h + 0.6 / fig.get_figheight()
+    trials = int(summ["trials"].max()) if len(summ) else 0
+    fig.suptitle(f"{study.title or study.name}\nsuccess per shape and controller, {trials} trials each",
+                 fontsize=10, y=0.998)
+    paths = [out_dir / f"{stem}.png", out_dir / f"{stem}.svg"]
+    _save(fig, paths)
+    return paths[0]

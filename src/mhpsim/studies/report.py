@@ -32,6 +32,7 @@ QUICK_LEVELS = {
     "actuation-noise": [0, 8, 10, 16],                     # P = 0, 0.4, 0.5, 0.8
     "sensor-noise": [0, 3, 19],                            # P = 0, 0.05, 0.85
     "moving-goal": [0, 3, 5, 7, 10, 12],                   # 0, 0.2, 0.5, 0.9 v_inf; a circle; the course
+    "shapes": "l cup plus box-6 u2 ring2 diamond2 random-100-s1 random-200-s2-oc".split(),   # by label
 }
 
 
@@ -40,7 +41,8 @@ def studies(quick: bool, trials: int | None = None) -> list[Study]:
     for name in QUICK_LEVELS:
         st = builtin(name, trials=trials or (QUICK_TRIALS if quick else 100))
         if quick:
-            st = st.with_(settings=[st.settings[i] for i in QUICK_LEVELS[name]])
+            keep = QUICK_LEVELS[name]
+            st = st.with_(settings=[s for i, s in enumerate(st.settings) if i in keep or s["label"] in keep])
         out.append(st)
     return out
 
@@ -368,8 +370,36 @@ def claims_moving_goal(df, summ, static=None) -> list[Claim]:
     return out
 
 
+def claims_shapes(df, summ) -> list[Claim]:
+    """Claims about non-convex robots (docs/shapes.md), each checked by code."""
+    out = []
+    geo = df.groupby("setting")[["label", "dim", "convex", "orthoconvex"]].first()
+    summ = summ.join(geo[["dim", "convex", "orthoconvex"]], on="setting")
+    oc2 = summ[(summ["controller"] == "2d-0sp") & summ["orthoconvex"] & (summ["dim"] == 2)]
+    if len(oc2):
+        bad = oc2[oc2["reached"] < oc2["trials"]]
+        out.append(Claim("shapes", "2D orthogonally convex robots under 2D-0SP reach the goal (MHP journal paper)",
+                         "every trial on every orthogonally convex 2D shape reaches the goal (any face) within T",
+                         HOLDS if not len(bad) else FAILS,
+                         f"{len(oc2) - len(bad)} of {len(oc2)} shapes: all trials reached"
+                         + (f"; not: {_fmt_rates(bad.assign(success=bad['reached']))}" if len(bad) else "")))
+    for ctl, theorem in (("2d-1sp", "Theorem 2 (2D-1SP)"), ("3d-2sp", "Theorem 3 (3D-2SP)")):
+        s = summ[(summ["controller"] == ctl) & ~summ["convex"]]
+        if not len(s):
+            continue
+        full = s[s["success"] == s["trials"]]
+        v = HOLDS if len(full) == len(s) else (PARTLY if len(full) else FAILS)
+        out.append(Claim("shapes", f"the conclusion of {theorem}, every trial succeeds, extends to non-convex shapes",
+                         f"{ctl} succeeds in every trial on each non-convex shape (the theorem covers convex robots "
+                         "under quasi-static motion only)", v,
+                         f"{len(full)} of {len(s)} non-convex shapes flawless; worst: "
+                         + _fmt_rates(s.sort_values("success_rate").head(4))))
+    return out
+
+
 CHECKS = {"drag": claims_drag, "distance": claims_distance, "resolution": claims_resolution,
-          "actuation-noise": claims_actuation, "sensor-noise": claims_sensor, "moving-goal": claims_moving_goal}
+          "actuation-noise": claims_actuation, "sensor-noise": claims_sensor, "moving-goal": claims_moving_goal,
+          "shapes": claims_shapes}
 
 
 # ---------------------------------------------------------------- report
@@ -384,6 +414,9 @@ def reproduce(out, quick: bool = False, trials: int | None = None, workers=None,
         png, _svg = plot_study(df, st, out / st.name)
         figs[st.name] = png
         summ = summary_table(df)
+        if st.name == "shapes":
+            from mhpsim.studies.figures import plot_shapes
+            figs["shapes-grid"] = plot_shapes(df, st, out / st.name)
         if st.name == "moving-goal":
             from mhpsim.studies.figures import plot_goal_speed
             figs["moving-goal-speed"] = plot_goal_speed(df, st, out / st.name)
@@ -434,6 +467,12 @@ def _markdown(out, sections, claims, figs, quick, wall) -> str:
         L.append("")
         L.append(f"![{st.name}]({st.name}/{figs[st.name].name})")
         L.append("")
+        if st.name == "shapes":
+            L.append(f"![shapes]({st.name}/{figs['shapes-grid'].name})")
+            L.append("")
+            L.append("Each shape runs at 8 body lengths (D = 8 L + L/2 + 0.5 cm, L its largest extent) with "
+                     "T = 1200 s x D / 85.5 cm; geometry per shape in docs/shapes.md and in the table's columns.")
+            L.append("")
         if st.name == "moving-goal":
             L.append(f"![goal speed]({st.name}/{figs['moving-goal-speed'].name})")
             L.append("")

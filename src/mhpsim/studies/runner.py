@@ -33,7 +33,7 @@ from mhpsim.studies.catalog import CONTROLLERS, DEFAULTS, STUDIES, goal_speed, r
 
 PARAM_KEYS = {"drag", "distance", "duration", "dt", "actuation_noise", "sensor_noise", "contact_noise",
               "goal_radius", "substeps", "quasi_static", "goal_motion"}
-SETTING_KEYS = PARAM_KEYS | {"size", "module_size", "label"}
+SETTING_KEYS = PARAM_KEYS | {"size", "module_size", "label", "shape", "controllers"}
 CHUNK = 25
 #: Most trials per setting and controller, and most settings, of one study (docs/studies.md).
 MAX_STUDY_TRIALS = 10_000_000
@@ -79,6 +79,7 @@ _AXES = {
     "actuation-noise": ("actuation_noise", "actuation noise P", False),
     "sensor-noise": ("sensor_noise", "sensor noise P", False),
     "moving-goal": ("", "goal motion", False),
+    "shapes": ("", "shape", False),
 }
 _TITLES = {
     "drag": "Impact of drag (paper Fig. 4)",
@@ -87,13 +88,16 @@ _TITLES = {
     "actuation-noise": "Impact of actuation noise (paper Fig. 7)",
     "sensor-noise": "Impact of sensor noise (paper Fig. 8)",
     "moving-goal": "Moving goals: linear, circular, a waypoint course (beyond the paper)",
+    "shapes": "Non-convex robots: the shape library and 20 random polycubes (beyond the paper)",
 }
 
 
 def _controllers(name: str) -> tuple:
+    from mhpsim import controllers as registry
     if name == "moving-goal":        # every registered 3D controller
-        from mhpsim import controllers as registry
         return tuple(n for n in registry.all_names() if registry.get(n).dim == 3)
+    if name == "shapes":             # every registered controller; each setting picks its dimension's
+        return tuple(registry.all_names())
     return CONTROLLERS
 
 
@@ -197,7 +201,7 @@ _KIND_NAMES = {str: "string", list: "list", dict: "table", bool: "boolean (true 
                float: "number"}
 #: the type of every setting key (numbers: int or float, never a boolean or a string)
 _VALUE_KINDS = {"label": str, "goal_motion": str, "contact_noise": bool, "quasi_static": bool, "substeps": int,
-                "size": list}
+                "size": list, "shape": str, "controllers": list}
 
 
 def _show(v) -> str:
@@ -215,6 +219,8 @@ def _check_value(path, where, key, v):
         ok = isinstance(v, kind)
     if not ok:
         raise MhpsimError(f"{path}: {where}: '{key}' must be a {_KIND_NAMES[kind]}, got {_show(v)}")
+    if key == "controllers" and not all(isinstance(c, str) for c in v):
+        raise MhpsimError(f"{path}: {where}: 'controllers' must be a list of controller names, got {_show(v)}")
     if key == "size" and (not 2 <= len(v) <= 3 or not all(isinstance(x, int) and not isinstance(x, bool) and x >= 1
                                                         for x in v)):
         raise MhpsimError(f"{path}: {where}: 'size' must be a list of 2 or 3 positive integers, got {_show(v)}")
@@ -255,10 +261,17 @@ class Chunk:
         return f"s{self.setting:03d}-{self.controller.replace('/', '_')}-t{self.first:05d}"
 
 
+def controllers_of(study: Study, i: int) -> tuple:
+    """The controllers run on setting i: the study's, or the setting's own ``controllers``
+    (those of the study it lists, in the study's order)."""
+    own = study.settings[i].get("controllers")
+    return study.controllers if own is None else tuple(c for c in study.controllers if c in own)
+
+
 def chunks(study: Study, size: int = CHUNK) -> list[Chunk]:
     out = []
     for i in range(len(study.settings)):
-        for c in study.controllers:
+        for c in controllers_of(study, i):
             for a in range(0, study.trials, size):
                 out.append(Chunk(i, c, a, min(size, study.trials - a)))
     return out
@@ -294,7 +307,13 @@ def run_chunk(study_dict: dict, chunk: tuple, threads: int | None = None) -> lis
     ctl = registry.get(cname)
     rows = run_trials(robot, ctl, params, trials=n, seed=study.seed, first_trial=first, threads=threads)
     speed = goal_speed(params)
-    extra = {"study": study.name, "setting": i, "label": setting["label"],
+    geometry = {}
+    if "shape" in setting:
+        from mhpsim.analysis.geometry import describe
+        d = robot.__dict__.get("_geometry") or robot.__dict__.setdefault("_geometry", describe(robot))
+        geometry = {"shape": setting["shape"], "convex": d["convex"], "orthoconvex": d["orthoconvex"],
+                    "hull_deficiency": d["hull_deficiency"], "occludable_faces": d["occludable_faces"]}
+    extra = {"study": study.name, "setting": i, "label": setting["label"], **geometry,
              "size": [int(v) for v in robot.extent[: robot.dim]],
              "modules_per_side": int(robot.extent[0]),
              "goal_speed": speed, "goal_speed_vinf": speed / terminal_speed(params.drag)}
@@ -399,8 +418,10 @@ def validate(study: Study) -> None:
     """Every setting builds a robot and parameters every controller can run (before any file
     is written), so a bad study never leaves a manifest behind."""
     from mhpsim import controllers as registry
-    ctls = [registry.get(c) for c in study.controllers]
     for i, s in enumerate(study.settings):
+        ctls = [registry.get(c) for c in controllers_of(study, i)]
+        for c in s.get("controllers") or ():
+            registry.get(c)
         robot, params = resolve_setting(s)
         try:
             params.check_distance(robot)
@@ -484,6 +505,8 @@ def _cost(study: Study, chunk: Chunk) -> float:
     s = {**DEFAULTS, **study.settings[chunk.setting]}
     size = s["size"]
     faces = 2 * (size[0] * size[1] + size[0] * size[2] + size[1] * size[2]) if len(size) == 3 else 2 * sum(size)
+    if "shape" in s:            # a shape: its own module count decides (occluded sight lines cost more)
+        faces = 20 * _resolved(s)[0].n_modules
     noisy = 4.0 if s.get("sensor_noise", 0) else 1.0
     return s["duration"] / s.get("dt", 0.1) * (faces + 200) * noisy * chunk.n
 
@@ -508,7 +531,7 @@ def _run_locked(study, out, cfg, workers, scheduler, dask_local, quiet, chunk_si
     finished_keys = _done(out, repair=True)
     todo = [c for c in chunks(study, chunk_size) if c.key not in finished_keys]
     todo.sort(key=lambda c: -_cost(study, c))      # longest first: shorter tail in parallel
-    total = study.trials * len(study.settings) * len(study.controllers)
+    total = study.trials * sum(len(controllers_of(study, i)) for i in range(len(study.settings)))
     done_trials = total - sum(c.n for c in todo)
     bar = _progress(total, quiet)
     if bar is not None:

@@ -173,7 +173,7 @@ def shape_picture(robot: Robot, ax, title: str = "") -> None:
                                          edgecolors="#4a4a4a", linewidths=0.3))
         ax.set_xlim(mid[0] - half, mid[0] + half)
         ax.set_ylim(mid[1] - half, mid[1] + half)
-        ax.set_aspect("equal")
+        ax.set_aspect("equal", adjustable="box")
     ax.set_axis_off()
     ax.set_title(title, fontsize=9)
 
