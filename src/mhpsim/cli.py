@@ -336,6 +336,16 @@ def _cmd_run(a) -> int:
         save(a.record, rec)
         rows = json.loads(rec["meta"])["rows"]
         print(f"mhpsim: recorded {len(rows)} trial(s) to {a.record}", file=sys.stderr)
+    elif sys.stderr.isatty() and orientations is None and a.trials * params.n_steps >= 5_000_000:
+        # a long run on a terminal: progress per batch (the trials are the same in any batches)
+        from tqdm import tqdm
+        bs = a.batch_size or max(1, a.trials // 50)
+        rows = []
+        with tqdm(total=a.trials, unit="trial", file=sys.stderr, leave=False) as bar:
+            for first in range(0, a.trials, bs):
+                n = min(bs, a.trials - first)
+                rows += run_trials(robot, ctl, params, trials=n, seed=a.seed, first_trial=first, path=a.path)
+                bar.update(n)
     else:
         rows = run_trials(robot, ctl, params, trials=a.trials, seed=a.seed,
                           orientations=orientations, batch_size=a.batch_size, path=a.path)
