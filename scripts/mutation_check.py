@@ -49,6 +49,10 @@ MUTATIONS = {
                           ["tests/test_goal_motion.py::test_goal_path_follows_its_closed_forms"]),
     "face1-off-plane": ([(K, "if abs(u - ia) * s > tol or", "if abs(u - ia) * s > 0.5 * s or")],
                         ["tests/test_goal_motion.py::test_face1_rule_agrees_with_contact_faces"]),
+    "held-values-one": ([(K, "v = int(mix(key_s + np.uint64(2 * S + 1 + j) * _GOLDEN) >> _U11) & e", "v = e")],
+                        ["tests/test_noise_models.py::test_one_step_distribution_matches_the_oracle"]),
+    "flip-as-replace": ([(K, "c = (1 - 2 * cur) if noise.model == FLIP else (u >= half) - cur", "c = (u >= half) - cur")],
+                        ["tests/test_noise_models.py::test_actuation_noise_models_give_the_oracle_trials"]),
 }
 
 

@@ -171,6 +171,10 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--actuation-noise", type=_probability, default=0.0, metavar="P")
     r.add_argument("--sensor-noise", type=_probability, default=0.0, metavar="P")
     r.add_argument("--contact-noise", action="store_true", help="apply --sensor-noise to contact sensors too")
+    r.add_argument("--noise-model", choices=["replace", "flip", "held", "burst"], default="replace",
+                   help="how noise acts on sensors and pumps (default replace, the paper's; docs/model.md 'Noise models')")
+    r.add_argument("--noise-hold", type=_nonneg, default=None, metavar="SECONDS",
+                   help="burst model: how long a replaced value is held")
     r.add_argument("--orientation", action="append", type=_orientation, metavar="W,X,Y,Z",
                    help="initial orientation (repeatable; one trial each); 2D: heading in radians. Use --orientation=... for negative values")
     r.add_argument("--goal-motion", default="static", metavar="MOTION",
@@ -321,7 +325,8 @@ def _cmd_run(a) -> int:
     params = Params(drag=a.drag, distance=a.distance, duration=a.duration, dt=a.dt,
                     actuation_noise=a.actuation_noise, sensor_noise=a.sensor_noise,
                     contact_noise=a.contact_noise, substeps=a.substeps, quasi_static=a.quasi_static,
-                    goal_motion=_goal_motion(a.goal_motion))
+                    goal_motion=_goal_motion(a.goal_motion), noise_model=a.noise_model,
+                    noise_hold=_noise_hold(a))
     params.check_distance(robot)
     if params.sensor_noise > 0 and not ctl.uses_sensors:
         print(f"mhpsim: note: {ctl.name} has no sensors; --sensor-noise {params.sensor_noise:g} does not apply to it",
@@ -357,7 +362,8 @@ def _cmd_run(a) -> int:
     lo, hi = s["success_ci95"]
     print(f"{ctl.name} on {robot.describe()}")
     print(f"c_d = {params.drag:g}, D = {params.distance:g} cm, T = {params.duration:g} s, dt = {params.dt:g} s, "
-          f"noise: actuation {params.actuation_noise:g}, sensor {params.sensor_noise:g}; seed {a.seed}")
+          f"noise: actuation {params.actuation_noise:g}, sensor {params.sensor_noise:g}"
+          f"{'' if params.noise_model == 'replace' else ' (' + params.noise_model + ')'}; seed {a.seed}")
     print(f"success  {s['success']}/{s['trials']} = {100 * s['success_rate']:.1f}%  (95% Wilson CI {100 * lo:.1f}-{100 * hi:.1f}%)")
     print(f"reached  {s['reached']}/{s['trials']} = {100 * s['reached_rate']:.1f}%")
     mt = s["median_time_success"]
@@ -372,6 +378,16 @@ def _cmd_run(a) -> int:
     elif not gm.is_static:
         print(f"goal motion: {gm.spec}")
     return 0
+
+
+def _noise_hold(a) -> float:
+    if a.noise_hold is None:
+        if a.noise_model == "burst":
+            raise MhpsimError("argument --noise-hold: the burst model needs a hold time in seconds")
+        return 0.0
+    if a.noise_model != "burst":
+        raise MhpsimError(f"argument --noise-hold: applies to --noise-model burst only, not {a.noise_model}")
+    return a.noise_hold
 
 
 def _goal_motion(text: str):

@@ -33,7 +33,7 @@ import math
 import numpy as np
 from numba import njit
 
-from mhpsim.engine.rng import ACTUATION, GOAL, SENSOR_GROUPED
+from mhpsim.engine.rng import ACTUATION, GOAL, HELD_ACTUATION, HELD_SENSOR_GROUPED, SENSOR_GROUPED
 
 _GOLDEN = np.uint64(0x9E3779B97F4A7C15)
 _M1 = np.uint64(0xBF58476D1CE4E5B9)
@@ -42,6 +42,8 @@ _U30, _U27, _U31, _U11 = np.uint64(30), np.uint64(27), np.uint64(31), np.uint64(
 _INV53 = 1.0 / 9007199254740992.0
 #: status codes of a trial
 OK, NON_FINITE, NO_TWIST = 0, 1, 2
+#: noise models (:data:`mhpsim.engine.plan.NOISE_CODES`)
+REPLACE, FLIP, HELD, BURST = 0, 1, 2, 3
 #: goal motion kinds (:data:`mhpsim.model.goal.CODES`)
 STATIC, LINEAR, CIRCLE, RANDOM_WALK, WAYPOINTS = 0, 1, 2, 3, 4
 
@@ -640,7 +642,11 @@ def boolean_control(sense, geom, ctl, noise, g, key_s, key_a, work, thrust, reco
                         work.exc_list[n_exc] = m
                         n_exc += 1
                         work.exc_count[k] += 1
-                    work.mod_idx[m] = cur ^ (e << noise.shift)
+                    if noise.model == HELD:           # faulty sensors read their own random values
+                        v = int(mix(key_s + np.uint64(2 * S + 1 + j) * _GOLDEN) >> _U11) & e
+                        work.mod_idx[m] = (cur & ~(e << noise.shift)) | (v << noise.shift)
+                    else:
+                        work.mod_idx[m] = cur ^ (e << noise.shift)
         if n_exc == 0 and not int_noisy and ctl.has_table:
             lines = ctl.tab_lines[code]
         else:
@@ -678,7 +684,8 @@ def boolean_control(sense, geom, ctl, noise, g, key_s, key_a, work, thrust, reco
             if u < pa:
                 idx = _module_idx(ctl, sense, work, code, ctl.face_mod[f], from_table)
                 mask = ctl.pump_table[idx | high]
-                c = (u >= half) - ((mask >> ctl.face_bit[f]) & 1)
+                cur = (mask >> ctl.face_bit[f]) & 1
+                c = (1 - 2 * cur) if noise.model == FLIP else (u >= half) - cur
                 count += c
                 t0, t1, t2, t3, t4, t5 = _add_face(t0, t1, t2, t3, t4, t5, ctl.per_face, f, float(c))
     thrust[0] += t0
@@ -695,7 +702,7 @@ def boolean_control(sense, geom, ctl, noise, g, key_s, key_a, work, thrust, reco
             if pa > 0.0:
                 u = uniform(key_a, f)
                 if u < pa:
-                    on = 1 if u >= 0.5 * pa else 0
+                    on = (1 - on) if noise.model == FLIP else (1 if u >= 0.5 * pa else 0)
             rec_pumps[f] = on == 1
             rec_d[f] = (idx >> (nf + bit)) & 1 == 1
     for i in range(n_exc):
@@ -756,7 +763,7 @@ def fill_table(sense, ctl, work, tab_cls_idx, tab_lines, tab_wrench, tab_count):
 
 # ---------------------------------------------------------------- centralized controller
 @njit(cache=True, _nrt=False)
-def central_control(cent, g, prev, first, dt, key_a, pa, thrust, pump_on):
+def central_control(cent, g, prev, first, dt, key_a, pa, thrust, pump_on, flip=False):
     """Centralized pumps for one trial-step (docs/controllers.md "Centralized"), then
     actuation noise per pump; the wrench goes to ``thrust``, each pump's state to
     ``pump_on`` (F,).  Returns the number of active pumps."""
@@ -800,7 +807,7 @@ def central_control(cent, g, prev, first, dt, key_a, pa, thrust, pump_on):
         on = 1 if cmd > 0 else 0
         if pa > 0.0:
             u = uniform(key_a, f)
-            new = 1 if u >= half else 0
+            new = (1 - on) if flip else (1 if u >= half else 0)
             on = new if u < pa else on
         pump_on[f] = on
         count += on
@@ -1112,6 +1119,14 @@ def _goal_in_body(work):
 
 
 @njit(cache=True, inline="always")
+def _noise_key(noise, seed, trial, k, stream, held_stream):
+    """The key of a step's noise: the step's own stream, or (held) the trial's step-0 stream."""
+    if noise.model == HELD:
+        return stream_key(seed, trial, 0, held_stream)
+    return stream_key(seed, trial, k, stream)
+
+
+@njit(cache=True, inline="always")
 def _contact_check(body, geom, motion, work, out, seed, trial, b, k):
     """The goal at step k (moving goals), R(q) into ``work.R``, the goal in the body frame into
     ``work.g``, then the contact check at t = k dt; True (outcome written) if the trial ends
@@ -1228,9 +1243,9 @@ def run_boolean(body, motion, drag, axis_res, geom, sense, ctl, noise, work, see
                 break
             recording = rec.stride > 0 and k % rec.stride == 0
             if noisy_s:
-                key_s = stream_key(seed, trials[b], k, SENSOR_GROUPED)
+                key_s = _noise_key(noise, seed, trials[b], k, SENSOR_GROUPED, HELD_SENSOR_GROUPED)
             if noisy_a:
-                key_a = stream_key(seed, trials[b], k, ACTUATION)
+                key_a = _noise_key(noise, seed, trials[b], k, ACTUATION, HELD_ACTUATION)
             n_on, lines = boolean_control(sense, geom, ctl, noise, g, key_s, key_a, work, thrust, recording, rp, rd)
             if recording:
                 j = k // rec.stride
@@ -1261,8 +1276,9 @@ def run_central(body, motion, drag, axis_res, geom, sense, cent, noise, work, se
             if _contact_check(body, geom, motion, work, out, seed, trials[b], b, k):
                 break
             if noise.pa > 0.0:
-                key_a = stream_key(seed, trials[b], k, ACTUATION)
-            count += central_control(cent, g, prev, k == 0, body.dt, key_a, noise.pa, thrust, pump_on)
+                key_a = _noise_key(noise, seed, trials[b], k, ACTUATION, HELD_ACTUATION)
+            count += central_control(cent, g, prev, k == 0, body.dt, key_a, noise.pa, thrust, pump_on,
+                                     noise.model == FLIP)
             if rec.stride > 0 and k % rec.stride == 0:
                 j = k // rec.stride
                 _record_state(rec, b, j, x, v, q, w, work.goal_w)
@@ -1283,8 +1299,8 @@ def sample_boolean_control(sense, geom, ctl, noise, work, g, seed, trials, step,
     rd = np.zeros(F, np.bool_)
     for b in range(trials.shape[0]):
         work.occ_witness[:] = -1
-        key_s = stream_key(seed, trials[b], step, SENSOR_GROUPED)
-        key_a = stream_key(seed, trials[b], step, ACTUATION)
+        key_s = _noise_key(noise, seed, trials[b], step, SENSOR_GROUPED, HELD_SENSOR_GROUPED)
+        key_a = _noise_key(noise, seed, trials[b], step, ACTUATION, HELD_ACTUATION)
         c, ln = boolean_control(sense, geom, ctl, noise, g, key_s, key_a, work, thrust_out[b], False, rp, rd)
         count_out[b] = c
         lines_out[b] = ln

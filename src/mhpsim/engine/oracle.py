@@ -56,12 +56,26 @@ def sense(robot: Robot, params: Params, g: np.ndarray, seed: int, trials: np.nda
     B, N, nf = d.shape
     c = np.broadcast_to(robot.contact[None], d.shape)
     if params.sensor_noise > 0:
-        u = rng.uniforms(seed, trials, k, rng.SENSOR, N * nf).reshape(B, N, nf)
-        d = rng.corrupt(d, params.sensor_noise, u)
+        d = _noisy(params, d, seed, trials, k, rng.SENSOR, rng.HELD_SENSOR, N * nf)
         if params.contact_noise:
-            u = rng.uniforms(seed, trials, k, rng.CONTACT, N * nf).reshape(B, N, nf)
-            c = rng.corrupt(c, params.sensor_noise, u)
+            c = _noisy(params, c, seed, trials, k, rng.CONTACT, rng.HELD_CONTACT, N * nf)
     return c, d
+
+
+def _noisy(params: Params, bits: np.ndarray, seed: int, trials: np.ndarray, k: int, stream: int, held_stream: int,
+           n: int) -> np.ndarray:
+    """Bits (B, ...) under the noise model: one uniform per bit, from the step's stream
+    (replace, flip) or the trial's step-0 stream (held: the same faults all trial long)."""
+    p, model = (params.sensor_noise if stream != rng.ACTUATION else params.actuation_noise), params.noise_model
+    if model == "held":
+        u = rng.uniforms(seed, trials, 0, held_stream, n).reshape(bits.shape)
+    else:
+        u = rng.uniforms(seed, trials, k, stream, n).reshape(bits.shape)
+    if model == "flip":
+        return rng.flip(bits, p, u)
+    if model in ("replace", "held"):
+        return rng.corrupt(bits, p, u)
+    raise MhpsimError(f"the oracle has no noise model {model!r}")
 
 
 def boolean_act(robot: Robot, ctl, c: np.ndarray, d: np.ndarray):
@@ -210,8 +224,7 @@ def run(robot: Robot, controller, params: Params, seed: int, trials: np.ndarray,
             pumps, lines = boolean_act(robot, controller, c, dd)
             d = dd[:, mods, faces]
         if params.actuation_noise > 0:
-            u = rng.uniforms(seed, trials[pos], k, rng.ACTUATION, pumps.shape[1])
-            pumps = rng.corrupt(pumps, params.actuation_noise, u)
+            pumps = _noisy(params, pumps, seed, trials[pos], k, rng.ACTUATION, rng.HELD_ACTUATION, pumps.shape[1])
         if capture is not None:
             capture(k, pos, state, {"pumps": pumps, "lines": lines, "d": d, "goal": path.pos})
         out["pump_count"][pos] += pumps.sum(axis=1)

@@ -72,9 +72,11 @@ tab_count (R, 2^M) when has_table (else empty)."""
 Central = namedtuple("Central", "dim a_pinv b_pinv per_face lam_length tau_t tau_r face_mod face_bit")
 Central.__doc__ = """a_pinv, b_pinv (F, 3) pseudo-inverse allocation; per_face (F, 6); gains."""
 
-Noise = namedtuple("Noise", "ps pa shift p_clean alias_prob alias_of surf_mod int_class int_cdf")
-Noise.__doc__ = """ps, pa: sensor and actuation noise; shift: nf (goal sensors) or 0 (contact too);
-p_clean: probability that none of a module's sensors is replaced-and-flipped; alias_prob, alias_of
+Noise = namedtuple("Noise", "model ps pa shift p_clean alias_prob alias_of surf_mod int_class int_cdf")
+Noise.__doc__ = """model: 0 replace, 1 flip, 2 held, 3 burst (docs/model.md "Noise models");
+ps, pa: sensor and actuation noise; shift: nf (goal sensors) or 0 (contact too);
+p_clean: probability that none of a module's sensors is changed (replace, flip: flipped this step;
+held: faulty this trial); alias_prob, alias_of
 (2^bits - 1,) Walker table of the nonzero flip masks; surf_mod (S,) the modules with an outer face;
 int_class: the interior modules' class (-1: none); int_cdf (2^M,) CDF of their lines' OR."""
 
@@ -306,9 +308,13 @@ def central_tables(robot: Robot, ctl, per_face: np.ndarray) -> Central:
 
 
 # ---------------------------------------------------------------- noise
-def flip_probs(bits: int, p: float) -> np.ndarray:
-    """(2^bits,) probability of each flip mask when each bit is replaced w.p. p (so flips w.p. p/2)."""
-    f = 0.5 * p
+NOISE_CODES = {"replace": 0, "flip": 1, "held": 2, "burst": 3}
+
+
+def flip_probs(bits: int, p: float, f: float | None = None) -> np.ndarray:
+    """(2^bits,) probability of each mask when each bit is in it independently with probability
+    f (default p/2: the bits a replacement flips, each replaced w.p. p)."""
+    f = 0.5 * p if f is None else f
     weight = np.array([bin(m).count("1") for m in range(1 << bits)])
     return f**weight * (1 - f) ** (bits - weight)
 
@@ -367,26 +373,32 @@ def _cdf(prob: np.ndarray) -> np.ndarray:
 def noise_tables(robot: Robot, ctl, params, sense: Sense) -> Noise:
     nf = robot.n_faces
     ps, pa = float(params.sensor_noise), float(params.actuation_noise)
+    model = NOISE_CODES[params.noise_model]
     full = (1 << nf) - 1
     interior = np.nonzero(sense.cls_code == full)[0]
     int_class = int(interior[0]) if len(interior) else -1
     surf = np.nonzero(sense.mod_class != int_class)[0] if int_class >= 0 else np.arange(robot.n_modules)
     if ps == 0 or not getattr(ctl, "uses_sensors", True) or not hasattr(ctl, "line_table"):
         # sensor noise off: the sampler's tables are empty (never read)
-        return Noise(0.0, pa, nf, 1.0, np.zeros(0), np.zeros(0, np.int64), _c(surf, np.int64), -1, np.zeros(0))
+        return Noise(model, 0.0, pa, nf, 1.0, np.zeros(0), np.zeros(0, np.int64), _c(surf, np.int64), -1, np.zeros(0))
     bits = 2 * nf if params.contact_noise else nf
     shift = 0 if params.contact_noise else nf
-    probs = flip_probs(bits, ps)
+    # per-step flip masks (replace: each bit flips w.p. P/2; flip: w.p. P) or, held, the mask of
+    # faulty sensors (each w.p. P), whose values the kernel draws separately
+    probs = flip_probs(bits, ps, ps if model in (1, 2) else None)
+    # interior modules read c = 1, d = 0 whatever the pose: their lines' OR has one law per step
+    # (replace, flip) or per trial (held: a faulty sensor reads 1 w.p. P/2, as a replaced one)
+    int_probs = flip_probs(bits, ps, ps if model == 1 else None)
     thr, alias = alias_table(probs[1:])
     int_cdf = np.ones(1)
     if int_class >= 0:
         q = np.zeros(1 << ctl.num_lines)
         code = int(sense.cls_code[int_class])          # interior faces never see the goal: d = 0
         lt = ctl.line_table
-        for e, pe in enumerate(probs):
+        for e, pe in enumerate(int_probs):
             q[int(lt[code ^ (e << shift)])] += pe
         int_cdf = _cdf(or_power(q, int(sense.cls_count[int_class])))
-    return Noise(ps, pa, shift, float(probs[0]), _c(thr), _c(alias, np.int64), _c(surf, np.int64), int_class,
+    return Noise(model, ps, pa, shift, float(probs[0]), _c(thr), _c(alias, np.int64), _c(surf, np.int64), int_class,
                  _c(int_cdf))
 
 
@@ -431,6 +443,9 @@ class Plan:
                               f"is {robot.dim}D")
         params.check_distance(robot)
         params.check_step(robot)
+        if params.noise_model == "burst":
+            raise MhpsimError("noise model burst is not available yet (docs/model.md \"Noise models\"); "
+                              "use replace, flip or held")
         self.robot, self.controller, self.params = robot, controller, params
         self.substeps = auto_substeps(robot, params)
         self.kind = getattr(controller, "kind", None)

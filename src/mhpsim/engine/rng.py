@@ -22,6 +22,9 @@ _S30, _S27, _S31, _S11 = np.uint64(30), np.uint64(27), np.uint64(31), np.uint64(
 #: sensor noise (one draw per outer module, see :mod:`mhpsim.engine.kernels`); GOAL
 #: the goal's random motion (docs/model.md "Moving goals").
 INIT, SENSOR, CONTACT, ACTUATION, SENSOR_GROUPED, GOAL = 1, 2, 3, 4, 5, 6
+#: the held noise model's once-per-trial draws (step 0): the engine's grouped sensors, the
+#: oracle's per-sensor goal and contact sensors, the pumps of both
+HELD_SENSOR_GROUPED, HELD_SENSOR, HELD_CONTACT, HELD_ACTUATION = 7, 8, 9, 10
 
 
 def _mix(z: np.ndarray) -> np.ndarray:
@@ -90,6 +93,11 @@ def _weyl(n: int) -> np.ndarray:
         if len(_WEYL) < 64:
             _WEYL[n] = w
     return w
+
+
+def flip(bits: np.ndarray, p: float, u: np.ndarray) -> np.ndarray:
+    """The flip noise model: with probability p (u < p) a bit is negated."""
+    return np.where(u < p, ~bits, bits)
 
 
 def corrupt(bits: np.ndarray, p: float, u: np.ndarray) -> np.ndarray:

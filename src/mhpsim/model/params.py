@@ -18,6 +18,8 @@ V_REF = 1.0   # cm/s: reference speed of the thrust normalisation
 MAX_SUBSTEPS = 1000
 #: Largest drag coefficient accepted (docs/model.md "Limits").
 MAX_DRAG = 1e6
+#: Noise models (docs/model.md "Noise models").
+NOISE_MODELS = ("replace", "flip", "held", "burst")
 
 
 @dataclass(frozen=True)
@@ -38,6 +40,9 @@ class Params:
                     integrating the dynamics (the paper's proof assumption; analysis)
     goal_motion     how the goal moves (:mod:`mhpsim.model.goal`): a GoalMotion or its
                     text form, e.g. ``"linear:0.1"``; default ``"static"`` (the paper's)
+    noise_model     how sensor and actuation noise act (docs/model.md "Noise models"):
+                    ``replace`` (default, SPEC §4-5), ``flip``, ``held`` or ``burst``
+    noise_hold      s: how long a ``burst`` holds its replaced value (> 0 for burst)
     """
 
     drag: float = 20.0
@@ -51,6 +56,8 @@ class Params:
     substeps: int = 0
     quasi_static: bool = False
     goal_motion: GoalMotion = GoalMotion()
+    noise_model: str = "replace"
+    noise_hold: float = 0.0
 
     def __post_init__(self):
         object.__setattr__(self, "goal_motion", parse_goal_motion(self.goal_motion))
@@ -64,6 +71,17 @@ class Params:
             if not isinstance(getattr(self, name), (bool, np.bool_)):
                 raise MhpsimError(f"{name} must be true or false, got {getattr(self, name)!r}")
             object.__setattr__(self, name, bool(getattr(self, name)))
+        if not isinstance(self.noise_model, str) or self.noise_model not in NOISE_MODELS:
+            raise MhpsimError(f"noise model must be one of {', '.join(NOISE_MODELS)}, got {self.noise_model!r}")
+        finite("noise_hold", self.noise_hold)
+        if self.noise_model == "burst":
+            if not self.noise_hold > 0:
+                raise MhpsimError(f"noise model burst needs a hold time > 0 s (--noise-hold), got {self.noise_hold!r}")
+            if self.noise_hold > self.duration:
+                raise MhpsimError(f"noise hold {self.noise_hold!r} s exceeds the duration {self.duration!r} s")
+        elif self.noise_hold != 0:
+            raise MhpsimError(f"noise hold {self.noise_hold!r} s applies to the burst model only "
+                              f"(noise model {self.noise_model})")
         if self.drag > MAX_DRAG:
             raise MhpsimError(f"drag must be <= {MAX_DRAG:g} (beyond it the step needs more than {MAX_SUBSTEPS} "
                               f"sub-steps and the drag force overflows), got {self.drag!r}")
@@ -82,6 +100,13 @@ class Params:
             raise MhpsimError(f"quasi-static motion needs drag > 0, got {self.drag!r}")
         if isinstance(self.substeps, bool) or not isinstance(self.substeps, int) or not 0 <= self.substeps <= MAX_SUBSTEPS:
             raise MhpsimError(f"substeps must be an integer in [0, {MAX_SUBSTEPS}], got {self.substeps!r}")
+
+    @property
+    def hold_steps(self) -> int:
+        """Control steps a burst lasts: round(noise_hold / dt), at least 1 (0 unless burst)."""
+        if self.noise_model != "burst":
+            return 0
+        return max(1, int(round(self.noise_hold / self.dt)))
 
     @property
     def n_steps(self) -> int:

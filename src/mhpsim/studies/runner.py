@@ -32,7 +32,7 @@ from mhpsim.model.goal import terminal_speed
 from mhpsim.studies.catalog import CONTROLLERS, DEFAULTS, STUDIES, goal_speed, resolve, settings as paper_settings
 
 PARAM_KEYS = {"drag", "distance", "duration", "dt", "actuation_noise", "sensor_noise", "contact_noise",
-              "goal_radius", "substeps", "quasi_static", "goal_motion"}
+              "goal_radius", "substeps", "quasi_static", "goal_motion", "noise_model", "noise_hold"}
 SETTING_KEYS = PARAM_KEYS | {"size", "module_size", "label", "shape", "controllers"}
 CHUNK = 25
 #: Most trials per setting and controller, and most settings, of one study (docs/studies.md).
@@ -200,7 +200,7 @@ def _fmt(v):
 _KIND_NAMES = {str: "string", list: "list", dict: "table", bool: "boolean (true or false)", int: "integer",
                float: "number"}
 #: the type of every setting key (numbers: int or float, never a boolean or a string)
-_VALUE_KINDS = {"label": str, "goal_motion": str, "contact_noise": bool, "quasi_static": bool, "substeps": int,
+_VALUE_KINDS = {"label": str, "goal_motion": str, "noise_model": str, "contact_noise": bool, "quasi_static": bool, "substeps": int,
                 "size": list, "shape": str, "controllers": list}
 
 

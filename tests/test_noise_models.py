@@ -1,0 +1,116 @@
+"""Noise models (docs/model.md "Noise models"): replace, flip and held on the engine against
+the oracle (the same trials where they share streams, the same distribution otherwise)."""
+import numpy as np
+import pytest
+
+from mhpsim import controllers
+from mhpsim.engine import kernels, oracle, rng
+from mhpsim.engine.plan import Plan, new_work
+from mhpsim.engine.trials import rollout, run_trials
+from mhpsim.errors import MhpsimError
+from mhpsim.model.params import Params
+from mhpsim.model.robot import box, parse_shape_text
+from mhpsim.physics.actuation import face_wrenches
+
+CUP = parse_shape_text("XXX\nXXX\nXXX\n---\nXXX\nX.X\nXXX\n", name="cup")
+KEYS = ("success", "reached", "time", "contact_faces", "pump_seconds")
+
+
+@pytest.mark.parametrize("model", ["flip", "held"])
+@pytest.mark.parametrize("name,robot", [("3d-2sp", box((3, 2, 3))), ("3d-0sp", CUP), ("centralized", box((3, 3, 2))),
+                                        ("2d-1sp", box((4, 3)))], ids=lambda x: getattr(x, "name", x))
+def test_actuation_noise_models_give_the_oracle_trials(model, name, robot):
+    p = Params(distance=8.0, duration=120.0, actuation_noise=0.3, noise_model=model)
+    ctl = controllers.get(name)
+    eng = run_trials(robot, ctl, p, trials=6, seed=5)
+    ref = run_trials(robot, ctl, p, trials=6, seed=5, path="oracle")
+    for a, b in zip(eng, ref):
+        for k in KEYS:
+            assert a[k] == b[k], (k, a["trial"], a[k], b[k])
+    assert eng != run_trials(robot, ctl, Params(distance=8.0, duration=120.0, actuation_noise=0.3), trials=6, seed=5)
+
+
+def _z(a, b):
+    se = np.sqrt(a.var() / len(a) + b.var() / len(b))
+    return abs(a.mean() - b.mean()) / se if se > 0 else abs(a.mean() - b.mean()) * 1e9
+
+
+@pytest.mark.parametrize("model", ["replace", "flip", "held"])
+@pytest.mark.parametrize("name,robot,ps,pa,contact", [("3d-2sp", box((3, 3, 3)), 0.2, 0.0, False),
+                                                      ("3d-5sp", CUP, 0.1, 0.2, True),
+                                                      ("2d-2sp", box((4, 3)), 0.3, 0.1, False)],
+                         ids=lambda x: getattr(x, "name", x))
+def test_one_step_distribution_matches_the_oracle(model, name, robot, ps, pa, contact):
+    ctl = controllers.get(name)
+    p = Params(sensor_noise=ps, actuation_noise=pa, contact_noise=contact, distance=20.0, noise_model=model)
+    pl = Plan(robot, ctl, p)
+    n = 5000
+    g = np.array([30.0, 20.0, -25.0]) if robot.dim == 3 else np.array([30.0, 20.0, 0.0])
+    count, lines, wrench = np.zeros(n, np.int64), np.zeros(n, np.int64), np.zeros((n, 6))
+    kernels.sample_boolean_control(pl.sense, pl.geometry, pl.control, pl.noise, new_work(robot, pl.sense), g,
+                                   np.uint64(1), np.arange(n, dtype=np.int64), 3, count, lines, wrench)
+    trials = np.arange(n)
+    c, d = oracle.sense(robot, p, np.broadcast_to(g, (n, 3)).copy(), 2, trials, 3)
+    pumps, ref_lines = oracle.boolean_act(robot, ctl, c, d)
+    if pa > 0:
+        pumps = oracle._noisy(p, pumps, 2, trials, 3, rng.ACTUATION, rng.HELD_ACTUATION, pumps.shape[1])
+    ref_w = pumps.astype(float) @ face_wrenches(robot, p)
+    assert _z(count.astype(float), pumps.sum(axis=1).astype(float)) < 4.5
+    for j in range(6):
+        assert _z(wrench[:, j], ref_w[:, j]) < 4.5, j
+    ref_code = (ref_lines.astype(np.int64) << np.arange(ctl.num_lines)).sum(axis=1)
+    for s in range(1 << ctl.num_lines):
+        assert _z((lines == s).astype(float), (ref_code == s).astype(float)) < 4.5, s
+
+
+def test_sensor_flip_at_p_is_replace_at_2p():
+    robot, ctl = box((3, 3, 3)), controllers.get("3d-2sp")
+    g = np.array([30.0, 20.0, -25.0])
+    out = {}
+    for model, ps in (("flip", 0.15), ("replace", 0.3)):
+        pl = Plan(robot, ctl, Params(sensor_noise=ps, distance=20.0, noise_model=model))
+        n = 6000
+        count, lines, wrench = np.zeros(n, np.int64), np.zeros(n, np.int64), np.zeros((n, 6))
+        kernels.sample_boolean_control(pl.sense, pl.geometry, pl.control, pl.noise, new_work(robot, pl.sense), g,
+                                       np.uint64(7 if model == "flip" else 8), np.arange(n, dtype=np.int64), 0,
+                                       count, lines, wrench)
+        out[model] = (count, lines)
+    assert _z(out["flip"][0].astype(float), out["replace"][0].astype(float)) < 4.5
+    for s in range(4):
+        assert _z((out["flip"][1] == s).astype(float), (out["replace"][1] == s).astype(float)) < 4.5
+
+
+def test_held_faults_stay_all_trial_and_flip_negates():
+    r, ctl = box((3, 3, 3)), controllers.get("3d-0sp")
+    # held with P = 1: every sensor faulty, so every goal reading is one fixed value all trial long
+    _, rec = rollout(r, ctl, Params(distance=8.0, duration=30.0, sensor_noise=1.0, noise_model="held"), trials=4,
+                     stride=1)
+    for b in range(4):
+        d = rec.d[b, rec.valid[b]]
+        assert (d == d[0]).all()
+    _, rec = rollout(r, ctl, Params(distance=8.0, duration=30.0, actuation_noise=1.0, noise_model="held"), trials=4,
+                     stride=1)
+    for b in range(4):
+        pm = rec.pumps[b, rec.valid[b]]
+        assert (pm == pm[0]).all() and 0 < pm[0].mean() < 1
+    # flip with P = 1: every pump is the negation of the controller's decision
+    pl = Plan(r, ctl, Params(distance=20.0, actuation_noise=1.0, noise_model="flip"))
+    pl0 = Plan(r, ctl, Params(distance=20.0))
+    g = np.array([30.0, 20.0, -25.0])
+    c1, c0 = np.zeros(3, np.int64), np.zeros(3, np.int64)
+    for plan, cnt in ((pl, c1), (pl0, c0)):
+        kernels.sample_boolean_control(plan.sense, plan.geometry, plan.control, plan.noise, new_work(r, plan.sense), g,
+                                       np.uint64(1), np.arange(3, dtype=np.int64), 0, cnt, np.zeros(3, np.int64),
+                                       np.zeros((3, 6)))
+    assert (c1 == len(pl.per_face) - c0).all()
+
+
+def test_noise_model_parameters_are_checked():
+    for bad, words in [(dict(noise_model="gauss"), "noise model"), (dict(noise_model="burst"), "hold time"),
+                       (dict(noise_model="held", noise_hold=2.0), "burst model only"),
+                       (dict(noise_model="burst", noise_hold=-1.0), "hold time"),
+                       (dict(noise_model="burst", noise_hold=1e9), "exceeds the duration")]:
+        with pytest.raises(MhpsimError, match=words):
+            Params(**bad)
+    assert Params(noise_model="burst", noise_hold=0.36, dt=0.1).hold_steps == 4
+    assert Params().as_dict()["noise_model"] == "replace"
