@@ -16,11 +16,15 @@ CUP = parse_shape_text("XXX\nXXX\nXXX\n---\nXXX\nX.X\nXXX\n", name="cup")
 KEYS = ("success", "reached", "time", "contact_faces", "pump_seconds")
 
 
-@pytest.mark.parametrize("model", ["flip", "held"])
+def _params(model, **kw):
+    return Params(noise_model=model, noise_hold=2.0 if model == "burst" else 0.0, **kw)
+
+
+@pytest.mark.parametrize("model", ["flip", "held", "burst"])
 @pytest.mark.parametrize("name,robot", [("3d-2sp", box((3, 2, 3))), ("3d-0sp", CUP), ("centralized", box((3, 3, 2))),
                                         ("2d-1sp", box((4, 3)))], ids=lambda x: getattr(x, "name", x))
 def test_actuation_noise_models_give_the_oracle_trials(model, name, robot):
-    p = Params(distance=8.0, duration=120.0, actuation_noise=0.3, noise_model=model)
+    p = _params(model, distance=8.0, duration=120.0, actuation_noise=0.3)
     ctl = controllers.get(name)
     eng = run_trials(robot, ctl, p, trials=6, seed=5)
     ref = run_trials(robot, ctl, p, trials=6, seed=5, path="oracle")
@@ -35,19 +39,20 @@ def _z(a, b):
     return abs(a.mean() - b.mean()) / se if se > 0 else abs(a.mean() - b.mean()) * 1e9
 
 
-@pytest.mark.parametrize("model", ["replace", "flip", "held"])
+@pytest.mark.parametrize("model", ["replace", "flip", "held", "burst"])
 @pytest.mark.parametrize("name,robot,ps,pa,contact", [("3d-2sp", box((3, 3, 3)), 0.2, 0.0, False),
                                                       ("3d-5sp", CUP, 0.1, 0.2, True),
                                                       ("2d-2sp", box((4, 3)), 0.3, 0.1, False)],
                          ids=lambda x: getattr(x, "name", x))
 def test_one_step_distribution_matches_the_oracle(model, name, robot, ps, pa, contact):
     ctl = controllers.get(name)
-    p = Params(sensor_noise=ps, actuation_noise=pa, contact_noise=contact, distance=20.0, noise_model=model)
+    p = _params(model, sensor_noise=ps, actuation_noise=pa, contact_noise=contact, distance=20.0)
     pl = Plan(robot, ctl, p)
     n = 5000
     g = np.array([30.0, 20.0, -25.0]) if robot.dim == 3 else np.array([30.0, 20.0, 0.0])
     count, lines, wrench = np.zeros(n, np.int64), np.zeros(n, np.int64), np.zeros((n, 6))
-    kernels.sample_boolean_control(pl.sense, pl.geometry, pl.control, pl.noise, new_work(robot, pl.sense), g,
+    kernels.sample_boolean_control(pl.sense, pl.geometry, pl.control, pl.noise,
+                                   new_work(robot, pl.sense, pl.burst_bits), g,
                                    np.uint64(1), np.arange(n, dtype=np.int64), 3, count, lines, wrench)
     trials = np.arange(n)
     c, d = oracle.sense(robot, p, np.broadcast_to(g, (n, 3)).copy(), 2, trials, 3)
@@ -103,6 +108,41 @@ def test_held_faults_stay_all_trial_and_flip_negates():
                                        np.uint64(1), np.arange(3, dtype=np.int64), 0, cnt, np.zeros(3, np.int64),
                                        np.zeros((3, 6)))
     assert (c1 == len(pl.per_face) - c0).all()
+
+
+@pytest.mark.parametrize("hold", [0.1, 3.0])
+def test_sensor_bursts_over_whole_trials_agree_with_the_oracle(hold):
+    """Bursts make the noise correlated in time: whole trials, engine against oracle, in
+    distribution (success, pump-seconds); hold = dt is the replace model."""
+    r, ctl = box((2, 2, 2)), controllers.get("3d-2sp")
+    p = Params(distance=5.0, duration=60.0, sensor_noise=0.005, actuation_noise=0.05, noise_model="burst",
+               noise_hold=hold)
+    n = 100
+    a = run_trials(r, ctl, p, trials=n, seed=21)
+    b = run_trials(r, ctl, p, trials=n, seed=22, path="oracle")
+    for key in ("success", "pump_seconds"):
+        x = np.array([t[key] for t in a], float)
+        y = np.array([t[key] for t in b], float)
+        assert _z(x, y) < 4.0, (key, x.mean(), y.mean())
+    if hold == 0.1:
+        c = run_trials(r, ctl, Params(distance=5.0, duration=60.0, sensor_noise=0.005, actuation_noise=0.05),
+                       trials=n, seed=23)
+        x = np.array([t["success"] for t in a], float)
+        y = np.array([t["success"] for t in c], float)
+        assert _z(x, y) < 4.0
+
+
+def test_burst_holds_its_value_for_the_hold_time():
+    r, ctl = box((3, 3, 3)), controllers.get("3d-0sp")
+    # P = 1: every pump is hit every step (a new random value each step, as replace with P = 1);
+    # P small, hold = whole trial: once hit a pump keeps its value to the end
+    _, rec = rollout(r, ctl, Params(distance=8.0, duration=30.0, actuation_noise=0.02, noise_model="burst",
+                                    noise_hold=30.0), trials=3, stride=1)
+    _, ref = rollout(r, ctl, Params(distance=8.0, duration=30.0), trials=3, stride=1)
+    for b in range(3):
+        pm = rec.pumps[b, rec.valid[b]]
+        changed = np.nonzero((pm != pm[0]).any(axis=0))[0]
+        assert len(changed) < pm.shape[1]              # most pumps keep one value all trial
 
 
 def test_noise_model_parameters_are_checked():

@@ -623,7 +623,9 @@ def boolean_control(sense, geom, ctl, noise, g, key_s, key_a, work, thrust, reco
         n_exc = occlusion_exceptions(sense, geom, g, cls_idx, work, 0)
         lines = 0
         int_noisy = False
-        if noise.ps > 0.0:
+        if noise.ps > 0.0 and noise.model == BURST:
+            n_exc = _burst_sensors(noise, sense, work, key_s, cls_idx, n_exc)
+        elif noise.ps > 0.0:
             S = noise.surf_mod.shape[0]
             if noise.int_class >= 0:
                 lines = draw(noise.int_cdf, uniform(key_s, S))
@@ -679,9 +681,21 @@ def boolean_control(sense, geom, ctl, noise, g, key_s, key_a, work, thrust, reco
     pa = noise.pa
     if pa > 0.0:
         half = 0.5 * pa
+        burst = noise.model == BURST
+        kk = work.burst_k[0]
         for f in range(ctl.face_mod.shape[0]):
             u = uniform(key_a, f)
-            if u < pa:
+            if burst:
+                if u < pa:                              # a hit (re)starts the pump's burst
+                    work.pump_end[f] = kk + noise.hold
+                    work.pump_val[f] = 1 if u >= half else 0
+                if work.pump_end[f] > kk:
+                    idx = _module_idx(ctl, sense, work, code, ctl.face_mod[f], from_table)
+                    cur = (ctl.pump_table[idx | high] >> ctl.face_bit[f]) & 1
+                    c = work.pump_val[f] - cur
+                    count += c
+                    t0, t1, t2, t3, t4, t5 = _add_face(t0, t1, t2, t3, t4, t5, ctl.per_face, f, float(c))
+            elif u < pa:
                 idx = _module_idx(ctl, sense, work, code, ctl.face_mod[f], from_table)
                 mask = ctl.pump_table[idx | high]
                 cur = (mask >> ctl.face_bit[f]) & 1
@@ -699,7 +713,10 @@ def boolean_control(sense, geom, ctl, noise, g, key_s, key_a, work, thrust, reco
             idx = _module_idx(ctl, sense, work, code, ctl.face_mod[f], from_table)
             bit = ctl.face_bit[f]
             on = (ctl.pump_table[idx | high] >> bit) & 1
-            if pa > 0.0:
+            if pa > 0.0 and noise.model == BURST:
+                if work.pump_end[f] > work.burst_k[0]:
+                    on = work.pump_val[f]
+            elif pa > 0.0:
                 u = uniform(key_a, f)
                 if u < pa:
                     on = (1 - on) if noise.model == FLIP else (1 if u >= 0.5 * pa else 0)
@@ -716,6 +733,67 @@ def boolean_control(sense, geom, ctl, noise, g, key_s, key_a, work, thrust, reco
 def boolean_control_call(sense, geom, ctl, noise, g, key_s, key_a, work, thrust, recording, rec_pumps, rec_d):
     """:func:`boolean_control` as one compiled function (for the probes and tests)."""
     return boolean_control(sense, geom, ctl, noise, g, key_s, key_a, work, thrust, recording, rec_pumps, rec_d)
+
+
+@njit(cache=True, inline="always")
+def _burst_sensors(noise, sense, work, key_s, cls_idx, n_exc):
+    """The burst model's sensors at step ``work.burst_k[0]``: each sensor of every module is hit
+    w.p. P (the grouped draw of :func:`boolean_control`, over all modules); a hit holds a random
+    value for ``noise.hold`` steps.  Modules with a live burst become exceptions."""
+    k = work.burst_k[0]
+    N = sense.mod_class.shape[0]
+    bits = work.burst_end.shape[1]
+    n_alias = noise.alias_prob.shape[0]
+    for m in range(N):
+        if uniform(key_s, m) >= noise.p_clean:
+            x = uniform(key_s, N + 1 + m) * n_alias
+            jj = int(x)
+            e = (jj if x - jj < noise.alias_prob[jj] else noise.alias_of[jj]) + 1
+            v = int(mix(key_s + np.uint64(2 * N + 1 + m) * _GOLDEN) >> _U11) & e
+            for i in range(bits):
+                if (e >> i) & 1:
+                    work.burst_end[m, i] = k + noise.hold
+            work.burst_val[m] = (work.burst_val[m] & ~e) | v
+            if not work.burst_on[m]:
+                work.burst_on[m] = True
+                work.burst_act[work.burst_n[0]] = m
+                work.burst_n[0] += 1
+    i = 0
+    while i < work.burst_n[0]:
+        m = work.burst_act[i]
+        a = 0
+        for t in range(bits):
+            if work.burst_end[m, t] > k:
+                a |= 1 << t
+        if a == 0:                                      # every burst of m is over
+            work.burst_on[m] = False
+            work.burst_n[0] -= 1
+            work.burst_act[i] = work.burst_act[work.burst_n[0]]
+            continue
+        kc = sense.mod_class[m]
+        mi = work.mod_idx[m]
+        cur = mi if mi >= 0 else cls_idx[kc]
+        if mi < 0:
+            work.exc_list[n_exc] = m
+            n_exc += 1
+            work.exc_count[kc] += 1
+        work.mod_idx[m] = (cur & ~(a << noise.shift)) | ((work.burst_val[m] & a) << noise.shift)
+        i += 1
+    return n_exc
+
+
+@njit(cache=True)
+def _burst_reset(work):
+    """No burst at the start of a trial."""
+    for m in range(work.burst_end.shape[0]):
+        for t in range(work.burst_end.shape[1]):
+            work.burst_end[m, t] = 0
+        work.burst_val[m] = 0
+        work.burst_on[m] = False
+    work.burst_n[0] = 0
+    for f in range(work.pump_end.shape[0]):
+        work.pump_end[f] = 0
+        work.pump_val[f] = 0
 
 
 @njit(cache=True, _nrt=False)
@@ -763,7 +841,7 @@ def fill_table(sense, ctl, work, tab_cls_idx, tab_lines, tab_wrench, tab_count):
 
 # ---------------------------------------------------------------- centralized controller
 @njit(cache=True, _nrt=False)
-def central_control(cent, g, prev, first, dt, key_a, pa, thrust, pump_on, flip=False):
+def central_control(cent, g, prev, first, dt, key_a, pa, thrust, pump_on, model, hold, pump_end, pump_val, k):
     """Centralized pumps for one trial-step (docs/controllers.md "Centralized"), then
     actuation noise per pump; the wrench goes to ``thrust``, each pump's state to
     ``pump_on`` (F,).  Returns the number of active pumps."""
@@ -807,8 +885,15 @@ def central_control(cent, g, prev, first, dt, key_a, pa, thrust, pump_on, flip=F
         on = 1 if cmd > 0 else 0
         if pa > 0.0:
             u = uniform(key_a, f)
-            new = (1 - on) if flip else (1 if u >= half else 0)
-            on = new if u < pa else on
+            if model == BURST:
+                if u < pa:
+                    pump_end[f] = k + hold
+                    pump_val[f] = 1 if u >= half else 0
+                if pump_end[f] > k:
+                    on = pump_val[f]
+            else:
+                new = (1 - on) if model == FLIP else (1 if u >= half else 0)
+                on = new if u < pa else on
         pump_on[f] = on
         count += on
         t0, t1, t2, t3, t4, t5 = _add_face(t0, t1, t2, t3, t4, t5, cent.per_face, f, float(on))
@@ -1237,10 +1322,13 @@ def run_boolean(body, motion, drag, axis_res, geom, sense, ctl, noise, work, see
     key_a = np.uint64(0)
     for b in range(trials.shape[0]):
         _start_trial(motion, body, work, seed, trials, q0, b, out)
+        if noise.model == BURST:
+            _burst_reset(work)
         count = 0
         for k in range(body.n_steps + 1):
             if _contact_check(body, geom, motion, work, out, seed, trials[b], b, k):
                 break
+            work.burst_k[0] = k
             recording = rec.stride > 0 and k % rec.stride == 0
             if noisy_s:
                 key_s = _noise_key(noise, seed, trials[b], k, SENSOR_GROUPED, HELD_SENSOR_GROUPED)
@@ -1271,6 +1359,8 @@ def run_central(body, motion, drag, axis_res, geom, sense, cent, noise, work, se
     key_a = np.uint64(0)
     for b in range(trials.shape[0]):
         _start_trial(motion, body, work, seed, trials, q0, b, out)
+        if noise.model == BURST:
+            _burst_reset(work)
         count = 0
         for k in range(body.n_steps + 1):
             if _contact_check(body, geom, motion, work, out, seed, trials[b], b, k):
@@ -1278,7 +1368,7 @@ def run_central(body, motion, drag, axis_res, geom, sense, cent, noise, work, se
             if noise.pa > 0.0:
                 key_a = _noise_key(noise, seed, trials[b], k, ACTUATION, HELD_ACTUATION)
             count += central_control(cent, g, prev, k == 0, body.dt, key_a, noise.pa, thrust, pump_on,
-                                     noise.model == FLIP)
+                                     noise.model, noise.hold, work.pump_end, work.pump_val, k)
             if rec.stride > 0 and k % rec.stride == 0:
                 j = k // rec.stride
                 _record_state(rec, b, j, x, v, q, w, work.goal_w)
@@ -1299,6 +1389,9 @@ def sample_boolean_control(sense, geom, ctl, noise, work, g, seed, trials, step,
     rd = np.zeros(F, np.bool_)
     for b in range(trials.shape[0]):
         work.occ_witness[:] = -1
+        if noise.model == BURST:                    # a fresh trial at this step: no burst yet
+            _burst_reset(work)
+            work.burst_k[0] = step
         key_s = _noise_key(noise, seed, trials[b], step, SENSOR_GROUPED, HELD_SENSOR_GROUPED)
         key_a = _noise_key(noise, seed, trials[b], step, ACTUATION, HELD_ACTUATION)
         c, ln = boolean_control(sense, geom, ctl, noise, g, key_s, key_a, work, thrust_out[b], False, rp, rd)
@@ -1327,7 +1420,8 @@ def central_at(sense, geom, cent, work, goals, dt, wrench_out, count_out, pumps_
     on = np.zeros(F, np.int64)
     for b in range(goals.shape[0]):
         work.occ_witness[:] = -1
-        count_out[b] = central_control(cent, goals[b], prev, True, dt, np.uint64(0), 0.0, wrench_out[b], on)
+        count_out[b] = central_control(cent, goals[b], prev, True, dt, np.uint64(0), 0.0, wrench_out[b], on,
+                                       REPLACE, 0, work.pump_end, work.pump_val, 0)
         for f in range(F):
             pumps_out[b, f] = on[f] == 1
         true_readings(sense, geom, cent.face_mod, cent.face_bit, goals[b], work, d_out[b])

@@ -50,22 +50,40 @@ def distance(robot: Robot, g: np.ndarray) -> np.ndarray:
     return np.sqrt((q * q).sum(-1)).min(axis=1)
 
 
-def sense(robot: Robot, params: Params, g: np.ndarray, seed: int, trials: np.ndarray, k: int):
-    """(c (B, N, nf), d (B, N, nf)) readings at step k: brute-force sight lines, per-sensor noise."""
+def _take(b, pos):
+    part = Bursts((0,))
+    part.end, part.value = b.end[pos], b.value[pos]
+    return part
+
+
+class Bursts:
+    """The burst model's state of every sensor or pump: the step its burst ends and its value."""
+
+    def __init__(self, shape):
+        self.end = np.zeros(shape, np.int64)
+        self.value = np.zeros(shape, bool)
+
+
+def sense(robot: Robot, params: Params, g: np.ndarray, seed: int, trials: np.ndarray, k: int, bursts=None):
+    """(c (B, N, nf), d (B, N, nf)) readings at step k: brute-force sight lines, per-sensor noise.
+    ``bursts``: (goal, contact) :class:`Bursts` of these trials (burst model; updated in place)."""
     d = visible_bruteforce(robot, g)
     B, N, nf = d.shape
     c = np.broadcast_to(robot.contact[None], d.shape)
     if params.sensor_noise > 0:
-        d = _noisy(params, d, seed, trials, k, rng.SENSOR, rng.HELD_SENSOR, N * nf)
+        d = _noisy(params, d, seed, trials, k, rng.SENSOR, rng.HELD_SENSOR, N * nf,
+                   None if bursts is None else bursts[0])
         if params.contact_noise:
-            c = _noisy(params, c, seed, trials, k, rng.CONTACT, rng.HELD_CONTACT, N * nf)
+            c = _noisy(params, c, seed, trials, k, rng.CONTACT, rng.HELD_CONTACT, N * nf,
+                       None if bursts is None else bursts[1])
     return c, d
 
 
 def _noisy(params: Params, bits: np.ndarray, seed: int, trials: np.ndarray, k: int, stream: int, held_stream: int,
-           n: int) -> np.ndarray:
+           n: int, burst: Bursts | None = None) -> np.ndarray:
     """Bits (B, ...) under the noise model: one uniform per bit, from the step's stream
-    (replace, flip) or the trial's step-0 stream (held: the same faults all trial long)."""
+    (replace, flip, burst) or the trial's step-0 stream (held: the same faults all trial long).
+    Burst: a bit hit this step (u < p) holds the random value (u >= p/2) for the hold time."""
     p, model = (params.sensor_noise if stream != rng.ACTUATION else params.actuation_noise), params.noise_model
     if model == "held":
         u = rng.uniforms(seed, trials, 0, held_stream, n).reshape(bits.shape)
@@ -75,6 +93,13 @@ def _noisy(params: Params, bits: np.ndarray, seed: int, trials: np.ndarray, k: i
         return rng.flip(bits, p, u)
     if model in ("replace", "held"):
         return rng.corrupt(bits, p, u)
+    if model == "burst":
+        if burst is None:
+            burst = Bursts(bits.shape)
+        hit = u < p
+        burst.end[hit] = k + params.hold_steps
+        burst.value[hit] = u[hit] >= 0.5 * p
+        return np.where(burst.end > k, burst.value, bits)
     raise MhpsimError(f"the oracle has no noise model {model!r}")
 
 
@@ -188,6 +213,9 @@ def run(robot: Robot, controller, params: Params, seed: int, trials: np.ndarray,
            "pump_count": np.zeros(B, np.int64), "final_g": np.zeros((B, 3)),
            "goal_steps": np.full((B, len(course)), -1, np.int64)}
     twists = quasistatic.TwistCache(robot, params.drag) if params.quasi_static else None
+    burst = params.noise_model == "burst"
+    N, nf = robot.n_modules, robot.n_faces
+    states = (Bursts((B, N, nf)), Bursts((B, N, nf)), Bursts((B, len(mods)))) if burst else None
     memory = controller.init_memory(B) if controller.kind == "centralized" else None
     for k in range(params.n_steps + 1):
         R = state.rot
@@ -220,11 +248,18 @@ def run(robot: Robot, controller, params: Params, seed: int, trials: np.ndarray,
             lines = np.zeros((len(pos), 0), bool)
             d = visible_bruteforce(robot, g)[:, mods, faces]
         else:
-            c, dd = sense(robot, params, g, seed, trials[pos], k)
+            sub = None if states is None else [_take(b, pos) for b in states[:2]]
+            c, dd = sense(robot, params, g, seed, trials[pos], k, sub)
+            if states is not None:
+                for full, part in zip(states[:2], sub):
+                    full.end[pos], full.value[pos] = part.end, part.value
             pumps, lines = boolean_act(robot, controller, c, dd)
             d = dd[:, mods, faces]
         if params.actuation_noise > 0:
-            pumps = _noisy(params, pumps, seed, trials[pos], k, rng.ACTUATION, rng.HELD_ACTUATION, pumps.shape[1])
+            part = None if states is None else _take(states[2], pos)
+            pumps = _noisy(params, pumps, seed, trials[pos], k, rng.ACTUATION, rng.HELD_ACTUATION, pumps.shape[1], part)
+            if part is not None:
+                states[2].end[pos], states[2].value[pos] = part.end, part.value
         if capture is not None:
             capture(k, pos, state, {"pumps": pumps, "lines": lines, "d": d, "goal": path.pos})
         out["pump_count"][pos] += pumps.sum(axis=1)

@@ -72,16 +72,18 @@ tab_count (R, 2^M) when has_table (else empty)."""
 Central = namedtuple("Central", "dim a_pinv b_pinv per_face lam_length tau_t tau_r face_mod face_bit")
 Central.__doc__ = """a_pinv, b_pinv (F, 3) pseudo-inverse allocation; per_face (F, 6); gains."""
 
-Noise = namedtuple("Noise", "model ps pa shift p_clean alias_prob alias_of surf_mod int_class int_cdf")
+Noise = namedtuple("Noise", "model hold ps pa shift p_clean alias_prob alias_of surf_mod int_class int_cdf")
 Noise.__doc__ = """model: 0 replace, 1 flip, 2 held, 3 burst (docs/model.md "Noise models");
 ps, pa: sensor and actuation noise; shift: nf (goal sensors) or 0 (contact too);
+hold: steps a burst lasts (burst model);
 p_clean: probability that none of a module's sensors is changed (replace, flip: flipped this step;
-held: faulty this trial); alias_prob, alias_of
+held: faulty this trial; burst: hit this step); alias_prob, alias_of
 (2^bits - 1,) Walker table of the nonzero flip masks; surf_mod (S,) the modules with an outer face;
 int_class: the interior modules' class (-1: none); int_cdf (2^M,) CDF of their lines' OR."""
 
 Work = namedtuple("Work", "ranks cls_idx cls_pmask exc_list mod_idx exc_count gl R g rel thrust x v w q rec_pumps "
-                           "rec_d pump_on prev qs_cache qs_n qs_ws qs_wm occ_witness goal_w goal_u goal_i goal_key")
+                           "rec_d pump_on prev qs_cache qs_n qs_ws qs_wm occ_witness goal_w goal_u goal_i goal_key "
+                           "burst_end burst_val burst_act burst_on burst_n burst_k pump_end pump_val")
 Work.__doc__ = """Scratch of one thread: per-class and per-module buffers, the body state and recording rows."""
 Out = namedtuple("Out", "done_step reached final_dist pump_count final_g status goals_reached goal_steps")
 Out.__doc__ = """Per trial (B,): done_step, reached, final_dist, pump_count, final_g (B, 3) body frame,
@@ -257,16 +259,23 @@ def faces_of(robot: Robot):
     return _c(robot.ext_module[act], np.int64), _c(robot.ext_face[act], np.int64)
 
 
-def new_work(robot: Robot, sense: Sense) -> Work:
+def new_work(robot: Robot, sense: Sense, burst_bits: int = 0) -> Work:
+    """Scratch of one thread; ``burst_bits`` > 0 (the burst noise model: sensor bits per module)
+    adds the per-sensor and per-pump burst state."""
     K, N = len(sense.cls_code), robot.n_modules
     F = int(robot.ext_active.sum())
+    nb, fb = (N, F) if burst_bits else (0, 0)
     z3 = [np.zeros(3) for _ in range(6)]
     return Work(np.zeros(sense.nf, np.int64), np.zeros(K, np.int64), np.zeros(K, np.int64),
                 np.zeros(N, np.int64), np.full(N, -1, np.int64), np.zeros(K, np.int64), z3[0], np.zeros((3, 3)),
                 z3[1], z3[2], np.zeros(6), z3[3], z3[4], z3[5], np.zeros(4), np.zeros(F, np.bool_), np.zeros(F, np.bool_),
                 np.zeros(F, np.int64), np.zeros(6), np.zeros((64, 12)), np.zeros(1, np.int64), np.zeros(64),
                 np.zeros((12, 6)), np.full(len(sense.occ_mod), -1, np.int64), np.zeros(3), np.zeros(3),
-                np.zeros(1, np.int64), np.zeros(1, np.uint64))
+                np.zeros(1, np.int64), np.zeros(1, np.uint64),
+                np.zeros((nb, max(burst_bits, 1)), np.int64), np.zeros(nb, np.int64), np.zeros(nb, np.int64),
+                np.zeros(nb, np.bool_), np.zeros(1, np.int64), np.zeros(1, np.int64), np.zeros(F if burst_bits else 0,
+                                                                                             np.int64),
+                np.zeros(F if burst_bits else 0, np.int64))
 
 
 # ---------------------------------------------------------------- controller structures
@@ -380,17 +389,20 @@ def noise_tables(robot: Robot, ctl, params, sense: Sense) -> Noise:
     surf = np.nonzero(sense.mod_class != int_class)[0] if int_class >= 0 else np.arange(robot.n_modules)
     if ps == 0 or not getattr(ctl, "uses_sensors", True) or not hasattr(ctl, "line_table"):
         # sensor noise off: the sampler's tables are empty (never read)
-        return Noise(model, 0.0, pa, nf, 1.0, np.zeros(0), np.zeros(0, np.int64), _c(surf, np.int64), -1, np.zeros(0))
+        return Noise(model, int(params.hold_steps), 0.0, pa, nf, 1.0, np.zeros(0), np.zeros(0, np.int64),
+                     _c(surf, np.int64), -1, np.zeros(0))
     bits = 2 * nf if params.contact_noise else nf
     shift = 0 if params.contact_noise else nf
     # per-step flip masks (replace: each bit flips w.p. P/2; flip: w.p. P) or, held, the mask of
     # faulty sensors (each w.p. P), whose values the kernel draws separately
-    probs = flip_probs(bits, ps, ps if model in (1, 2) else None)
+    probs = flip_probs(bits, ps, ps if model in (1, 2, 3) else None)
     # interior modules read c = 1, d = 0 whatever the pose: their lines' OR has one law per step
     # (replace, flip) or per trial (held: a faulty sensor reads 1 w.p. P/2, as a replaced one)
     int_probs = flip_probs(bits, ps, ps if model == 1 else None)
     thr, alias = alias_table(probs[1:])
     int_cdf = np.ones(1)
+    if model == 3:              # burst: every module, interior ones too, keeps its own state
+        int_class = -1
     if int_class >= 0:
         q = np.zeros(1 << ctl.num_lines)
         code = int(sense.cls_code[int_class])          # interior faces never see the goal: d = 0
@@ -398,8 +410,8 @@ def noise_tables(robot: Robot, ctl, params, sense: Sense) -> Noise:
         for e, pe in enumerate(int_probs):
             q[int(lt[code ^ (e << shift)])] += pe
         int_cdf = _cdf(or_power(q, int(sense.cls_count[int_class])))
-    return Noise(model, ps, pa, shift, float(probs[0]), _c(thr), _c(alias, np.int64), _c(surf, np.int64), int_class,
-                 _c(int_cdf))
+    return Noise(model, int(params.hold_steps), ps, pa, shift, float(probs[0]), _c(thr), _c(alias, np.int64),
+                 _c(surf, np.int64), int_class, _c(int_cdf))
 
 
 # ---------------------------------------------------------------- goal motion
@@ -443,9 +455,6 @@ class Plan:
                               f"is {robot.dim}D")
         params.check_distance(robot)
         params.check_step(robot)
-        if params.noise_model == "burst":
-            raise MhpsimError("noise model burst is not available yet (docs/model.md \"Noise models\"); "
-                              "use replace, flip or held")
         self.robot, self.controller, self.params = robot, controller, params
         self.substeps = auto_substeps(robot, params)
         self.kind = getattr(controller, "kind", None)
@@ -471,6 +480,8 @@ class Plan:
         else:
             self.control = central_tables(robot, controller, per_face)
         self.n_faces = len(per_face)
+        self.burst_bits = (2 * robot.n_faces if params.contact_noise else robot.n_faces) \
+            if params.noise_model == "burst" else 0
 
     @property
     def kernel(self):
@@ -507,7 +518,7 @@ class Plan:
         def work(a, b):
             sl = Out(*(o[a:b] for o in out))
             rs = rec if rec.stride == 0 else Rec(rec.stride, *(r[a:b] for r in rec[1:]))
-            kernel(*args, new_work(self.robot, self.sense), np.uint64(seed), trials[a:b], q0[a:b], sl, rs)
+            kernel(*args, new_work(self.robot, self.sense, self.burst_bits), np.uint64(seed), trials[a:b], q0[a:b], sl, rs)
 
         n = min(threads or default_threads(), B)
         if n <= 1:
