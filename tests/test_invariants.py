@@ -135,3 +135,23 @@ def test_tumbling_box_follows_the_oracle_integrator():
     np.testing.assert_allclose(x, state.pos[0], atol=1e-7)
     np.testing.assert_allclose(q, state.quat[0], atol=1e-7)
     np.testing.assert_allclose(w, state.omega[0], atol=1e-7)
+
+
+@pytest.mark.parametrize("pumps", ["p2 = ~c2", "p2 = ~c2\np4 = ~c4", "p2 = ~c2\np4 = ~c4\np6 = ~c6",
+                                   "p1 = ~c1\np2 = ~c2\np4 = ~c4"])
+def test_no_pump_combination_translates_faster_than_the_terminal_speed(pumps):
+    """Face drag acts along u with magnitude ~ (u.n)|u| (docs/model.md §6): pushing with one, two
+    or three sides, or with opposing sides, the centre's speed never exceeds 1/sqrt(c_d)
+    (docs/moving-goals.md); one or more full sides reach it exactly."""
+    import mhpsim
+    from mhpsim.controllers import from_text
+    names = {f"p{i}" for i in range(1, 7)}
+    text = "dim: 3\n" + pumps + "\n" + "\n".join(f"{n} = 0" for n in sorted(names - {ln.split()[0] for ln in pumps.splitlines()}))
+    ctl = from_text(text, source="<test>", name="push")
+    r = mhpsim.box((4, 3, 2))
+    ro = mhpsim.rollout(r, ctl, mhpsim.Params(distance=1e4, duration=400, drag=20.0), trials=1, stride=5,
+                        orientations=[[1, 0, 0, 0]])
+    v = np.linalg.norm(ro.vel[0][ro.valid[0]], axis=1)
+    assert v.max() <= 20 ** -0.5 * (1 + 1e-9)
+    if "p1" not in pumps:
+        assert v[-1] == pytest.approx(20 ** -0.5, rel=1e-6)

@@ -9,11 +9,10 @@ to the initial line of sight (a = 0: straight away).  The classical pure-pursuit
 
 d the initial gap.  For a direction uniform on the sphere (or the circle, in 2D, where
 cos a is not uniform) the fraction of goals caught within T follows from the
-distribution of cos a.  For the paper's robots v = v_inf = 1/sqrt(c_d), the speed the
-thrust normalisation gives a box pushing with one full side along an axis (each axis's
-thrust and drag balance separately, so pushing with three sides reaches sqrt(3) v_inf along
-the body diagonal, which the paper's controllers do not do), and
-the gap is the distance from face 1 to the goal's surface, d = D - a1/2 - r.
+distribution of cos a.  For the paper's robots v = v_inf = 1/sqrt(c_d): the drag of a face
+is -rho c_d A (u.n) u / 2, so whatever pumps are on, the centre never translates faster than
+v_inf (docs/moving-goals.md); the gap is the distance from face 1 to the goal's surface,
+d = D - a1/2 - r.
 """
 from __future__ import annotations
 

@@ -131,9 +131,10 @@ class Params:
     def check_step(self, robot: Robot) -> None:
         """Refuse a control period in which the robot and the goal can close more than the goal
         radius: contact is checked once per step (docs/model.md §8), so a longer step could
-        carry the robot through the goal unseen.  The robot's speed is bounded by
-        sqrt(dim) v_inf (each axis's thrust and drag balance separately, v_inf = 1/sqrt(c_d));
-        with c_d = 0 nothing bounds it and no check is made."""
+        carry the robot through the goal unseen.  The centre never translates faster than
+        v_inf = 1/sqrt(c_d) (docs/moving-goals.md); sqrt(dim) v_inf leaves a margin for the
+        surface's extra speed when the robot also rotates.  With c_d = 0 nothing bounds the
+        speed and no check is made."""
         if self.drag <= 0:
             return
         v_robot = math.sqrt(robot.dim) * V_REF * math.sqrt(C_REF / self.drag)
