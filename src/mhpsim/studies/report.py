@@ -36,6 +36,19 @@ QUICK_LEVELS = {
 }
 
 
+#: The paper's noise claims rerun under the other noise models (docs/model.md "Noise models"):
+#: (study, model, hold time s); the burst hold of 10 s is our choice (the paper gives none).
+NOISE_VARIANTS = (("actuation-noise", "flip", 0.0), ("actuation-noise", "held", 0.0),
+                  ("actuation-noise", "burst", 10.0), ("sensor-noise", "flip", 0.0))
+
+
+def variant(st: Study, model: str, hold: float) -> Study:
+    """A noise study under another noise model (same levels, seeds and controllers)."""
+    sets = [{**s, "noise_model": model, **({"noise_hold": hold} if model == "burst" else {})} for s in st.settings]
+    return st.with_(name=f"{st.name}-{model}", settings=sets, title=f"{st.title}, {model} noise model"
+                    + (f" (hold {hold:g} s)" if model == "burst" else ""))
+
+
 def studies(quick: bool, trials: int | None = None) -> list[Study]:
     out = []
     for name in QUICK_LEVELS:
@@ -44,7 +57,17 @@ def studies(quick: bool, trials: int | None = None) -> list[Study]:
             keep = QUICK_LEVELS[name]
             st = st.with_(settings=[s for i, s in enumerate(st.settings) if i in keep or s["label"] in keep])
         out.append(st)
+    base = {st.name: st for st in out}
+    out += [variant(base[name], model, hold) for name, model, hold in NOISE_VARIANTS]
     return out
+
+
+def _base_study(name: str) -> str:
+    """The study a noise-model variant derives from (``actuation-noise-flip`` -> ``actuation-noise``)."""
+    for b in ("actuation-noise", "sensor-noise"):
+        if name.startswith(b + "-"):
+            return b
+    return name
 
 
 # ---------------------------------------------------------------- claims
@@ -423,7 +446,11 @@ def reproduce(out, quick: bool = False, trials: int | None = None, workers=None,
             dist = next((d for s_, d, _ in sections if s_.name == "distance"), None)
             claims += claims_moving_goal(df, summ, dist)
         else:
-            claims += CHECKS[st.name](df, summ)
+            found = CHECKS[_base_study(st.name)](df, summ)
+            if st.name != _base_study(st.name):      # a noise-model variant: the same claims, labelled
+                for c in found:
+                    c.study = st.name
+            claims += found
         sections.append((st, df, summ))
     claims += claims_analysis(quick)
     wall = time.perf_counter() - t0
@@ -507,6 +534,26 @@ def _markdown(out, sections, claims, figs, quick, wall) -> str:
     for c in claims:
         L.append(f"| {c.study} | {c.statement} | {c.criterion} | {c.measured} | **{c.verdict}** |")
     L.append("")
+    noisy = [c for c in claims if _base_study(c.study) in ("actuation-noise", "sensor-noise")]
+    if any(c.study != _base_study(c.study) for c in noisy):
+        L.append("### The paper's noise claims under each noise model")
+        L.append("")
+        L.append("The same levels, seeds and criteria under each noise model of docs/model.md \"Noise models\" "
+                 "(`replace` is the SPEC's model and the default; the others are alternatives the paper's text "
+                 "does not rule out). A model reproduces a claim where the verdict is **holds**.")
+        L.append("")
+        models = sorted({c.study for c in noisy}, key=lambda n: (n != _base_study(n), n))
+        statements = list(dict.fromkeys(c.statement for c in noisy))
+        L.append("| claim | " + " | ".join(m.replace("actuation-noise", "actuation").replace("sensor-noise", "sensor")
+                                          + ("-replace" if m == _base_study(m) else "") for m in models) + " |")
+        L.append("| --- |" + " --- |" * len(models))
+        for st_ in statements:
+            cells = []
+            for m in models:
+                hit = [c for c in noisy if c.study == m and c.statement == st_]
+                cells.append(f"{hit[0].verdict} ({hit[0].measured[:60]})" if hit else "")
+            L.append(f"| {st_} | " + " | ".join(cells) + " |")
+        L.append("")
     notes = [c for c in claims if c.verdict != HOLDS and c.reason]
     if notes:
         L.append("### Where a claim does not (fully) hold")
