@@ -1432,3 +1432,34 @@ def goal_distances(geom, goals, out):
     """:func:`goal_distance_far` for many body-frame goals (B, 3) into out (B,)."""
     for b in range(goals.shape[0]):
         out[b] = goal_distance_far(geom, goals[b])
+
+
+# ---------------------------------------------------------------- step-level interface (mhpsim.envs)
+@njit(cache=True)
+def env_start(body, motion, geom, sense, work, out, seed, trials, q0, face_mod, face_bit, obs):
+    """Start trial trials[0] from q0[0]; the contact check at t = 0; goal readings into obs (F,).
+    Returns True if the trial is over already (it cannot be for a valid distance)."""
+    _start_trial(motion, body, work, seed, trials, q0, 0, out)
+    done = _contact_check(body, geom, motion, work, out, seed, trials[0], 0, 0)
+    true_readings(sense, geom, face_mod, face_bit, work.g, work, obs)
+    return done
+
+
+@njit(cache=True)
+def env_step(body, motion, drag, axis_res, geom, sense, work, out, seed, trials, k, per_face, action, face_mod,
+             face_bit, obs):
+    """Apply the pump bits ``action`` (F,) for one control period after step k, then the contact
+    check at step k + 1 and the goal readings into obs.  Returns (done, active pumps)."""
+    t0 = t1 = t2 = t3 = t4 = t5 = 0.0
+    n_on = 0
+    for f in range(action.shape[0]):
+        if action[f]:
+            n_on += 1
+            t0, t1, t2, t3, t4, t5 = _add_face(t0, t1, t2, t3, t4, t5, per_face, f, 1.0)
+    th = work.thrust
+    th[0], th[1], th[2], th[3], th[4], th[5] = t0, t1, t2, t3, t4, t5
+    if not _advance(body, drag, axis_res, th, work, out, 0, k):
+        return True, n_on
+    done = _contact_check(body, geom, motion, work, out, seed, trials[0], 0, k + 1)
+    true_readings(sense, geom, face_mod, face_bit, work.g, work, obs)
+    return done, n_on

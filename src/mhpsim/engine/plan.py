@@ -446,21 +446,15 @@ def _notice_compile(kernel) -> None:
 
 
 
-class Plan:
-    """Everything the engine needs for one (robot, controller, params)."""
+class Physics:
+    """The controller-free part of a plan: body, drag, geometry, sensing, goal motion
+    (shared by :class:`Plan` and the learning environments, :mod:`mhpsim.envs`)."""
 
-    def __init__(self, robot: Robot, controller, params):
-        if controller.dim != robot.dim:
-            raise MhpsimError(f"controller {controller.name} is {controller.dim}D but the robot {robot.name} "
-                              f"is {robot.dim}D")
+    def __init__(self, robot: Robot, params):
         params.check_distance(robot)
         params.check_step(robot)
-        self.robot, self.controller, self.params = robot, controller, params
+        self.robot, self.params = robot, params
         self.substeps = auto_substeps(robot, params)
-        self.kind = getattr(controller, "kind", None)
-        if self.kind not in ("boolean", "centralized"):
-            raise MhpsimError(f"controller {getattr(controller, 'name', controller)!r} has no engine kind "
-                              f"(expected a Boolean or the centralized controller)")
         per_face = face_wrenches(robot, params)
         self.per_face = per_face
         goal = _c(params.goal_motion.start(params.distance), float)
@@ -474,12 +468,33 @@ class Plan:
         self.axis_res = _c(np.maximum(-np.diag(drag_wrench(robot, params.drag, eye[:, :3], eye[:, 3:])), 1e-300))
         self.geometry = geometry(robot)
         self.sense = sense_tables(robot)
+        self.n_faces = len(per_face)
+
+    def new_out(self, B: int) -> Out:
+        W = len(self.motion.waypoints) if self.params.goal_motion.kind == "waypoints" else 0
+        return Out(np.zeros(B, np.int64), np.zeros(B, np.bool_), np.zeros(B), np.zeros(B, np.int64),
+                   np.zeros((B, 3)), np.zeros(B, np.int64), np.zeros(B, np.int64), np.full((B, W), -1, np.int64))
+
+
+class Plan(Physics):
+    """Everything the engine needs for one (robot, controller, params)."""
+
+    def __init__(self, robot: Robot, controller, params):
+        if controller.dim != robot.dim:
+            raise MhpsimError(f"controller {controller.name} is {controller.dim}D but the robot {robot.name} "
+                              f"is {robot.dim}D")
+        self.kind = getattr(controller, "kind", None)
+        if self.kind not in ("boolean", "centralized"):
+            raise MhpsimError(f"controller {getattr(controller, 'name', controller)!r} has no engine kind "
+                              f"(expected a Boolean or the centralized controller)")
+        super().__init__(robot, params)
+        self.controller = controller
+        per_face = self.per_face
         self.noise = noise_tables(robot, controller, params, self.sense)
         if self.kind == "boolean":
             self.control = boolean_tables(robot, controller, per_face, self.sense)
         else:
             self.control = central_tables(robot, controller, per_face)
-        self.n_faces = len(per_face)
         self.burst_bits = (2 * robot.n_faces if params.contact_noise else robot.n_faces) \
             if params.noise_model == "burst" else 0
 
@@ -487,11 +502,6 @@ class Plan:
     def kernel(self):
         from mhpsim.engine import kernels
         return kernels.run_boolean if self.kind == "boolean" else kernels.run_central
-
-    def new_out(self, B: int) -> Out:
-        W = len(self.motion.waypoints) if self.params.goal_motion.kind == "waypoints" else 0
-        return Out(np.zeros(B, np.int64), np.zeros(B, np.bool_), np.zeros(B), np.zeros(B, np.int64),
-                   np.zeros((B, 3)), np.zeros(B, np.int64), np.zeros(B, np.int64), np.full((B, W), -1, np.int64))
 
     def new_rec(self, B: int, stride: int) -> Rec:
         if stride <= 0:
