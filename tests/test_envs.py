@@ -78,3 +78,37 @@ def test_render_rgb_array():
     env.reset(seed=0)
     img = env.render()
     assert img.ndim == 3 and img.shape[2] == 3 and img.dtype == np.uint8
+
+
+def test_vector_env_with_the_table_policy_reproduces_mhpsim_run():
+    ctl = mhpsim.controller("3d-5sp")
+    ve = envs.vector_env(5, size=(3, 4, 3), distance=15.0, duration=250.0)
+    assert isinstance(ve, gym.vector.VectorEnv) and ve.action_space.shape == (5, ve.single_action_space.n)
+    policy = envs.table_policy(ctl, ve.robot)
+    obs, info = ve.reset(seed=9)
+    assert list(info["trial"]) == [0, 1, 2, 3, 4]
+    got = {}
+    while not all(t in got for t in range(12)):
+        obs, reward, term, trunc, info = ve.step(policy(obs))
+        assert reward.shape == (5,) and obs.shape == (5, ve.single_observation_space.n)
+        for b in np.nonzero(term | trunc)[0]:
+            got[int(info["trial"][b])] = (bool(info["success"][b]), float(info["time"][b]), float(info["pump_seconds"][b]))
+    ref = run_trials(ve.robot, ctl, mhpsim.Params(distance=15.0, duration=250.0), trials=12, seed=9)
+    for r in ref:
+        s, t, ps = got[r["trial"]]
+        assert s == r["success"] and ps == r["pump_seconds"]
+        assert (np.isnan(t) and r["time"] is None) or t == r["time"]
+    # the table policy equals the per-module reference policy on the same readings
+    sim = envs.Trial(ve.robot, ve.params)
+    ref_policy = envs.controller_policy(ctl, ve.robot)
+    rng = np.random.default_rng(0)
+    o = rng.random((20, ve.single_action_space.n)) < 0.3
+    c = ve.robot.contact[:, :6]
+    for row, pumps in zip(o, policy(o)):
+        d = np.zeros((ve.robot.n_modules, 6), bool)
+        d[sim.face_mod, sim.face_bit] = row
+        assert np.array_equal(ref_policy(c, d)[0], pumps)
+    with pytest.raises(MhpsimError, match="actions must have shape"):
+        ve.step(np.zeros((4, 3)))
+    with pytest.raises(MhpsimError, match="num_envs"):
+        envs.vector_env(0, size=(3, 3, 3))

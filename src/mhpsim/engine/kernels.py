@@ -31,7 +31,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 from mhpsim.engine.rng import ACTUATION, GOAL, HELD_ACTUATION, HELD_SENSOR_GROUPED, SENSOR_GROUPED
 
@@ -1463,3 +1463,94 @@ def env_step(body, motion, drag, axis_res, geom, sense, work, out, seed, trials,
     done = _contact_check(body, geom, motion, work, out, seed, trials[0], 0, k + 1)
     true_readings(sense, geom, face_mod, face_bit, work.g, work, obs)
     return done, n_on
+
+
+@njit(cache=True, inline="always")
+def _env_load(work, b, X, V, Q, W, GW, GU, GI, GK):
+    for j in range(3):
+        work.x[j], work.v[j], work.w[j] = X[b, j], V[b, j], W[b, j]
+        work.goal_w[j], work.goal_u[j] = GW[b, j], GU[b, j]
+    for j in range(4):
+        work.q[j] = Q[b, j]
+    work.goal_i[0] = GI[b]
+    work.goal_key[0] = GK[b]
+
+
+@njit(cache=True, inline="always")
+def _env_store(work, b, X, V, Q, W, GW, GU, GI, GK):
+    for j in range(3):
+        X[b, j], V[b, j], W[b, j] = work.x[j], work.v[j], work.w[j]
+        GW[b, j], GU[b, j] = work.goal_w[j], work.goal_u[j]
+    for j in range(4):
+        Q[b, j] = work.q[j]
+    GI[b] = work.goal_i[0]
+    GK[b] = work.goal_key[0]
+
+
+@njit(cache=True)
+def env_batch_start(body, motion, geom, sense, work, out, seed, trials, q0, which, ks, counts, X, V, Q, W, GW, GU, GI,
+                    GK, face_mod, face_bit, obs, dist, done):
+    """Start the trials ``trials[b]`` of the batch rows ``which`` (vector environment)."""
+    for i in range(which.shape[0]):
+        b = which[i]
+        _start_trial(motion, body, work, seed, trials, q0, b, out)
+        done[b] = _contact_check(body, geom, motion, work, out, seed, trials[b], b, 0)
+        true_readings(sense, geom, face_mod, face_bit, work.g, work, obs[b])
+        dist[b] = goal_distance_far(geom, work.g)
+        ks[b] = 0
+        counts[b] = 0
+        _env_store(work, b, X, V, Q, W, GW, GU, GI, GK)
+
+
+@njit(cache=True)
+def env_batch_step(body, motion, drag, axis_res, geom, sense, work, out, seed, trials, active, ks, counts, X, V, Q, W,
+                   GW, GU, GI, GK, per_face, actions, face_mod, face_bit, obs, dist, done):
+    """One control period for every active row b: pumps ``actions[b]`` (F,), motion, the contact
+    check of the next step, goal readings ``obs[b]`` and distance ``dist[b]``."""
+    th = work.thrust
+    for b in range(active.shape[0]):
+        if not active[b]:
+            continue
+        _env_load(work, b, X, V, Q, W, GW, GU, GI, GK)
+        t0 = t1 = t2 = t3 = t4 = t5 = 0.0
+        for f in range(actions.shape[1]):
+            if actions[b, f]:
+                counts[b] += 1
+                t0, t1, t2, t3, t4, t5 = _add_face(t0, t1, t2, t3, t4, t5, per_face, f, 1.0)
+        th[0], th[1], th[2], th[3], th[4], th[5] = t0, t1, t2, t3, t4, t5
+        rot_matrix(work.q, work.R)
+        if _advance(body, drag, axis_res, th, work, out, b, ks[b]):
+            done[b] = _contact_check(body, geom, motion, work, out, seed, trials[b], b, ks[b] + 1)
+        else:
+            done[b] = True
+        ks[b] += 1
+        true_readings(sense, geom, face_mod, face_bit, work.g, work, obs[b])
+        dist[b] = goal_distance_far(geom, work.g)
+        _env_store(work, b, X, V, Q, W, GW, GU, GI, GK)
+
+
+@njit(cache=True, parallel=True)
+def table_policy_batch(line_table, pump_table, nf, lines0, surf, surf_c, mod_face_ptr, mod_faces, face_bit, obs, idx,
+                       actions):
+    """A Boolean controller's per-module policies and wired-OR lines for a batch: goal readings
+    obs (B, F) of the actuated faces -> pump bits actions (B, F).  Only the S modules with an
+    actuated face (``surf``, their contact bits ``surf_c``, their faces in CSR ``mod_face_ptr``
+    (S + 1,), ``mod_faces``) can read the goal; ``lines0``: the constant OR of the others' lines.
+    idx (B, S) scratch.  Rows in parallel."""
+    S = surf.shape[0]
+    for b in prange(obs.shape[0]):
+        lines = lines0
+        for i in range(S):
+            v = surf_c[i]
+            for t in range(mod_face_ptr[i], mod_face_ptr[i + 1]):
+                f = mod_faces[t]
+                if obs[b, f]:
+                    v |= 1 << (nf + face_bit[f])
+            idx[b, i] = v
+            lines |= line_table[v]
+        high = lines << (2 * nf)
+        for i in range(S):
+            mask = pump_table[idx[b, i] | high]
+            for t in range(mod_face_ptr[i], mod_face_ptr[i + 1]):
+                f = mod_faces[t]
+                actions[b, f] = (mask >> face_bit[f]) & 1 == 1
