@@ -108,6 +108,13 @@ def test_vector_env_with_the_table_policy_reproduces_mhpsim_run():
         d = np.zeros((ve.robot.n_modules, 6), bool)
         d[sim.face_mod, sim.face_bit] = row
         assert np.array_equal(ref_policy(c, d)[0], pumps)
+    one = envs.vector_env(5, threads=1, size=(3, 4, 3), distance=15.0, duration=250.0)
+    o1, _ = one.reset(seed=9)
+    o2, _ = ve.reset(seed=9)
+    for _ in range(30):
+        o1, r1, *_ = one.step(policy(o1))
+        o2, r2, *_ = ve.step(policy(o2))
+        assert np.array_equal(o1, o2) and np.array_equal(r1, r2)      # threads do not change results
     with pytest.raises(MhpsimError, match="actions must have shape"):
         ve.step(np.zeros((4, 3)))
     with pytest.raises(MhpsimError, match="num_envs"):

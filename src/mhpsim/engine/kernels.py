@@ -1502,7 +1502,7 @@ def env_batch_start(body, motion, geom, sense, work, out, seed, trials, q0, whic
         _env_store(work, b, X, V, Q, W, GW, GU, GI, GK)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def env_batch_step(body, motion, drag, axis_res, geom, sense, work, out, seed, trials, active, ks, counts, X, V, Q, W,
                    GW, GU, GI, GK, per_face, actions, face_mod, face_bit, obs, dist, done):
     """One control period for every active row b: pumps ``actions[b]`` (F,), motion, the contact

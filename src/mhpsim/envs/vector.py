@@ -26,7 +26,7 @@ MAX_ENVS = 100_000
 class PoseControlVectorEnv(VectorEnv):
     metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
 
-    def __init__(self, num_envs: int = 16, **options):
+    def __init__(self, num_envs: int = 16, threads: int | None = None, **options):
         if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) or not 1 <= num_envs <= MAX_ENVS:
             raise MhpsimError(f"num_envs must be an integer in [1, {MAX_ENVS}], got {num_envs!r}")
         robot, params = build(options)
@@ -39,7 +39,12 @@ class PoseControlVectorEnv(VectorEnv):
         self.single_action_space = spaces.MultiBinary(F)
         self.observation_space = batch_space(self.single_observation_space, n)
         self.action_space = batch_space(self.single_action_space, n)
-        self.work = new_work(robot, self.phys.sense)
+        from mhpsim.engine.plan import default_threads
+        if threads is not None and (isinstance(threads, bool) or not isinstance(threads, int) or not 1 <= threads <= 256):
+            raise MhpsimError(f"threads must be None or an integer in [1, 256], got {threads!r}")
+        self.threads = max(1, min(threads or default_threads(), int(num_envs)))
+        self.works = [new_work(robot, self.phys.sense) for _ in range(self.threads)]
+        self.work = self.works[0]
         self.out = self.phys.new_out(n)
         z = lambda *s: np.zeros(s)
         self.X, self.V, self.W, self.GW, self.GU = z(n, 3), z(n, 3), z(n, 3), z(n, 3), z(n, 3)
@@ -49,6 +54,12 @@ class PoseControlVectorEnv(VectorEnv):
         self.done, self.ended = np.zeros(n, np.bool_), np.zeros(n, np.bool_)
         self.trials = np.zeros(n, np.int64)
         self.seed, self.next_trial = 0, 0
+        self._pool = None
+
+    def close(self, **kwargs):
+        if self._pool is not None:
+            self._pool.shutdown(wait=False)
+            self._pool = None
 
     def _start(self, rows: np.ndarray) -> None:
         for b in rows:
@@ -83,10 +94,24 @@ class PoseControlVectorEnv(VectorEnv):
         active = ~self.ended
         before = self.dist.copy()
         p = self.phys
-        kernels.env_batch_step(p.body, p.motion, p.drag, p.axis_res, p.geometry, p.sense, self.work, self.out,
-                               np.uint64(self.seed), self.trials, active, self.ks, self.counts, self.X, self.V, self.Q,
-                               self.W, self.GW, self.GU, self.GI, self.GK, p.per_face, a, self.face_mod,
-                               self.face_bit, self.obs, self.dist, self.done)
+        def run(t, mask):
+            kernels.env_batch_step(p.body, p.motion, p.drag, p.axis_res, p.geometry, p.sense, self.works[t], self.out,
+                                   np.uint64(self.seed), self.trials, mask, self.ks, self.counts, self.X, self.V,
+                                   self.Q, self.W, self.GW, self.GU, self.GI, self.GK, p.per_face, a, self.face_mod,
+                                   self.face_bit, self.obs, self.dist, self.done)
+        if self.threads == 1:
+            run(0, active)
+        else:                   # rows split between threads, each with its own scratch (results do not change)
+            from concurrent.futures import ThreadPoolExecutor
+            bounds = np.linspace(0, n, self.threads + 1).astype(int)
+            masks = []
+            for t in range(self.threads):
+                m = np.zeros(n, np.bool_)
+                m[bounds[t]:bounds[t + 1]] = active[bounds[t]:bounds[t + 1]]
+                masks.append(m)
+            if self._pool is None:
+                self._pool = ThreadPoolExecutor(self.threads)
+            list(self._pool.map(run, range(self.threads), masks))
         if (self.out.status[active] != 0).any():
             raise MhpsimError("the simulation became non-finite; choose a smaller dt")
         rewards[active] = (before[active] - self.dist[active]) / self.params.distance
