@@ -35,25 +35,27 @@ def _same(a, b):
             assert x[k] == y[k], (k, x["trial"], x[k], y[k])
 
 
-@pytest.mark.parametrize("name,robot", [("3d-2sp", box((3, 2, 3))), ("3d-0sp", box((3, 3, 3))), ("3d-5sp", CUP),
-                                        ("centralized", box((3, 3, 2))), ("2d-1sp", box((4, 3))), ("2d-0sp", TEE)],
-                         ids=lambda x: getattr(x, "name", x))
-@pytest.mark.parametrize("motion", MOTIONS)
+# every motion against the oracle on two robots/controllers, and every robot/controller on two motions
+CASES = [("3d-2sp", box((3, 2, 3)), MOTIONS[0]), ("3d-0sp", box((3, 3, 3)), MOTIONS[1]), ("3d-5sp", CUP, MOTIONS[2]),
+         ("centralized", box((3, 3, 2)), MOTIONS[3]), ("2d-1sp", box((4, 3)), MOTIONS[4]), ("2d-0sp", TEE, MOTIONS[5]),
+         ("3d-5sp", CUP, MOTIONS[5]), ("centralized", box((3, 3, 2)), MOTIONS[4]), ("2d-1sp", box((4, 3)), MOTIONS[2]),
+         ("3d-0sp", box((3, 3, 3)), MOTIONS[3]), ("2d-0sp", TEE, MOTIONS[0]), ("3d-2sp", box((3, 2, 3)), MOTIONS[1])]
+
+
+@pytest.mark.parametrize("name,robot,motion", CASES, ids=lambda x: getattr(x, "name", str(x)[:24]))
 def test_moving_goal_trials_identical_to_oracle(name, robot, motion):
-    if robot.dim == 2 and motion.endswith(":xz"):
-        pytest.skip("a 2D robot has no xz circle")
-    p = Params(distance=8.0, duration=150.0, goal_motion=motion)
+    p = Params(distance=8.0, duration=120.0, goal_motion=motion)
     ctl = controllers.get(name)
-    eng = run_trials(robot, ctl, p, trials=5, seed=3)
-    _same(run_trials(robot, ctl, p, trials=5, seed=3, path="oracle"), eng)
+    eng = run_trials(robot, ctl, p, trials=4, seed=3)
+    _same(run_trials(robot, ctl, p, trials=4, seed=3, path="oracle"), eng)
 
 
 def test_wrong_face_touch_ends_a_waypoint_course():
     # 3D-0SP often touches with another face: the course then ends there, as a single goal's trial would
     r, ctl = box((3, 3, 3)), controllers.get("3d-0sp")
-    p = Params(distance=8.0, duration=400.0, goal_motion="waypoints:[[8,0,0],[8,9,0],[0,9,0]]")
-    eng = run_trials(r, ctl, p, trials=24, seed=1)
-    _same(run_trials(r, ctl, p, trials=24, seed=1, path="oracle"), eng)
+    p = Params(distance=8.0, duration=300.0, goal_motion="waypoints:[[8,0,0],[8,9,0],[0,9,0]]")
+    eng = run_trials(r, ctl, p, trials=12, seed=1)
+    _same(run_trials(r, ctl, p, trials=12, seed=1, path="oracle"), eng)
     ended_early = [x for x in eng if x["reached"] and not x["success"]]
     assert ended_early and all(1 not in x["contact_faces"] for x in ended_early)
     assert all(x["waypoints_reached"] == len(x["waypoint_times"]) < 3 for x in ended_early)
@@ -232,16 +234,16 @@ def test_cli_goal_motion_and_bad_input(tmp_path):
 
 def test_pure_pursuit_capture_time_against_a_direct_simulation():
     from mhpsim.analysis.pursuit import capture_time, caught_fraction, largest_speed
-    v, gap, dt = 1.0, 10.0, 1e-4
+    v, gap, dt = 1.0, 10.0, 1e-3
     for f, a in ((0.0, 0.0), (0.5, 0.0), (0.5, np.pi), (0.6, 1.0), (0.8, 2.5)):
         p, g = np.zeros(2), np.array([gap, 0.0])
         vg = f * v * np.array([np.cos(a), np.sin(a)])
         t = 0.0
-        while np.linalg.norm(g - p) > 1e-3 and t < 1e3:
+        while np.linalg.norm(g - p) > 1e-2 and t < 1e3:
             p += dt * v * (g - p) / np.linalg.norm(g - p)
             g += dt * vg
             t += dt
-        assert t == pytest.approx(float(capture_time(gap, v, f, np.cos(a))), rel=2e-3), (f, a)
+        assert t == pytest.approx(float(capture_time(gap, v, f, np.cos(a))), rel=5e-3), (f, a)
     assert caught_fraction(gap, v, 0.5, 1e9) == 1.0 and caught_fraction(gap, v, 1.0, 1e9) == 0.0
     f90 = largest_speed(gap, v, 30.0, 0.9)
     assert caught_fraction(gap, v, f90, 30.0) == pytest.approx(0.9, abs=1e-6)

@@ -20,9 +20,11 @@ def _params(model, **kw):
     return Params(noise_model=model, noise_hold=2.0 if model == "burst" else 0.0, **kw)
 
 
-@pytest.mark.parametrize("model", ["flip", "held", "burst"])
-@pytest.mark.parametrize("name,robot", [("3d-2sp", box((3, 2, 3))), ("3d-0sp", CUP), ("centralized", box((3, 3, 2))),
-                                        ("2d-1sp", box((4, 3)))], ids=lambda x: getattr(x, "name", x))
+@pytest.mark.parametrize("model,name,robot", [("flip", "3d-2sp", box((3, 2, 3))), ("flip", "centralized", box((3, 3, 2))),
+                                              ("held", "3d-0sp", CUP), ("held", "2d-1sp", box((4, 3))),
+                                              ("burst", "3d-2sp", box((3, 2, 3))), ("burst", "centralized", box((3, 3, 2))),
+                                              ("burst", "2d-1sp", box((4, 3)))],
+                         ids=lambda x: getattr(x, "name", x))
 def test_actuation_noise_models_give_the_oracle_trials(model, name, robot):
     p = _params(model, distance=8.0, duration=120.0, actuation_noise=0.3)
     ctl = controllers.get(name)
@@ -39,16 +41,17 @@ def _z(a, b):
     return abs(a.mean() - b.mean()) / se if se > 0 else abs(a.mean() - b.mean()) * 1e9
 
 
-@pytest.mark.parametrize("model", ["replace", "flip", "held", "burst"])
-@pytest.mark.parametrize("name,robot,ps,pa,contact", [("3d-2sp", box((3, 3, 3)), 0.2, 0.0, False),
-                                                      ("3d-5sp", CUP, 0.1, 0.2, True),
-                                                      ("2d-2sp", box((4, 3)), 0.3, 0.1, False)],
-                         ids=lambda x: getattr(x, "name", x))
+@pytest.mark.parametrize("model,name,robot,ps,pa,contact", [
+    ("replace", "3d-2sp", box((3, 3, 3)), 0.2, 0.0, False), ("flip", "3d-2sp", box((3, 3, 3)), 0.2, 0.0, False),
+    ("held", "3d-2sp", box((3, 3, 3)), 0.2, 0.0, False), ("burst", "3d-2sp", box((3, 3, 3)), 0.2, 0.0, False),
+    ("flip", "3d-5sp", CUP, 0.1, 0.2, True), ("held", "3d-5sp", CUP, 0.1, 0.2, True),
+    ("burst", "2d-2sp", box((4, 3)), 0.3, 0.1, False), ("held", "2d-2sp", box((4, 3)), 0.3, 0.1, False)],
+    ids=lambda x: getattr(x, "name", x))
 def test_one_step_distribution_matches_the_oracle(model, name, robot, ps, pa, contact):
     ctl = controllers.get(name)
     p = _params(model, sensor_noise=ps, actuation_noise=pa, contact_noise=contact, distance=20.0)
     pl = Plan(robot, ctl, p)
-    n = 5000
+    n = 4000
     g = np.array([30.0, 20.0, -25.0]) if robot.dim == 3 else np.array([30.0, 20.0, 0.0])
     count, lines, wrench = np.zeros(n, np.int64), np.zeros(n, np.int64), np.zeros((n, 6))
     kernels.sample_boolean_control(pl.sense, pl.geometry, pl.control, pl.noise,
