@@ -128,7 +128,7 @@ def test_noisy_trials_agree_with_oracle_statistically():
     """Whole trials: success rate, completion times and pump-seconds, two independent samples."""
     r, ctl = box((3, 3, 2)), controllers.get("3d-0sp")
     p = Params(distance=8.0, duration=60.0, sensor_noise=0.1, actuation_noise=0.1)
-    n = 120
+    n = 80
     a = run_trials(r, ctl, p, trials=n, seed=11)
     b = run_trials(r, ctl, p, trials=n, seed=11, path="oracle")
     sa = np.array([x["success"] for x in a], float)

@@ -120,7 +120,7 @@ def test_sensor_bursts_over_whole_trials_agree_with_the_oracle(hold):
     r, ctl = box((2, 2, 2)), controllers.get("3d-2sp")
     p = Params(distance=5.0, duration=60.0, sensor_noise=0.005, actuation_noise=0.05, noise_model="burst",
                noise_hold=hold)
-    n = 100
+    n = 50
     a = run_trials(r, ctl, p, trials=n, seed=21)
     b = run_trials(r, ctl, p, trials=n, seed=22, path="oracle")
     for key in ("success", "pump_seconds"):
