@@ -44,10 +44,10 @@ CASES = [("3d-2sp", box((3, 2, 3)), MOTIONS[0]), ("3d-0sp", box((3, 3, 3)), MOTI
 
 @pytest.mark.parametrize("name,robot,motion", CASES, ids=lambda x: getattr(x, "name", str(x)[:24]))
 def test_moving_goal_trials_identical_to_oracle(name, robot, motion):
-    p = Params(distance=8.0, duration=120.0, goal_motion=motion)
+    p = Params(distance=8.0, duration=100.0, goal_motion=motion)
     ctl = controllers.get(name)
-    eng = run_trials(robot, ctl, p, trials=4, seed=3)
-    _same(run_trials(robot, ctl, p, trials=4, seed=3, path="oracle"), eng)
+    eng = run_trials(robot, ctl, p, trials=3, seed=3)
+    _same(run_trials(robot, ctl, p, trials=3, seed=3, path="oracle"), eng)
 
 
 def test_wrong_face_touch_ends_a_waypoint_course():

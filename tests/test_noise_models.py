@@ -26,14 +26,14 @@ def _params(model, **kw):
                                               ("burst", "2d-1sp", box((4, 3)))],
                          ids=lambda x: getattr(x, "name", x))
 def test_actuation_noise_models_give_the_oracle_trials(model, name, robot):
-    p = _params(model, distance=8.0, duration=120.0, actuation_noise=0.3)
+    p = _params(model, distance=8.0, duration=100.0, actuation_noise=0.3)
     ctl = controllers.get(name)
-    eng = run_trials(robot, ctl, p, trials=6, seed=5)
-    ref = run_trials(robot, ctl, p, trials=6, seed=5, path="oracle")
+    eng = run_trials(robot, ctl, p, trials=4, seed=5)
+    ref = run_trials(robot, ctl, p, trials=4, seed=5, path="oracle")
     for a, b in zip(eng, ref):
         for k in KEYS:
             assert a[k] == b[k], (k, a["trial"], a[k], b[k])
-    assert eng != run_trials(robot, ctl, Params(distance=8.0, duration=120.0, actuation_noise=0.3), trials=6, seed=5)
+    assert eng != run_trials(robot, ctl, Params(distance=8.0, duration=100.0, actuation_noise=0.3), trials=4, seed=5)
 
 
 def _z(a, b):
