@@ -17,13 +17,15 @@ Cases (10x10x10 robot, c_d 20, D 85.5 cm unless said):
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import resource
 import statistics
 import sys
 import time
 from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _report import finish  # noqa: E402
 
 import numpy as np
 
@@ -148,14 +150,7 @@ def main(argv=None):
     ns_o = oracle_per_step(b3, c2, ps, 5)
     res["oracle box 3^3 3d-2sp"] = ns_o
     rows.append(f"{'box 3^3 noise-free 3d-2sp (NumPy oracle)':48s} {ns_o:9.0f} ns/trial-step; engine is {ns_o / ns_e:,.0f}x faster")
-    load1 = os.getloadavg()
-    head = (f"mhpsim {mhpsim.__version__} engine benchmark, {os.cpu_count()} cores, Python {sys.version.split()[0]}; "
-            f"load average before {load0[0]:.2f} {load0[1]:.2f} {load0[2]:.2f}, after {load1[0]:.2f} {load1[1]:.2f} "
-            f"{load1[2]:.2f}; medians of {a.repeats} runs")
-    print(head)
-    print("\n".join(rows))
-    if a.json:
-        Path(a.json).write_text(json.dumps({"header": head, "results": res}, indent=1))
+    finish("engine benchmark", f"medians of {a.repeats} runs", load0, rows, res, a.json)
 
 
 if __name__ == "__main__":

@@ -28,6 +28,9 @@ import sys
 import time
 from pathlib import Path
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _report import finish  # noqa: E402
+
 import numpy as np
 
 import mhpsim
@@ -91,14 +94,7 @@ def main(argv=None):
                         "rotating_fraction": rotating}
             rows.append(f"{key:62s} {ns:7.0f} ns/trial-step  {ns / base:5.2f}x static  {steps[label]:>9,} trial-steps"
                         f"  rotating {100 * rotating:3.0f}% of steps")
-    load1 = os.getloadavg()
-    head = (f"mhpsim {mhpsim.__version__} moving-goal benchmark, {os.cpu_count()} cores, Python {sys.version.split()[0]}; "
-            f"{a.trials} trials per case, medians of {a.repeats} interleaved runs; load average before "
-            f"{load0[0]:.2f} {load0[1]:.2f} {load0[2]:.2f}, after {load1[0]:.2f} {load1[1]:.2f} {load1[2]:.2f}")
-    print(head)
-    print("\n".join(rows))
-    if a.json:
-        Path(a.json).write_text(json.dumps({"header": head, "results": res}, indent=1))
+    finish("moving-goal benchmark", f"{a.trials} trials per case, medians of {a.repeats} interleaved runs", load0, rows, res, a.json)
 
 
 if __name__ == "__main__":

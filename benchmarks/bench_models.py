@@ -11,12 +11,14 @@ after, and ratios against the replace model in the same run.  Then ``PoseControl
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import statistics
 import sys
 import time
 from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _report import finish  # noqa: E402
 
 import numpy as np
 
@@ -93,14 +95,7 @@ def main(argv=None):
             rows.append(f"{'vector env ' + str(n) + ' x 10^3 box, 3d-2sp table policy':52s} {reps * n / w:8.0f} "
                         f"robot-steps/s wall, {cp / (reps * n) * 1e6:.2f} us CPU per robot-step "
                         f"(policy {100 * tp / w:.0f}% of wall)")
-    load1 = os.getloadavg()
-    head = (f"mhpsim {mhpsim.__version__} noise-model and environment benchmark, {os.cpu_count()} cores, Python "
-            f"{sys.version.split()[0]}; {a.trials} trials, medians of {a.repeats} interleaved runs; load average before "
-            f"{load0[0]:.2f} {load0[1]:.2f} {load0[2]:.2f}, after {load1[0]:.2f} {load1[1]:.2f} {load1[2]:.2f}")
-    print(head)
-    print("\n".join(rows))
-    if a.json:
-        Path(a.json).write_text(json.dumps({"header": head, "results": res}, indent=1))
+    finish("noise-model and environment benchmark", f"{a.trials} trials, medians of {a.repeats} interleaved runs", load0, rows, res, a.json)
 
 
 if __name__ == "__main__":
