@@ -131,16 +131,18 @@ def test_a_failing_write_keeps_the_old_file(tmp_path, capsys):
 
 
 # ---------------------------------------------------------------- fuzzing
-_SETTINGS = settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
-_junk = st.one_of(st.text(max_size=30), st.sampled_from(["nan", "-inf", "1e309", "-0", "0x10", "1_000", "", " ",
-                                                         "1e-320", "9" * 50, "-1", "3.5", "\x00"]))
+# derandomize: the CI run is reproducible; the fixed junk list below is also tried exhaustively per option.
+_SETTINGS = settings(max_examples=60, deadline=None, derandomize=True,
+                     suppress_health_check=[HealthCheck.function_scoped_fixture])
+_JUNK = ["nan", "-inf", "1e309", "-0", "0x10", "1_000", "", " ", "1e-320", "9" * 50, "-1", "3.5", "\x00", "1e18",
+         "-" + "9" * 40, "0", "1e-9"]
+_junk = st.one_of(st.text(max_size=30), st.sampled_from(_JUNK))
+_RUN_OPTIONS = ["--drag", "--distance", "--duration", "--dt", "--trials", "--seed", "--actuation-noise",
+                "--sensor-noise", "--module-size", "--substeps", "--orientation", "--goal-motion", "--batch-size",
+                "--record-stride", "--noise-model", "--noise-hold", "--threads"]
 
 
-@_SETTINGS
-@given(option=st.sampled_from(["--drag", "--distance", "--duration", "--dt", "--trials", "--seed", "--actuation-noise",
-                               "--sensor-noise", "--module-size", "--substeps", "--orientation", "--goal-motion",
-                               "--batch-size", "--record-stride"]), value=_junk)
-def test_fuzz_run_options(capsys, option, value):
+def _run_option_fails_cleanly(capsys, option, value):
     try:
         rc, out, err = _cli(capsys, ["run", *FAST, "--duration", "2", f"{option}={value}"])
     except SystemExit as e:         # argparse --help-like exits are not expected here
@@ -148,7 +150,19 @@ def test_fuzz_run_options(capsys, option, value):
     assert "Traceback" not in err
     assert rc in (0, 2), (option, value, rc, err)
     if rc == 2:
-        assert len(err.strip().splitlines()) == 1
+        assert len(err.strip().splitlines()) == 1, (option, value, err)
+
+
+def test_every_run_option_with_every_fixed_junk_value(capsys):
+    for option in _RUN_OPTIONS:
+        for value in _JUNK:
+            _run_option_fails_cleanly(capsys, option, value)
+
+
+@_SETTINGS
+@given(option=st.sampled_from(_RUN_OPTIONS), value=_junk)
+def test_fuzz_run_options(capsys, option, value):
+    _run_option_fails_cleanly(capsys, option, value)
 
 
 @_SETTINGS

@@ -18,6 +18,7 @@ V_REF = 1.0   # cm/s: reference speed of the thrust normalisation
 MAX_SUBSTEPS = 1000
 #: Largest drag coefficient accepted (docs/model.md "Limits").
 MAX_DRAG = 1e6
+MAX_STEPS = 10**9        # control steps per trial (duration / dt); keeps every step counter in int64
 #: Noise models (docs/model.md "Noise models").
 NOISE_MODELS = ("replace", "flip", "held", "burst")
 
@@ -92,6 +93,9 @@ class Params:
                 raise MhpsimError(f"{name} must be > 0, got {getattr(self, name)!r}")
         if self.dt > self.duration:
             raise MhpsimError(f"dt ({self.dt!r}) must not exceed duration ({self.duration!r})")
+        if self.duration / self.dt > MAX_STEPS:
+            raise MhpsimError(f"duration / dt must be <= {MAX_STEPS:g} control steps, got duration {self.duration!r} s "
+                              f"with dt {self.dt!r} s")
         for name in ("actuation_noise", "sensor_noise"):
             v = getattr(self, name)
             if not 0.0 <= v <= 1.0:
