@@ -7,8 +7,7 @@ claims.  Usage: ``python scripts/noise_model_studies.py [OUT]`` (default runs/no
 import sys
 import time
 
-from mhpsim.studies.figures import summary_table
-from mhpsim.studies.report import NOISE_VARIANTS, claims_actuation, claims_sensor, variant
+from mhpsim.studies.report import NOISE_VARIANTS, grade_tables, variant
 from mhpsim.studies.runner import builtin, run_study
 
 
@@ -18,7 +17,7 @@ def main():
         st = variant(builtin(name, trials=100), model, hold)
         t = time.time()
         df = run_study(st, f"{out}/{st.name}", quiet=True)
-        claims = (claims_actuation if name == "actuation-noise" else claims_sensor)(df, summary_table(df))
+        claims = grade_tables({name: df})            # the variant's table graded by the base study's claims
         print(st.name, f"{time.time() - t:.0f} s", flush=True)
         for c in claims:
             print("   ", c.verdict, "|", c.statement, "|", c.measured, flush=True)

@@ -14,7 +14,7 @@ from mhpsim.engine import kernels
 from mhpsim.engine.plan import Plan
 from mhpsim.engine.trials import rollout, run_trials
 from mhpsim.errors import MhpsimError
-from mhpsim.model.goal import GoalMotion, parse, terminal_speed
+from mhpsim.model.goal import parse, terminal_speed
 from mhpsim.model.params import Params
 from mhpsim.model.robot import Robot, box, parse_shape_text
 from mhpsim.physics.contact import contact_faces
@@ -252,7 +252,8 @@ def test_pure_pursuit_capture_time_against_a_direct_simulation():
 def test_moving_goal_study_claims_and_figure(tmp_path):
     from mhpsim.studies.catalog import GOAL_SPEEDS
     from mhpsim.studies.figures import plot_goal_speed, summary_table
-    from mhpsim.studies.report import FAILS, HOLDS, claims_moving_goal
+    from mhpsim.studies.report import FAILS, HOLDS, grade_tables
+    claims_moving_goal = lambda df, _summ: grade_tables({"moving-goal": df})      # noqa: E731
     from mhpsim.studies.runner import builtin, run_study
     full = builtin("moving-goal")
     assert [s["label"] for s in full.settings][:len(GOAL_SPEEDS)] == [f"linear {f:g} v_inf" for f in GOAL_SPEEDS]
@@ -262,7 +263,8 @@ def test_moving_goal_study_claims_and_figure(tmp_path):
     assert {"goal_speed", "goal_speed_vinf", "waypoints_reached"} <= set(df.columns)
     assert sorted(df.groupby("setting")["goal_speed_vinf"].first().round(9)) == [0.0, 0.5, 0.9]
     claims = claims_moving_goal(df, summary_table(df))
-    assert [c.verdict for c in claims] == [HOLDS, HOLDS]
+    assert [c.verdict for c in claims[:2]] == [HOLDS, HOLDS]
+    assert claims[2].verdict == "not measured"          # the speed-0 identity needs the distance study
     # a controller that caught every goal up to 0.9 v_inf would beat pure pursuit: the claim must fail
     cheat = df.assign(success=True)
     assert claims_moving_goal(cheat, summary_table(cheat))[0].verdict == FAILS

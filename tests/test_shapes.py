@@ -125,7 +125,8 @@ def test_shapes_cli(tmp_path):
 def test_shapes_study_settings_controllers_and_claims(tmp_path):
     from mhpsim.studies.catalog import RANDOM_SHAPES
     from mhpsim.studies.figures import plot_shapes, summary_table
-    from mhpsim.studies.report import FAILS, HOLDS, claims_shapes
+    from mhpsim.studies.report import FAILS, HOLDS, grade_tables
+    claims_shapes = lambda df, _summ: grade_tables({"shapes": df})      # noqa: E731
     from mhpsim.studies.runner import builtin, chunks, run_study
     st = builtin("shapes", trials=2)
     labels = [s["label"] for s in st.settings]

@@ -138,7 +138,7 @@ def _robot_options(p):
 
 
 def _robot(a, dim: int):
-    from mhpsim.model.robot import box, load_shape
+    from mhpsim.model.robot import box
     if a.shape is not None and a.size:
         raise MhpsimError("give either --size or --shape, not both")
     if a.shape is not None:
@@ -229,6 +229,11 @@ def build_parser() -> argparse.ArgumentParser:
     rep.set_defaults(func=_cmd_reproduce)
     rep.add_argument("--quick", action="store_true", help="fewer trials and levels (a few minutes)")
     _run_dir_options(rep, trials_default=None)
+
+    rg = sub.add_parser("report", help="grade the finished studies in a directory and write its report (runs no study)")
+    rg.set_defaults(func=_cmd_report)
+    rg.add_argument("dir", help="a directory written by mhpsim reproduce (or holding mhpsim study run folders)")
+    rg.add_argument("--quick", action="store_true", help="the quick sizes for the analysis claims and quick levels")
 
     rd = sub.add_parser("render", help="a picture of a robot: from a recording, or in a given pose")
     rd.set_defaults(func=_cmd_render)
@@ -530,6 +535,13 @@ def _cmd_reproduce(a) -> int:
     from mhpsim.studies.report import reproduce
     path = reproduce(a.out, quick=a.quick, trials=a.trials, workers=a.workers, scheduler=a.scheduler,
                      dask_local=a.dask_local, quiet=a.quiet)
+    print(f"report: {path} (and {path.with_suffix('.html')})")
+    return 0
+
+
+def _cmd_report(a) -> int:
+    from mhpsim.studies.report import regrade
+    path = regrade(a.dir, quick=a.quick)
     print(f"report: {path} (and {path.with_suffix('.html')})")
     return 0
 
