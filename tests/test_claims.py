@@ -315,3 +315,18 @@ def test_regrade_writes_the_report_from_finished_folders(tmp_path, monkeypatch, 
     capsys.readouterr()
     assert main(["report", str(tmp_path / "nowhere")]) == 2
     assert "nowhere" in capsys.readouterr().err
+
+
+def test_readme_and_reproduction_summary_follow_the_full_report():
+    import json
+    import re
+    from pathlib import Path
+    root = Path(__file__).resolve().parents[1]
+    claims = json.loads((root / "docs/reproduction/full/claims.json").read_text())
+    paper = [c for c in claims if c["source"] == "paper"]
+    n = {v: sum(c["verdict"] == v for c in paper) for v in (HOLDS, PARTLY, FAILS)}
+    m = re.search(r"(\d+) of the paper's (\d+) claims hold,\s+(\d+) partly, (\d+) does? not",
+                  (root / "README.md").read_text())
+    assert m and tuple(map(int, m.groups())) == (n[HOLDS], len(paper), n[PARTLY], n[FAILS])
+    assert f"**{n[HOLDS]} hold, {n[PARTLY]} partly, {n[FAILS]} does not hold**" in \
+        (root / "docs/reproduction/README.md").read_text()
