@@ -78,7 +78,7 @@ def test_parser_syntax_variants_agree():
     ("dim: 2\np1 = c1 d5\np2=0\np3=0\np4=0\n", ":2:9", "d5 does not exist in 2D"),
     ("dim: 2\np1 = c1\np2=0\np3=0\np4=0\np5 = c1\n", ":6:1", "p5 does not exist in 2D"),
     ("dim: 3\np1 = b1\np2=0\np3=0\np4=0\np5=0\np6=0\n", ":2:6", "b1 is used but no"),
-    ("dim: 2\nb1 = b1\np1 = 0\np2=0\np3=0\np4=0\n", ":2:6", "may not depend on a line"),
+    ("dim: 2\nb1 = b1\np1 = 0\np2=0\np3=0\np4=0\n", ":2:6", "may not read itself"),
     ("dim: 2\np1 = c1\np1 = c2\np2=0\np3=0\np4=0\n", ":3:1", "defined twice"),
     ("dim: 2\np1 = c1\np2=0\np3=0\n", "", "p4 is not defined"),
     ("p1 = c1\n", "", "dim: 2"),

@@ -110,7 +110,7 @@ def test_grouped_noise_has_the_oracle_distribution(name, robot, ps, pa, contact)
     trials = np.arange(n)
     G = np.broadcast_to(g, (n, 3)).copy()
     c, d = oracle.sense(robot, p, G, 2, trials, 0)
-    pumps, ref_lines = oracle.boolean_act(robot, ctl, c, d)
+    pumps, ref_lines, _ = oracle.boolean_act(robot, ctl, c, d)
     if pa > 0:
         pumps = rng.corrupt(pumps, pa, rng.uniforms(2, trials, 0, rng.ACTUATION, pumps.shape[1]))
     ref_w = pumps.astype(float) @ face_wrenches(robot, p)

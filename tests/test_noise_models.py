@@ -59,7 +59,7 @@ def test_one_step_distribution_matches_the_oracle(model, name, robot, ps, pa, co
                                    np.uint64(1), np.arange(n, dtype=np.int64), 3, count, lines, wrench)
     trials = np.arange(n)
     c, d = oracle.sense(robot, p, np.broadcast_to(g, (n, 3)).copy(), 2, trials, 3)
-    pumps, ref_lines = oracle.boolean_act(robot, ctl, c, d)
+    pumps, ref_lines, _ = oracle.boolean_act(robot, ctl, c, d)
     if pa > 0:
         pumps = oracle._noisy(p, pumps, 2, trials, 3, rng.ACTUATION, rng.HELD_ACTUATION, pumps.shape[1])
     ref_w = pumps.astype(float) @ face_wrenches(robot, p)

@@ -152,7 +152,7 @@ def test_single_module_never_produces_torque(name):
     # and also for every possible reading, not just the consistent ones
     nf = r.n_faces
     d = ((np.arange(2**nf)[:, None] >> np.arange(nf)) & 1 == 1)[:, None, :]
-    pumps, _ = boolean_act(r, ctl, np.broadcast_to(r.contact, d.shape[:1] + r.contact.shape), np.broadcast_to(d, d.shape[:1] + r.contact.shape))
+    pumps, _, _ = boolean_act(r, ctl, np.broadcast_to(r.contact, d.shape[:1] + r.contact.shape), np.broadcast_to(d, d.shape[:1] + r.contact.shape))
     assert np.abs((pumps.astype(float) @ face_wrenches(r, Params()))[:, 3:]).max() == 0.0
 
 

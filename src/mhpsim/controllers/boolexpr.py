@@ -12,7 +12,9 @@ Syntax (docs/controllers.md has the full description)::
 * AND: ``&``, ``*`` or plain juxtaposition (``~c1 ~d1`` is the paper's c̄1 d̄1).
 * OR: ``|`` or ``+`` (the paper's ∨).
 * parentheses, and the constants ``0`` and ``1``.
-* names: ``c1``..``c{2N}`` (contact), ``d1``..``d{2N}`` (goal), ``b1``..``b8`` (lines).
+* names: ``c1``..``c{2N}`` (contact), ``d1``..``d{2N}`` (goal), ``b1``..``b8`` (lines), and
+  the state bits declared by ``state: m1 m2=1`` (next state: ``m1' = ...``).
+* ``vote(x, k, w)``: at least k of the last w readings of x (this step's included).
 
 Nothing is ever passed to ``eval``: the text is tokenised and parsed by recursive
 descent into a tiny expression tree, which is then either evaluated directly
@@ -31,7 +33,7 @@ from mhpsim.errors import MhpsimError
 # Expression tree: tuples, so that it is immutable and easy to print.
 #   ("var", "c1") | ("const", True) | ("not", e) | ("and", (e, ...)) | ("or", (e, ...))
 
-_TOKEN = re.compile(r"\s*(?:(?P<name>[A-Za-z_][A-Za-z_0-9]*)|(?P<const>[01])|(?P<op>[~!&*|+()=]))")
+_TOKEN = re.compile(r"\s*(?:(?P<name>[A-Za-z_][A-Za-z_0-9@]*)|(?P<int>[0-9]+)|(?P<op>[~!&*|+()=,]))")
 _NAME = re.compile(r"^([cdbp])([1-9][0-9]*)$")
 _META = re.compile(r"^\s*([A-Za-z_][A-Za-z_0-9-]*)\s*:(.*)$")
 
@@ -53,9 +55,14 @@ MAX_DEPTH = 64
 MAX_LINE = 10_000
 
 
+#: A k-of-w vote keeps w - 1 previous readings: windows of at most this many readings.
+MAX_WINDOW = 8
+
+
 class _Parser:
-    def __init__(self, text: str, source: str, lineno: int, col0: int):
+    def __init__(self, text: str, source: str, lineno: int, col0: int, state_names=()):
         self.source, self.lineno = source, lineno
+        self.state_names = frozenset(state_names)
         self.depth = 0
         if len(text) > MAX_LINE:
             self.fail(col0, f"expression is {len(text)} characters long; at most {MAX_LINE} are allowed")
@@ -105,7 +112,7 @@ class _Parser:
 
     def _starts_factor(self):
         kind, val, _ = self.peek()
-        return kind in ("name", "const") or (kind == "op" and val in "~!(")
+        return kind in ("name", "int") or (kind == "op" and val in "~!(")
 
     def term(self):
         factors = [self.factor()]
@@ -142,19 +149,52 @@ class _Parser:
         return e
 
     def _leaf(self, kind, val, col):
-        if kind == "const":
+        if kind == "int":
+            if val not in ("0", "1"):
+                self.fail(col, f"unexpected number {val!r} (the constants are 0 and 1)")
             return ("const", val == "1")
         if kind == "name":
+            if val == "vote" and self.peek()[:2] == ("op", "("):
+                return self._vote(col)
+            if val in self.state_names:
+                return ("var", val, col)
             if not _NAME.match(val) or val[0] == "p":
-                self.fail(col, f"unknown name {val!r} (use c1.., d1.., b1..)")
+                hint = f", or a state bit: {', '.join(sorted(self.state_names))}" if self.state_names else ""
+                self.fail(col, f"unknown name {val!r} (use c1.., d1.., b1..{hint})")
             return ("var", val, col)
         if kind == "end":
             self.fail(col, "expression ends too early")
         self.fail(col, f"unexpected {val!r}")
 
 
+    def _vote(self, col):
+        """vote(x, k, w): at least k of the last w readings of x (this step's included)."""
+        self.take()
+        kind, x, xcol = self.take()
+        if kind != "name" or not (_NAME.match(x) and x[0] != "p" or x in self.state_names):
+            self.fail(xcol, f"vote(...) needs a sensor, line or state name first, got {x!r}")
+        nums = []
+        for what in ("k", "w"):
+            k2, v2, c2 = self.take()
+            if (k2, v2) != ("op", ","):
+                self.fail(c2, f"expected ',' in vote(x, k, w), got {v2 or 'end of line'!r}")
+            k3, v3, c3 = self.take()
+            if k3 != "int":
+                self.fail(c3, f"vote(x, k, w): {what} must be a whole number, got {v3 or 'end of line'!r}")
+            nums.append((int(v3), c3))
+        k2, v2, c2 = self.take()
+        if (k2, v2) != ("op", ")"):
+            self.fail(c2, f"expected ')' to close vote(, got {v2 or 'end of line'!r}")
+        (k, kc), (w, wc) = nums
+        if not 1 <= w <= MAX_WINDOW:
+            self.fail(wc, f"vote window w = {w} is out of range (1..{MAX_WINDOW} readings)")
+        if not 1 <= k <= w:
+            self.fail(kc, f"vote threshold k = {k} must be in 1..w = {w}")
+        return ("vote", ("var", x, xcol), k, w, col)
+
+
 def names_in(expr) -> list[tuple[str, int]]:
-    """All (name, column) pairs used in an expression tree."""
+    """All (name, column) pairs used in an expression tree (a vote's variable included)."""
     tag = expr[0]
     if tag == "var":
         return [(expr[1], expr[2])]
@@ -162,32 +202,74 @@ def names_in(expr) -> list[tuple[str, int]]:
         return []
     if tag == "not":
         return names_in(expr[1])
+    if tag == "vote":
+        return names_in(expr[1])
+    if tag == "atleast":
+        return [n for e in expr[2] for n in names_in(e)]
     return [n for e in expr[1] for n in names_in(e)]
 
 
+_STATE_NAME = re.compile(r"^[a-z][a-z0-9_]*$")
+
+
+def state_declaration(value: str, source: str, lineno: int) -> list[tuple[str, bool]]:
+    """``state: m1 m2=1 ...`` -> [(name, initial value)] (initial value 0 unless ``=1``)."""
+    out = []
+    for item in value.replace(",", " ").split():
+        name, _, init = item.partition("=")
+        if not _STATE_NAME.match(name) or _NAME.match(name) or name == "vote":
+            raise ParseError(f"{source}:{lineno}: state name {name!r} must be lower case letters, digits or '_', "
+                             "start with a letter, and not be a c/d/b/p name or 'vote'")
+        if init not in ("", "0", "1"):
+            raise ParseError(f"{source}:{lineno}: initial value of state {name} must be 0 or 1, got {init!r}")
+        if any(n == name for n, _ in out):
+            raise ParseError(f"{source}:{lineno}: state {name} is declared twice")
+        out.append((name, init == "1"))
+    return out
+
+
 def parse_controller_text(text: str, source: str = "<text>"):
-    """Parse a controller file into (metadata dict, list of Equation)."""
+    """Parse a controller file into (metadata dict, list of Equation).
+
+    Targets: pumps ``p<i>``, lines ``b<k>`` and next-state equations ``name'`` for the
+    state bits declared in a ``state:`` line (which may come anywhere in the file)."""
     meta: dict[str, str] = {}
     eqs: list[Equation] = []
+    lines = []
+    state_names: list[str] = []
     for lineno, raw in enumerate(text.splitlines(), 1):
         line = raw.split("#", 1)[0]
         if not line.strip():
             continue
         m = _META.match(line)
-        if m and "=" not in line:
-            meta[m.group(1).lower()] = m.group(2).strip()
+        if m and "=" not in line.split(":", 1)[0] and (m.group(1).lower() == "state" or "=" not in line):
+            key = m.group(1).lower()
+            if key in meta:
+                raise ParseError(f"{source}:{lineno}:1: '{key}:' is given twice")
+            meta[key] = m.group(2).strip()
+            if key == "state":
+                state_names = [n for n, _ in state_declaration(meta[key], source, lineno)]
             continue
+        lines.append((lineno, line))
+    for lineno, line in lines:
         if "=" not in line:
             col = len(line) - len(line.lstrip())
-            raise ParseError(f"{source}:{lineno}:{col + 1}: expected 'p<i> = ...', 'b<k> = ...' or 'key: value'")
+            raise ParseError(f"{source}:{lineno}:{col + 1}: expected 'p<i> = ...', 'b<k> = ...', \"name' = ...\" "
+                             "or 'key: value'")
         lhs, rhs = line.split("=", 1)
         target = lhs.strip()
         tcol = len(lhs) - len(lhs.lstrip())
         tm = _NAME.match(target)
-        if not tm or tm.group(1) not in "pb":
-            raise ParseError(f"{source}:{lineno}:{tcol + 1}: left side must be a pump p<i> or a line b<k>, got {target!r}")
+        if target.endswith("'"):
+            if target[:-1].strip() not in state_names:
+                raise ParseError(f"{source}:{lineno}:{tcol + 1}: {target!r}: {target[:-1].strip()!r} is not a declared "
+                                 f"state bit ({'state: ' + ' '.join(state_names) if state_names else 'no state: line'})")
+            target = target[:-1].strip() + "'"
+        elif not tm or tm.group(1) not in "pb":
+            raise ParseError(f"{source}:{lineno}:{tcol + 1}: left side must be a pump p<i>, a line b<k> or a "
+                             f"next state name', got {target!r}")
         col0 = len(lhs) + 1
-        expr = _Parser(rhs, source, lineno, col0).parse()
+        expr = _Parser(rhs, source, lineno, col0, state_names).parse()
         eqs.append(Equation(target, expr, " ".join(rhs.split()), lineno))
     return meta, eqs
 
@@ -201,6 +283,8 @@ def evaluate(expr, env: dict) -> bool:
         return expr[1]
     if tag == "not":
         return not evaluate(expr[1], env)
+    if tag == "atleast":
+        return sum(bool(evaluate(e, env)) for e in expr[2]) >= expr[1]
     if tag == "and":
         return all(evaluate(e, env) for e in expr[1])
     return any(evaluate(e, env) for e in expr[1])
@@ -215,6 +299,9 @@ def evaluate_array(expr, env: dict, shape) -> np.ndarray:
         return np.full(shape, expr[1], dtype=bool)
     if tag == "not":
         return ~evaluate_array(expr[1], env, shape)
+    if tag == "atleast":
+        n = sum(evaluate_array(e, env, shape).astype(np.int64) for e in expr[2])
+        return np.asarray(n >= expr[1], dtype=bool) & np.ones(shape, bool)
     parts = [evaluate_array(e, env, shape) for e in expr[1]]
     out = parts[0].copy()
     for p in parts[1:]:
@@ -235,7 +322,11 @@ def to_text(expr) -> str:
     if tag == "not":
         inner = expr[1]
         s = to_text(inner)
-        return "~" + (s if inner[0] in ("var", "const", "not") else f"({s})")
+        return "~" + (s if inner[0] in ("var", "const", "not", "vote") else f"({s})")
+    if tag == "vote":
+        return f"vote({expr[1][1]}, {expr[2]}, {expr[3]})"
+    if tag == "atleast":
+        return f"atleast({expr[1]}: {', '.join(to_text(e) for e in expr[2])})"
     if tag == "and":
         return " ".join(to_text(e) if e[0] != "or" else f"({to_text(e)})" for e in expr[1])
     return " | ".join(to_text(e) for e in expr[1])

@@ -592,6 +592,56 @@ def _module_idx(ctl, sense, work, code, m, from_table):
     return ctl.tab_cls_idx[code, k] if from_table else work.cls_idx[k]
 
 
+@njit(cache=True, inline="always")
+def surface_sensor_noise(noise, sense, work, key_s, cls_idx, n_exc):
+    """Sensor noise (replace, flip, held) of the modules ``noise.surf_mod`` (S,) for one step:
+    module j is changed unless ``uniform(key_s, j) >= p_clean`` says otherwise, its nonzero
+    mask drawn exactly (Walker alias table); replace and flip XOR the mask into the
+    readings, held sets the masked (faulty) sensors to the trial's own random values.
+    Changed modules become exceptions (``work.mod_idx``); returns the number of exceptions."""
+    S = noise.surf_mod.shape[0]
+    n_alias = noise.alias_prob.shape[0]
+    for j in range(S):
+        if uniform(key_s, j) >= noise.p_clean:
+            m = noise.surf_mod[j]
+            k = sense.mod_class[m]
+            x = uniform(key_s, S + 1 + j) * n_alias
+            jj = int(x)
+            e = (jj if x - jj < noise.alias_prob[jj] else noise.alias_of[jj]) + 1
+            mi = work.mod_idx[m]
+            cur = mi if mi >= 0 else cls_idx[k]
+            if mi < 0:
+                work.exc_list[n_exc] = m
+                n_exc += 1
+                work.exc_count[k] += 1
+            if noise.model == HELD:           # faulty sensors read their own random values
+                v = int(mix(key_s + np.uint64(2 * S + 1 + j) * _GOLDEN) >> _U11) & e
+                work.mod_idx[m] = (cur & ~(e << noise.shift)) | (v << noise.shift)
+            else:
+                work.mod_idx[m] = cur ^ (e << noise.shift)
+    return n_exc
+
+
+@njit(cache=True, inline="always")
+def pump_hit(noise, u, cur):
+    """A pump's state after an actuation-noise hit (u < pa): flip negates the command,
+    replace and held draw the state (on iff u >= pa / 2)."""
+    if noise.model == FLIP:
+        return 1 - cur
+    return 1 if u >= 0.5 * noise.pa else 0
+
+
+@njit(cache=True, inline="always")
+def burst_hit(noise, work, f, u):
+    """Burst model: a hit (u < pa) (re)starts pump f's burst with a random state; returns
+    whether a burst holds the pump this step."""
+    kk = work.burst_k[0]
+    if u < noise.pa:
+        work.pump_end[f] = kk + noise.hold
+        work.pump_val[f] = 1 if u >= 0.5 * noise.pa else 0
+    return work.pump_end[f] > kk
+
+
 @njit(cache=True, _nrt=False)
 def boolean_control(sense, geom, ctl, noise, g, key_s, key_a, work, thrust, recording, rec_pumps, rec_d):
     """Pump wrench (into ``thrust``) of a Boolean controller for one trial-step.
@@ -626,29 +676,10 @@ def boolean_control(sense, geom, ctl, noise, g, key_s, key_a, work, thrust, reco
         if noise.ps > 0.0 and noise.model == BURST:
             n_exc = _burst_sensors(noise, sense, work, key_s, cls_idx, n_exc)
         elif noise.ps > 0.0:
-            S = noise.surf_mod.shape[0]
             if noise.int_class >= 0:
-                lines = draw(noise.int_cdf, uniform(key_s, S))
+                lines = draw(noise.int_cdf, uniform(key_s, noise.surf_mod.shape[0]))
                 int_noisy = True
-            n_alias = noise.alias_prob.shape[0]
-            for j in range(S):
-                if uniform(key_s, j) >= noise.p_clean:
-                    m = noise.surf_mod[j]
-                    k = sense.mod_class[m]
-                    x = uniform(key_s, S + 1 + j) * n_alias
-                    jj = int(x)
-                    e = (jj if x - jj < noise.alias_prob[jj] else noise.alias_of[jj]) + 1
-                    mi = work.mod_idx[m]
-                    cur = mi if mi >= 0 else cls_idx[k]
-                    if mi < 0:
-                        work.exc_list[n_exc] = m
-                        n_exc += 1
-                        work.exc_count[k] += 1
-                    if noise.model == HELD:           # faulty sensors read their own random values
-                        v = int(mix(key_s + np.uint64(2 * S + 1 + j) * _GOLDEN) >> _U11) & e
-                        work.mod_idx[m] = (cur & ~(e << noise.shift)) | (v << noise.shift)
-                    else:
-                        work.mod_idx[m] = cur ^ (e << noise.shift)
+            n_exc = surface_sensor_noise(noise, sense, work, key_s, cls_idx, n_exc)
         if n_exc == 0 and not int_noisy and ctl.has_table:
             lines = ctl.tab_lines[code]
         else:
@@ -680,16 +711,11 @@ def boolean_control(sense, geom, ctl, noise, g, key_s, key_a, work, thrust, reco
             t0, t1, t2, t3, t4, t5 = _add_face(t0, t1, t2, t3, t4, t5, ctl.per_face, f, float(c))
     pa = noise.pa
     if pa > 0.0:
-        half = 0.5 * pa
         burst = noise.model == BURST
-        kk = work.burst_k[0]
         for f in range(ctl.face_mod.shape[0]):
             u = uniform(key_a, f)
             if burst:
-                if u < pa:                              # a hit (re)starts the pump's burst
-                    work.pump_end[f] = kk + noise.hold
-                    work.pump_val[f] = 1 if u >= half else 0
-                if work.pump_end[f] > kk:
+                if burst_hit(noise, work, f, u):
                     idx = _module_idx(ctl, sense, work, code, ctl.face_mod[f], from_table)
                     cur = (ctl.pump_table[idx | high] >> ctl.face_bit[f]) & 1
                     c = work.pump_val[f] - cur
@@ -699,7 +725,7 @@ def boolean_control(sense, geom, ctl, noise, g, key_s, key_a, work, thrust, reco
                 idx = _module_idx(ctl, sense, work, code, ctl.face_mod[f], from_table)
                 mask = ctl.pump_table[idx | high]
                 cur = (mask >> ctl.face_bit[f]) & 1
-                c = (1 - 2 * cur) if noise.model == FLIP else (u >= half) - cur
+                c = pump_hit(noise, u, cur) - cur
                 count += c
                 t0, t1, t2, t3, t4, t5 = _add_face(t0, t1, t2, t3, t4, t5, ctl.per_face, f, float(c))
     thrust[0] += t0
@@ -719,7 +745,7 @@ def boolean_control(sense, geom, ctl, noise, g, key_s, key_a, work, thrust, reco
             elif pa > 0.0:
                 u = uniform(key_a, f)
                 if u < pa:
-                    on = (1 - on) if noise.model == FLIP else (1 if u >= 0.5 * pa else 0)
+                    on = pump_hit(noise, u, on)
             rec_pumps[f] = on == 1
             rec_d[f] = (idx >> (nf + bit)) & 1 == 1
     for i in range(n_exc):

@@ -103,22 +103,30 @@ def _noisy(params: Params, bits: np.ndarray, seed: int, trials: np.ndarray, k: i
     raise MhpsimError(f"the oracle has no noise model {model!r}")
 
 
-def boolean_act(robot: Robot, ctl, c: np.ndarray, d: np.ndarray):
-    """(pumps (B, F) of the actuated outer faces, lines (B, M)) by direct expression evaluation."""
+def boolean_act(robot: Robot, ctl, c: np.ndarray, d: np.ndarray, s: np.ndarray | None = None):
+    """(pumps (B, F) of the actuated outer faces, lines (B, M), next state (B, N, S)) by direct
+    expression evaluation; ``s`` (B, N, S) the modules' state bits (controllers with state).
+    Line k reads on iff at least ``quorum_count[k]`` modules drive it (1: the wired OR)."""
     shape = c.shape[:2]
     env = {}
     for i in range(ctl.n_faces):
         env[f"c{i + 1}"] = c[..., i]
         env[f"d{i + 1}"] = d[..., i]
+    names = getattr(ctl, "state_names", ())
+    for j, name in enumerate(names):
+        env[name] = s[..., j]
+    need = ctl.quorum_count(robot.n_modules) if hasattr(ctl, "quorum_count") else np.ones(ctl.num_lines, int)
     lines = np.zeros(shape[:1] + (ctl.num_lines,), bool)
+    drives = [evaluate_array(ctl.equations[name].expr, env, shape) for name in ctl.line_names]
     for k, name in enumerate(ctl.line_names):
-        per_module = evaluate_array(ctl.equations[name].expr, env, shape)
-        lines[:, k] = per_module.any(axis=1)               # wired OR over modules
+        lines[:, k] = drives[k].sum(axis=1) >= need[k]         # wired OR: at least one module
         env[name] = np.broadcast_to(lines[:, k:k + 1], shape)
     pumps = np.stack([evaluate_array(ctl.equations[f"p{i + 1}"].expr, env, shape)
                       for i in range(ctl.n_faces)], axis=-1)  # (B, N, nf)
+    nxt = np.stack([evaluate_array(ctl.equations[f"{n}'"].expr, env, shape) for n in names], axis=-1) \
+        if names else None
     act = robot.ext_active
-    return pumps[:, robot.ext_module[act], robot.ext_face[act]], lines
+    return pumps[:, robot.ext_module[act], robot.ext_face[act]], lines, nxt
 
 
 def _tangent_basis(u: np.ndarray):
@@ -217,6 +225,8 @@ def run(robot: Robot, controller, params: Params, seed: int, trials: np.ndarray,
     N, nf = robot.n_modules, robot.n_faces
     states = (Bursts((B, N, nf)), Bursts((B, N, nf)), Bursts((B, len(mods)))) if burst else None
     memory = controller.init_memory(B) if controller.kind == "centralized" else None
+    S = len(getattr(controller, "state_names", ()))
+    mstate = np.broadcast_to(np.array(controller.state_init, bool), (B, N, S)).copy() if S else None
     for k in range(params.n_steps + 1):
         R = state.rot
         goal = path.at(k)
@@ -241,6 +251,8 @@ def run(robot: Robot, controller, params: Params, seed: int, trials: np.ndarray,
             keep = ~end
             pos, state, g, R = pos[keep], state.take(keep), g[keep], R[keep]
             path.take(keep)
+            if mstate is not None:
+                mstate = mstate[keep]
             if len(pos) == 0:
                 break
         if controller.kind == "centralized":
@@ -253,7 +265,9 @@ def run(robot: Robot, controller, params: Params, seed: int, trials: np.ndarray,
             if states is not None:
                 for full, part in zip(states[:2], sub):
                     full.end[pos], full.value[pos] = part.end, part.value
-            pumps, lines = boolean_act(robot, controller, c, dd)
+            pumps, lines, nxt = boolean_act(robot, controller, c, dd, mstate)
+            if mstate is not None:
+                mstate = nxt
             d = dd[:, mods, faces]
         if params.actuation_noise > 0:
             part = None if states is None else _take(states[2], pos)

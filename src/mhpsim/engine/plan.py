@@ -69,6 +69,16 @@ cls_wrench (K, nf, 6); per_face (F, 6); face_mod, face_bit (F,); mod_face_ptr (N
 (CSR: each module's actuated faces); tab_cls_idx (R, K), tab_lines (R,), tab_wrench (R, 2^M, 6),
 tab_count (R, 2^M) when has_table (else empty)."""
 
+StateTables = namedtuple("StateTables", "nf n_state n_lines sup_ptr sup_pos tab_ptr tab init quorum cls_count "
+                                        "cls_nface cls_wrench per_face face_mod face_bit mod_face_ptr mod_faces")
+StateTables.__doc__ = """A controller with state or quorum lines (:mod:`mhpsim.engine.stateful`): per-equation tables
+sup_ptr (E+1,), sup_pos, tab_ptr (E+1,), tab uint8 (:meth:`BooleanController.program`); init: the initial
+state word; quorum (M,) drivers needed per line (1: wired OR); cls_count (K,); the rest as in BooleanTables."""
+
+StateWork = namedtuple("StateWork", "grouped st w1 drive w2 res cst cw1 cdrive cw2 cres drivers")
+StateWork.__doc__ = """Per trial: grouped (1,) one unit per class until modules part; per module (N,) and per
+class (K,): state, last drive input, drives, last output input, outputs (pumps | next state << nf); drivers (M,)."""
+
 Central = namedtuple("Central", "dim a_pinv b_pinv per_face lam_length tau_t tau_r face_mod face_bit")
 Central.__doc__ = """a_pinv, b_pinv (F, 3) pseudo-inverse allocation; per_face (F, 6); gains."""
 
@@ -279,8 +289,8 @@ def new_work(robot: Robot, sense: Sense, burst_bits: int = 0) -> Work:
 
 
 # ---------------------------------------------------------------- controller structures
-def boolean_tables(robot: Robot, ctl, per_face: np.ndarray, sense: Sense) -> BooleanTables:
-    from mhpsim.engine import kernels
+def boolean_geometry(robot: Robot, per_face: np.ndarray, sense: Sense):
+    """(cls_nface (K, nf), cls_wrench (K, nf, 6), per_face, face_mod, face_bit, mod_face_ptr, mod_faces)."""
     nf = robot.n_faces
     K = len(sense.cls_code)
     face_mod, face_bit = faces_of(robot)
@@ -293,18 +303,41 @@ def boolean_tables(robot: Robot, ctl, per_face: np.ndarray, sense: Sense) -> Boo
     ptr = np.zeros(robot.n_modules + 1, np.int64)
     np.add.at(ptr, face_mod + 1, 1)
     ptr = np.cumsum(ptr)
+    return _c(cls_nface), _c(cls_wrench), _c(per_face), face_mod, face_bit, ptr, _c(order, np.int64)
+
+
+def boolean_tables(robot: Robot, ctl, per_face: np.ndarray, sense: Sense) -> BooleanTables:
+    from mhpsim.engine import kernels
+    K = len(sense.cls_code)
+    cls_nface, cls_wrench, per_face, face_mod, face_bit, ptr, order = boolean_geometry(robot, per_face, sense)
     M = ctl.num_lines
     line_table = _c(ctl.line_table, np.uint8)
     pump_table = _c(ctl.pump_table, np.uint8)
     R = int(np.prod(sense.n_planes + 1))
     empty = (np.zeros((0, K), np.int64), np.zeros(0, np.int64), np.zeros((0, 1 << M, 6)), np.zeros((0, 1 << M), np.int64))
-    base = BooleanTables(nf, line_table, pump_table, _c(cls_nface), _c(cls_wrench), _c(per_face), face_mod, face_bit,
-                         ptr, _c(order, np.int64), False, *empty)
+    base = BooleanTables(robot.n_faces, line_table, pump_table, cls_nface, cls_wrench, per_face, face_mod, face_bit,
+                         ptr, order, False, *empty)
     if R * K > MAX_TABLE or R * (1 << M) * 7 > MAX_TABLE:
         return base
     tabs = (np.zeros((R, K), np.int64), np.zeros(R, np.int64), np.zeros((R, 1 << M, 6)), np.zeros((R, 1 << M), np.int64))
     kernels.fill_table(sense, base, new_work(robot, sense), *tabs)
     return base._replace(has_table=True, tab_cls_idx=tabs[0], tab_lines=tabs[1], tab_wrench=tabs[2], tab_count=tabs[3])
+
+
+def state_tables(robot: Robot, ctl, per_face: np.ndarray, sense: Sense) -> StateTables:
+    base = boolean_geometry(robot, per_face, sense)
+    sup_ptr, sup_pos, tab_ptr, tab = ctl.program
+    init = sum(int(v) << j for j, v in enumerate(ctl.state_init))
+    return StateTables(robot.n_faces, ctl.num_state, ctl.num_lines, _c(sup_ptr), _c(sup_pos), _c(tab_ptr),
+                       _c(tab, np.uint8), np.int64(init), _c(ctl.quorum_count(robot.n_modules)),
+                       _c(sense.cls_count, np.int64), *base)
+
+
+def new_state_work(robot: Robot, sense: Sense, ctl) -> StateWork:
+    N, K, M = robot.n_modules, len(sense.cls_code), max(ctl.num_lines, 1)
+    z = lambda n: np.zeros(n, np.int64)                 # noqa: E731
+    return StateWork(np.ones(1, np.bool_), z(N), z(N) - 1, z(N), z(N) - 1, z(N), z(K), z(K) - 1, z(K), z(K) - 1,
+                     z(K), z(M))
 
 
 def central_tables(robot: Robot, ctl, per_face: np.ndarray) -> Central:
@@ -379,15 +412,17 @@ def _cdf(prob: np.ndarray) -> np.ndarray:
     return c
 
 
-def noise_tables(robot: Robot, ctl, params, sense: Sense) -> Noise:
+def noise_tables(robot: Robot, ctl, params, sense: Sense, every_module: bool = False) -> Noise:
+    """``every_module``: draw every module's sensor noise one by one (controllers with state: an
+    interior module's noisy readings change its own state, so their lines' OR has no fixed law)."""
     nf = robot.n_faces
     ps, pa = float(params.sensor_noise), float(params.actuation_noise)
     model = NOISE_CODES[params.noise_model]
     full = (1 << nf) - 1
     interior = np.nonzero(sense.cls_code == full)[0]
-    int_class = int(interior[0]) if len(interior) else -1
+    int_class = int(interior[0]) if len(interior) and not every_module else -1
     surf = np.nonzero(sense.mod_class != int_class)[0] if int_class >= 0 else np.arange(robot.n_modules)
-    if ps == 0 or not getattr(ctl, "uses_sensors", True) or not hasattr(ctl, "line_table"):
+    if ps == 0 or not getattr(ctl, "uses_sensors", True) or getattr(ctl, "kind", "") != "boolean":
         # sensor noise off: the sampler's tables are empty (never read)
         return Noise(model, int(params.hold_steps), 0.0, pa, nf, 1.0, np.zeros(0), np.zeros(0, np.int64),
                      _c(surf, np.int64), -1, np.zeros(0))
@@ -490,9 +525,13 @@ class Plan(Physics):
         super().__init__(robot, params)
         self.controller = controller
         per_face = self.per_face
-        self.noise = noise_tables(robot, controller, params, self.sense)
+        if self.kind == "boolean" and not controller.reactive:
+            self.kind = "stateful"
+        self.noise = noise_tables(robot, controller, params, self.sense, every_module=self.kind == "stateful")
         if self.kind == "boolean":
             self.control = boolean_tables(robot, controller, per_face, self.sense)
+        elif self.kind == "stateful":
+            self.control = state_tables(robot, controller, per_face, self.sense)
         else:
             self.control = central_tables(robot, controller, per_face)
         self.burst_bits = (2 * robot.n_faces if params.contact_noise else robot.n_faces) \
@@ -501,7 +540,15 @@ class Plan(Physics):
     @property
     def kernel(self):
         from mhpsim.engine import kernels
+        if self.kind == "stateful":
+            from mhpsim.engine import stateful
+            return stateful.run_stateful
         return kernels.run_boolean if self.kind == "boolean" else kernels.run_central
+
+    def new_works(self) -> tuple:
+        """The scratch of one thread (the kernel's ``work`` and, with state, ``sw`` arguments)."""
+        w = new_work(self.robot, self.sense, self.burst_bits)
+        return (w, new_state_work(self.robot, self.sense, self.controller)) if self.kind == "stateful" else (w,)
 
     def new_rec(self, B: int, stride: int) -> Rec:
         if stride <= 0:
@@ -528,7 +575,7 @@ class Plan(Physics):
         def work(a, b):
             sl = Out(*(o[a:b] for o in out))
             rs = rec if rec.stride == 0 else Rec(rec.stride, *(r[a:b] for r in rec[1:]))
-            kernel(*args, new_work(self.robot, self.sense, self.burst_bits), np.uint64(seed), trials[a:b], q0[a:b], sl, rs)
+            kernel(*args, *self.new_works(), np.uint64(seed), trials[a:b], q0[a:b], sl, rs)
 
         n = min(threads or default_threads(), B)
         if n <= 1:

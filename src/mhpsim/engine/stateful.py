@@ -1,0 +1,244 @@
+"""Engine kernels for Boolean controllers with per-module state or quorum lines (docs/controllers.md
+"State and quorum lines").
+
+One control step of such a controller, for every module m with readings (c, d) and state s:
+
+1. drives: each line equation on (c, d, s) says whether m drives line k;
+2. lines: line k reads on iff at least ``quorum[k]`` modules drive it (1: the wired OR);
+3. pumps and next state: the pump and next-state equations on (c, d, s, lines); the state
+   is replaced at the end of the step.
+
+Each equation is a table over the bits it reads (:meth:`BooleanController.program`).
+Modules of one contact class read the same (c, d) and start in the same state, so
+without noise and occlusion they stay identical: the kernel then evaluates one unit per
+class (*grouped*).  The first step at which any module's readings differ from its
+class's (a blocked sight line, a noisy sensor) switches the trial to one unit per module
+for the rest of the trial; the results are those of per-module evaluation either way.
+Each unit remembers its last inputs and reuses its outputs while they repeat.
+
+Sensor and actuation noise use the Boolean kernel's laws and streams (over every module:
+the interior modules' state can be changed by noise too); the motion, contact and goal
+steps are the Boolean kernel's.
+"""
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from mhpsim.engine.kernels import (ACTUATION, BURST, HELD_ACTUATION, HELD_SENSOR_GROUPED, SENSOR_GROUPED,
+                                   _advance, _burst_reset, _burst_sensors, _contact_check, _noise_key,
+                                   _record_state, _start_trial, burst_hit, class_inputs, occlusion_exceptions,
+                                   plane_ranks, pump_hit, surface_sensor_noise, uniform)
+
+
+@njit(cache=True, inline="always")
+def _eval(prog, e, word):
+    """Equation e on a module word (c | d << nf | s << 2nf | lines << 2nf + S)."""
+    j = 0
+    a = prog.sup_ptr[e]
+    for t in range(a, prog.sup_ptr[e + 1]):
+        j |= ((word >> prog.sup_pos[t]) & 1) << (t - a)
+    return prog.tab[prog.tab_ptr[e] + j]
+
+
+@njit(cache=True, inline="always")
+def _drives(prog, w1):
+    d = 0
+    for ln in range(prog.n_lines):
+        d |= np.int64(_eval(prog, ln, w1)) << ln
+    return d
+
+
+@njit(cache=True, inline="always")
+def _outputs(prog, w2):
+    """pump mask | next state << nf."""
+    M, S, nf = prog.n_lines, prog.n_state, prog.nf
+    r = 0
+    for i in range(nf):
+        r |= np.int64(_eval(prog, M + S + i, w2)) << i
+    for j in range(S):
+        r |= np.int64(_eval(prog, M + j, w2)) << (nf + j)
+    return r
+
+
+@njit(cache=True)
+def state_reset(prog, sw):
+    """The start of a trial: every unit in the initial state, grouped, nothing remembered."""
+    sw.grouped[0] = True
+    for k in range(sw.cst.shape[0]):
+        sw.cst[k] = prog.init
+        sw.cw1[k] = -1
+        sw.cw2[k] = -1
+    for m in range(sw.st.shape[0]):
+        sw.st[m] = prog.init
+        sw.w1[m] = -1
+        sw.w2[m] = -1
+
+
+@njit(cache=True, _nrt=False)
+def stateful_control(sense, geom, prog, noise, g, key_s, key_a, work, sw, thrust, recording, rec_pumps, rec_d):
+    """Pump wrench (into ``thrust``) of one trial-step; returns (active pumps, line mask)."""
+    nf, S, M = prog.nf, prog.n_state, prog.n_lines
+    sh_s, sh_l = 2 * nf, 2 * nf + S
+    plane_ranks(sense, g, work.ranks)
+    cls_idx = work.cls_idx
+    class_inputs(sense, work.ranks, cls_idx)
+    n_exc = occlusion_exceptions(sense, geom, g, cls_idx, work, 0)
+    if noise.ps > 0.0:
+        if noise.model == BURST:
+            n_exc = _burst_sensors(noise, sense, work, key_s, cls_idx, n_exc)
+        else:
+            n_exc = surface_sensor_noise(noise, sense, work, key_s, cls_idx, n_exc)
+    K = cls_idx.shape[0]
+    N = sense.mod_class.shape[0]
+    if sw.grouped[0] and n_exc > 0:               # modules part from their classes for good
+        sw.grouped[0] = False
+        for m in range(N):
+            sw.st[m] = sw.cst[sense.mod_class[m]]
+            sw.w1[m] = -1
+            sw.w2[m] = -1
+    grouped = sw.grouped[0]
+    lines = 0
+    for ln in range(M):
+        sw.drivers[ln] = 0
+    if grouped:
+        for k in range(K):
+            w1 = cls_idx[k] | (sw.cst[k] << sh_s)
+            if w1 != sw.cw1[k]:
+                sw.cw1[k] = w1
+                sw.cdrive[k] = _drives(prog, w1)
+            for ln in range(M):
+                sw.drivers[ln] += prog.cls_count[k] * ((sw.cdrive[k] >> ln) & 1)
+    else:
+        for m in range(N):
+            mi = work.mod_idx[m]
+            idx = mi if mi >= 0 else cls_idx[sense.mod_class[m]]
+            w1 = idx | (sw.st[m] << sh_s)
+            if w1 != sw.w1[m]:
+                sw.w1[m] = w1
+                sw.drive[m] = _drives(prog, w1)
+            for ln in range(M):
+                sw.drivers[ln] += (sw.drive[m] >> ln) & 1
+    for ln in range(M):
+        if sw.drivers[ln] >= prog.quorum[ln]:
+            lines |= 1 << ln
+    high = np.int64(lines) << sh_l
+    count = 0
+    t0 = t1 = t2 = t3 = t4 = t5 = 0.0
+    if grouped:
+        for k in range(K):
+            w2 = sw.cw1[k] | high
+            if w2 != sw.cw2[k]:
+                sw.cw2[k] = w2
+                sw.cres[k] = _outputs(prog, w2)
+            pm = sw.cres[k]
+            for i in range(nf):
+                if (pm >> i) & 1:
+                    count += prog.cls_nface[k, i]
+                    t0 += prog.cls_wrench[k, i, 0]
+                    t1 += prog.cls_wrench[k, i, 1]
+                    t2 += prog.cls_wrench[k, i, 2]
+                    t3 += prog.cls_wrench[k, i, 3]
+                    t4 += prog.cls_wrench[k, i, 4]
+                    t5 += prog.cls_wrench[k, i, 5]
+    else:
+        for m in range(N):
+            w2 = sw.w1[m] | high
+            if w2 != sw.w2[m]:
+                sw.w2[m] = w2
+                sw.res[m] = _outputs(prog, w2)
+            pm = sw.res[m]
+            for t in range(prog.mod_face_ptr[m], prog.mod_face_ptr[m + 1]):
+                f = prog.mod_faces[t]
+                if (pm >> prog.face_bit[f]) & 1:
+                    count += 1
+                    t0 += prog.per_face[f, 0]
+                    t1 += prog.per_face[f, 1]
+                    t2 += prog.per_face[f, 2]
+                    t3 += prog.per_face[f, 3]
+                    t4 += prog.per_face[f, 4]
+                    t5 += prog.per_face[f, 5]
+    pa = noise.pa
+    F = prog.face_mod.shape[0]
+    if pa > 0.0 or recording:
+        burst = noise.model == BURST
+        for f in range(F):
+            m = prog.face_mod[f]
+            res = sw.cres[sense.mod_class[m]] if grouped else sw.res[m]
+            cur = (res >> prog.face_bit[f]) & 1
+            on = cur
+            if pa > 0.0:
+                u = uniform(key_a, f)
+                if burst:
+                    if burst_hit(noise, work, f, u):
+                        on = work.pump_val[f]
+                elif u < pa:
+                    on = pump_hit(noise, u, cur)
+            if on != cur:
+                c = float(on - cur)
+                count += on - cur
+                t0 += c * prog.per_face[f, 0]
+                t1 += c * prog.per_face[f, 1]
+                t2 += c * prog.per_face[f, 2]
+                t3 += c * prog.per_face[f, 3]
+                t4 += c * prog.per_face[f, 4]
+                t5 += c * prog.per_face[f, 5]
+            if recording:
+                mi = work.mod_idx[m]
+                idx = mi if mi >= 0 else cls_idx[sense.mod_class[m]]
+                rec_pumps[f] = on == 1
+                rec_d[f] = (idx >> (nf + prog.face_bit[f])) & 1 == 1
+    thrust[0], thrust[1], thrust[2], thrust[3], thrust[4], thrust[5] = t0, t1, t2, t3, t4, t5
+    if grouped:
+        for k in range(K):
+            sw.cst[k] = sw.cres[k] >> nf
+    else:
+        for m in range(N):
+            sw.st[m] = sw.res[m] >> nf
+    for i in range(n_exc):
+        m = work.exc_list[i]
+        work.mod_idx[m] = -1
+        work.exc_count[sense.mod_class[m]] = 0
+    return count, lines
+
+
+@njit(cache=True, nogil=True, _nrt=False)
+def run_stateful(body, motion, drag, axis_res, geom, sense, prog, noise, work, sw, seed, trials, q0, out, rec):
+    """Run trials of a controller with state or quorum lines (as :func:`kernels.run_boolean`;
+    ``sw``: the per-unit state and memo, :func:`mhpsim.engine.plan.new_state_work`)."""
+    g, thrust = work.g, work.thrust
+    rp, rd = work.rec_pumps, work.rec_d
+    x, v, w, q = work.x, work.v, work.w, work.q
+    noisy_s = noise.ps > 0.0
+    noisy_a = noise.pa > 0.0
+    key_s = np.uint64(0)
+    key_a = np.uint64(0)
+    for b in range(trials.shape[0]):
+        _start_trial(motion, body, work, seed, trials, q0, b, out)
+        if noise.model == BURST:
+            _burst_reset(work)
+        state_reset(prog, sw)
+        count = 0
+        for k in range(body.n_steps + 1):
+            if _contact_check(body, geom, motion, work, out, seed, trials[b], b, k):
+                break
+            work.burst_k[0] = k
+            recording = rec.stride > 0 and k % rec.stride == 0
+            if noisy_s:
+                key_s = _noise_key(noise, seed, trials[b], k, SENSOR_GROUPED, HELD_SENSOR_GROUPED)
+            if noisy_a:
+                key_a = _noise_key(noise, seed, trials[b], k, ACTUATION, HELD_ACTUATION)
+            n_on, lines = stateful_control(sense, geom, prog, noise, g, key_s, key_a, work, sw, thrust, recording,
+                                           rp, rd)
+            if recording:
+                j = k // rec.stride
+                _record_state(rec, b, j, x, v, q, w, work.goal_w)
+                for f in range(rp.shape[0]):
+                    rec.pumps[b, j, f] = rp[f]
+                    rec.d[b, j, f] = rd[f]
+                for ln in range(rec.lines.shape[2]):
+                    rec.lines[b, j, ln] = (lines >> ln) & 1 == 1
+            count += n_on
+            if not _advance(body, drag, axis_res, thrust, work, out, b, k):
+                break
+        out.pump_count[b] = count

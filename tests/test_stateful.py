@@ -1,0 +1,151 @@
+"""Controllers with per-module state and quorum lines: the language, the engine against the oracle."""
+import numpy as np
+import pytest
+
+import mhpsim
+from mhpsim import controllers
+from mhpsim.cli import main
+from mhpsim.controllers.boolean import from_text
+from mhpsim.engine.trials import run_trials
+from mhpsim.errors import MhpsimError
+from mhpsim.model.params import Params
+from mhpsim.model.robot import box, parse_shape_text
+
+CUP = parse_shape_text("XXX\nXXX\nXXX\n---\nXXX\nX.X\nXXX\n", name="cup")
+TEE = parse_shape_text("XXX\n.X.\n.X.", name="T")
+
+
+def _variant(base: str, head: str, lines: dict | None = None, extra: str = "") -> str:
+    """A registered controller's equations with a new head (state, quorum) and some lines replaced."""
+    c = controllers.get(base)
+    eqs = {t: c.equations[t].text for t in list(c.line_names) + [f"p{i + 1}" for i in range(c.n_faces)]}
+    eqs.update(lines or {})
+    return f"dim: {c.dim}\n{head}\n" + "\n".join(f"{t} = {e}" for t, e in eqs.items()) + "\n" + extra
+
+
+FILTERED = from_text(_variant("3d-2sp", "", {"b1": "vote(d2, 2, 3) | vote(d3, 2, 3) | vote(d4, 2, 3)",
+                                            "b2": "vote(d5, 2, 3) | vote(d6, 2, 3)"}), name="filtered")
+QUORUM = from_text(_variant("3d-2sp", "quorum: b1 2, b2 0.01"), name="quorum")
+LATCH = from_text(_variant("3d-0sp", "state: seen", extra="seen' = seen | d1\n"), name="latch")
+LATCH2D = from_text(_variant("2d-1sp", "state: m=1\nquorum: b1 2",
+                             {"b1": "vote(d2, 1, 2) | vote(d3, 1, 2) | vote(d4, 1, 2) | ~m"},
+                             extra="m' = m | d1\n"), name="latch2d")
+
+
+def _same(a, b):
+    assert len(a) == len(b)
+    for x, y in zip(a, b):
+        for k in ("success", "reached", "contact_faces", "q0"):
+            assert x[k] == y[k], (k, x[k], y[k])
+        assert (x["time"] is None) == (y["time"] is None)
+        if x["time"] is not None:
+            assert x["time"] == pytest.approx(y["time"], abs=1e-9)
+        assert x["pump_seconds"] == pytest.approx(y["pump_seconds"], rel=1e-9, abs=1e-9)
+
+
+def test_the_language_state_votes_and_quorum():
+    assert FILTERED.num_state == 10 and FILTERED.has_state and not FILTERED.reactive
+    assert QUORUM.quorum == (("count", 2), ("fraction", 0.01)) and not QUORUM.has_state
+    assert list(QUORUM.quorum_count(1000)) == [2, 10]
+    assert LATCH2D.state_init[0] is True
+    with pytest.raises(MhpsimError, match="quorum 2 of line b1 exceeds"):
+        QUORUM.quorum_count(1)
+    with pytest.raises(MhpsimError, match="state or quorum"):
+        FILTERED.line_table      # noqa: B018
+
+
+def test_vote_is_k_of_the_last_w_readings():
+    c = from_text("dim: 2\np1 = vote(d1, 2, 3)\np2 = 0\np3 = 0\np4 = 0\n", name="v")
+    assert c.state_names == ("d1@1", "d1@2")
+    rng = np.random.default_rng(3)
+    seq = rng.random(200) < 0.4
+    s = np.zeros(2, bool)
+    for t, x in enumerate(seq):
+        d = np.array([x, 0, 0, 0], bool)
+        pumps, s = c.evaluate_module(np.zeros(4, bool), d, s, np.zeros(0, bool))
+        window = seq[max(0, t - 2): t + 1]
+        assert pumps[0] == (window.sum() >= 2), t
+
+
+BAD = [
+    ("state: m1\np1 = q9", "unknown name 'q9'"),
+    ("state: m1\np1 = m1", "m1 has no next-state equation"),
+    ("m2' = d1\np1 = 1", "'m2' is not a declared state bit"),
+    ("b1 = d1 | b1\np1 = b1", "line b1 may not read itself"),
+    ("quorum: b1 0\nb1 = d1\np1 = b1", "quorum count of b1 must be at least 1"),
+    ("quorum: b1 1.5\nb1 = d1\np1 = b1", "quorum fraction of b1 must be in (0, 1]"),
+    ("quorum: b1 -0.5\nb1 = d1\np1 = b1", "quorum"),
+    ("quorum: b7 2\nb1 = d1\np1 = b1", "not a line of this controller"),
+    ("p1 = vote(d1, 2, 9)", "vote window w = 9 is out of range"),
+    ("p1 = vote(d1, 0, 3)", "vote threshold k = 0"),
+    ("state: " + " ".join(f"s{i}q" for i in range(9)) + "\n" + "".join(f"s{i}q' = vote(d1, 1, 2)\n" for i in range(9))
+     + "p1 = vote(d2, 1, 8) | vote(d3, 1, 2)", "state bits"),
+    ("state: d1\np1 = 1", "must be lower case"),
+]
+
+
+@pytest.mark.parametrize("body,msg", BAD)
+def test_bad_controllers_are_one_line_errors(tmp_path, capsys, body, msg):
+    text = "dim: 2\n" + body + "\n" + "".join(f"p{i} = 0\n" for i in range(2, 5))
+    with pytest.raises(MhpsimError) as e:
+        from_text(text, source="bad.ctl")
+    assert msg in str(e.value)
+    f = tmp_path / "bad.ctl"
+    f.write_text(text)
+    capsys.readouterr()
+    assert main(["run", "--controller", str(f), "--size", "3", "3", "--distance", "8", "--trials", "1"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and msg.split("'")[0] in err[0]
+
+
+def test_quorum_above_the_robot_is_refused_by_run(capsys):
+    ctl = from_text(_variant("3d-2sp", "quorum: b1 30"), name="q30")
+    with pytest.raises(MhpsimError, match="exceeds the robot's 27 modules"):
+        mhpsim.run(box((3, 3, 3)), ctl, Params(distance=10.0, duration=10.0), trials=1)
+
+
+@pytest.mark.parametrize("ctl,robot", [(FILTERED, box((3, 2, 4))), (QUORUM, box((3, 3, 2))), (LATCH, box((4, 3, 2))),
+                                       (FILTERED, CUP), (LATCH, CUP), (LATCH2D, box((4, 3))), (LATCH2D, TEE)],
+                         ids=lambda x: x.name)
+@pytest.mark.parametrize("pa", [0.0, 0.2])
+def test_trials_identical_to_the_oracle(ctl, robot, pa):
+    """Noise-free and actuation-noise trials: grouped (boxes) and per-module (occluding shapes) evaluation."""
+    p = Params(distance=10.0, duration=80.0, actuation_noise=pa)
+    eng = run_trials(robot, ctl, p, trials=5, seed=3)
+    ref = run_trials(robot, ctl, p, trials=5, seed=3, path="oracle")
+    assert pa > 0 or any(x["reached"] for x in ref)
+    _same(ref, eng)
+
+
+def test_quorum_reads_the_count_of_driving_modules():
+    """A 3x3x3 box at rest with the goal straight out of face 2: exactly the 9 modules of that face see it."""
+    r = box((3, 3, 3))
+    p = Params(distance=10.0, duration=1.0)
+    for q, on in ((9, True), (10, False)):
+        ctl = from_text(f"dim: 3\nquorum: b1 {q}\nb1 = d2\np1 = 0\np2 = b1\np3 = 0\np4 = 0\np5 = 0\np6 = 0\n", name="q")
+        ro = mhpsim.rollout(r, ctl, p, trials=1, stride=1, orientations=np.array([[1.0, 0, 0, 0]]))
+        assert bool(ro.lines[0, 0, 0]) == on
+        assert ro.pumps[0, 0].sum() == (9 if on else 0)
+
+
+def test_recording_does_not_change_outcomes_and_sensor_noise_agrees_in_distribution():
+    r = box((3, 3, 3))
+    p = Params(distance=10.0, duration=120.0, sensor_noise=0.05)
+    rows = run_trials(r, FILTERED, p, trials=40, seed=5)
+    ro = mhpsim.rollout(r, FILTERED, p, trials=40, seed=5, stride=7)
+    assert [x["success"] for x in rows] == list(ro.success)
+    assert [x["pump_seconds"] for x in rows] == pytest.approx(list(ro.pump_seconds))
+    ref = run_trials(r, FILTERED, p, trials=40, seed=5, path="oracle")
+    a, b = sum(x["success"] for x in rows), sum(x["success"] for x in ref)
+    # two samples of 40 from one law: a difference of more than 15 would happen with p < 0.001
+    assert abs(a - b) <= 15, (a, b)
+    held = run_trials(r, FILTERED, p.__class__(**{**p.__dict__, "noise_model": "held"}), trials=8, seed=5)
+    assert len(held) == 8
+
+
+def test_results_do_not_depend_on_batching_or_threads():
+    r = CUP
+    p = Params(distance=10.0, duration=60.0, sensor_noise=0.1, actuation_noise=0.1)
+    one = run_trials(r, LATCH, p, trials=9, seed=2, threads=1)
+    many = run_trials(r, LATCH, p, trials=9, seed=2, threads=2, batch_size=2)
+    _same(one, many)
