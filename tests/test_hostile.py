@@ -283,7 +283,7 @@ def test_interrupted_study_stops_fast_keeps_chunks_and_resumes_identically(tmp_p
     t0 = time.time()
     os.kill(p.pid, sig)
     p.wait(timeout=10)
-    assert time.time() - t0 < 2.0
+    assert time.time() - t0 < 5.0          # seconds, not the minutes a hung pool would take (CI runs tests in parallel)
     time.sleep(2.0)
     assert _survivors(p.pid) == []
     done_after = {f.name for f in (out / "chunks").glob("*.parquet")}

@@ -149,3 +149,15 @@ def test_results_do_not_depend_on_batching_or_threads():
     one = run_trials(r, LATCH, p, trials=9, seed=2, threads=1)
     many = run_trials(r, LATCH, p, trials=9, seed=2, threads=2, batch_size=2)
     _same(one, many)
+
+
+def test_check_controller_verifies_the_equation_tables():
+    for c in (FILTERED, QUORUM, LATCH2D):
+        mhpsim.check_controller(c)
+    broken = from_text(FILTERED.source, name="broken")
+    sup_ptr, sup_pos, tab_ptr, tab = broken.program
+    bad = tab.copy()
+    bad[tab_ptr[0]:tab_ptr[1]] ^= 1                    # the first line's table, inverted
+    broken.__dict__["program"] = (sup_ptr, sup_pos, tab_ptr, bad)
+    with pytest.raises(mhpsim.ArgumentError, match="table of b1 disagrees"):
+        mhpsim.check_controller(broken)

@@ -207,6 +207,30 @@ def rollout(robot: Robot, controller, params: Params | None = None, *, trials: i
     return ro
 
 
+def _check_program(c) -> None:
+    """A controller with state or quorum lines: its per-equation tables against direct evaluation
+    on 2,000 random module words."""
+    sup_ptr, sup_pos, tab_ptr, tab = c.program
+    nf, S, M = c.n_faces, c.num_state, c.num_lines
+    rng = np.random.default_rng(0)
+    for _ in range(2000):
+        w = int(rng.integers(0, 1 << (2 * nf + S + M)))
+        bit = lambda p: (w >> p) & 1                       # noqa: E731
+        cc = np.array([bit(i) for i in range(nf)], bool)
+        dd = np.array([bit(nf + i) for i in range(nf)], bool)
+        ss = np.array([bit(2 * nf + j) for j in range(S)], bool)
+        ll = np.array([bit(2 * nf + S + k) for k in range(M)], bool)
+        direct = np.concatenate([c.evaluate_module(cc, dd, ss)] + list(c.evaluate_module(cc, dd, ss, ll))[::-1])
+        got = []
+        for e in range(len(sup_ptr) - 1):
+            j = sum(bit(int(p)) << t for t, p in enumerate(sup_pos[sup_ptr[e]:sup_ptr[e + 1]]))
+            got.append(bool(tab[tab_ptr[e] + j]))
+        # program order: lines, next states, pumps; direct: lines, then (pumps, next) reversed
+        if got != [bool(x) for x in direct]:
+            bad = c.targets()[next(i for i, (a, b) in enumerate(zip(got, direct)) if a != bool(b))]
+            raise ArgumentError("controller", f"the table of {bad} disagrees with its equation")
+
+
 def check_controller(controller) -> None:
     """Raise :class:`ArgumentError` if ``controller`` breaks the controller protocol.
 
@@ -228,7 +252,9 @@ def check_controller(controller) -> None:
     if c.kind not in ("boolean", "centralized"):
         raise ArgumentError("controller", f"kind must be 'boolean' or 'centralized', got {c.kind!r}")
     nf, M = 2 * c.dim, c.num_lines
-    if c.kind == "boolean":
+    if c.kind == "boolean" and not getattr(c, "reactive", True):
+        _check_program(c)
+    elif c.kind == "boolean":
         lt, pt = np.asarray(c.line_table), np.asarray(c.pump_table)
         if lt.shape != (1 << (2 * nf),) or lt.dtype != np.uint8:
             raise ArgumentError("controller", f"line_table must be uint8 of shape ({1 << (2 * nf)},), got {lt.dtype} {lt.shape}")
