@@ -69,15 +69,25 @@ cls_wrench (K, nf, 6); per_face (F, 6); face_mod, face_bit (F,); mod_face_ptr (N
 (CSR: each module's actuated faces); tab_cls_idx (R, K), tab_lines (R,), tab_wrench (R, 2^M, 6),
 tab_count (R, 2^M) when has_table (else empty)."""
 
-StateTables = namedtuple("StateTables", "nf n_state n_lines sup_ptr sup_pos tab_ptr tab init quorum cls_count "
-                                        "cls_nface cls_wrench per_face face_mod face_bit mod_face_ptr mod_faces")
+StateTables = namedtuple("StateTables", "nf n_state n_lines sup_ptr sup_pos tab_ptr tab init quorum drive_mask "
+                                        "pump_mask state_mask copy_src reg_start reg_len reg_src cls_count cls_live "
+                                        "cls_lines cls_nface cls_wrench "
+                                        "per_face face_mod face_bit mod_face_ptr mod_faces")
 StateTables.__doc__ = """A controller with state or quorum lines (:mod:`mhpsim.engine.stateful`): per-equation tables
 sup_ptr (E+1,), sup_pos, tab_ptr (E+1,), tab uint8 (:meth:`BooleanController.program`); init: the initial
-state word; quorum (M,) drivers needed per line (1: wired OR); cls_count (K,); the rest as in BooleanTables."""
+state word; quorum (M,) drivers needed per line (1: wired OR); drive_mask, pump_mask, state_mask: the word
+bits the line, pump and (non-copy) next-state equations read; copy_src (S,) the word bit a next state
+copies, -1 for an equation; reg_start, reg_len, reg_src (G,): the copies as shift registers (state bits
+reg_start .. reg_start + reg_len - 1 take word bit reg_src and the bits before them: one shift per register);
+cls_lines (K,) the lines a module of the class can drive at all; cls_count (K,); cls_live (K,) False for a class whose
+modules can influence nothing (no actuated face, and every line equation false whatever the readings and
+state given the class's contact bits: such modules, e.g. the interior of a box, are not evaluated);
+the rest as in BooleanTables."""
 
-StateWork = namedtuple("StateWork", "grouped st w1 drive w2 res cst cw1 cdrive cw2 cres drivers")
+StateWork = namedtuple("StateWork", "grouped st k1 drive kp pm ks ns cst ck1 cdrive ckp cpm cks cns drivers")
 StateWork.__doc__ = """Per trial: grouped (1,) one unit per class until modules part; per module (N,) and per
-class (K,): state, last drive input, drives, last output input, outputs (pumps | next state << nf); drivers (M,)."""
+class (K,): state, the last drive key and drives, pump key and pump mask, next-state key and the
+equations' next-state bits; drivers (M,).  A key is the unit's word masked to what the equations read."""
 
 Central = namedtuple("Central", "dim a_pinv b_pinv per_face lam_length tau_t tau_r face_mod face_bit")
 Central.__doc__ = """a_pinv, b_pinv (F, 3) pseudo-inverse allocation; per_face (F, 6); gains."""
@@ -328,16 +338,60 @@ def state_tables(robot: Robot, ctl, per_face: np.ndarray, sense: Sense) -> State
     base = boolean_geometry(robot, per_face, sense)
     sup_ptr, sup_pos, tab_ptr, tab = ctl.program
     init = sum(int(v) << j for j, v in enumerate(ctl.state_init))
-    return StateTables(robot.n_faces, ctl.num_state, ctl.num_lines, _c(sup_ptr), _c(sup_pos), _c(tab_ptr),
-                       _c(tab, np.uint8), np.int64(init), _c(ctl.quorum_count(robot.n_modules)),
-                       _c(sense.cls_count, np.int64), *base)
+    M, S, pos = ctl.num_lines, ctl.num_state, ctl.word_bits()
+    mask = lambda es: sum(1 << p for p in {int(x) for e in es for x in sup_pos[sup_ptr[e]:sup_ptr[e + 1]]})  # noqa: E731
+    copy_src = np.full(S, -1, np.int64)
+    for j, n in enumerate(ctl.state_names):
+        e = ctl.equations[f"{n}'"].expr
+        if e[0] == "var":
+            copy_src[j] = pos[e[1]]
+    drive_mask = mask(range(M))
+    pump_mask = mask(range(M + S, M + S + robot.n_faces))
+    cls_lines = _class_lines(robot, ctl, sense, sup_ptr, sup_pos, tab_ptr, tab)
+    cls_live = (base[0].sum(axis=1) > 0) | (cls_lines != 0)
+    regs = []                                   # (start, length, source word bit)
+    j = 0
+    while j < S:
+        if copy_src[j] < 0:
+            j += 1
+            continue
+        n = 1
+        while j + n < S and copy_src[j + n] == 2 * robot.n_faces + j + n - 1:
+            n += 1
+        regs.append((j, n, int(copy_src[j])))
+        j += n
+    reg = np.array(regs, np.int64).reshape(-1, 3)
+    state_mask = mask([M + j for j in range(S) if copy_src[j] < 0])
+    return StateTables(robot.n_faces, S, M, _c(sup_ptr), _c(sup_pos), _c(tab_ptr), _c(tab, np.uint8),
+                       np.int64(init), _c(ctl.quorum_count(robot.n_modules)), np.int64(drive_mask),
+                       np.int64(pump_mask), np.int64(state_mask), copy_src, _c(reg[:, 0]), _c(reg[:, 1]),
+                       _c(reg[:, 2]), _c(sense.cls_count, np.int64), _c(cls_live), cls_lines, *base)
+
+
+def _class_lines(robot: Robot, ctl, sense: Sense, sup_ptr, sup_pos, tab_ptr, tab) -> np.ndarray:
+    """(K,) bit mask of the lines whose equation can be true for the class's contact bits (whatever the
+    goal readings and the state; contact sensors are exact unless contact noise is on, which
+    :class:`Plan` then treats as every line)."""
+    nf = robot.n_faces
+    out = np.zeros(len(sense.cls_code), np.int64)
+    for k, code in enumerate(sense.cls_code):
+        for e in range(ctl.num_lines):
+            pos = sup_pos[sup_ptr[e]:sup_ptr[e + 1]]
+            t = tab[tab_ptr[e]:tab_ptr[e + 1]]
+            idx = np.arange(len(t))
+            ok = np.ones(len(t), bool)
+            for j, p in enumerate(pos):
+                if p < nf:                                  # a contact bit: fixed by the class
+                    ok &= ((idx >> j) & 1) == ((int(code) >> int(p)) & 1)
+            if t[ok].any():
+                out[k] |= 1 << e
+    return out
 
 
 def new_state_work(robot: Robot, sense: Sense, ctl) -> StateWork:
     N, K, M = robot.n_modules, len(sense.cls_code), max(ctl.num_lines, 1)
     z = lambda n: np.zeros(n, np.int64)                 # noqa: E731
-    return StateWork(np.ones(1, np.bool_), z(N), z(N) - 1, z(N), z(N) - 1, z(N), z(K), z(K) - 1, z(K), z(K) - 1,
-                     z(K), z(M))
+    return StateWork(np.ones(1, np.bool_), *(z(N) for _ in range(7)), *(z(K) for _ in range(7)), z(M))
 
 
 def central_tables(robot: Robot, ctl, per_face: np.ndarray) -> Central:
@@ -532,6 +586,10 @@ class Plan(Physics):
             self.control = boolean_tables(robot, controller, per_face, self.sense)
         elif self.kind == "stateful":
             self.control = state_tables(robot, controller, per_face, self.sense)
+            if params.contact_noise:                # noisy contact bits: every class can drive every line
+                c = self.control
+                self.control = c._replace(cls_live=np.ones_like(c.cls_live),
+                                          cls_lines=np.full_like(c.cls_lines, (1 << controller.num_lines) - 1))
         else:
             self.control = central_tables(robot, controller, per_face)
         self.burst_bits = (2 * robot.n_faces if params.contact_noise else robot.n_faces) \

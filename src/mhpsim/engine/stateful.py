@@ -14,7 +14,11 @@ without noise and occlusion they stay identical: the kernel then evaluates one u
 class (*grouped*).  The first step at which any module's readings differ from its
 class's (a blocked sight line, a noisy sensor) switches the trial to one unit per module
 for the rest of the trial; the results are those of per-module evaluation either way.
-Each unit remembers its last inputs and reuses its outputs while they repeat.
+Modules that can influence nothing are skipped (no actuated face, and no line
+equation that can be true given their contact bits: the interior of a box under a
+controller whose lines read ~c).  Each unit remembers the bits its line, pump and next-state equations last read and
+reuses their outputs while those bits repeat; a next state that copies a bit (a vote's
+shift register) is a bit move, not a table lookup.
 
 Sensor and actuation noise use the Boolean kernel's laws and streams (over every module:
 the interior modules' state can be changed by noise too); the motion, contact and goal
@@ -42,23 +46,69 @@ def _eval(prog, e, word):
 
 
 @njit(cache=True, inline="always")
-def _drives(prog, w1):
+def _drives(prog, w1, can):
+    """Line drives; ``can``: the lines this unit's class can drive at all (the others are false)."""
     d = 0
     for ln in range(prog.n_lines):
-        d |= np.int64(_eval(prog, ln, w1)) << ln
+        if (can >> ln) & 1:
+            d |= np.int64(_eval(prog, ln, w1)) << ln
     return d
 
 
 @njit(cache=True, inline="always")
-def _outputs(prog, w2):
-    """pump mask | next state << nf."""
-    M, S, nf = prog.n_lines, prog.n_state, prog.nf
+def _pumps(prog, w2):
+    M, S = prog.n_lines, prog.n_state
     r = 0
-    for i in range(nf):
+    for i in range(prog.nf):
         r |= np.int64(_eval(prog, M + S + i, w2)) << i
-    for j in range(S):
-        r |= np.int64(_eval(prog, M + j, w2)) << (nf + j)
     return r
+
+
+@njit(cache=True, inline="always")
+def _next_by_equation(prog, w2):
+    """The next-state bits given by equations (copies excluded)."""
+    M = prog.n_lines
+    r = 0
+    for j in range(prog.n_state):
+        if prog.copy_src[j] < 0:
+            r |= np.int64(_eval(prog, M + j, w2)) << j
+    return r
+
+
+@njit(cache=True, inline="always")
+def _next_state(prog, w2, by_equation):
+    """The next state: the equations' bits, and every shift register moved on by one reading."""
+    r = by_equation
+    state = w2 >> (2 * prog.nf)
+    for g in range(prog.reg_start.shape[0]):
+        a, n = prog.reg_start[g], prog.reg_len[g]
+        reg = (((state >> a) << 1) | ((w2 >> prog.reg_src[g]) & 1)) & ((np.int64(1) << n) - 1)
+        r |= reg << a
+    return r
+
+
+@njit(cache=True, inline="always")
+def _unit_drives(prog, w1, can, k1, drive, u):
+    """Drives of unit u (memoised on the bits the line equations read)."""
+    key = w1 & prog.drive_mask
+    if key != k1[u]:
+        k1[u] = key
+        drive[u] = _drives(prog, w1, can)
+    return drive[u]
+
+
+@njit(cache=True, inline="always")
+def _unit_step(prog, w2, kp, pm, ks, ns, u):
+    """Pump mask of unit u; its next state into ns[u] (memoised on the bits the equations read)."""
+    key = w2 & prog.pump_mask
+    if key != kp[u]:
+        kp[u] = key
+        pm[u] = _pumps(prog, w2)
+    key = w2 & prog.state_mask
+    if key != ks[u]:
+        ks[u] = key
+        ns[u] = _next_by_equation(prog, w2)
+    return pm[u], _next_state(prog, w2, ns[u])
 
 
 @njit(cache=True)
@@ -67,12 +117,14 @@ def state_reset(prog, sw):
     sw.grouped[0] = True
     for k in range(sw.cst.shape[0]):
         sw.cst[k] = prog.init
-        sw.cw1[k] = -1
-        sw.cw2[k] = -1
+        sw.ck1[k] = -1
+        sw.ckp[k] = -1
+        sw.cks[k] = -1
     for m in range(sw.st.shape[0]):
         sw.st[m] = prog.init
-        sw.w1[m] = -1
-        sw.w2[m] = -1
+        sw.k1[m] = -1
+        sw.kp[m] = -1
+        sw.ks[m] = -1
 
 
 @njit(cache=True, _nrt=False)
@@ -95,30 +147,28 @@ def stateful_control(sense, geom, prog, noise, g, key_s, key_a, work, sw, thrust
         sw.grouped[0] = False
         for m in range(N):
             sw.st[m] = sw.cst[sense.mod_class[m]]
-            sw.w1[m] = -1
-            sw.w2[m] = -1
+            sw.k1[m] = -1
+            sw.kp[m] = -1
+            sw.ks[m] = -1
     grouped = sw.grouped[0]
     lines = 0
     for ln in range(M):
         sw.drivers[ln] = 0
     if grouped:
         for k in range(K):
-            w1 = cls_idx[k] | (sw.cst[k] << sh_s)
-            if w1 != sw.cw1[k]:
-                sw.cw1[k] = w1
-                sw.cdrive[k] = _drives(prog, w1)
+            d = _unit_drives(prog, cls_idx[k] | (sw.cst[k] << sh_s), prog.cls_lines[k], sw.ck1, sw.cdrive, k)
             for ln in range(M):
-                sw.drivers[ln] += prog.cls_count[k] * ((sw.cdrive[k] >> ln) & 1)
+                sw.drivers[ln] += prog.cls_count[k] * ((d >> ln) & 1)
     else:
         for m in range(N):
+            kc = sense.mod_class[m]
+            if not prog.cls_live[kc]:
+                continue
             mi = work.mod_idx[m]
-            idx = mi if mi >= 0 else cls_idx[sense.mod_class[m]]
-            w1 = idx | (sw.st[m] << sh_s)
-            if w1 != sw.w1[m]:
-                sw.w1[m] = w1
-                sw.drive[m] = _drives(prog, w1)
+            idx = mi if mi >= 0 else cls_idx[kc]
+            d = _unit_drives(prog, idx | (sw.st[m] << sh_s), prog.cls_lines[kc], sw.k1, sw.drive, m)
             for ln in range(M):
-                sw.drivers[ln] += (sw.drive[m] >> ln) & 1
+                sw.drivers[ln] += (d >> ln) & 1
     for ln in range(M):
         if sw.drivers[ln] >= prog.quorum[ln]:
             lines |= 1 << ln
@@ -127,11 +177,8 @@ def stateful_control(sense, geom, prog, noise, g, key_s, key_a, work, sw, thrust
     t0 = t1 = t2 = t3 = t4 = t5 = 0.0
     if grouped:
         for k in range(K):
-            w2 = sw.cw1[k] | high
-            if w2 != sw.cw2[k]:
-                sw.cw2[k] = w2
-                sw.cres[k] = _outputs(prog, w2)
-            pm = sw.cres[k]
+            pm, nxt = _unit_step(prog, cls_idx[k] | (sw.cst[k] << sh_s) | high, sw.ckp, sw.cpm, sw.cks, sw.cns, k)
+            sw.cst[k] = nxt
             for i in range(nf):
                 if (pm >> i) & 1:
                     count += prog.cls_nface[k, i]
@@ -143,11 +190,12 @@ def stateful_control(sense, geom, prog, noise, g, key_s, key_a, work, sw, thrust
                     t5 += prog.cls_wrench[k, i, 5]
     else:
         for m in range(N):
-            w2 = sw.w1[m] | high
-            if w2 != sw.w2[m]:
-                sw.w2[m] = w2
-                sw.res[m] = _outputs(prog, w2)
-            pm = sw.res[m]
+            if not prog.cls_live[sense.mod_class[m]]:
+                continue
+            mi = work.mod_idx[m]
+            idx = mi if mi >= 0 else cls_idx[sense.mod_class[m]]
+            pm, nxt = _unit_step(prog, idx | (sw.st[m] << sh_s) | high, sw.kp, sw.pm, sw.ks, sw.ns, m)
+            sw.st[m] = nxt
             for t in range(prog.mod_face_ptr[m], prog.mod_face_ptr[m + 1]):
                 f = prog.mod_faces[t]
                 if (pm >> prog.face_bit[f]) & 1:
@@ -164,8 +212,8 @@ def stateful_control(sense, geom, prog, noise, g, key_s, key_a, work, sw, thrust
         burst = noise.model == BURST
         for f in range(F):
             m = prog.face_mod[f]
-            res = sw.cres[sense.mod_class[m]] if grouped else sw.res[m]
-            cur = (res >> prog.face_bit[f]) & 1
+            pm = sw.cpm[sense.mod_class[m]] if grouped else sw.pm[m]
+            cur = (pm >> prog.face_bit[f]) & 1
             on = cur
             if pa > 0.0:
                 u = uniform(key_a, f)
@@ -189,12 +237,6 @@ def stateful_control(sense, geom, prog, noise, g, key_s, key_a, work, sw, thrust
                 rec_pumps[f] = on == 1
                 rec_d[f] = (idx >> (nf + prog.face_bit[f])) & 1 == 1
     thrust[0], thrust[1], thrust[2], thrust[3], thrust[4], thrust[5] = t0, t1, t2, t3, t4, t5
-    if grouped:
-        for k in range(K):
-            sw.cst[k] = sw.cres[k] >> nf
-    else:
-        for m in range(N):
-            sw.st[m] = sw.res[m] >> nf
     for i in range(n_exc):
         m = work.exc_list[i]
         work.mod_idx[m] = -1
