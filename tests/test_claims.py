@@ -330,3 +330,30 @@ def test_readme_and_reproduction_summary_follow_the_full_report():
     assert m and tuple(map(int, m.groups())) == (n[HOLDS], len(paper), n[PARTLY], n[FAILS])
     assert f"**{n[HOLDS]} hold, {n[PARTLY]} partly, {n[FAILS]} does not hold**" in \
         (root / "docs/reproduction/README.md").read_text()
+
+
+def test_robust_claims_read_the_robust_noise_study():
+    from mhpsim.studies.catalog import ROBUST_CONTROLLERS
+    st = builtin("robust-noise")
+    rows = []
+    for i, s in enumerate(st.settings):
+        for c in ROBUST_CONTROLLERS:
+            ps, pa = s.get("sensor_noise", 0.0), s.get("actuation_noise", 0.0)
+            k = 100 if c == "3d-robust" else (60 if ps <= 0.8 else 20)
+            for t in range(N):
+                rows.append({"setting": i, "label": s["label"], "controller": c, "trial": t, "seed": 0,
+                             "success": t < k, "reached": t < k, "time": 100.0, "sensor_noise": ps,
+                             "actuation_noise": pa, "noise_model": s["noise_model"]})
+    df = pd.DataFrame(rows)
+    specs = [c for c in CLAIMS if c.study == "robust-noise"]
+    assert len(specs) == 4
+    assert all(grade(c, {"robust-noise": df}).verdict == HOLDS for c in specs)
+    bad = df.copy()
+    m = (bad["controller"] == "3d-robust") & np.isclose(bad["sensor_noise"], 0.85) & (bad["trial"] >= 50)
+    bad.loc[m, "success"] = False                        # 50% at P = 0.85: below the 60% target
+    g = grade(BY_ID["robust-sensor"], {"robust-noise": bad})
+    assert g.verdict == PARTLY and [r.holds for r in g.clauses] == [True, False]
+    held_only = df.copy()
+    m = (held_only["controller"] == "3d-robust") & (held_only["noise_model"] == "held") & (held_only["trial"] >= 10)
+    held_only.loc[m, "success"] = False                  # the held model does not count for the replace targets
+    assert grade(BY_ID["robust-sensor"], {"robust-noise": held_only}).verdict == HOLDS

@@ -715,10 +715,12 @@ def _cmd_controllers(a) -> int:
     if a.action == "show":
         print(controllers.get(a.name).describe())
         return 0
-    for name in controllers.all_names():
+    for name in controllers.all_names() + controllers.stateful_names():
         ctl = controllers.get(name)
         if ctl.kind == "boolean":
-            print(f"{name:14s} {ctl.dim}D  {ctl.num_lines} line(s)  {ctl.meta.get('title', '')}  [{ctl.meta.get('equations', '')}]")
+            st = f", {ctl.num_state} state bits" if ctl.has_state else ""
+            print(f"{name:14s} {ctl.dim}D  {ctl.num_lines} line(s){st}  {ctl.meta.get('title', '')}  "
+                  f"[{ctl.meta.get('equations', '')}]")
         else:
             print(f"{name:14s} {ctl.dim}D  centralized baseline (pseudo-inverse allocation, PD laws; no sensors)")
     return 0

@@ -1,7 +1,8 @@
 """The controller registry.
 
 ``get(name)`` returns a controller by its registered name (``2d-0sp``, ``2d-1sp``,
-``2d-2sp``, ``3d-0sp``, ``3d-2sp``, ``3d-5sp``, ``centralized``, ``2d-centralized``)
+``2d-2sp``, ``3d-0sp``, ``3d-2sp``, ``3d-5sp``, ``centralized``, ``2d-centralized``, and the
+controller with state ``3d-robust``)
 or, when ``name`` is the path of a controller text file, loads that file.  Names are case-insensitive; the paper's ``2D-OSP``
 (letter O) is accepted for ``2d-0sp``.
 """
@@ -16,6 +17,8 @@ from mhpsim.controllers.boolean import BooleanController, from_text, load
 __all__ = ["get", "names", "BooleanController", "from_text", "load"]
 
 _BUILTIN = ("2d-0sp", "2d-1sp", "2d-2sp", "3d-0sp", "3d-2sp", "3d-5sp")
+#: controllers with per-module state and quorum lines (docs/controllers.md "3D-robust")
+_STATEFUL = ("3d-robust",)
 _CENTRAL = {"centralized": 3, "2d-centralized": 2}
 _cache: dict = {}
 
@@ -26,8 +29,13 @@ def names() -> tuple[str, ...]:
 
 
 def all_names() -> tuple[str, ...]:
-    """Every registered controller name."""
+    """The paper's controllers, 3D-5SP and the centralized baselines (the studies' sets)."""
     return _BUILTIN + tuple(_CENTRAL)
+
+
+def stateful_names() -> tuple[str, ...]:
+    """Registered controllers with state or quorum lines (beyond the paper)."""
+    return _STATEFUL
 
 
 def _normalise(name: str) -> str:
@@ -45,7 +53,7 @@ def get(name: str):
             from mhpsim.controllers.centralized import CentralizedController
             _cache[key] = CentralizedController(dim=_CENTRAL[key], name=key)
         return _cache[key]
-    if key in _BUILTIN:
+    if key in _BUILTIN or key in _STATEFUL:
         if key not in _cache:
             text = resources.files(__package__).joinpath("data", f"{key}.ctl").read_text()
             _cache[key] = from_text(text, source=f"{key}.ctl", name=key)
@@ -55,4 +63,5 @@ def get(name: str):
         if not p.is_file():
             raise MhpsimError(f"controller file {name!r} does not exist")
         return load(p)
-    raise MhpsimError(f"unknown controller {name!r} (known: {', '.join(all_names())}, or a path to a .ctl file)")
+    raise MhpsimError(f"unknown controller {name!r} (known: {', '.join(all_names() + _STATEFUL)}, or a path to a "
+                      ".ctl file)")

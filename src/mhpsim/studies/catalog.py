@@ -56,6 +56,8 @@ def settings(study: str) -> list[dict]:
         return _moving_goal()
     if study == "shapes":
         return _shapes()
+    if study == "robust-noise":
+        return _robust_noise()
     raise KeyError(study)
 
 
@@ -89,7 +91,22 @@ def _shapes() -> list[dict]:
 
 #: The paper's studies, then ours (same runner, report and figures).
 PAPER_STUDIES = ("drag", "distance", "resolution", "actuation-noise", "sensor-noise")
-STUDIES = PAPER_STUDIES + ("moving-goal", "shapes")
+STUDIES = PAPER_STUDIES + ("moving-goal", "shapes", "robust-noise")
+
+#: robust-noise study: the noise levels, the noise models and the controllers (docs/controllers.md "3D-robust")
+ROBUST_SENSOR = (0.0, 0.001, 0.01, 0.05) + tuple(round(0.1 * i, 10) for i in range(1, 9)) + (0.85, 0.9, 1.0)
+ROBUST_ACTUATION = tuple(round(0.1 * i, 10) for i in range(11))
+ROBUST_MODELS = ("replace", "held")
+ROBUST_CONTROLLERS = ("3d-0sp", "3d-2sp", "3d-5sp", "3d-robust")
+
+
+def _robust_noise() -> list[dict]:
+    out = []
+    for model in ROBUST_MODELS:
+        out += [{"label": f"sensor P={p:g} ({model})", "sensor_noise": p, "noise_model": model}
+                for p in ROBUST_SENSOR]
+        out += [{"label": f"actuation P={p:g} ({model})", "actuation_noise": p, "noise_model": model} for p in ROBUST_ACTUATION]
+    return out
 
 
 def goal_speed(params) -> float:

@@ -285,7 +285,33 @@ def _ours() -> list[ClaimSpec]:
     ]
 
 
-CLAIMS: tuple[ClaimSpec, ...] = tuple(_paper() + _ours())
+def _robust() -> list[ClaimSpec]:
+    """Issue #12's targets for 3D-robust on the robust-noise study (replace model; the held model is
+    reported beside them)."""
+    rep = W("noise_model", "==", "replace", "the replace model")
+    sens = lambda lo, hi: (rep, W("sensor_noise", ">=", lo), W("sensor_noise", "<=", hi),     # noqa: E731
+                           W("actuation_noise", "==", 0.0))
+    act = (rep, W("actuation_noise", "<=", 0.4), W("sensor_noise", "==", 0.0))
+    return [
+        ClaimSpec("robust-precise", "robust-noise", "3D-robust is precise without noise",
+                  (Rate("robust-noise", ("3d-robust",), "success", sens(0.0, 0.0), "every", ">=", 0.99),),
+                  source="ours"),
+        ClaimSpec("robust-sensor", "robust-noise", "3D-robust succeeds in >= 95% of trials for sensor noise "
+                  "P <= 0.5 and in >= 60% at P = 0.85",
+                  (Rate("robust-noise", ("3d-robust",), "success", sens(0.0, 0.5), "every", ">=", 0.95),
+                   Rate("robust-noise", ("3d-robust",), "success", sens(0.85, 0.85), "every", ">=", 0.6)),
+                  source="ours"),
+        ClaimSpec("robust-actuation", "robust-noise", "3D-robust succeeds in >= 95% of trials for actuation noise "
+                  "P <= 0.4", (Rate("robust-noise", ("3d-robust",), "success", act, "every", ">=", 0.95),),
+                  source="ours"),
+        ClaimSpec("robust-beats-0sp", "robust-noise", "3D-robust is at least as successful as 3D-0SP at every sensor "
+                  "noise level (replace model)",
+                  (Versus("robust-noise", "3d-robust", "3d-0sp", sens(0.0, 1.0), "every", ">=", 0.0),),
+                  source="ours"),
+    ]
+
+
+CLAIMS: tuple[ClaimSpec, ...] = tuple(_paper() + _ours() + _robust())
 BY_ID = {c.id: c for c in CLAIMS}
 
 

@@ -105,6 +105,8 @@ class Where:
     def mask(self, col):
         if isinstance(self.value, (bool, np.bool_)):
             return col.astype(bool) == bool(self.value)
+        if isinstance(self.value, str):
+            return col.astype(str) == self.value
         v = col.astype(float)
         return {"<=": v <= self.value + 1e-9, ">=": v >= self.value - 1e-9, "<": v < self.value - 1e-9,
                 ">": v > self.value + 1e-9, "==": np.isclose(v, self.value)}[self.op]

@@ -14,7 +14,8 @@ import numpy as np
 from mhpsim.engine.trials import wilson
 
 COLOURS = {"3d-0sp": "#1b9e77", "3d-2sp": "#d95f02", "3d-5sp": "#7570b3", "centralized": "#e7298a",
-           "2d-0sp": "#1b9e77", "2d-1sp": "#66a61e", "2d-2sp": "#d95f02", "2d-centralized": "#e7298a"}
+           "2d-0sp": "#1b9e77", "2d-1sp": "#66a61e", "2d-2sp": "#d95f02", "2d-centralized": "#e7298a",
+           "3d-robust": "#222222"}
 
 
 def _save(fig, paths) -> None:
@@ -227,3 +228,49 @@ def plot_shapes(df, study, out_dir, stem: str = "fig-shapes") -> Path:
     paths = [out_dir / f"{stem}.png", out_dir / f"{stem}.svg"]
     _save(fig, paths)
     return paths[0]
+
+
+def plot_robust_noise(df, study, out_dir, stem: str = "fig-robust-noise-panels") -> Path:
+    """Success against sensor and actuation noise P under each noise model, per controller
+    (the robust-noise study, docs/controllers.md "3D-robust"); bars: 95% Wilson intervals."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    first = df.groupby("setting").first()
+    summ = summary_table(df)
+    models = list(dict.fromkeys(first["noise_model"].astype(str)))
+    fig, axes = plt.subplots(len(models), 2, figsize=(11, 3.6 * len(models)), squeeze=False)
+    for r, model in enumerate(models):
+        for col, (kind, column) in enumerate((("sensor", "sensor_noise"), ("actuation", "actuation_noise"))):
+            ax = axes[r, col]
+            sel = first[(first["noise_model"] == model) & first["label"].astype(str).str.startswith(kind)]
+            p_of = sel[column].astype(float).to_dict()
+            for j, c in enumerate(study.controllers):
+                s = summ[(summ["controller"] == c) & summ["setting"].isin(p_of)]
+                if not len(s):
+                    continue
+                s = s.assign(P=s["setting"].map(p_of)).sort_values("P")
+                rate = 100 * s["success_rate"].to_numpy()
+                err = np.vstack([rate - 100 * s["ci_low"].to_numpy(), 100 * s["ci_high"].to_numpy() - rate])
+                ax.errorbar(s["P"] + 0.006 * (j - len(study.controllers) / 2), rate, yerr=err, fmt="o-", ms=3,
+                            capsize=2, color=COLOURS.get(c), label=c)
+            ax.set_title(f"{kind} noise, {model} model", fontsize=10)
+            ax.set_xlabel(f"{kind} noise P")
+            ax.set_ylabel("successful trials (%)")
+            ax.set_ylim(-3, 103)
+            ax.grid(alpha=0.3)
+            if r == 0 and col == 0:
+                ax.legend(fontsize=8)
+    trials = int(summ["trials"].max()) if len(summ) else 0
+    fig.suptitle(f"Memory and quorum lines under noise — 10x10x10, c_d 20, D 85.5 cm, T 1200 s, {trials} trials "
+                 "per point", fontsize=10)
+    fig.tight_layout()
+    path = out_dir / f"{stem}.png"
+    from mhpsim.fileio import atomic_output
+    with atomic_output(path) as tmp:
+        fig.savefig(tmp, dpi=110, format="png")
+    plt.close(fig)
+    return path

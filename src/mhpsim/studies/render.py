@@ -68,6 +68,10 @@ def _study_section(st, summ, figs) -> list[str]:
               "Goal speeds are fractions of v_inf = 1/sqrt(c_d) (0.224 cm/s at c_d = 20); linear motion in a random "
               "direction per trial; circles through the start goal; the course's trials succeed when face 1 touches "
               "all five waypoints in order within 3000 s. Analysis: docs/moving-goals.md.", ""]
+    if st.name == "robust-noise" and "robust-noise-panels" in figs:
+        L += [f"![robust noise]({st.name}/{figs['robust-noise-panels'].name})", "",
+              "3D-robust (docs/controllers.md \"3D-robust\"): 3D-5SP's pumps over five quorum lines (1% of the "
+              "modules) driven by outer faces whose goal sensor read 1 at each of the last 4 steps.", ""]
     L += ["| setting | " + " | ".join(st.controllers) + " |", "| --- |" + " --- |" * len(st.controllers)]
     for i, s in enumerate(st.settings):
         cells = []

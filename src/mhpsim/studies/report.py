@@ -33,6 +33,9 @@ QUICK_LEVELS = {
     "sensor-noise": [0, 3, 19],                            # P = 0, 0.05, 0.85
     "moving-goal": [0, 3, 5, 7, 10, 12],                   # 0, 0.2, 0.5, 0.9 v_inf; a circle; the course
     "shapes": "l cup plus box-6 u2 ring2 diamond2 random-100-s1 random-200-s2-oc".split(),   # by label
+    "robust-noise": [f"{k} P={p} ({m})" for m in ("replace", "held")
+                     for k, p in (("sensor", 0), ("sensor", 0.01), ("sensor", 0.5), ("sensor", 0.85),
+                                  ("actuation", 0.4), ("actuation", 0.6))],
 }
 
 
@@ -156,6 +159,9 @@ def _write(out: Path, done, quick: bool, t0: float) -> Path:
         if st.name == "moving-goal":
             from mhpsim.studies.figures import plot_goal_speed
             figs["moving-goal-speed"] = plot_goal_speed(df, st, out / st.name)
+        if st.name == "robust-noise":
+            from mhpsim.studies.figures import plot_robust_noise
+            figs["robust-noise-panels"] = plot_robust_noise(df, st, out / st.name)
         sections.append((st, df, summary_table(df)))
         tables[st.name] = df
     claims = grade_tables(tables, quick, analysis_facts(quick))

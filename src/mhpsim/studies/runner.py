@@ -80,6 +80,7 @@ _AXES = {
     "sensor-noise": ("sensor_noise", "sensor noise P", False),
     "moving-goal": ("", "goal motion", False),
     "shapes": ("", "shape", False),
+    "robust-noise": ("", "noise level and model", False),
 }
 _TITLES = {
     "drag": "Impact of drag (paper Fig. 4)",
@@ -89,6 +90,7 @@ _TITLES = {
     "sensor-noise": "Impact of sensor noise (paper Fig. 8)",
     "moving-goal": "Moving goals: linear, circular, a waypoint course (beyond the paper)",
     "shapes": "Non-convex robots: the shape library and 20 random polycubes (beyond the paper)",
+    "robust-noise": "Controllers with memory and quorum lines under sensor and actuation noise (beyond the paper)",
 }
 
 
@@ -98,6 +100,9 @@ def _controllers(name: str) -> tuple:
         return tuple(n for n in registry.all_names() if registry.get(n).dim == 3)
     if name == "shapes":             # every registered controller; each setting picks its dimension's
         return tuple(registry.all_names())
+    if name == "robust-noise":
+        from mhpsim.studies.catalog import ROBUST_CONTROLLERS
+        return ROBUST_CONTROLLERS
     return CONTROLLERS
 
 

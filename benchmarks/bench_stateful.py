@@ -1,0 +1,54 @@
+"""Controllers with state and quorum lines against the memoryless ones, on the same engine and cases.
+
+Issue #12's speed target: a controller with state runs at >= 1/3 of the memoryless
+controllers' speed (CPU time per trial-step on one thread).  Each row pairs 3D-robust
+(15 state bits, five quorum lines; the stateful kernel) with 3D-5SP (the same pumps,
+reactive; the class-table kernel) on one case, and prints the ratio.  Usage::
+
+    python benchmarks/bench_stateful.py [--repeats 3] [--quick] [--json out.json]
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _report import finish  # noqa: E402
+from bench_engine import per_step  # noqa: E402
+
+import mhpsim  # noqa: E402
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--quick", action="store_true", help="fewer trials (a smoke run)")
+    ap.add_argument("--json", help="write the results to this JSON file")
+    a = ap.parse_args(argv)
+    load0 = os.getloadavg()
+    T = 8 if a.quick else 24
+    P = mhpsim.Params
+    box10 = mhpsim.box((10, 10, 10))
+    cup = mhpsim.shape("cup")
+    memoryless, stateful = mhpsim.controller("3d-5sp"), mhpsim.controller("3d-robust")
+    cases = [("box 10^3 noise-free", box10, P(), T),
+             ("box 10^3 actuation P=0.1", box10, P(actuation_noise=0.1), T),
+             ("box 10^3 sensor P=0.01", box10, P(sensor_noise=0.01), T // 2),
+             ("box 10^3 sensor P=0.1", box10, P(sensor_noise=0.1), T // 2),
+             ("box 10^3 sensor P=0.5", box10, P(sensor_noise=0.5), T // 2),
+             ("box 10^3 sensor P=0.1, held model", box10, P(sensor_noise=0.1, noise_model="held"), T // 2),
+             ("cup (shape library) noise-free", cup, P(distance=60.0), T)]
+    res, rows = {}, []
+    for label, robot, params, trials in cases:
+        m, _, _ = per_step(robot, memoryless, params, trials, a.repeats)
+        s, _, steps = per_step(robot, stateful, params, trials, a.repeats)
+        res[label] = {"3d-5sp_ns": m, "3d-robust_ns": s, "speed_ratio": m / s, "trial_steps": steps}
+        rows.append(f"{label:38s} 3d-5sp {m:9.0f} ns  3d-robust {s:9.0f} ns  (CPU per trial-step, 1 thread)  "
+                    f"speed ratio {m / s:5.2f} (target >= 0.33)")
+    finish("stateful-controller benchmark", f"medians of {a.repeats} runs", load0, rows, res, a.json)
+
+
+if __name__ == "__main__":
+    main()
