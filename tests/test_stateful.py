@@ -161,3 +161,22 @@ def test_check_controller_verifies_the_equation_tables():
     broken.__dict__["program"] = (sup_ptr, sup_pos, tab_ptr, bad)
     with pytest.raises(mhpsim.ArgumentError, match="table of b1 disagrees"):
         mhpsim.check_controller(broken)
+
+
+def test_steady_state_analysis_and_quasi_static_runs_of_3d_robust():
+    """Without noise 3D-robust's lines settle to 3D-5SP's in every sensing state (so its sensing graph is
+    3D-5SP's); a state that never settles has no steady control and is refused."""
+    from mhpsim.analysis.states import patterns, representative_goal, wrench_at
+    r = box((4, 3, 5))
+    goals = np.stack([representative_goal(r, p) for p in patterns(3)])
+    w_robust, p_robust, l_robust = wrench_at(r, controllers.get("3d-robust"), goals)
+    w_5sp, p_5sp, l_5sp = wrench_at(r, controllers.get("3d-5sp"), goals)
+    assert np.array_equal(l_robust, l_5sp) and np.array_equal(p_robust, p_5sp)
+    assert np.allclose(w_robust, w_5sp, atol=1e-9)
+    toggle = from_text("dim: 3\nstate: m\nm' = ~m\np1 = m\np2 = 0\np3 = 0\np4 = 0\np5 = 0\np6 = 0\n", name="toggle")
+    with pytest.raises(MhpsimError, match="does not settle"):
+        wrench_at(r, toggle, goals[:1])
+    q = box((3, 2, 5))
+    rows = run_trials(q, controllers.get("3d-robust"), Params(distance=q.bounding_radius + 3, duration=4000.0,
+                                                              quasi_static=True), trials=40, seed=0)
+    assert all(x["success"] for x in rows)

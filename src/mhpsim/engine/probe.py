@@ -21,8 +21,13 @@ Control.__doc__ = """wrench (B, 6) body frame; count (B,) active pumps; lines (B
 pumps (B, F) and d (B, F) bool per actuated outer face (``Robot.ext_active`` order)."""
 
 
+#: A controller with state is analysed in its steady state at each goal: the steps allowed to reach it.
+STATE_SETTLE_STEPS = 256
+
+
 def control_at(robot, controller, goals, params: Params | None = None) -> Control:
-    """Noise-free control at body-frame goals (B, 3) (centralized: its first step, no rates)."""
+    """Noise-free control at body-frame goals (B, 3) (centralized: its first step, no rates; a
+    controller with state: its steady state with the goal held, reached from the initial state)."""
     goals = np.ascontiguousarray(np.atleast_2d(np.asarray(goals, dtype=float)))
     if goals.ndim != 2 or goals.shape[1] != 3 or not np.all(np.isfinite(goals)):
         raise MhpsimError(f"goals must be finite body-frame positions of shape (B, 3), got shape {goals.shape}")
@@ -35,7 +40,20 @@ def control_at(robot, controller, goals, params: Params | None = None) -> Contro
     wrench, count = np.zeros((B, 6)), np.zeros(B, np.int64)
     pumps, d = np.zeros((B, F), bool), np.zeros((B, F), bool)
     work = new_work(robot, plan.sense)
-    if plan.kind == "boolean":
+    if plan.kind == "stateful":
+        from mhpsim.engine import stateful
+        from mhpsim.engine.plan import new_state_work
+        lines, settle = np.zeros(B, np.int64), np.zeros(B, np.int64)
+        stateful.stateful_at(plan.sense, plan.geometry, plan.control, plan.noise, work,
+                             new_state_work(robot, plan.sense, controller), goals, STATE_SETTLE_STEPS, wrench, count,
+                             lines, pumps, d, settle)
+        if (settle < 0).any():
+            g = goals[int(np.argmax(settle < 0))]
+            raise MhpsimError(f"the state of controller {controller.name} does not settle within "
+                              f"{STATE_SETTLE_STEPS} steps with the goal held at {g.round(3).tolist()}: it has no "
+                              "steady control there to analyse")
+        line_bits = (lines[:, None] >> np.arange(M)) & 1 == 1
+    elif plan.kind == "boolean":
         lines = np.zeros(B, np.int64)
         kernels.boolean_at(plan.sense, plan.geometry, plan.control, plan.noise, work, goals, wrench, count, lines,
                            pumps, d)

@@ -284,3 +284,44 @@ def run_stateful(body, motion, drag, axis_res, geom, sense, prog, noise, work, s
             if not _advance(body, drag, axis_res, thrust, work, out, b, k):
                 break
         out.pump_count[b] = count
+
+
+@njit(cache=True)
+def stateful_at(sense, geom, prog, noise, work, sw, goals, max_steps, wrench_out, count_out, lines_out, pumps_out,
+                d_out, settle_out):
+    """Noise-free steady control at fixed body-frame goals (B, 3): from the initial state, repeat the
+    step with the goal held until no unit's state changes (``settle_out[b]``: the steps that took,
+    -1 if it did not settle within ``max_steps``); the outputs are those of the settled step."""
+    thrust = work.thrust
+    key = np.uint64(0)
+    for b in range(goals.shape[0]):
+        state_reset(prog, sw)
+        settle_out[b] = -1
+        for it in range(max_steps):
+            prev_c = sw.cst.copy()
+            prev_m = sw.st.copy()
+            grouped = sw.grouped[0]
+            n_on, lines = stateful_control(sense, geom, prog, noise, goals[b], key, key, work, sw, thrust, True,
+                                           work.rec_pumps, work.rec_d)
+            same = grouped == sw.grouped[0]
+            if same:
+                if grouped:
+                    for k in range(prev_c.shape[0]):
+                        if prev_c[k] != sw.cst[k]:
+                            same = False
+                            break
+                else:
+                    for m in range(prev_m.shape[0]):
+                        if prog.cls_live[sense.mod_class[m]] and prev_m[m] != sw.st[m]:
+                            same = False
+                            break
+            if same:
+                settle_out[b] = it
+                break
+        for j in range(6):
+            wrench_out[b, j] = thrust[j]
+        count_out[b] = n_on
+        lines_out[b] = lines
+        for f in range(work.rec_pumps.shape[0]):
+            pumps_out[b, f] = work.rec_pumps[f]
+            d_out[b, f] = work.rec_d[f]
