@@ -70,7 +70,7 @@ cls_wrench (K, nf, 6); per_face (F, 6); face_mod, face_bit (F,); mod_face_ptr (N
 tab_count (R, 2^M) when has_table (else empty)."""
 
 StateTables = namedtuple("StateTables", "nf n_state n_lines sup_ptr sup_pos tab_ptr tab init quorum drive_mask "
-                                        "pump_mask state_mask copy_src reg_start reg_len reg_src cls_count cls_live "
+                                        "pump_mask state_mask copy_src reg_start reg_len reg_src pumps_by_class cls_count cls_live "
                                         "cls_lines cls_nface cls_wrench "
                                         "per_face face_mod face_bit mod_face_ptr mod_faces")
 StateTables.__doc__ = """A controller with state or quorum lines (:mod:`mhpsim.engine.stateful`): per-equation tables
@@ -79,6 +79,7 @@ state word; quorum (M,) drivers needed per line (1: wired OR); drive_mask, pump_
 bits the line, pump and (non-copy) next-state equations read; copy_src (S,) the word bit a next state
 copies, -1 for an equation; reg_start, reg_len, reg_src (G,): the copies as shift registers (state bits
 reg_start .. reg_start + reg_len - 1 take word bit reg_src and the bits before them: one shift per register);
+pumps_by_class: the pump equations read contact bits and lines only (so a class's modules share their pumps);
 cls_lines (K,) the lines a module of the class can drive at all; cls_count (K,); cls_live (K,) False for a class whose
 modules can influence nothing (no actuated face, and every line equation false whatever the readings and
 state given the class's contact bits: such modules, e.g. the interior of a box, are not evaluated);
@@ -361,11 +362,15 @@ def state_tables(robot: Robot, ctl, per_face: np.ndarray, sense: Sense) -> State
         regs.append((j, n, int(copy_src[j])))
         j += n
     reg = np.array(regs, np.int64).reshape(-1, 3)
+    nf = robot.n_faces
+    c_and_lines = ((1 << nf) - 1) | (((1 << M) - 1) << (2 * nf + S))
+    pumps_by_class = (pump_mask & ~c_and_lines) == 0
     state_mask = mask([M + j for j in range(S) if copy_src[j] < 0])
     return StateTables(robot.n_faces, S, M, _c(sup_ptr), _c(sup_pos), _c(tab_ptr), _c(tab, np.uint8),
                        np.int64(init), _c(ctl.quorum_count(robot.n_modules)), np.int64(drive_mask),
                        np.int64(pump_mask), np.int64(state_mask), copy_src, _c(reg[:, 0]), _c(reg[:, 1]),
-                       _c(reg[:, 2]), _c(sense.cls_count, np.int64), _c(cls_live), cls_lines, *base)
+                       _c(reg[:, 2]), bool(pumps_by_class), _c(sense.cls_count, np.int64), _c(cls_live), cls_lines,
+                       *base)
 
 
 def _class_lines(robot: Robot, ctl, sense: Sense, sup_ptr, sup_pos, tab_ptr, tab) -> np.ndarray:
@@ -588,7 +593,7 @@ class Plan(Physics):
             self.control = state_tables(robot, controller, per_face, self.sense)
             if params.contact_noise:                # noisy contact bits: every class can drive every line
                 c = self.control
-                self.control = c._replace(cls_live=np.ones_like(c.cls_live),
+                self.control = c._replace(cls_live=np.ones_like(c.cls_live), pumps_by_class=False,
                                           cls_lines=np.full_like(c.cls_lines, (1 << controller.num_lines) - 1))
         else:
             self.control = central_tables(robot, controller, per_face)

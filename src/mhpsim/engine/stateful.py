@@ -14,7 +14,9 @@ without noise and occlusion they stay identical: the kernel then evaluates one u
 class (*grouped*).  The first step at which any module's readings differ from its
 class's (a blocked sight line, a noisy sensor) switches the trial to one unit per module
 for the rest of the trial; the results are those of per-module evaluation either way.
-Modules that can influence nothing are skipped (no actuated face, and no line
+When the pump equations read only contact bits and lines (3D-robust's), every module of
+a class has its class's pumps, and the pump wrench is summed per class even after the
+modules part.  Modules that can influence nothing are skipped (no actuated face, and no line
 equation that can be true given their contact bits: the interior of a box under a
 controller whose lines read ~c).  Each unit remembers the bits its line, pump and next-state equations last read and
 reuses their outputs while those bits repeat; a next state that copies a bit (a vote's
@@ -175,10 +177,19 @@ def stateful_control(sense, geom, prog, noise, g, key_s, key_a, work, sw, thrust
     high = np.int64(lines) << sh_l
     count = 0
     t0 = t1 = t2 = t3 = t4 = t5 = 0.0
-    if grouped:
+    by_class = grouped or prog.pumps_by_class
+    if by_class:
         for k in range(K):
-            pm, nxt = _unit_step(prog, cls_idx[k] | (sw.cst[k] << sh_s) | high, sw.ckp, sw.cpm, sw.cks, sw.cns, k)
-            sw.cst[k] = nxt
+            if grouped:
+                pm, nxt = _unit_step(prog, cls_idx[k] | (sw.cst[k] << sh_s) | high, sw.ckp, sw.cpm, sw.cks, sw.cns, k)
+                sw.cst[k] = nxt
+            else:                                   # pumps read contact bits and lines only: one per class
+                w2 = cls_idx[k] | high
+                key = w2 & prog.pump_mask
+                if key != sw.ckp[k]:
+                    sw.ckp[k] = key
+                    sw.cpm[k] = _pumps(prog, w2)
+                pm = sw.cpm[k]
             for i in range(nf):
                 if (pm >> i) & 1:
                     count += prog.cls_nface[k, i]
@@ -188,6 +199,18 @@ def stateful_control(sense, geom, prog, noise, g, key_s, key_a, work, sw, thrust
                     t3 += prog.cls_wrench[k, i, 3]
                     t4 += prog.cls_wrench[k, i, 4]
                     t5 += prog.cls_wrench[k, i, 5]
+        if not grouped:
+            for m in range(N):
+                kc = sense.mod_class[m]
+                if not prog.cls_live[kc]:
+                    continue
+                mi = work.mod_idx[m]
+                w2 = (mi if mi >= 0 else cls_idx[kc]) | (sw.st[m] << sh_s) | high
+                key = w2 & prog.state_mask
+                if key != sw.ks[m]:
+                    sw.ks[m] = key
+                    sw.ns[m] = _next_by_equation(prog, w2)
+                sw.st[m] = _next_state(prog, w2, sw.ns[m])
     else:
         for m in range(N):
             if not prog.cls_live[sense.mod_class[m]]:
@@ -212,7 +235,7 @@ def stateful_control(sense, geom, prog, noise, g, key_s, key_a, work, sw, thrust
         burst = noise.model == BURST
         for f in range(F):
             m = prog.face_mod[f]
-            pm = sw.cpm[sense.mod_class[m]] if grouped else sw.pm[m]
+            pm = sw.cpm[sense.mod_class[m]] if by_class else sw.pm[m]
             cur = (pm >> prog.face_bit[f]) & 1
             on = cur
             if pa > 0.0:
