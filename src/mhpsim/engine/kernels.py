@@ -1327,6 +1327,27 @@ def _advance(body, drag, axis_res, thrust, work, out, b, k):
     return not _non_finite(out, b, k, work.x)
 
 
+@njit(cache=True, inline="always")
+def _step_start(noise, work, rec, seed, trial, k):
+    """The start of control step k of a trial: (recording this step?, sensor key, actuation key)."""
+    work.burst_k[0] = k
+    key_s = _noise_key(noise, seed, trial, k, SENSOR_GROUPED, HELD_SENSOR_GROUPED) if noise.ps > 0.0 else np.uint64(0)
+    key_a = _noise_key(noise, seed, trial, k, ACTUATION, HELD_ACTUATION) if noise.pa > 0.0 else np.uint64(0)
+    return rec.stride > 0 and k % rec.stride == 0, key_s, key_a
+
+
+@njit(cache=True, inline="always")
+def _record_step(rec, work, b, k, lines):
+    """Step k of trial b into the recording: the body, the pumps and readings of ``work``, the lines."""
+    j = k // rec.stride
+    _record_state(rec, b, j, work.x, work.v, work.q, work.w, work.goal_w)
+    for f in range(work.rec_pumps.shape[0]):
+        rec.pumps[b, j, f] = work.rec_pumps[f]
+        rec.d[b, j, f] = work.rec_d[f]
+    for ln in range(rec.lines.shape[2]):
+        rec.lines[b, j, ln] = (lines >> ln) & 1 == 1
+
+
 @njit(cache=True, nogil=True, _nrt=False)
 def run_boolean(body, motion, drag, axis_res, geom, sense, ctl, noise, work, seed, trials, q0, out, rec):
     """Run Boolean-controller trials ``trials`` (B,) from orientations q0 (B, 4).
@@ -1339,13 +1360,6 @@ def run_boolean(body, motion, drag, axis_res, geom, sense, ctl, noise, work, see
     With ``body.quasi_static`` the robot moves at the terminal twist of each step's
     wrench (``axis_res`` (6,): drag at unit speed along each body axis, the solver's start).
     """
-    g, thrust = work.g, work.thrust
-    rp, rd = work.rec_pumps, work.rec_d
-    x, v, w, q = work.x, work.v, work.w, work.q
-    noisy_s = noise.ps > 0.0
-    noisy_a = noise.pa > 0.0
-    key_s = np.uint64(0)
-    key_a = np.uint64(0)
     for b in range(trials.shape[0]):
         _start_trial(motion, body, work, seed, trials, q0, b, out)
         if noise.model == BURST:
@@ -1354,23 +1368,13 @@ def run_boolean(body, motion, drag, axis_res, geom, sense, ctl, noise, work, see
         for k in range(body.n_steps + 1):
             if _contact_check(body, geom, motion, work, out, seed, trials[b], b, k):
                 break
-            work.burst_k[0] = k
-            recording = rec.stride > 0 and k % rec.stride == 0
-            if noisy_s:
-                key_s = _noise_key(noise, seed, trials[b], k, SENSOR_GROUPED, HELD_SENSOR_GROUPED)
-            if noisy_a:
-                key_a = _noise_key(noise, seed, trials[b], k, ACTUATION, HELD_ACTUATION)
-            n_on, lines = boolean_control(sense, geom, ctl, noise, g, key_s, key_a, work, thrust, recording, rp, rd)
+            recording, key_s, key_a = _step_start(noise, work, rec, seed, trials[b], k)
+            n_on, lines = boolean_control(sense, geom, ctl, noise, work.g, key_s, key_a, work, work.thrust, recording,
+                                          work.rec_pumps, work.rec_d)
             if recording:
-                j = k // rec.stride
-                _record_state(rec, b, j, x, v, q, w, work.goal_w)
-                for f in range(rp.shape[0]):
-                    rec.pumps[b, j, f] = rp[f]
-                    rec.d[b, j, f] = rd[f]
-                for ln in range(rec.lines.shape[2]):
-                    rec.lines[b, j, ln] = (lines >> ln) & 1 == 1
+                _record_step(rec, work, b, k, lines)
             count += n_on
-            if not _advance(body, drag, axis_res, thrust, work, out, b, k):
+            if not _advance(body, drag, axis_res, work.thrust, work, out, b, k):
                 break
         out.pump_count[b] = count
 

@@ -31,9 +31,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from mhpsim.engine.kernels import (ACTUATION, BURST, HELD_ACTUATION, HELD_SENSOR_GROUPED, SENSOR_GROUPED,
-                                   _advance, _burst_reset, _burst_sensors, _contact_check, _noise_key,
-                                   _record_state, _start_trial, burst_hit, class_inputs, occlusion_exceptions,
+from mhpsim.engine.kernels import (BURST, _advance, _burst_reset, _burst_sensors, _contact_check, _record_step,
+                                   _start_trial, _step_start, burst_hit, class_inputs, occlusion_exceptions,
                                    plane_ranks, pump_hit, surface_sensor_noise, uniform)
 
 
@@ -271,13 +270,6 @@ def stateful_control(sense, geom, prog, noise, g, key_s, key_a, work, sw, thrust
 def run_stateful(body, motion, drag, axis_res, geom, sense, prog, noise, work, sw, seed, trials, q0, out, rec):
     """Run trials of a controller with state or quorum lines (as :func:`kernels.run_boolean`;
     ``sw``: the per-unit state and memo, :func:`mhpsim.engine.plan.new_state_work`)."""
-    g, thrust = work.g, work.thrust
-    rp, rd = work.rec_pumps, work.rec_d
-    x, v, w, q = work.x, work.v, work.w, work.q
-    noisy_s = noise.ps > 0.0
-    noisy_a = noise.pa > 0.0
-    key_s = np.uint64(0)
-    key_a = np.uint64(0)
     for b in range(trials.shape[0]):
         _start_trial(motion, body, work, seed, trials, q0, b, out)
         if noise.model == BURST:
@@ -287,24 +279,13 @@ def run_stateful(body, motion, drag, axis_res, geom, sense, prog, noise, work, s
         for k in range(body.n_steps + 1):
             if _contact_check(body, geom, motion, work, out, seed, trials[b], b, k):
                 break
-            work.burst_k[0] = k
-            recording = rec.stride > 0 and k % rec.stride == 0
-            if noisy_s:
-                key_s = _noise_key(noise, seed, trials[b], k, SENSOR_GROUPED, HELD_SENSOR_GROUPED)
-            if noisy_a:
-                key_a = _noise_key(noise, seed, trials[b], k, ACTUATION, HELD_ACTUATION)
-            n_on, lines = stateful_control(sense, geom, prog, noise, g, key_s, key_a, work, sw, thrust, recording,
-                                           rp, rd)
+            recording, key_s, key_a = _step_start(noise, work, rec, seed, trials[b], k)
+            n_on, lines = stateful_control(sense, geom, prog, noise, work.g, key_s, key_a, work, sw, work.thrust,
+                                           recording, work.rec_pumps, work.rec_d)
             if recording:
-                j = k // rec.stride
-                _record_state(rec, b, j, x, v, q, w, work.goal_w)
-                for f in range(rp.shape[0]):
-                    rec.pumps[b, j, f] = rp[f]
-                    rec.d[b, j, f] = rd[f]
-                for ln in range(rec.lines.shape[2]):
-                    rec.lines[b, j, ln] = (lines >> ln) & 1 == 1
+                _record_step(rec, work, b, k, lines)
             count += n_on
-            if not _advance(body, drag, axis_res, thrust, work, out, b, k):
+            if not _advance(body, drag, axis_res, work.thrust, work, out, b, k):
                 break
         out.pump_count[b] = count
 
