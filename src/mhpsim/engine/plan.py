@@ -70,7 +70,8 @@ cls_wrench (K, nf, 6); per_face (F, 6); face_mod, face_bit (F,); mod_face_ptr (N
 tab_count (R, 2^M) when has_table (else empty)."""
 
 StateTables = namedtuple("StateTables", "nf n_state n_lines sup_ptr sup_pos tab_ptr tab init quorum drive_mask "
-                                        "pump_mask state_mask copy_src reg_start reg_len reg_src pumps_by_class cls_count cls_live "
+                                        "pump_mask state_mask copy_src reg_start reg_len reg_src reg_shift pumps_by_class cls_count "
+                                        "cls_live "
                                         "cls_lines cls_nface cls_wrench "
                                         "per_face face_mod face_bit mod_face_ptr mod_faces")
 StateTables.__doc__ = """A controller with state or quorum lines (:mod:`mhpsim.engine.stateful`): per-equation tables
@@ -78,7 +79,8 @@ sup_ptr (E+1,), sup_pos, tab_ptr (E+1,), tab uint8 (:meth:`BooleanController.pro
 state word; quorum (M,) drivers needed per line (1: wired OR); drive_mask, pump_mask, state_mask: the word
 bits the line, pump and (non-copy) next-state equations read; copy_src (S,) the word bit a next state
 copies, -1 for an equation; reg_start, reg_len, reg_src (G,): the copies as shift registers (state bits
-reg_start .. reg_start + reg_len - 1 take word bit reg_src and the bits before them: one shift per register);
+reg_start .. reg_start + reg_len - 1 take word bit reg_src and the bits before them; reg_shift: the state bits
+that take the bit before them, so that next = (state << 1) & reg_shift | the registers' new readings);
 pumps_by_class: the pump equations read contact bits and lines only (so a class's modules share their pumps);
 cls_lines (K,) the lines a module of the class can drive at all; cls_count (K,); cls_live (K,) False for a class whose
 modules can influence nothing (no actuated face, and every line equation false whatever the readings and
@@ -369,7 +371,8 @@ def state_tables(robot: Robot, ctl, per_face: np.ndarray, sense: Sense) -> State
     return StateTables(robot.n_faces, S, M, _c(sup_ptr), _c(sup_pos), _c(tab_ptr), _c(tab, np.uint8),
                        np.int64(init), _c(ctl.quorum_count(robot.n_modules)), np.int64(drive_mask),
                        np.int64(pump_mask), np.int64(state_mask), copy_src, _c(reg[:, 0]), _c(reg[:, 1]),
-                       _c(reg[:, 2]), bool(pumps_by_class), _c(sense.cls_count, np.int64), _c(cls_live), cls_lines,
+                       _c(reg[:, 2]), np.int64(sum(((1 << int(n)) - 2) << int(a) for a, n, _ in reg)),
+                       bool(pumps_by_class), _c(sense.cls_count, np.int64), _c(cls_live), cls_lines,
                        *base)
 
 

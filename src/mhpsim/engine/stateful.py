@@ -79,12 +79,9 @@ def _next_by_equation(prog, w2):
 @njit(cache=True, inline="always")
 def _next_state(prog, w2, by_equation):
     """The next state: the equations' bits, and every shift register moved on by one reading."""
-    r = by_equation
-    state = w2 >> (2 * prog.nf)
+    r = by_equation | (((w2 >> (2 * prog.nf)) << 1) & prog.reg_shift)    # every register moves on by one
     for g in range(prog.reg_start.shape[0]):
-        a, n = prog.reg_start[g], prog.reg_len[g]
-        reg = (((state >> a) << 1) | ((w2 >> prog.reg_src[g]) & 1)) & ((np.int64(1) << n) - 1)
-        r |= reg << a
+        r |= ((w2 >> prog.reg_src[g]) & 1) << prog.reg_start[g]            # and takes its new reading
     return r
 
 
@@ -168,8 +165,9 @@ def stateful_control(sense, geom, prog, noise, g, key_s, key_a, work, sw, thrust
             mi = work.mod_idx[m]
             idx = mi if mi >= 0 else cls_idx[kc]
             d = _unit_drives(prog, idx | (sw.st[m] << sh_s), prog.cls_lines[kc], sw.k1, sw.drive, m)
-            for ln in range(M):
-                sw.drivers[ln] += (d >> ln) & 1
+            if d:
+                for ln in range(M):
+                    sw.drivers[ln] += (d >> ln) & 1
     for ln in range(M):
         if sw.drivers[ln] >= prog.quorum[ln]:
             lines |= 1 << ln
