@@ -87,8 +87,9 @@ modules can influence nothing (no actuated face, and every line equation false w
 state given the class's contact bits: such modules, e.g. the interior of a box, are not evaluated);
 the rest as in BooleanTables."""
 
-StateWork = namedtuple("StateWork", "grouped st k1 drive kp pm ks ns cst ck1 cdrive ckp cpm cks cns drivers")
-StateWork.__doc__ = """Per trial: grouped (1,) one unit per class until modules part; per module (N,) and per
+StateWork = namedtuple("StateWork", "nd div isdiv ndiv st k1 drive kp pm ks ns cst ck1 cdrive ckp cpm cks cns drivers")
+StateWork.__doc__ = """Per trial: nd (1,) modules apart from their class, div (N,) their list, isdiv (N,), ndiv (K,)
+per class; per module (N,) and per
 class (K,): state, the last drive key and drives, pump key and pump mask, next-state key and the
 equations' next-state bits; drivers (M,).  A key is the unit's word masked to what the equations read."""
 
@@ -399,7 +400,8 @@ def _class_lines(robot: Robot, ctl, sense: Sense, sup_ptr, sup_pos, tab_ptr, tab
 def new_state_work(robot: Robot, sense: Sense, ctl) -> StateWork:
     N, K, M = robot.n_modules, len(sense.cls_code), max(ctl.num_lines, 1)
     z = lambda n: np.zeros(n, np.int64)                 # noqa: E731
-    return StateWork(np.ones(1, np.bool_), *(z(N) for _ in range(7)), *(z(K) for _ in range(7)), z(M))
+    return StateWork(z(1), z(N), np.zeros(N, np.bool_), z(K), *(z(N) for _ in range(7)), *(z(K) for _ in range(7)),
+                     z(M))
 
 
 def central_tables(robot: Robot, ctl, per_face: np.ndarray) -> Central:

@@ -10,10 +10,11 @@ One control step of such a controller, for every module m with readings (c, d) a
 
 Each equation is a table over the bits it reads (:meth:`BooleanController.program`).
 Modules of one contact class read the same (c, d) and start in the same state, so
-without noise and occlusion they stay identical: the kernel then evaluates one unit per
-class (*grouped*).  The first step at which any module's readings differ from its
-class's (a blocked sight line, a noisy sensor) switches the trial to one unit per module
-for the rest of the trial; the results are those of per-module evaluation either way.
+without noise and occlusion they stay identical: the kernel evaluates one unit per class
+and, beside them, only the modules *apart*: a module parts from its class at a step
+where its readings differ (a blocked sight line, a noisy sensor) and rejoins when its
+state equals its class's again (a vote's window has forgotten the odd reading). The
+results are those of per-module evaluation.
 When the pump equations read only contact bits and lines (3D-robust's), every module of
 a class has its class's pumps, and the pump wrench is summed per class even after the
 modules part.  Modules that can influence nothing are skipped (no actuated face, and no line
@@ -111,15 +112,28 @@ def _unit_step(prog, w2, kp, pm, ks, ns, u):
 
 @njit(cache=True)
 def state_reset(prog, sw):
-    """The start of a trial: every unit in the initial state, grouped, nothing remembered."""
-    sw.grouped[0] = True
+    """The start of a trial: every class in the initial state, no module apart, nothing remembered."""
     for k in range(sw.cst.shape[0]):
         sw.cst[k] = prog.init
         sw.ck1[k] = -1
         sw.ckp[k] = -1
         sw.cks[k] = -1
-    for m in range(sw.st.shape[0]):
-        sw.st[m] = prog.init
+        sw.ndiv[k] = 0
+    for i in range(sw.nd[0]):
+        sw.isdiv[sw.div[i]] = False
+    sw.nd[0] = 0
+
+
+@njit(cache=True, inline="always")
+def _part(prog, sense, sw, m):
+    """Module m leaves its class unit: it takes the class's state and keeps its own from now on."""
+    if not sw.isdiv[m]:
+        k = sense.mod_class[m]
+        sw.isdiv[m] = True
+        sw.div[sw.nd[0]] = m
+        sw.nd[0] += 1
+        sw.ndiv[k] += 1
+        sw.st[m] = sw.cst[k]
         sw.k1[m] = -1
         sw.kp[m] = -1
         sw.ks[m] = -1
@@ -127,7 +141,12 @@ def state_reset(prog, sw):
 
 @njit(cache=True, _nrt=False)
 def stateful_control(sense, geom, prog, noise, g, key_s, key_a, work, sw, thrust, recording, rec_pumps, rec_d):
-    """Pump wrench (into ``thrust``) of one trial-step; returns (active pumps, line mask)."""
+    """Pump wrench (into ``thrust``) of one trial-step; returns (active pumps, line mask).
+
+    Every class is one unit (its state ``sw.cst``) standing for its modules, except the modules
+    *apart* (``sw.div``): a module parts when its readings differ from its class's (an exception:
+    a blocked sight line, a noisy sensor) and rejoins when, after a step with its class's readings,
+    its state equals the class's again.  Modules of classes that can influence nothing never part."""
     nf, S, M = prog.nf, prog.n_state, prog.n_lines
     sh_s, sh_l = 2 * nf, 2 * nf + S
     plane_ranks(sense, g, work.ranks)
@@ -140,99 +159,81 @@ def stateful_control(sense, geom, prog, noise, g, key_s, key_a, work, sw, thrust
         else:
             n_exc = surface_sensor_noise(noise, sense, work, key_s, cls_idx, n_exc)
     K = cls_idx.shape[0]
-    N = sense.mod_class.shape[0]
-    if sw.grouped[0] and n_exc > 0:               # modules part from their classes for good
-        sw.grouped[0] = False
-        for m in range(N):
-            sw.st[m] = sw.cst[sense.mod_class[m]]
-            sw.k1[m] = -1
-            sw.kp[m] = -1
-            sw.ks[m] = -1
-    grouped = sw.grouped[0]
+    for i in range(n_exc):
+        m = work.exc_list[i]
+        if prog.cls_live[sense.mod_class[m]]:
+            _part(prog, sense, sw, m)
+    nd = sw.nd[0]
     lines = 0
     for ln in range(M):
         sw.drivers[ln] = 0
-    if grouped:
-        for k in range(K):
-            d = _unit_drives(prog, cls_idx[k] | (sw.cst[k] << sh_s), prog.cls_lines[k], sw.ck1, sw.cdrive, k)
+    for k in range(K):
+        d = _unit_drives(prog, cls_idx[k] | (sw.cst[k] << sh_s), prog.cls_lines[k], sw.ck1, sw.cdrive, k)
+        if d:
+            n = prog.cls_count[k] - sw.ndiv[k]
             for ln in range(M):
-                sw.drivers[ln] += prog.cls_count[k] * ((d >> ln) & 1)
-    else:
-        for m in range(N):
-            kc = sense.mod_class[m]
-            if not prog.cls_live[kc]:
-                continue
-            mi = work.mod_idx[m]
-            idx = mi if mi >= 0 else cls_idx[kc]
-            d = _unit_drives(prog, idx | (sw.st[m] << sh_s), prog.cls_lines[kc], sw.k1, sw.drive, m)
-            if d:
-                for ln in range(M):
-                    sw.drivers[ln] += (d >> ln) & 1
+                sw.drivers[ln] += n * ((d >> ln) & 1)
+    for i in range(nd):
+        m = sw.div[i]
+        kc = sense.mod_class[m]
+        mi = work.mod_idx[m]
+        idx = mi if mi >= 0 else cls_idx[kc]
+        d = _unit_drives(prog, idx | (sw.st[m] << sh_s), prog.cls_lines[kc], sw.k1, sw.drive, m)
+        if d:
+            for ln in range(M):
+                sw.drivers[ln] += (d >> ln) & 1
     for ln in range(M):
         if sw.drivers[ln] >= prog.quorum[ln]:
             lines |= 1 << ln
     high = np.int64(lines) << sh_l
     count = 0
     t0 = t1 = t2 = t3 = t4 = t5 = 0.0
-    by_class = grouped or prog.pumps_by_class
-    if by_class:
-        for k in range(K):
-            if grouped:
-                pm, nxt = _unit_step(prog, cls_idx[k] | (sw.cst[k] << sh_s) | high, sw.ckp, sw.cpm, sw.cks, sw.cns, k)
-                sw.cst[k] = nxt
-            else:                                   # pumps read contact bits and lines only: one per class
-                w2 = cls_idx[k] | high
-                key = w2 & prog.pump_mask
-                if key != sw.ckp[k]:
-                    sw.ckp[k] = key
-                    sw.cpm[k] = _pumps(prog, w2)
-                pm = sw.cpm[k]
-            for i in range(nf):
-                if (pm >> i) & 1:
-                    count += prog.cls_nface[k, i]
-                    t0 += prog.cls_wrench[k, i, 0]
-                    t1 += prog.cls_wrench[k, i, 1]
-                    t2 += prog.cls_wrench[k, i, 2]
-                    t3 += prog.cls_wrench[k, i, 3]
-                    t4 += prog.cls_wrench[k, i, 4]
-                    t5 += prog.cls_wrench[k, i, 5]
-        if not grouped:
-            for m in range(N):
-                kc = sense.mod_class[m]
-                if not prog.cls_live[kc]:
-                    continue
-                mi = work.mod_idx[m]
-                w2 = (mi if mi >= 0 else cls_idx[kc]) | (sw.st[m] << sh_s) | high
-                key = w2 & prog.state_mask
-                if key != sw.ks[m]:
-                    sw.ks[m] = key
-                    sw.ns[m] = _next_by_equation(prog, w2)
-                sw.st[m] = _next_state(prog, w2, sw.ns[m])
-    else:
-        for m in range(N):
-            if not prog.cls_live[sense.mod_class[m]]:
-                continue
-            mi = work.mod_idx[m]
-            idx = mi if mi >= 0 else cls_idx[sense.mod_class[m]]
-            pm, nxt = _unit_step(prog, idx | (sw.st[m] << sh_s) | high, sw.kp, sw.pm, sw.ks, sw.ns, m)
+    for k in range(K):                              # every class, as if none of its modules were apart
+        pm, nxt = _unit_step(prog, cls_idx[k] | (sw.cst[k] << sh_s) | high, sw.ckp, sw.cpm, sw.cks, sw.cns, k)
+        sw.cst[k] = nxt
+        for i in range(nf):
+            if (pm >> i) & 1:
+                count += prog.cls_nface[k, i]
+                t0 += prog.cls_wrench[k, i, 0]
+                t1 += prog.cls_wrench[k, i, 1]
+                t2 += prog.cls_wrench[k, i, 2]
+                t3 += prog.cls_wrench[k, i, 3]
+                t4 += prog.cls_wrench[k, i, 4]
+                t5 += prog.cls_wrench[k, i, 5]
+    for i in range(nd):                             # the modules apart: own state, own pumps (a correction)
+        m = sw.div[i]
+        kc = sense.mod_class[m]
+        mi = work.mod_idx[m]
+        w2 = (mi if mi >= 0 else cls_idx[kc]) | (sw.st[m] << sh_s) | high
+        if prog.pumps_by_class:
+            key = w2 & prog.state_mask
+            if key != sw.ks[m]:
+                sw.ks[m] = key
+                sw.ns[m] = _next_by_equation(prog, w2)
+            sw.st[m] = _next_state(prog, w2, sw.ns[m])
+        else:
+            pm, nxt = _unit_step(prog, w2, sw.kp, sw.pm, sw.ks, sw.ns, m)
             sw.st[m] = nxt
-            for t in range(prog.mod_face_ptr[m], prog.mod_face_ptr[m + 1]):
-                f = prog.mod_faces[t]
-                if (pm >> prog.face_bit[f]) & 1:
-                    count += 1
-                    t0 += prog.per_face[f, 0]
-                    t1 += prog.per_face[f, 1]
-                    t2 += prog.per_face[f, 2]
-                    t3 += prog.per_face[f, 3]
-                    t4 += prog.per_face[f, 4]
-                    t5 += prog.per_face[f, 5]
+            tm = sw.cpm[kc]
+            if pm != tm:
+                for t in range(prog.mod_face_ptr[m], prog.mod_face_ptr[m + 1]):
+                    f = prog.mod_faces[t]
+                    c = ((pm >> prog.face_bit[f]) & 1) - ((tm >> prog.face_bit[f]) & 1)
+                    if c != 0:
+                        count += c
+                        t0 += c * prog.per_face[f, 0]
+                        t1 += c * prog.per_face[f, 1]
+                        t2 += c * prog.per_face[f, 2]
+                        t3 += c * prog.per_face[f, 3]
+                        t4 += c * prog.per_face[f, 4]
+                        t5 += c * prog.per_face[f, 5]
     pa = noise.pa
     F = prog.face_mod.shape[0]
     if pa > 0.0 or recording:
         burst = noise.model == BURST
         for f in range(F):
             m = prog.face_mod[f]
-            pm = sw.cpm[sense.mod_class[m]] if by_class else sw.pm[m]
+            pm = sw.pm[m] if sw.isdiv[m] and not prog.pumps_by_class else sw.cpm[sense.mod_class[m]]
             cur = (pm >> prog.face_bit[f]) & 1
             on = cur
             if pa > 0.0:
@@ -261,6 +262,17 @@ def stateful_control(sense, geom, prog, noise, g, key_s, key_a, work, sw, thrust
         m = work.exc_list[i]
         work.mod_idx[m] = -1
         work.exc_count[sense.mod_class[m]] = 0
+    i = 0                                           # rejoin: a module whose state is its class's again
+    while i < sw.nd[0]:
+        m = sw.div[i]
+        kc = sense.mod_class[m]
+        if sw.st[m] == sw.cst[kc]:
+            sw.isdiv[m] = False
+            sw.ndiv[kc] -= 1
+            sw.nd[0] -= 1
+            sw.div[i] = sw.div[sw.nd[0]]
+            continue
+        i += 1
     return count, lines
 
 
@@ -302,21 +314,16 @@ def stateful_at(sense, geom, prog, noise, work, sw, goals, max_steps, wrench_out
         for it in range(max_steps):
             prev_c = sw.cst.copy()
             prev_m = sw.st.copy()
-            grouped = sw.grouped[0]
+            prev_n = sw.nd[0]
             n_on, lines = stateful_control(sense, geom, prog, noise, goals[b], key, key, work, sw, thrust, True,
                                            work.rec_pumps, work.rec_d)
-            same = grouped == sw.grouped[0]
-            if same:
-                if grouped:
-                    for k in range(prev_c.shape[0]):
-                        if prev_c[k] != sw.cst[k]:
-                            same = False
-                            break
-                else:
-                    for m in range(prev_m.shape[0]):
-                        if prog.cls_live[sense.mod_class[m]] and prev_m[m] != sw.st[m]:
-                            same = False
-                            break
+            same = prev_n == sw.nd[0]
+            for k in range(prev_c.shape[0]):
+                if prev_c[k] != sw.cst[k]:
+                    same = False
+            for i in range(sw.nd[0]):
+                if prev_m[sw.div[i]] != sw.st[sw.div[i]]:
+                    same = False
             if same:
                 settle_out[b] = it
                 break
