@@ -180,3 +180,30 @@ def test_steady_state_analysis_and_quasi_static_runs_of_3d_robust():
     rows = run_trials(q, controllers.get("3d-robust"), Params(distance=q.bounding_radius + 3, duration=4000.0,
                                                               quasi_static=True), trials=40, seed=0)
     assert all(x["success"] for x in rows)
+
+
+@pytest.mark.parametrize("model", ["replace", "held", "burst"])
+def test_shortcuts_do_not_change_noisy_trials(monkeypatch, model):
+    """The kernel's shortcuts (inert classes skipped, pumps per class, modules parting from and rejoining
+    their class only over the bits that matter) against the same kernel with every shortcut off: identical
+    trials with sensor and actuation noise (the same random streams)."""
+    from mhpsim.engine import plan as plan_mod, trials as trials_mod
+    kw = dict(noise_hold=2.0) if model == "burst" else {}
+    p = Params(distance=12.0, duration=150.0, sensor_noise=0.2, actuation_noise=0.1, noise_model=model, **kw)
+    cases = [(box((4, 4, 4)), controllers.get("3d-robust")), (CUP, controllers.get("3d-robust")), (CUP, LATCH)]
+    fast = [run_trials(r, c, p, trials=6, seed=7) for r, c in cases]
+    original = plan_mod.state_tables
+
+    def plain(robot, ctl, per_face, sense):
+        t = original(robot, ctl, per_face, sense)
+        return t._replace(cls_live=np.ones_like(t.cls_live), pumps_by_class=False,
+                          cls_lines=np.full_like(t.cls_lines, (1 << ctl.num_lines) - 1),
+                          rel_in=np.full_like(t.rel_in, (1 << (2 * robot.n_faces)) - 1),
+                          rel_state=np.full_like(t.rel_state, (1 << max(ctl.num_state, 1)) - 1))
+    monkeypatch.setattr(plan_mod, "state_tables", plain)
+    monkeypatch.setattr(trials_mod, "_PLANS", {})
+    for (r, c), a in zip(cases, fast):
+        b = run_trials(r, c, p, trials=6, seed=7)
+        assert not trials_mod.plan_for(r, c, p).control.pumps_by_class
+        _same(b, a)
+        assert [x["pump_seconds"] for x in b] == [x["pump_seconds"] for x in a]

@@ -71,7 +71,7 @@ tab_count (R, 2^M) when has_table (else empty)."""
 
 StateTables = namedtuple("StateTables", "nf n_state n_lines sup_ptr sup_pos tab_ptr tab init quorum drive_mask "
                                         "pump_mask state_mask copy_src reg_start reg_len reg_src reg_shift pumps_by_class cls_count "
-                                        "cls_live "
+                                        "cls_live rel_in rel_state "
                                         "cls_lines cls_nface cls_wrench "
                                         "per_face face_mod face_bit mod_face_ptr mod_faces")
 StateTables.__doc__ = """A controller with state or quorum lines (:mod:`mhpsim.engine.stateful`): per-equation tables
@@ -82,7 +82,9 @@ copies, -1 for an equation; reg_start, reg_len, reg_src (G,): the copies as shif
 reg_start .. reg_start + reg_len - 1 take word bit reg_src and the bits before them; reg_shift: the state bits
 that take the bit before them, so that next = (state << 1) & reg_shift | the registers' new readings);
 pumps_by_class: the pump equations read contact bits and lines only (so a class's modules share their pumps);
-cls_lines (K,) the lines a module of the class can drive at all; cls_count (K,); cls_live (K,) False for a class whose
+cls_lines (K,) the lines a module of the class can drive at all; rel_in, rel_state (K,): the input (c, d) and state
+bits that can influence a module of the class (read by an equation that matters for it, or by the next state of
+a bit that does): a module parts from its class only over those, and rejoins when those agree; cls_count (K,); cls_live (K,) False for a class whose
 modules can influence nothing (no actuated face, and every line equation false whatever the readings and
 state given the class's contact bits: such modules, e.g. the interior of a box, are not evaluated);
 the rest as in BooleanTables."""
@@ -369,12 +371,37 @@ def state_tables(robot: Robot, ctl, per_face: np.ndarray, sense: Sense) -> State
     c_and_lines = ((1 << nf) - 1) | (((1 << M) - 1) << (2 * nf + S))
     pumps_by_class = (pump_mask & ~c_and_lines) == 0
     state_mask = mask([M + j for j in range(S) if copy_src[j] < 0])
+    rel_in, rel_state = _relevant_bits(ctl, sup_ptr, sup_pos, cls_lines, base[0])
     return StateTables(robot.n_faces, S, M, _c(sup_ptr), _c(sup_pos), _c(tab_ptr), _c(tab, np.uint8),
                        np.int64(init), _c(ctl.quorum_count(robot.n_modules)), np.int64(drive_mask),
                        np.int64(pump_mask), np.int64(state_mask), copy_src, _c(reg[:, 0]), _c(reg[:, 1]),
                        _c(reg[:, 2]), np.int64(sum(((1 << int(n)) - 2) << int(a) for a, n, _ in reg)),
-                       bool(pumps_by_class), _c(sense.cls_count, np.int64), _c(cls_live), cls_lines,
+                       bool(pumps_by_class), _c(sense.cls_count, np.int64), _c(cls_live), rel_in, rel_state, cls_lines,
                        *base)
+
+
+def _relevant_bits(ctl, sup_ptr, sup_pos, cls_lines, cls_nface):
+    """(rel_in (K,), rel_state (K,)) bit masks, see :class:`StateTables`."""
+    nf, S, M = ctl.n_faces, ctl.num_state, ctl.num_lines
+    sup = [set(int(x) for x in sup_pos[sup_ptr[e]:sup_ptr[e + 1]]) for e in range(len(sup_ptr) - 1)]
+    K = len(cls_lines)
+    rel_in, rel_state = np.zeros(K, np.int64), np.zeros(K, np.int64)
+    for k in range(K):
+        eqs = [e for e in range(M) if (int(cls_lines[k]) >> e) & 1]
+        eqs += [M + S + i for i in range(nf) if cls_nface[k, i] > 0]
+        bits = set().union(*(sup[e] for e in eqs)) if eqs else set()
+        todo = [b - 2 * nf for b in bits if 2 * nf <= b < 2 * nf + S]
+        seen = set()
+        while todo:                     # the state bits that matter, through their next-state equations
+            j = todo.pop()
+            if j in seen:
+                continue
+            seen.add(j)
+            bits |= sup[M + j]
+            todo += [b - 2 * nf for b in sup[M + j] if 2 * nf <= b < 2 * nf + S]
+        rel_in[k] = sum(1 << b for b in bits if b < 2 * nf)
+        rel_state[k] = sum(1 << j for j in seen)
+    return rel_in, rel_state
 
 
 def _class_lines(robot: Robot, ctl, sense: Sense, sup_ptr, sup_pos, tab_ptr, tab) -> np.ndarray:
@@ -599,6 +626,8 @@ class Plan(Physics):
             if params.contact_noise:                # noisy contact bits: every class can drive every line
                 c = self.control
                 self.control = c._replace(cls_live=np.ones_like(c.cls_live), pumps_by_class=False,
+                                          rel_in=np.full_like(c.rel_in, (1 << (2 * robot.n_faces)) - 1),
+                                          rel_state=np.full_like(c.rel_state, (1 << controller.num_state) - 1),
                                           cls_lines=np.full_like(c.cls_lines, (1 << controller.num_lines) - 1))
         else:
             self.control = central_tables(robot, controller, per_face)

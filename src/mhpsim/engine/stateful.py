@@ -146,7 +146,9 @@ def stateful_control(sense, geom, prog, noise, g, key_s, key_a, work, sw, thrust
     Every class is one unit (its state ``sw.cst``) standing for its modules, except the modules
     *apart* (``sw.div``): a module parts when its readings differ from its class's (an exception:
     a blocked sight line, a noisy sensor) and rejoins when, after a step with its class's readings,
-    its state equals the class's again.  Modules of classes that can influence nothing never part."""
+    its state equals the class's again, both over the bits that can matter for its class (``rel_in``,
+    ``rel_state``: a face-3 module of 3D-robust parts only when its face-3 sensor differs).  Modules
+    of classes that can influence nothing never part."""
     nf, S, M = prog.nf, prog.n_state, prog.n_lines
     sh_s, sh_l = 2 * nf, 2 * nf + S
     plane_ranks(sense, g, work.ranks)
@@ -161,7 +163,8 @@ def stateful_control(sense, geom, prog, noise, g, key_s, key_a, work, sw, thrust
     K = cls_idx.shape[0]
     for i in range(n_exc):
         m = work.exc_list[i]
-        if prog.cls_live[sense.mod_class[m]]:
+        k = sense.mod_class[m]
+        if prog.cls_live[k] and (work.mod_idx[m] ^ cls_idx[k]) & prog.rel_in[k]:
             _part(prog, sense, sw, m)
     nd = sw.nd[0]
     lines = 0
@@ -266,7 +269,7 @@ def stateful_control(sense, geom, prog, noise, g, key_s, key_a, work, sw, thrust
     while i < sw.nd[0]:
         m = sw.div[i]
         kc = sense.mod_class[m]
-        if sw.st[m] == sw.cst[kc]:
+        if (sw.st[m] ^ sw.cst[kc]) & prog.rel_state[kc] == 0:
             sw.isdiv[m] = False
             sw.ndiv[kc] -= 1
             sw.nd[0] -= 1
