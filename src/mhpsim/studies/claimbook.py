@@ -289,9 +289,11 @@ def _robust() -> list[ClaimSpec]:
     """Issue #12's targets for 3D-robust on the robust-noise study (replace model; the held model is
     reported beside them)."""
     rep = W("noise_model", "==", "replace", "the replace model")
-    sens = lambda lo, hi: (rep, W("sensor_noise", ">=", lo), W("sensor_noise", "<=", hi),     # noqa: E731
-                           W("actuation_noise", "==", 0.0))
-    act = (rep, W("actuation_noise", "<=", 0.4), W("sensor_noise", "==", 0.0))
+    sens = lambda lo, hi: (rep, W("sensor_noise", ">=", lo, f"sensor noise P >= {lo:g}"),     # noqa: E731
+                           W("sensor_noise", "<=", hi, f"P <= {hi:g}"),
+                           W("actuation_noise", "==", 0.0, "no actuation noise"))
+    act = (rep, W("actuation_noise", "<=", 0.4, "actuation noise P <= 0.4"),
+           W("sensor_noise", "==", 0.0, "no sensor noise"))
     return [
         ClaimSpec("robust-precise", "robust-noise", "3D-robust is precise without noise",
                   (Rate("robust-noise", ("3d-robust",), "success", sens(0.0, 0.0), "every", ">=", 0.99),),
