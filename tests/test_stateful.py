@@ -207,3 +207,17 @@ def test_shortcuts_do_not_change_noisy_trials(monkeypatch, model):
         assert not trials_mod.plan_for(r, c, p).control.pumps_by_class
         _same(b, a)
         assert [x["pump_seconds"] for x in b] == [x["pump_seconds"] for x in a]
+
+
+def test_3d_nonconvex_is_3d_5sp_on_convex_robots_and_reaches_on_trees():
+    """Opposite lines never both fire on a convex robot: there 3D-nonconvex gives 3D-5SP's trials; on a
+    tree-like polycube, where they do, it reaches the goal and 3D-5SP does not (docs/controllers.md)."""
+    from mhpsim.studies.catalog import resolve, shape_setting
+    nc, c5 = controllers.get("3d-nonconvex"), controllers.get("3d-5sp")
+    p = Params(distance=20.0, duration=400.0, actuation_noise=0.1)
+    r = box((4, 3, 5))
+    _same(run_trials(r, c5, p, trials=8, seed=2), run_trials(r, nc, p, trials=8, seed=2))
+    tree, pt = resolve(shape_setting("random-300-s3"))
+    a = run_trials(tree, nc, pt, trials=4, seed=0)
+    b = run_trials(tree, c5, pt, trials=4, seed=0)
+    assert sum(x["reached"] for x in a) == 4 and sum(x["reached"] for x in b) == 0

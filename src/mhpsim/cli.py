@@ -715,7 +715,7 @@ def _cmd_controllers(a) -> int:
     if a.action == "show":
         print(controllers.get(a.name).describe())
         return 0
-    for name in controllers.all_names() + controllers.stateful_names():
+    for name in controllers.all_names() + controllers.beyond_names():
         ctl = controllers.get(name)
         if ctl.kind == "boolean":
             st = f", {ctl.num_state} state bits" if ctl.has_state else ""

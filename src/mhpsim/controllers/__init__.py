@@ -2,7 +2,7 @@
 
 ``get(name)`` returns a controller by its registered name (``2d-0sp``, ``2d-1sp``,
 ``2d-2sp``, ``3d-0sp``, ``3d-2sp``, ``3d-5sp``, ``centralized``, ``2d-centralized``, and the
-controller with state ``3d-robust``)
+designs beyond the paper ``3d-robust``, ``3d-nonconvex``)
 or, when ``name`` is the path of a controller text file, loads that file.  Names are case-insensitive; the paper's ``2D-OSP``
 (letter O) is accepted for ``2d-0sp``.
 """
@@ -17,8 +17,9 @@ from mhpsim.controllers.boolean import BooleanController, from_text, load
 __all__ = ["get", "names", "BooleanController", "from_text", "load"]
 
 _BUILTIN = ("2d-0sp", "2d-1sp", "2d-2sp", "3d-0sp", "3d-2sp", "3d-5sp")
-#: controllers with per-module state and quorum lines (docs/controllers.md "3D-robust")
-_STATEFUL = ("3d-robust",)
+#: our designs beyond the paper: memory and quorum lines (docs/controllers.md "3D-robust"), and
+#: 3D-5SP made consistent for non-convex robots ("3D-nonconvex")
+_BEYOND = ("3d-robust", "3d-nonconvex")
 _CENTRAL = {"centralized": 3, "2d-centralized": 2}
 _cache: dict = {}
 
@@ -33,9 +34,9 @@ def all_names() -> tuple[str, ...]:
     return _BUILTIN + tuple(_CENTRAL)
 
 
-def stateful_names() -> tuple[str, ...]:
-    """Registered controllers with state or quorum lines (beyond the paper)."""
-    return _STATEFUL
+def beyond_names() -> tuple[str, ...]:
+    """Registered controllers of our own design beyond the paper (not in the studies' default sets)."""
+    return _BEYOND
 
 
 def _normalise(name: str) -> str:
@@ -53,7 +54,7 @@ def get(name: str):
             from mhpsim.controllers.centralized import CentralizedController
             _cache[key] = CentralizedController(dim=_CENTRAL[key], name=key)
         return _cache[key]
-    if key in _BUILTIN or key in _STATEFUL:
+    if key in _BUILTIN or key in _BEYOND:
         if key not in _cache:
             text = resources.files(__package__).joinpath("data", f"{key}.ctl").read_text()
             _cache[key] = from_text(text, source=f"{key}.ctl", name=key)
@@ -63,5 +64,5 @@ def get(name: str):
         if not p.is_file():
             raise MhpsimError(f"controller file {name!r} does not exist")
         return load(p)
-    raise MhpsimError(f"unknown controller {name!r} (known: {', '.join(all_names() + _STATEFUL)}, or a path to a "
+    raise MhpsimError(f"unknown controller {name!r} (known: {', '.join(all_names() + _BEYOND)}, or a path to a "
                       ".ctl file)")
