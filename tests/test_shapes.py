@@ -140,7 +140,7 @@ def test_shapes_study_settings_controllers_and_claims(tmp_path):
     assert {"shape", "convex", "orthoconvex", "hull_deficiency"} <= set(df.columns)
     assert df.groupby("label")["orthoconvex"].first().to_dict() == {"diamond2": True, "s-tetromino": True, "u2": False}
     verdicts = {c.statement: c.verdict for c in claims_shapes(df, summary_table(df))}
-    assert len(verdicts) == 3
+    assert len(verdicts) == 4          # the three shape claims and 3D-nonconvex's target
     never = df.assign(reached=df["reached"] & (df["label"] != "diamond2"))        # a 2D-0SP miss on diamond2
     first = claims_shapes(never, summary_table(never))[0]
     assert first.verdict == FAILS

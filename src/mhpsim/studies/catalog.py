@@ -66,6 +66,12 @@ def settings(study: str) -> list[dict]:
 RANDOM_SHAPES = tuple((n, seed, oc) for n, seed in zip(range(100, 1001, 100), range(1, 11)) for oc in (False, True))
 
 
+def SHAPES_CONTROLLERS() -> tuple:
+    """The shapes study's controllers: every registered one and 3D-nonconvex (designed for it)."""
+    from mhpsim import controllers as registry
+    return registry.all_names() + ("3d-nonconvex",)
+
+
 def shape_setting(name: str, module_size: float = 1.0) -> dict:
     """A setting for one shape: D = 8 body lengths from face 1 (D = 8 L + L/2 + r_g, L the
     largest extent; the paper's 85.5 cm for its 10 cm box) and T = 1200 s x D / 85.5 cm
@@ -78,7 +84,7 @@ def shape_setting(name: str, module_size: float = 1.0) -> dict:
     d = max(d, math.ceil((r.bounding_radius + 0.5) * 10 + 1) / 10)
     t = max(300.0, round(1200.0 * d / 85.5, 1))
     from mhpsim import controllers as registry
-    ctls = [c for c in registry.all_names() if registry.get(c).dim == r.dim]
+    ctls = [c for c in SHAPES_CONTROLLERS() if registry.get(c).dim == r.dim]
     return {"label": name, "shape": name, "distance": round(d, 6), "duration": t, "controllers": list(ctls)}
 
 

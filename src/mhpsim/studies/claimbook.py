@@ -274,6 +274,10 @@ def _ours() -> list[ClaimSpec]:
                   "(MHP journal paper)",
                   (Rate("shapes", ("2d-0sp",), "reached", (W("orthoconvex", "==", True), W("dim", "==", 2)), "every",
                         ">=", 1.0),), source="ours"),
+        ClaimSpec("shapes-nonconvex-90", "shapes", "3D-nonconvex succeeds in >= 90% of trials on every 3D shape of "
+                  "the benchmark (issue #13's target)",
+                  (Rate("shapes", ("3d-nonconvex",), "success", (W("dim", "==", 3),), "every", ">=", 0.9),),
+                  source="ours"),
         ClaimSpec("shapes-theorem-2", "shapes", "the conclusion of Theorem 2 (2D-1SP), every trial succeeds, extends "
                   "to non-convex shapes",
                   (Rate("shapes", ("2d-1sp",), "success", (W("convex", "==", False),), "every", ">=", 1.0),),

@@ -98,8 +98,9 @@ def _controllers(name: str) -> tuple:
     from mhpsim import controllers as registry
     if name == "moving-goal":        # every registered 3D controller
         return tuple(n for n in registry.all_names() if registry.get(n).dim == 3)
-    if name == "shapes":             # every registered controller; each setting picks its dimension's
-        return tuple(registry.all_names())
+    if name == "shapes":             # every registered controller and 3D-nonconvex; each setting picks its dimension's
+        from mhpsim.studies.catalog import SHAPES_CONTROLLERS
+        return SHAPES_CONTROLLERS()
     if name == "robust-noise":
         from mhpsim.studies.catalog import ROBUST_CONTROLLERS
         return ROBUST_CONTROLLERS
