@@ -32,7 +32,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from mhpsim.engine.kernels import (BURST, _advance, _burst_reset, _burst_sensors, _contact_check, _record_step,
+from mhpsim.engine.kernels import (BURST, _add_face, _advance, _burst_reset, _burst_sensors, _contact_check, _record_step,
                                    _start_trial, _step_start, burst_hit, class_inputs, occlusion_exceptions,
                                    plane_ranks, pump_hit, surface_sensor_noise, uniform)
 
@@ -224,12 +224,7 @@ def stateful_control(sense, geom, prog, noise, g, key_s, key_a, work, sw, thrust
                     c = ((pm >> prog.face_bit[f]) & 1) - ((tm >> prog.face_bit[f]) & 1)
                     if c != 0:
                         count += c
-                        t0 += c * prog.per_face[f, 0]
-                        t1 += c * prog.per_face[f, 1]
-                        t2 += c * prog.per_face[f, 2]
-                        t3 += c * prog.per_face[f, 3]
-                        t4 += c * prog.per_face[f, 4]
-                        t5 += c * prog.per_face[f, 5]
+                        t0, t1, t2, t3, t4, t5 = _add_face(t0, t1, t2, t3, t4, t5, prog.per_face, f, float(c))
     pa = noise.pa
     F = prog.face_mod.shape[0]
     if pa > 0.0 or recording:
@@ -247,14 +242,8 @@ def stateful_control(sense, geom, prog, noise, g, key_s, key_a, work, sw, thrust
                 elif u < pa:
                     on = pump_hit(noise, u, cur)
             if on != cur:
-                c = float(on - cur)
                 count += on - cur
-                t0 += c * prog.per_face[f, 0]
-                t1 += c * prog.per_face[f, 1]
-                t2 += c * prog.per_face[f, 2]
-                t3 += c * prog.per_face[f, 3]
-                t4 += c * prog.per_face[f, 4]
-                t5 += c * prog.per_face[f, 5]
+                t0, t1, t2, t3, t4, t5 = _add_face(t0, t1, t2, t3, t4, t5, prog.per_face, f, float(on - cur))
             if recording:
                 mi = work.mod_idx[m]
                 idx = mi if mi >= 0 else cls_idx[sense.mod_class[m]]
