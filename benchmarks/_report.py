@@ -1,6 +1,7 @@
 """The common ending of every benchmark: a header with the machine and its load, the rows, a JSON file."""
 from __future__ import annotations
 
+import argparse
 import json
 import os
 import sys
@@ -20,3 +21,16 @@ def finish(title: str, conditions: str, load0, rows: list[str], results: dict, j
     print("\n".join(rows))
     if json_path:
         Path(json_path).write_text(json.dumps({"header": head, "results": results}, indent=1))
+
+
+def arguments(doc: str, argv=None, repeats: int = 3, trials: int | None = None, quick: bool = False):
+    """The options every benchmark takes: ``--repeats`` (default ``repeats``), ``--json FILE``, and
+    ``--trials N`` (when ``trials`` is given) or ``--quick`` (when ``quick``)."""
+    ap = argparse.ArgumentParser(description=doc.splitlines()[0])
+    ap.add_argument("--repeats", type=int, default=repeats)
+    if trials is not None:
+        ap.add_argument("--trials", type=int, default=trials)
+    if quick:
+        ap.add_argument("--quick", action="store_true", help="fewer trials (a smoke run)")
+    ap.add_argument("--json", help="write the results to this JSON file")
+    return ap.parse_args(argv)

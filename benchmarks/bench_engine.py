@@ -16,7 +16,6 @@ Cases (10x10x10 robot, c_d 20, D 85.5 cm unless said):
 """
 from __future__ import annotations
 
-import argparse
 import os
 import resource
 import statistics
@@ -25,7 +24,7 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _report import finish  # noqa: E402
+from _report import arguments, finish  # noqa: E402
 
 import numpy as np
 
@@ -78,11 +77,7 @@ def oracle_per_step(robot, ctl, params, trials):
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--repeats", type=int, default=3)
-    ap.add_argument("--quick", action="store_true", help="fewer trials (a smoke run)")
-    ap.add_argument("--json", help="write the results to this JSON file")
-    a = ap.parse_args(argv)
+    a = arguments(__doc__, argv, repeats=3, quick=True)
     load0 = os.getloadavg()
     T = 20 if a.quick else 100
     P = mhpsim.Params

@@ -19,7 +19,6 @@ Usage::
 """
 from __future__ import annotations
 
-import argparse
 import json
 import math
 import os
@@ -29,7 +28,7 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _report import finish  # noqa: E402
+from _report import arguments, finish  # noqa: E402
 
 import numpy as np
 
@@ -46,11 +45,7 @@ def _rotating_fraction(robot, ctl, params, trials):
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--repeats", type=int, default=5)
-    ap.add_argument("--trials", type=int, default=40)
-    ap.add_argument("--json", help="write the results to this JSON file")
-    a = ap.parse_args(argv)
+    a = arguments(__doc__, argv, repeats=5, trials=40)
     load0 = os.getloadavg()
     v = 20 ** -0.5
     motions = {

@@ -10,7 +10,6 @@ after, and ratios against the replace model in the same run.  Then ``PoseControl
 """
 from __future__ import annotations
 
-import argparse
 import os
 import statistics
 import sys
@@ -18,7 +17,7 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _report import finish  # noqa: E402
+from _report import arguments, finish  # noqa: E402
 
 import numpy as np
 
@@ -27,11 +26,7 @@ from mhpsim.engine.trials import initial_quaternions, plan_for
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--repeats", type=int, default=3)
-    ap.add_argument("--trials", type=int, default=20)
-    ap.add_argument("--json")
-    a = ap.parse_args(argv)
+    a = arguments(__doc__, argv, repeats=3, trials=20)
     load0 = os.getloadavg()
     rows, res = [], {}
     box = mhpsim.box((10, 10, 10))

@@ -9,24 +9,19 @@ reactive; the class-table kernel) on one case, and prints the ratio.  Usage::
 """
 from __future__ import annotations
 
-import argparse
 import os
 import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _report import finish  # noqa: E402
+from _report import arguments, finish  # noqa: E402
 from bench_engine import per_step  # noqa: E402
 
 import mhpsim  # noqa: E402
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--repeats", type=int, default=3)
-    ap.add_argument("--quick", action="store_true", help="fewer trials (a smoke run)")
-    ap.add_argument("--json", help="write the results to this JSON file")
-    a = ap.parse_args(argv)
+    a = arguments(__doc__, argv, repeats=3, quick=True)
     load0 = os.getloadavg()
     T = 8 if a.quick else 24
     P = mhpsim.Params
