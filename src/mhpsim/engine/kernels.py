@@ -593,6 +593,18 @@ def _module_idx(ctl, sense, work, code, m, from_table):
 
 
 @njit(cache=True, inline="always")
+def _exception(work, m, k, cls_idx, n_exc):
+    """Module m (of class k) reads differently from its class this step: listed as an exception if it
+    is not one yet.  Returns (its input index so far, the new number of exceptions)."""
+    mi = work.mod_idx[m]
+    if mi >= 0:
+        return mi, n_exc
+    work.exc_list[n_exc] = m
+    work.exc_count[k] += 1
+    return cls_idx[k], n_exc + 1
+
+
+@njit(cache=True, inline="always")
 def surface_sensor_noise(noise, sense, work, key_s, cls_idx, n_exc):
     """Sensor noise (replace, flip, held) of the modules ``noise.surf_mod`` (S,) for one step:
     module j is changed unless ``uniform(key_s, j) >= p_clean`` says otherwise, its nonzero
@@ -608,12 +620,7 @@ def surface_sensor_noise(noise, sense, work, key_s, cls_idx, n_exc):
             x = uniform(key_s, S + 1 + j) * n_alias
             jj = int(x)
             e = (jj if x - jj < noise.alias_prob[jj] else noise.alias_of[jj]) + 1
-            mi = work.mod_idx[m]
-            cur = mi if mi >= 0 else cls_idx[k]
-            if mi < 0:
-                work.exc_list[n_exc] = m
-                n_exc += 1
-                work.exc_count[k] += 1
+            cur, n_exc = _exception(work, m, k, cls_idx, n_exc)
             if noise.model == HELD:           # faulty sensors read their own random values
                 v = int(mix(key_s + np.uint64(2 * S + 1 + j) * _GOLDEN) >> _U11) & e
                 work.mod_idx[m] = (cur & ~(e << noise.shift)) | (v << noise.shift)
@@ -796,13 +803,7 @@ def _burst_sensors(noise, sense, work, key_s, cls_idx, n_exc):
             work.burst_n[0] -= 1
             work.burst_act[i] = work.burst_act[work.burst_n[0]]
             continue
-        kc = sense.mod_class[m]
-        mi = work.mod_idx[m]
-        cur = mi if mi >= 0 else cls_idx[kc]
-        if mi < 0:
-            work.exc_list[n_exc] = m
-            n_exc += 1
-            work.exc_count[kc] += 1
+        cur, n_exc = _exception(work, m, sense.mod_class[m], cls_idx, n_exc)
         work.mod_idx[m] = (cur & ~(a << noise.shift)) | ((work.burst_val[m] & a) << noise.shift)
         i += 1
     return n_exc
