@@ -196,13 +196,25 @@ def build_parser() -> argparse.ArgumentParser:
     info.add_argument("--drag", type=_nonneg, default=20.0, metavar="CD", help="drag coefficient c_d (default 20)")
     info.add_argument("--dt", type=_positive, default=0.1, help="control period in s (default 0.1)")
 
-    an = sub.add_parser("analyze", help="global sensing-state graph of a Boolean controller on a box robot")
+    an = sub.add_parser("analyze", help="sensing-state graph of a Boolean controller: on a box (the paper's 26 states) "
+                                         "or, with --shape, on any shape, with its traps")
     an.set_defaults(func=_cmd_analyze)
     an.add_argument("controller", help="registered name or path to a .ctl file")
     an.add_argument("--size", nargs="+", type=_int(1, "integer size"), metavar="A",
                     help="box size (default 10 10 10, or 10 10 for 2D controllers)")
+    an.add_argument("--shape", help="analyse this shape instead of a box (library name or shape file): states are the "
+                                    "sets of outer faces that see the goal, followed from --samples start directions")
+    an.add_argument("--module-size", type=_positive, default=1.0, metavar="S", help="module side in cm (default 1)")
     an.add_argument("--drag", type=_positive, default=20.0, metavar="CD", help="drag coefficient c_d (default 20)")
-    an.add_argument("--samples", type=_int(1, hi=100_000), default=300, help="sampled goal positions per state (default 300)")
+    an.add_argument("--samples", type=_int(1, hi=100_000), default=300,
+                    help="sampled goal positions per state (box), or start directions (--shape; at most 20,000); default 300")
+    an.add_argument("--distance", type=_positive, metavar="D", help="--shape: the goal's start distance in cm "
+                                                                     "(default: the shapes study's 8 body lengths)")
+    an.add_argument("--duration", type=_positive, metavar="T", help="--shape: quasi-static time limit in s "
+                                                                     "(default: the shapes study's, times sqrt(c_d/20) above c_d = 20)")
+    an.add_argument("--resolution", type=_positive, default=0.1, metavar="R",
+                    help="--shape: goal travel per step in module sizes, 0.01..10 (default 0.1)")
+    an.add_argument("--pictures", type=_out_dir, metavar="DIR", help="--shape: write a pose picture per trap into DIR")
     an.add_argument("--seed", type=_int(0, "non-negative integer", 2**64 - 1), default=0)
     an.add_argument("--json", action="store_true", help="print the graph as JSON")
     an.add_argument("--dot", type=_out(".dot", ".gv"), metavar="FILE", help="write the graph in Graphviz DOT format")
@@ -257,11 +269,12 @@ def build_parser() -> argparse.ArgumentParser:
     an2.add_argument("--fps", type=_int(1, hi=60), default=12, help="frames per second (1..60, default 12)")
     an2.add_argument("--seconds", type=_positive, default=15.0, help="clip length (default 15 s; frames are at most 3,600)")
 
-    vw = sub.add_parser("view", help="a self-contained HTML page replaying a recorded trial in 3D")
+    vw = sub.add_parser("view", help="a self-contained HTML page replaying recorded trials in 3D (WebGL, offline)")
     vw.set_defaults(func=_cmd_view)
     vw.add_argument("recording", metavar="FILE.npz")
     vw.add_argument("--out", required=True, type=_out(".html", ".htm"), metavar="FILE.html")
-    vw.add_argument("--trial", type=_int(0), default=0)
+    vw.add_argument("--trial", type=_int(0), default=None, help="show only this trial (default: every trial, "
+                                                                 "with a trial selector)")
 
     gal = sub.add_parser("gallery", help="make every image of docs/gallery.md")
     gal.set_defaults(func=_cmd_gallery)
@@ -430,6 +443,11 @@ def _cmd_analyze(a) -> int:
     from mhpsim.model.params import Params
 
     ctl = controllers.get(a.controller)
+    if a.shape is not None:
+        return _analyze_shape(a, ctl)
+    for opt in ("distance", "duration", "pictures"):
+        if getattr(a, opt) is not None:
+            raise MhpsimError(f"argument --{opt}: only with --shape")
     size = _box_size(a.size, ctl)
     if sys.stderr.isatty():
         print(f"mhpsim: sampling {a.samples} goal positions per sensing state and following each (about half a minute)",
@@ -441,6 +459,37 @@ def _cmd_analyze(a) -> int:
         from mhpsim.fileio import atomic_output
         with atomic_output(a.png) as tmp:
             draw(g, tmp)
+    if a.json:
+        print(json.dumps(g.as_dict()))
+    else:
+        print(g.summary())
+    return 0
+
+
+def _analyze_shape(a, ctl) -> int:
+    from mhpsim.analysis.shapegraph import MAX_STARTS, default_setting, shape_graph, trap_pictures
+    from mhpsim.model.params import Params
+    if a.size:
+        raise MhpsimError("give either --size or --shape, not both")
+    if a.dot or a.png:
+        raise MhpsimError(f"argument {'--dot' if a.dot else '--png'}: the box graph's picture; with --shape use --pictures DIR")
+    if a.samples > MAX_STARTS:
+        raise MhpsimError(f"argument --samples: at most {MAX_STARTS:,} start directions with --shape, got {a.samples}")
+    if not 0.01 <= a.resolution <= 10:
+        raise MhpsimError(f"argument --resolution: must be 0.01..10 module sizes, got {a.resolution!r}")
+    robot = _robot(a, ctl.dim)
+    if robot.dim != ctl.dim:
+        raise MhpsimError(f"argument --shape: {a.shape!r} is {robot.dim}D but controller {ctl.name} is {ctl.dim}D")
+    d, t = default_setting(robot)
+    # the study's T is for c_d = 20; speeds scale as 1/sqrt(c_d), so the default T as sqrt(c_d / 20)
+    params = Params(drag=a.drag, distance=a.distance or d,
+                    duration=a.duration or round(t * max(1.0, (a.drag / 20.0) ** 0.5), 1))
+    if sys.stderr.isatty():
+        print(f"mhpsim: following the goal from {a.samples} start directions on {robot.name} "
+              f"({robot.n_modules} modules; about a minute per 100 starts for 200 modules)", file=sys.stderr, flush=True)
+    g = shape_graph(ctl, robot, params, starts=a.samples, resolution=a.resolution, seed=a.seed)
+    if a.pictures:
+        trap_pictures(g, ctl, robot, params, a.pictures)
     if a.json:
         print(json.dumps(g.as_dict()))
     else:
@@ -547,11 +596,10 @@ def _cmd_report(a) -> int:
 
 
 def _load_recording(path):
-    from mhpsim.model.robot import Robot
     from mhpsim.engine.recording import load
+    from mhpsim.viz.viewer import _robot_of
     rec = load(path)
-    m = rec["meta"]
-    return rec, Robot(rec["cells"], dim=int(m["dim"]), module_size=float(m["module_size"]))
+    return rec, _robot_of(rec)
 
 
 def _cmd_gallery(a) -> int:
