@@ -1,41 +1,133 @@
+"""The WebGL replay page (issue #19): self-contained, vendored three.js with its licence,
+size bounded by frames x trials, and in a real headless Chromium (DevTools protocol):
+no errors, no request beyond the page, not blank, the robot moves on screen, trials
+switch, a moving goal's path is drawn.  A screenshot per browser test is kept in the
+test's temporary directory."""
+import json
 import re
-import shutil
-import subprocess
 
 import pytest
 
+import mhpsim
 from mhpsim.cli import main
+from mhpsim.engine.recording import load
+from mhpsim.viz import viewer
+from mhpsim.viz.browser import Browser, chromium
 
-CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
+CHROMIUM = chromium()
+needs_chromium = pytest.mark.skipif(CHROMIUM is None, reason="no chromium on this machine (Debian package "
+                                                              "'chromium'; .ci/run installs it)")
 
 
 @pytest.fixture(scope="module")
-def page(tmp_path_factory):
+def pages(tmp_path_factory):
     d = tmp_path_factory.mktemp("view")
-    rec = d / "r.npz"
-    assert main(["run", "--trials", "1", "--size", "5", "4", "3", "--distance", "12", "--duration", "80",
-                 "--record", str(rec)]) == 0
-    out = d / "v.html"
-    assert main(["view", str(rec), "--out", str(out)]) == 0
+    out = {}
+    for name, argv in {"box": ["--trials", "2", "--size", "5", "4", "3", "--distance", "12", "--duration", "80"],
+                       "moving": ["--trials", "1", "--size", "3", "3", "3", "--distance", "10", "--duration", "60",
+                                  "--goal-motion", "circle:3:40"],
+                       "flat": ["--trials", "1", "--controller", "2d-1sp", "--size", "6", "4", "--distance", "12",
+                                "--duration", "60"]}.items():
+        rec = d / f"{name}.npz"
+        assert main(["run", *argv, "--record", str(rec)]) == 0
+        assert main(["view", str(rec), "--out", str(d / f"{name}.html")]) == 0
+        out[name] = d / f"{name}.html"
     return out
 
 
-def test_page_is_self_contained(page):
-    text = page.read_text()
-    assert "<canvas" in text and '"frames"' in text
-    assert not re.search(r"(src|href)\s*=\s*[\"']?(https?:)?//", text)        # no external resources
-    assert "http://" not in text and "https://" not in text
+def test_page_is_self_contained_and_ships_three_with_its_licence(pages):
+    text = pages["box"].read_text()
+    assert 'id="data"' in text and "globalThis.THREE" in text
+    assert not re.search(r"""(src|href)\s*=\s*["']?[a-z]+:""", text)                # no external resources
+    assert not re.search(r"https://", text)
+    assert set(re.findall(r"http://[^\"' ]+", text)) <= {"http://www.w3.org/1999/xhtml"}   # a namespace, not a request
+    lic = (viewer.resources.files("mhpsim.viz") / "vendor" / "LICENSE").read_text()
+    assert "MIT License" in lic and "three.js authors" in lic.lower()
+    prov = json.loads((viewer.resources.files("mhpsim.viz") / "vendor" / "provenance.json").read_text())
+    assert prov["version"] == viewer.three_version() and f"r{prov['version'].split('.')[1]}" in viewer.three_js()[:200]
 
 
-@pytest.mark.skipif(CHROMIUM is None, reason="no chromium on this machine (Debian package 'chromium'; .ci/run installs it)")
-def test_page_loads_and_plays_in_headless_chromium(page, tmp_path):
-    cmd = [CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-           "--disable-background-networking", "--disable-component-update", "--disable-sync",
-           f"--user-data-dir={tmp_path / 'profile'}", "--virtual-time-budget=4000", "--dump-dom", page.as_uri()]
-    dom = subprocess.run(cmd, capture_output=True, text=True, timeout=120).stdout
-    body = re.search(r"<body[^>]*>", dom).group(0)
-    assert 'data-errors=""' in body                      # no script errors
-    assert 'data-status="ok"' in body                    # the canvas is not blank
-    painted = int(re.search(r'data-painted="(\d+)"', body).group(1))
-    assert painted > 20                                  # it kept painting while playing (25 per second)
-    assert "t = 0.0 s" not in dom                        # and the clock moved
+def _data(html_text):
+    return json.loads(re.search(r'<script id="data" type="application/json">(.*?)</script>', html_text, re.S).group(1))
+
+
+def test_size_grows_with_frames_and_trials_not_with_modules_times_frames(tmp_path):
+    sizes = {}
+    for n in (4, 16):
+        rec = mhpsim.rollout(mhpsim.box([n, n, n]), "3d-2sp", mhpsim.Params(distance=4 * n + 5, duration=200),
+                             trials=2, stride=10)
+        html_text = mhpsim.viz.show(rec).html
+        d = _data(html_text)
+        frames = sum(t["frames"] for t in d["trials"])
+        per_frame = sum(len(t[k]) for t in d["trials"] for k in ("t", "pos", "quat", "goal", "pattern", "lines"))
+        sizes[n] = (len(d["faces"]), per_frame / frames, len(d["patterns"]))
+    # per-frame bytes are the same for 64 and 4096 modules; only the faces (once) and the patterns grow
+    assert abs(sizes[4][1] - sizes[16][1]) < 2
+    assert sizes[16][0] > 10 * sizes[4][0]
+
+
+def test_readme_recording_page_is_at_most_3_mb(tmp_path):
+    rec = tmp_path / "traj.npz"          # three trials of the full 1,200 s at the default stride, noisy sensors
+    assert main(["run", "--trials", "3", "--controller", "3d-0sp", "--sensor-noise", "0.1", "--distance", "400",
+                 "--record", str(rec)]) == 0
+    assert main(["view", str(rec), "--out", str(tmp_path / "t.html")]) == 0
+    r = load(rec)
+    assert r["valid"].sum() == 3 * 1200                # none ends early (the goal is out of reach in 1,200 s)
+    assert (tmp_path / "t.html").stat().st_size <= 3_000_000
+
+
+def test_show_in_a_notebook_is_an_iframe_of_the_same_page(tmp_path):
+    ro = mhpsim.rollout(mhpsim.box([3, 3, 3]), "3d-2sp", mhpsim.Params(distance=10, duration=30), trials=2)
+    rep = mhpsim.viz.show(ro, trial=1, height=500)
+    tag = rep._repr_html_()
+    assert tag.startswith("<iframe srcdoc=") and "height:500px" in tag and "&lt;script" in tag
+    assert len(_data(rep.html)["trials"]) == 1
+    rep.save(tmp_path / "r.html")
+    assert (tmp_path / "r.html").read_text() == rep.html
+    with pytest.raises(mhpsim.MhpsimError, match="show needs"):
+        mhpsim.viz.show(42)
+    with pytest.raises(mhpsim.MhpsimError, match="height"):
+        mhpsim.viz.show(ro, height=5)
+    with pytest.raises(mhpsim.MhpsimError, match="trial 7"):
+        mhpsim.viz.show(ro, trial=7)
+
+
+@needs_chromium
+def test_replay_in_headless_chromium(pages, tmp_path):
+    url = pages["box"].as_uri()
+    with Browser() as b:
+        b.open(url)
+        b.eval("mhpsimViewer.speed(4)")                              # 80 s of trial in 4 s
+        b.wait(1.0)
+        first = b.eval("document.body.dataset.robotScreen")
+        b.wait(3.0)
+        ds = b.eval("JSON.stringify(document.body.dataset)")
+        b.screenshot(tmp_path / "box.png")
+        state = json.loads(ds)
+        assert state["errors"] == "" and not b.errors, (state["errors"], b.errors)
+        assert b.requests == [url]                                    # nothing but the page itself
+        assert state["status"] == "ok"                                # the canvas is not blank
+        assert int(state["painted"]) > 10 and float(state["fps"]) > 1
+        assert state["robotScreen"] != first                          # the robot moved on screen while playing
+        x0, y0 = map(float, first.split(","))
+        x1, y1 = map(float, state["robotScreen"].split(","))
+        assert abs(x1 - x0) + abs(y1 - y0) > 2
+        assert b.eval("mhpsimViewer.trials") == 2
+        b.eval("mhpsimViewer.setTrial(1)")
+        b.wait(0.5)
+        assert b.eval("document.body.dataset.trial") == "1"
+        assert b.eval("document.getElementById('overlay').textContent").count("trial 1") == 1
+        assert (tmp_path / "box.png").stat().st_size > 10_000
+
+
+@needs_chromium
+@pytest.mark.parametrize("name", ["moving", "flat"])
+def test_moving_goal_and_2d_pages_load(pages, tmp_path, name):
+    with Browser() as b:
+        b.open(pages[name].as_uri())
+        b.wait(2.0)
+        state = json.loads(b.eval("JSON.stringify(document.body.dataset)"))
+        b.screenshot(tmp_path / f"{name}.png")
+        assert state["errors"] == "" and not b.errors and state["status"] == "ok"
+        assert b.requests == [pages[name].as_uri()]
+        assert b.eval("mhpsimViewer.goalPath()") == (name == "moving")

@@ -204,6 +204,7 @@ def rollout(robot: Robot, controller, params: Params | None = None, *, trials: i
                  col("pump_seconds", float), col("final_distance", float))
     ro.__dict__["_rows"] = rows
     ro.__dict__["_stride"] = int(stride)
+    ro.__dict__.update(_robot=robot, _controller=ctl, _params=params)      # for mhpsim.viz.show
     return ro
 
 

@@ -77,14 +77,15 @@ def snapshot(robot: Robot, pos, quat, goal, pumps=None, d=None, title: str = "",
         seen = (robot.ext_normal[act] @ R.T) @ eye > 1e-9
         # uniform edge style: mplot3d reorders face colours when it depth-sorts but not
         # per-polygon edge widths, so the preferred face is outlined by separate lines
+        ax.computed_zorder = False          # draw in zorder: the goal (zorder 5) is never hidden by the robot
         poly = Poly3DCollection(corners[seen], facecolors=colours[seen], edgecolor="#7a7a7a",
-                                linewidth=0.15, alpha=1.0)
+                                linewidth=0.15, alpha=1.0, zorder=1)
         ax.add_collection3d(poly)
         from mpl_toolkits.mplot3d.art3d import Line3DCollection
         sq = corners[seen & pref]
         if len(sq):
             edges = np.concatenate([sq[:, [i, (i + 1) % 4]] for i in range(4)])
-            ax.add_collection3d(Line3DCollection(edges, colors=GREEN, linewidths=0.8))
+            ax.add_collection3d(Line3DCollection(edges, colors=GREEN, linewidths=0.8, zorder=2))
         on = np.nonzero(pumps & seen)[0][:: max(1, int((pumps & seen).sum()) // MAX_ARROWS + 1)]
         if len(on):
             ax.quiver(*centres[on].T, *(thrust[on] * robot.module_size * 1.2).T, color=BLUE, linewidth=0.8)
@@ -120,9 +121,11 @@ def snapshot(robot: Robot, pos, quat, goal, pumps=None, d=None, title: str = "",
         if goal_path is not None:
             ax.plot(goal_path[:, 0], goal_path[:, 1], color=ORANGE, lw=0.8, alpha=0.6)
         if not far:
-            ax.add_patch(plt.Circle(goal[:2], 0.5, color=ORANGE))
-        else:
-            ax.annotate(f"goal {dist:.1f} cm", end, color=ORANGE, fontsize=8)
+            ax.add_patch(plt.Circle(goal[:2], 0.5, color=ORANGE, zorder=5))
+        else:                               # outside the view: a marker at its edge, in the goal's direction
+            ax.plot(*end, marker=(3, 0, np.degrees(np.arctan2(gv[1], gv[0])) - 90), color=ORANGE, ms=10, zorder=5)
+            ax.annotate(f"goal {dist:.1f} cm", end, xytext=(-8, 8), textcoords="offset points", color=ORANGE,
+                        fontsize=8, ha="right")
         ax.set_xlim(view[0] - L, view[0] + L)
         ax.set_ylim(view[1] - L, view[1] + L)
         ax.set_aspect("equal")
@@ -134,7 +137,7 @@ def snapshot(robot: Robot, pos, quat, goal, pumps=None, d=None, title: str = "",
         from matplotlib.patches import Patch
         handles = [Patch(color=BLUE, label="pump on"), Patch(color=YELLOW, label="sees the goal"),
                    Patch(color=GREY, label="other outer face"), Line2D([], [], color=GREEN, label="face 1 (preferred)"),
-                   Line2D([], [], color=ORANGE, marker="o", ls="--", label="goal")]
+                   Line2D([], [], color=ORANGE, marker="o", ls="--", label="goal (a marker at the edge when outside)")]
         ax.legend(handles=handles, loc="upper left", fontsize=6.5, framealpha=0.85)
     if own and out is not None:
         from mhpsim.fileio import atomic_output
@@ -194,11 +197,11 @@ def _goal_marks_3d(ax, pos, goal, L):
     dist = np.linalg.norm(gv)
     far = dist > L
     end = pos + (gv / dist * L * 0.95 if far else gv)
-    ax.plot(*np.stack([pos, end]).T, color=ORANGE, lw=1, ls="--")
-    if not far:
-        ax.scatter(*goal, color=ORANGE, s=80)
-    else:
-        ax.text(*end, f"goal {dist:.1f} cm", color=ORANGE, fontsize=8)
+    ax.plot(*np.stack([pos, end]).T, color=ORANGE, lw=1, ls="--", zorder=4)
+    ax.scatter(*(goal if not far else end), color=ORANGE, s=80 if not far else 60, marker="o" if not far else "^",
+               edgecolors="#7a3a00", linewidths=0.6, zorder=5, depthshade=False)
+    if far:
+        ax.text(*end, f"  goal {dist:.1f} cm", color=ORANGE, fontsize=8, zorder=5)
 
 
 def render_recording(rec: dict, robot: Robot, trial: int, time: float | None, out) -> Path:
