@@ -24,6 +24,8 @@ def pages(tmp_path_factory):
     d = tmp_path_factory.mktemp("view")
     out = {}
     for name, argv in {"box": ["--trials", "2", "--size", "5", "4", "3", "--distance", "12", "--duration", "80"],
+                       "aligned": ["--size", "5", "4", "3", "--distance", "12", "--duration", "80",
+                                   "--orientation=0,0,0,1"],            # face 1 towards the goal: it moves at once
                        "moving": ["--trials", "1", "--size", "3", "3", "3", "--distance", "10", "--duration", "60",
                                   "--goal-motion", "circle:3:40"],
                        "flat": ["--trials", "1", "--controller", "2d-1sp", "--size", "6", "4", "--distance", "12",
@@ -94,30 +96,37 @@ def test_show_in_a_notebook_is_an_iframe_of_the_same_page(tmp_path):
 
 @needs_chromium
 def test_replay_in_headless_chromium(pages, tmp_path):
-    url = pages["box"].as_uri()
+    url = pages["aligned"].as_uri()
     with Browser() as b:
         b.open(url)
-        b.eval("mhpsimViewer.speed(4)")                              # 80 s of trial in 4 s
-        b.wait(1.0)
-        first = b.eval("document.body.dataset.robotScreen")
-        b.wait(3.0)
+        seen, frames = set(), set()
+        for _ in range(12):                                           # 3 s of playing at 1x, sampled
+            b.wait(0.25)
+            seen.add(b.eval("document.body.dataset.robotScreen"))
+            frames.add(b.eval("document.body.dataset.frame"))
         ds = b.eval("JSON.stringify(document.body.dataset)")
-        b.screenshot(tmp_path / "box.png")
+        b.screenshot(tmp_path / "aligned.png")
         state = json.loads(ds)
         assert state["errors"] == "" and not b.errors, (state["errors"], b.errors)
         assert b.requests == [url]                                    # nothing but the page itself
         assert state["status"] == "ok"                                # the canvas is not blank
         assert int(state["painted"]) > 10 and float(state["fps"]) > 1
-        assert state["robotScreen"] != first                          # the robot moved on screen while playing
-        x0, y0 = map(float, first.split(","))
-        x1, y1 = map(float, state["robotScreen"].split(","))
-        assert abs(x1 - x0) + abs(y1 - y0) > 2
+        assert len(frames) >= 3, frames                               # the replay advanced
+        xy = [tuple(map(float, v.split(","))) for v in seen if v]
+        spread = max(abs(a[0] - b_[0]) + abs(a[1] - b_[1]) for a in xy for b_ in xy)
+        assert spread > 5, seen                                       # and the robot moved on screen
+    url = pages["box"].as_uri()
+    with Browser() as b:
+        b.open(url)
+        b.wait(1.0)
+        b.screenshot(tmp_path / "box.png")
+        assert not b.errors and b.requests == [url]
         assert b.eval("mhpsimViewer.trials") == 2
         b.eval("mhpsimViewer.setTrial(1)")
         b.wait(0.5)
         assert b.eval("document.body.dataset.trial") == "1"
         assert b.eval("document.getElementById('overlay').textContent").count("trial 1") == 1
-        assert (tmp_path / "box.png").stat().st_size > 10_000
+        assert (tmp_path / "box.png").stat().st_size > 10_000 and (tmp_path / "aligned.png").stat().st_size > 10_000
 
 
 @needs_chromium
