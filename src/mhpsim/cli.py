@@ -293,6 +293,21 @@ def build_parser() -> argparse.ArgumentParser:
     cal.add_argument("--trials", type=_int(1, hi=100_000), default=20, help="trials per calibration set and grid point (default 20)")
     cal.add_argument("--out", default="centralized.json", type=_out(".json"), help="gains file to write (default ./centralized.json)")
 
+    syn = sub.add_parser("synthesize", help="search the line-gated controller space, verify and rank the survivors "
+                                            "(docs/synthesis.md)")
+    syn.set_defaults(func=_cmd_synthesize)
+    syn.add_argument("--dim", type=int, choices=[2, 3], required=True)
+    syn.add_argument("--lines", type=_int(0, hi=3), required=True, metavar="M",
+                     help="number of power lines (2D: 0..2, 3D: 0..2; 3D with 3 lines is not searched yet)")
+    syn.add_argument("--objective", choices=["worst-success", "median-time", "pump-seconds"], default="worst-success",
+                     help="how survivors are ranked (default worst-success)")
+    syn.add_argument("--budget", type=_positive, default=600.0, metavar="SECONDS",
+                     help="stop ranking after this long (a rerun resumes; default 600)")
+    syn.add_argument("--trials", type=_int(1, hi=10_000), default=20, help="trials per ranking setting (default 20)")
+    syn.add_argument("--full-grid", action="store_true", help="rank on drag 1.2^1..1.2^27 and six resolutions "
+                                                              "(default: a quick grid of 4 drags, 3 distances, 3 resolutions)")
+    syn.add_argument("--out", required=True, type=_out_dir, metavar="DIR")
+
     sh = sub.add_parser("shapes", help="the shape library: list, show, render, and random polycubes")
     sh.set_defaults(func=_cmd_shapes)
     shsub = sh.add_subparsers(dest="action", parser_class=_Parser)
@@ -463,6 +478,25 @@ def _cmd_analyze(a) -> int:
         print(json.dumps(g.as_dict()))
     else:
         print(g.summary())
+    return 0
+
+
+def _cmd_synthesize(a) -> int:
+    from mhpsim.controllers.synthesis import MAX_LINES, run_synthesis
+    if a.lines > MAX_LINES[a.dim] or (a.dim == 3 and a.lines > 2):
+        raise MhpsimError(f"argument --lines: {a.lines} lines in {a.dim}D is above the supported maximum "
+                          f"({2 if a.dim == 3 else MAX_LINES[a.dim]})")
+    log = (lambda m: print(f"mhpsim: {m}", file=sys.stderr, flush=True)) if sys.stderr.isatty() else None
+    s = run_synthesis(a.dim, a.lines, a.out, a.objective, a.budget, a.trials, a.full_grid, log=log)
+    c = s["counts"]
+    print(f"{a.dim}D, {a.lines} line(s): {c['line_sets']} line sets, {c['motion_level']:,} motion assignments, "
+          f"{c['valid_motion_level']} valid ({c['valid_pump_level']:,} at the pump level) in {s['classes']} symmetry classes")
+    print(f"verified {s['verified']}, refuted {len(s['refuted'])}, ranked {s['ranked']}"
+          + (f" ({len(s['not_ranked'])} left for a rerun: budget)" if s["not_ranked"] else ""))
+    print(f"rediscovered: {', '.join(s['rediscovered']) or 'none of the registered controllers'}")
+    if s["best"]:
+        print(f"best by {a.objective}: {s['best']}; Pareto front: {', '.join(s['pareto'])}")
+    print(f"results in {a.out} ({s['seconds']} s)")
     return 0
 
 

@@ -1,0 +1,694 @@
+"""Controller synthesis over the line-gated design space (issue #15; docs/synthesis.md).
+
+**The space.**  M power lines; line j is the wired OR, over all modules, of the goal
+sensors of a set of faces S_j (``b_j = d_f | d_g | ...``); a pump of face i runs, when
+the lines show the pattern lam in {0,1}^M, under one of these rules:
+
+* ``off``;
+* ``all``: every module with face i outside (``~c_i``);
+* ``edge k``: the modules with face i and the adjacent face k outside (``~c_i ~c_k``),
+  the row along the edge between the two faces.
+
+2D-1SP and 3D-2SP are in this space (pumps that read the module's own goal sensors,
+as 2D-0SP and 3D-0SP do, are not).
+
+**Why it can be searched exactly.**  On a box robot far from the goal, all modules of a
+face see the goal together, so in each global sensing state (the goal's sign pattern
+against the box's slabs: 8 in 2D, 26 in 3D) the lines are fixed, so are the pumps, and
+the wrench is a sum of per-rule wrenches that are polynomials in the box size with
+small integer coefficients (``rule_wrench``).  A wrench is accepted only if its motion
+class is the same for every box size: a pure translation along +-X_k or a pure rotation
+about +-X_k (then, by the box's symmetry, the quasi-static twist is the same pure
+motion), or zero.  Pure motions move the goal between states by fixed rules
+(``successor``: a translation moves the goal's pattern one slab along the axis, a
+rotation one step round the 8-cycle of the other two axes, far from the goal).  A
+controller is valid when every state's path ends with face 1 touching the goal.
+
+So the search is over (S_1..S_M, a motion class per line pattern), exhaustive; each
+valid motion-level controller is realised by the pump rules giving its motions (the
+strongest wrench, then the fewest pumps), and counted at the pump level.  Survivors are
+verified by the sampled exact analysis (``mhpsim analyze``) on boxes of other shapes
+and by quasi-static trials: a refuted candidate is reported as such (the far-field
+rules are a model; the analysis is the check).
+"""
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from mhpsim.errors import MhpsimError
+
+#: the largest number of lines the search supports per dimension
+MAX_LINES = {2: 2, 3: 3}
+#: box sizes (modules per side) at which "the same motion for every size" is also checked numerically
+CHECK_SIZES = (2, 3, 5, 10, 17, 64)
+
+
+def faces(dim: int) -> list[int]:
+    return list(range(2 * dim))
+
+
+def axis(face: int) -> int:
+    return face // 2
+
+
+def sign(face: int) -> int:
+    return -1 if face % 2 == 0 else 1       # face 1 (index 0) looks along -X1
+
+
+def rules(dim: int, face: int) -> list:
+    """The pump rules of one face: None (off), 'all', or the adjacent face index k (edge k)."""
+    return [None, "all"] + [k for k in faces(dim) if axis(k) != axis(face)]
+
+
+# ------------------------------------------------------------------ wrenches as polynomials
+# A polynomial in the box size: {monomial: coefficient}; a monomial is a sorted tuple of
+# symbols "A1".."A3" (modules along X_j) and "B1".."B3" (A_j - 1); coefficients are
+# multiplied by 2 so that they stay integers.  Thrust per pumping face: 1 (the units do
+# not matter for signs), along -n.
+
+def _mono(*syms) -> tuple:
+    return tuple(sorted(syms))
+
+
+def rule_wrench(dim: int, face: int, rule) -> list[dict]:
+    """The wrench (F1, F2, F3, T1, T2, T3) of one face's rule as polynomials (2x)."""
+    out = [dict() for _ in range(6)]
+    if rule is None:
+        return out
+    a, s = axis(face), sign(face)
+    others = [j for j in range(dim) if j != a]
+    if rule == "all":
+        # every module of the face: area = product of the other sizes; torque 0 by symmetry
+        out[a][_mono(*(f"A{j + 1}" for j in others))] = -2 * s
+        return out
+    k = rule
+    b, sk = axis(k), sign(k)
+    t = [j for j in range(dim) if j not in (a, b)]
+    length = _mono(*(f"A{j + 1}" for j in t))                      # the row's length (1 in 2D)
+    out[a][length] = -2 * s
+    # lever arm: s*A_a/2 e_a (parallel to the thrust: no torque) + sk*(A_b - 1)/2 e_b (+ symmetric along t)
+    # torque = r x F = (sk (A_b-1)/2 e_b) x (-s e_a) * length = -s sk (A_b-1)/2 (e_b x e_a) length
+    cross_axis = 3 - a - b
+    eps = 1 if (b, a) in ((0, 1), (1, 2), (2, 0)) else -1           # e_b x e_a = eps e_cross
+    mono = _mono(f"B{b + 1}", *length)
+    out[3 + cross_axis][mono] = out[3 + cross_axis].get(mono, 0) - s * sk * eps   # (2x) (A_b-1)/2 -> (A_b-1)
+    return out
+
+
+def _add(p: dict, q: dict) -> dict:
+    r = dict(p)
+    for m, c in q.items():
+        r[m] = r.get(m, 0) + c
+        if r[m] == 0:
+            del r[m]
+    return r
+
+
+def _sign_of(p: dict):
+    """+1 or -1 if the polynomial has that sign for every box size (sizes >= 2), 0 if it is
+    identically zero, None if its sign depends on the size."""
+    if not p:
+        return 0
+    signs = {np.sign(c) for c in p.values()}
+    return int(signs.pop()) if len(signs) == 1 else None
+
+
+def motion_of(dim: int, wrench: list[dict]):
+    """The motion class of a wrench for every box size: ('idle',), ('translate', axis, sign),
+    ('rotate', axis, sign), or None (mixed, off-axis or size-dependent)."""
+    fs = [_sign_of(wrench[j]) for j in range(3)]
+    ts = [_sign_of(wrench[3 + j]) for j in range(3)]
+    if None in fs or None in ts:
+        return None
+    nf = [j for j in range(3) if fs[j]]
+    nt = [j for j in range(3) if ts[j]]
+    if not nf and not nt:
+        return ("idle",)
+    if len(nf) == 1 and not nt:
+        return ("translate", nf[0], fs[nf[0]])
+    if len(nt) == 1 and not nf:
+        if dim == 2 and nt[0] != 2:
+            return None
+        return ("rotate", nt[0], ts[nt[0]])
+    return None
+
+
+def evaluate(poly: dict, size) -> float:
+    """The polynomial's value (not doubled) at a box size."""
+    v = 0.0
+    for m, c in poly.items():
+        term = c / 2.0
+        for sym in m:
+            j = int(sym[1]) - 1
+            term *= size[j] if sym[0] == "A" else size[j] - 1
+        v += term
+    return v
+
+
+@dataclass
+class Realisation:
+    """The pump rules (one per face) giving a motion, the strongest found and its count."""
+    rules: tuple
+    strength: float          # |force| or |torque| on the 10^dim box (thrust 1 per face)
+    pumps: int               # pumping faces on the 10^dim box
+    count: int = 1           # how many rule assignments give this motion
+
+
+def realisations(dim: int) -> dict:
+    """motion class -> Realisation: every assignment of a rule to each face, classified."""
+    per_face = [rules(dim, f) for f in faces(dim)]
+    ref = (10,) * dim + (1,) * (3 - dim)
+    table = {f: [rule_wrench(dim, f, r) for r in per_face[f]] for f in faces(dim)}
+    out: dict = {}
+    for choice in itertools.product(*[range(len(r)) for r in per_face]):
+        w = [dict() for _ in range(6)]
+        for f, c in enumerate(choice):
+            w = [_add(w[j], table[f][c][j]) for j in range(6)]
+        m = motion_of(dim, w)
+        if m is None:
+            continue
+        rs = tuple(per_face[f][c] for f, c in enumerate(choice))
+        vec = np.array([evaluate(w[j], ref) for j in range(6)])
+        strength = float(np.abs(vec).max())
+        pumps = sum(_row_count(dim, f, r, ref) for f, r in enumerate(rs))
+        best = out.get(m)
+        if best is None:
+            out[m] = Realisation(rs, strength, pumps, 1)
+        else:
+            best.count += 1
+            if (strength, -pumps) > (best.strength, -best.pumps):
+                best.rules, best.strength, best.pumps = rs, strength, pumps
+    return out
+
+
+def _row_count(dim, face, rule, size) -> int:
+    if rule is None:
+        return 0
+    a = axis(face)
+    if rule == "all":
+        return int(np.prod([size[j] for j in range(dim) if j != a]))
+    b = axis(rule)
+    return int(np.prod([size[j] for j in range(dim) if j not in (a, b)]))
+
+
+# ------------------------------------------------------------------ states and transitions
+GOAL, WRONG, STUCK = "goal", "wrong-face", "stuck"
+
+
+def states(dim: int) -> list[tuple]:
+    return [p for p in itertools.product((-1, 0, 1), repeat=dim) if any(p)]
+
+
+def seeing(p) -> set:
+    """Faces (indices) that see the goal in state p."""
+    return {2 * j + (0 if s < 0 else 1) for j, s in enumerate(p) if s}
+
+
+_CYCLE = [(1, 0), (1, 1), (0, 1), (-1, 1), (-1, 0), (-1, -1), (0, -1), (1, -1)]      # counter-clockwise
+
+
+def successor(dim: int, p: tuple, motion):
+    """The next state (or GOAL/WRONG/STUCK) of the goal in state p under a pure motion, far
+    from the robot (docs/synthesis.md)."""
+    if motion[0] == "idle":
+        return STUCK
+    if motion[0] == "translate":
+        _, a, s = motion                   # the robot moves along s e_a; the goal, relative to it, along -s e_a
+        if p[a] == s:
+            if all(p[j] == 0 for j in range(dim) if j != a):
+                face = 2 * a + (0 if s < 0 else 1)
+                return GOAL if face == 0 else WRONG
+            q = list(p); q[a] = 0
+            return tuple(q)
+        if p[a] == 0:
+            q = list(p); q[a] = -s
+            return tuple(q)
+        return STUCK                       # the goal recedes
+    _, k, s = motion                       # the robot turns by s about e_k; the goal, relative to it, by -s
+    u, v = (k + 1) % 3, (k + 2) % 3
+    if dim == 2:
+        u, v = 0, 1
+    if p[u] == 0 and p[v] == 0:
+        return STUCK                       # on the axis: it spins
+    i = _CYCLE.index((p[u], p[v]))
+    j = (i - s) % 8                        # -s: counter-clockwise when the robot turns clockwise
+    q = list(p); q[u], q[v] = _CYCLE[j]
+    return tuple(q)
+
+
+def check(dim: int, motions: dict, lam_of: dict):
+    """(valid, longest path) of a motion-level controller: ``motions`` maps a line pattern to
+    a motion, ``lam_of`` a state to its line pattern."""
+    sts = states(dim)
+    nxt = {p: successor(dim, p, motions[lam_of[p]]) for p in sts}
+    longest = 0
+    for p in sts:
+        seen, q, n = set(), p, 0
+        while isinstance(q, tuple):
+            if q in seen:
+                return False, None
+            seen.add(q)
+            q = nxt[q]
+            n += 1
+        if q != GOAL:
+            return False, None
+        longest = max(longest, n)
+    return True, longest
+
+
+# ------------------------------------------------------------------ the search
+@dataclass
+class Candidate:
+    dim: int
+    lines: tuple                 # S_j: tuples of face indices
+    motions: dict                # line pattern (tuple of 0/1) -> motion
+    pump_rules: dict             # line pattern -> rules per face
+    longest_path: int
+    pump_level_count: int        # pump-rule assignments with these motions
+    name: str = ""
+    verified: dict = field(default_factory=dict)
+
+    def to_ctl(self, name: str, title: str = "") -> str:
+        """The controller in the .ctl language."""
+        nf = 2 * self.dim
+        out = [f"# synthesized by mhpsim synthesize (docs/synthesis.md): lines {self._lines_text()}",
+               f"# motions: " + "; ".join(f"{''.join(map(str, lam)) or '-'} -> {_motion_text(m)}"
+                                         for lam, m in sorted(self.motions.items())),
+               f"name: {name}", f"dim: {self.dim}", f"title: {title or 'synthesized, ' + str(len(self.lines)) + ' lines'}",
+               ""]
+        for j, S in enumerate(self.lines):
+            out.append(f"b{j + 1} = " + " | ".join(f"d{f + 1}" for f in S))
+        out.append("")
+        for f in range(nf):
+            terms = []
+            for lam, rs in sorted(self.pump_rules.items()):
+                r = rs[f]
+                if r is None:
+                    continue
+                lit = [("" if bit else "~") + f"b{j + 1}" for j, bit in enumerate(lam)]
+                lit.append(f"~c{f + 1}")
+                if r != "all":
+                    lit.append(f"~c{r + 1}")
+                terms.append(" ".join(lit))
+            out.append(f"p{f + 1} = " + (" | ".join(terms) if terms else f"c{f + 1} ~c{f + 1}"))
+        return "\n".join(out) + "\n"
+
+    def _lines_text(self) -> str:
+        return ", ".join("{" + ",".join(str(f + 1) for f in S) + "}" for S in self.lines) or "none"
+
+
+def _motion_text(m) -> str:
+    if m[0] == "idle":
+        return "idle"
+    return f"{m[0]} {'+' if m[2] > 0 else '-'}X{m[1] + 1}"
+
+
+def search(dim: int, n_lines: int, progress=None) -> tuple[list[Candidate], dict]:
+    """Every valid motion-level controller with exactly ``n_lines`` non-constant lines, up
+    to relabelling the lines (line sets are unordered); returns (candidates, counts).
+
+    Exhaustive and vectorised: for each choice of line sets, every assignment of a motion
+    class to each line pattern that occurs is checked at once (successor tables, pointer
+    jumping to the goal)."""
+    if dim not in (2, 3):
+        raise MhpsimError(f"--dim must be 2 or 3, got {dim!r}")
+    if isinstance(n_lines, bool) or not isinstance(n_lines, (int, np.integer)) or not 0 <= n_lines <= MAX_LINES[dim]:
+        raise MhpsimError(f"--lines must be 0..{MAX_LINES[dim]} in {dim}D, got {n_lines!r}")
+    real = realisations(dim)
+    motions = sorted(real, key=str)
+    sts = states(dim)
+    ns, nm = len(sts), len(motions)
+    GOAL_I, FAIL_I = ns, ns + 1
+    table = np.empty((ns + 2, nm), np.int64)             # successor index of (state, motion)
+    for i, p in enumerate(sts):
+        for j, m in enumerate(motions):
+            q = successor(dim, p, m)
+            table[i, j] = sts.index(q) if isinstance(q, tuple) else (GOAL_I if q == GOAL else FAIL_I)
+    table[GOAL_I], table[FAIL_I] = GOAL_I, FAIL_I
+    want = motions.index(("translate", 0, -1))
+    nf = 2 * dim
+    subsets = [S for r in range(1, nf) for S in itertools.combinations(range(nf), r)]   # non-constant lines
+    line_sets = list(itertools.combinations(subsets, n_lines))
+    out = []
+    counts = {"line_sets": len(line_sets), "motion_level": 0, "valid_motion_level": 0, "valid_pump_level": 0}
+    target = sts.index((-1,) + (0,) * (dim - 1))
+    for li, S in enumerate(line_sets):
+        if progress and li % 64 == 0:
+            progress(li, len(line_sets))
+        lam = [tuple(int(bool(seeing(p) & set(x))) for x in S) for p in sts]
+        lams = sorted(set(lam))
+        lam_i = np.array([lams.index(x) for x in lam])
+        free = [k for k in range(len(lams)) if k != lam_i[target]]
+        combos = (np.array(list(itertools.product(range(nm), repeat=len(free))), np.int64) if free
+                  else np.zeros((1, 0), np.int64))
+        choice = np.full((len(combos), len(lams)), want, np.int64)
+        choice[:, free] = combos
+        counts["motion_level"] += len(combos)
+        nxt = np.empty((len(combos), ns + 2), np.int64)
+        nxt[:, :ns] = table[np.arange(ns)[None, :], choice[:, lam_i]]
+        nxt[:, GOAL_I], nxt[:, FAIL_I] = GOAL_I, FAIL_I
+        # pointer jumping: after 2^5 = 32 >= 26 steps every state is at its end
+        pos = np.broadcast_to(np.arange(ns), (len(combos), ns)).copy()
+        steps = np.zeros((len(combos), ns), np.int64)
+        for _ in range(ns + 1):
+            moving = pos < ns
+            steps += moving
+            pos = np.take_along_axis(nxt, pos, axis=1)
+        ok = np.all(pos == GOAL_I, axis=1)
+        for c in np.nonzero(ok)[0]:
+            ms = {lams[k]: motions[choice[c, k]] for k in range(len(lams))}
+            n_pump = int(np.prod([real[m].count for m in ms.values()]))
+            counts["valid_motion_level"] += 1
+            counts["valid_pump_level"] += n_pump
+            out.append(Candidate(dim, tuple(S), ms, {lk: real[m].rules for lk, m in ms.items()},
+                                 int(steps[c].max()), n_pump))
+    return out, counts
+
+
+# ------------------------------------------------------------------ symmetry
+def symmetries(dim: int) -> list[tuple]:
+    """The cube's symmetries that keep face 1 (-X1): signed permutations of X2 (and X3),
+    as (perm, flips) with axis j going to perm[j] and sign flips[j]."""
+    out = []
+    rest = list(range(1, dim))
+    for perm_rest in itertools.permutations(rest):
+        for flips_rest in itertools.product((1, -1), repeat=dim - 1):
+            perm = (0,) + tuple(perm_rest)
+            flips = (1,) + tuple(flips_rest)
+            out.append((perm, flips))
+    return out
+
+
+def _map_face(f, perm, flips):
+    a, s = axis(f), sign(f)
+    b, t = perm[a], s * flips[a]
+    return 2 * b + (0 if t < 0 else 1)
+
+
+def _map_motion(m, perm, flips, dim):
+    if m[0] == "idle":
+        return m
+    if m[0] == "translate":
+        return ("translate", perm[m[1]], m[2] * flips[m[1]])
+    full_perm = list(perm) + [2] * (3 - dim)
+    full_flips = list(flips) + [1] * (3 - dim)
+    P = np.zeros((3, 3))
+    for j in range(3):
+        P[full_perm[j], j] = full_flips[j]
+    det = round(np.linalg.det(P))
+    k = m[1]
+    return ("rotate", full_perm[k], m[2] * full_flips[k] * det)
+
+
+def canonical(c: Candidate) -> tuple:
+    """A key equal for controllers that are the same up to a symmetry and relabelling the lines."""
+    best = None
+    M = len(c.lines)
+    for perm, flips in symmetries(c.dim):
+        lines = [tuple(sorted(_map_face(f, perm, flips) for f in S)) for S in c.lines]
+        for order in itertools.permutations(range(M)):
+            L = [lines[o] for o in order]
+            ms = tuple(sorted((tuple(lam[o] for o in order), _map_motion(m, perm, flips, c.dim))
+                              for lam, m in c.motions.items()))
+            key = (tuple(L), ms)
+            if best is None or key < best:
+                best = key
+    return best
+
+
+def classes(cands: list[Candidate]) -> list[list[Candidate]]:
+    """The candidates grouped by symmetry (first of each group is its representative)."""
+    groups: dict = {}
+    for c in cands:
+        groups.setdefault(canonical(c), []).append(c)
+    return list(groups.values())
+
+
+# ------------------------------------------------------------------ verification and ranking
+#: boxes on which every survivor's sensing graph is computed (sampled exact analysis)
+VERIFY_BOXES = {2: ([5, 3], [10, 10]), 3: ([3, 4, 5], [10, 10, 10])}
+
+
+def verify(ctl, dim: int, samples: int = 40, quasi_trials: int = 40) -> dict:
+    """The checks every synthesized controller must pass, cheapest first (the first failure
+    refutes it and the rest are not run): ``check_controller``; quasi-static trials on the
+    first box of :data:`VERIFY_BOXES`, all successful; the sampled exact sensing graph on
+    both boxes: acyclic, and every path ends with a face-1 contact (from the target state
+    or at an edge of face 1: the model's success)."""
+    import mhpsim
+    from mhpsim.analysis.graph import GOAL as GOAL_CONTACT, sensing_graph
+    from mhpsim.model.params import Params
+    from mhpsim.model.robot import box
+    mhpsim.check_controller(ctl)
+    out = {}
+    r = box(VERIFY_BOXES[dim][0])
+    df = mhpsim.run(r, ctl, Params(distance=4 * r.bounding_radius + 2, duration=600.0, quasi_static=True),
+                    trials=quasi_trials, seed=0, threads=1)
+    out["quasi-static trials"] = float(df.success.mean())
+    out["passed"] = out["quasi-static trials"] == 1.0
+    for size in VERIFY_BOXES[dim]:
+        if not out["passed"]:
+            break
+        r = box(size)
+        g = sensing_graph(ctl, r, Params(distance=4 * r.bounding_radius + 2), samples=samples, seed=0)
+        ends = {k for n in g.states for k in n.successors if not isinstance(k, int)}
+        ok = bool(g.acyclic and ends <= {GOAL_CONTACT} and all(n.successors for n in g.states))
+        out["graph " + "x".join(map(str, size))] = ok
+        out["passed"] = ok
+    return out
+
+
+def grid(dim: int, quick: bool = True) -> list[dict]:
+    """The ranking grid: drag levels 1.2^k, distances 2, 8 and 32 body lengths, resolutions
+    (modules per side, same body length); the quick grid keeps the extremes and the middle."""
+    ks = (1, 9, 18, 27) if quick else tuple(range(1, 28))
+    res = (2, 10, 64) if quick else (2, 4, 8, 16, 32, 64)
+    L = 10.0
+    out = []
+    for k in ks:
+        out.append({"label": f"drag 1.2^{k}", "drag": 1.2 ** k, "n": 10, "distance": 8 * L + L / 2 + 0.5})
+    for bl in (2, 8, 32):
+        out.append({"label": f"distance {bl} BL", "drag": 20.0, "n": 10, "distance": bl * L + L / 2 + 0.5})
+    for n in res:
+        if dim == 3 and n > 32 and quick:
+            n = 32
+        out.append({"label": f"resolution {n}", "drag": 20.0, "n": n, "distance": 8 * L + L / 2 + 0.5})
+    return out
+
+
+def rank(ctl, dim: int, trials: int, quick: bool = True) -> dict:
+    """Success, median time and pump-seconds on every setting of the grid (fixed seed 0)."""
+    import mhpsim
+    from mhpsim.model.params import Params
+    from mhpsim.model.robot import box
+    rows = {}
+    for st in grid(dim, quick):
+        n = st["n"]
+        r = box([n] * dim, module_size=10.0 / n)
+        T = max(1200.0, round(1200.0 * st["distance"] / 85.5 * (st["drag"] / 20.0) ** 0.5, 1))
+        df = mhpsim.run(r, ctl, Params(drag=st["drag"], distance=st["distance"], duration=T), trials=trials, seed=0)
+        ok = df[df.success]
+        rows[st["label"]] = {"success": float(df.success.mean()),
+                             "median_time": float(ok.time.median()) if len(ok) else None,
+                             "pump_seconds": float(df.pump_seconds.mean())}
+    worst = min(v["success"] for v in rows.values())
+    times = [v["median_time"] for v in rows.values() if v["median_time"] is not None]
+    return {"settings": rows, "worst_success": worst, "median_time": float(np.median(times)) if times else None,
+            "pump_seconds": float(np.mean([v["pump_seconds"] for v in rows.values()]))}
+
+
+# ------------------------------------------------------------------ behaviour: which controllers are rediscovered
+def behaviour_of(c: Candidate) -> dict:
+    """state -> motion of a candidate (far field)."""
+    out = {}
+    for p in states(c.dim):
+        lam = tuple(int(bool(seeing(p) & set(S))) for S in c.lines)
+        out[p] = c.motions[lam]
+    return out
+
+
+def behaviour(ctl, dim: int) -> dict | None:
+    """state -> motion of any Boolean controller on boxes (the engine's noise-free pumps at a
+    goal in each state, on a 4x5x6 and a 9x7x8 box, classified from the wrench); None if
+    some state's motion is not one pure motion the same on both boxes."""
+    from mhpsim.analysis.states import representative_goal
+    from mhpsim.engine.probe import control_at
+    from mhpsim.model.robot import box
+    sizes = ([4, 5], [9, 7]) if dim == 2 else ([4, 5, 6], [9, 7, 8])
+    out = {}
+    for size in sizes:
+        r = box(size)
+        full = [tuple(p) + (0,) * (3 - dim) for p in states(dim)]
+        goals = np.stack([representative_goal(r, p) for p in full])
+        w = control_at(r, ctl, goals).wrench
+        for p, wr in zip(states(dim), w):
+            m = _classify_numeric(dim, wr)
+            if m is None or out.setdefault(p, m) != m:
+                return None
+    return out
+
+
+def _classify_numeric(dim, w):
+    tol = 1e-9 * max(1.0, float(np.abs(w).max()))
+    f = [j for j in range(3) if abs(w[j]) > tol]
+    t = [j for j in range(3) if abs(w[3 + j]) > tol]
+    if not f and not t:
+        return ("idle",)
+    if len(f) == 1 and not t:
+        return ("translate", f[0], int(np.sign(w[f[0]])))
+    if len(t) == 1 and not f:
+        return ("rotate", t[0], int(np.sign(w[3 + t[0]])))
+    return None
+
+
+def same_behaviour_up_to_symmetry(a: dict, b: dict, dim: int) -> bool:
+    """Whether two state -> motion maps agree after some symmetry keeping face 1."""
+    for perm, flips in symmetries(dim):
+        ok = True
+        for p, m in a.items():
+            q = [0] * dim
+            for j in range(dim):
+                q[perm[j]] = p[j] * flips[j]
+            if b.get(tuple(q)) != _map_motion(m, perm, flips, dim):
+                ok = False
+                break
+        if ok:
+            return True
+    return False
+
+
+# ------------------------------------------------------------------ the command
+OBJECTIVES = ("worst-success", "median-time", "pump-seconds")
+
+
+def run_synthesis(dim: int, n_lines: int, out, objective: str = "worst-success", budget: float = 600.0,
+                  trials: int = 20, full_grid: bool = False, log=None) -> dict:
+    """``mhpsim synthesize``: search, verify each symmetry class's representative, rank the
+    verified ones by simulation until the budget (seconds) is spent, and write into
+    ``out``: ``candidates/NAME.ctl`` and ``NAME.json`` per class (a rerun resumes: finished
+    JSON files are kept), ``summary.json``, ``summary.csv``, ``pareto.csv`` and
+    ``pareto.png``."""
+    import json
+    import time
+    from pathlib import Path
+
+    from mhpsim.controllers import from_text
+    from mhpsim.fileio import atomic_output
+
+    if objective not in OBJECTIVES:
+        raise MhpsimError(f"--objective must be one of {', '.join(OBJECTIVES)}, got {objective!r}")
+    if not (isinstance(budget, (int, float)) and budget > 0 and np.isfinite(budget)):
+        raise MhpsimError(f"--budget must be a positive number of seconds, got {budget!r}")
+    log = log or (lambda msg: None)
+    t0 = time.time()
+    cands, counts = search(dim, n_lines, progress=lambda i, n: log(f"line sets {i}/{n}"))
+    groups = sorted(classes(cands), key=lambda g: canonical(g[0]))
+    log(f"{counts['valid_motion_level']} valid motion-level controllers in {len(groups)} symmetry classes "
+        f"({time.time() - t0:.1f} s)")
+    folder = Path(out) / "candidates"
+    folder.mkdir(parents=True, exist_ok=True)
+    known = {}
+    from mhpsim import controllers as registry
+    for name in registry.all_names():
+        ctl = registry.get(name)
+        if getattr(ctl, "kind", "") == "boolean" and ctl.dim == dim:
+            b = behaviour(ctl, dim)
+            if b is not None:
+                known[name] = b
+    rows = []
+    for k, group in enumerate(groups):
+        c = group[0]
+        name = f"synth-{dim}d-{n_lines}l-{k + 1:03d}"
+        ctl_path, res_path = folder / f"{name}.ctl", folder / f"{name}.json"
+        text = c.to_ctl(name)
+        if not ctl_path.exists() or ctl_path.read_text() != text:
+            with atomic_output(ctl_path) as tmp:
+                tmp.write_text(text)
+        rec = json.loads(res_path.read_text()) if res_path.exists() else None
+        if rec is None or (rec.get("ranking") is None and rec.get("verified", {}).get("passed")
+                           and time.time() - t0 < budget):
+            ctl = from_text(text, source=str(ctl_path))
+            beh = behaviour_of(c)
+            same = [n for n, b in known.items() if same_behaviour_up_to_symmetry(beh, b, dim)]
+            ver = rec["verified"] if rec else verify(ctl, dim)
+            ranking = None
+            if ver["passed"] and time.time() - t0 < budget:
+                ranking = rank(ctl, dim, trials, quick=not full_grid)
+            rec = {"name": name, "lines": [[f + 1 for f in S] for S in c.lines],
+                   "motions": {"".join(map(str, lam)) or "-": _motion_text(m) for lam, m in sorted(c.motions.items())},
+                   "longest_path": c.longest_path, "symmetric_variants": len(group),
+                   "pump_level_realisations": int(sum(g.pump_level_count for g in group)),
+                   "same_as": same, "verified": ver, "ranking": ranking}
+            with atomic_output(res_path) as tmp:
+                tmp.write_text(json.dumps(rec, indent=1))
+            log(f"{name}: verified {ver['passed']}" + (f", worst success {ranking['worst_success']:.2f}" if ranking else "")
+                + (f" (= {', '.join(same)})" if same else ""))
+        rows.append(rec)
+    ranked = [r for r in rows if r["ranking"]]
+    key = {"worst-success": lambda r: (-r["ranking"]["worst_success"], r["ranking"]["median_time"] or 1e99),
+           "median-time": lambda r: (r["ranking"]["median_time"] or 1e99, -r["ranking"]["worst_success"]),
+           "pump-seconds": lambda r: (r["ranking"]["pump_seconds"], -r["ranking"]["worst_success"])}[objective]
+    ranked.sort(key=key)
+    pareto = [r for r in ranked if not any(_dominates(o, r) for o in ranked)]
+    summary = {"dim": dim, "lines": n_lines, "objective": objective, "counts": counts, "classes": len(groups),
+               "verified": sum(1 for r in rows if r["verified"]["passed"]), "ranked": len(ranked),
+               "not_ranked": [r["name"] for r in rows if r["verified"]["passed"] and not r["ranking"]],
+               "refuted": [r["name"] for r in rows if not r["verified"]["passed"]],
+               "rediscovered": sorted({n for r in rows for n in r["same_as"]}),
+               "best": ranked[0]["name"] if ranked else None, "pareto": [r["name"] for r in pareto],
+               "seconds": round(time.time() - t0, 1)}
+    out = Path(out)
+    with atomic_output(out / "summary.json") as tmp:
+        tmp.write_text(json.dumps(summary, indent=1))
+    head = "name,lines,verified,worst_success,median_time,pump_seconds,same_as"
+    lines = [head] + [f"{r['name']},{' '.join('{' + ','.join(map(str, S)) + '}' for S in r['lines'])},"
+                      f"{r['verified']['passed']},{'' if not r['ranking'] else r['ranking']['worst_success']},"
+                      f"{'' if not r['ranking'] else r['ranking']['median_time']},"
+                      f"{'' if not r['ranking'] else round(r['ranking']['pump_seconds'], 3)},{' '.join(r['same_as'])}"
+                      for r in (ranked + [r for r in rows if not r["ranking"]])]
+    with atomic_output(out / "summary.csv") as tmp:
+        tmp.write_text("\n".join(lines) + "\n")
+    with atomic_output(out / "pareto.csv") as tmp:
+        tmp.write_text("\n".join([head] + [ln for ln in lines[1:] if ln.split(",")[0] in summary["pareto"]]) + "\n")
+    if ranked:
+        _pareto_figure(ranked, pareto, out / "pareto.png", f"{dim}D, {n_lines} lines")
+    return summary
+
+
+def _dominates(a, b) -> bool:
+    ra, rb = a["ranking"], b["ranking"]
+    ta, tb = ra["median_time"] or 1e99, rb["median_time"] or 1e99
+    better = (ra["worst_success"] >= rb["worst_success"], ta <= tb, ra["pump_seconds"] <= rb["pump_seconds"])
+    strictly = (ra["worst_success"] > rb["worst_success"], ta < tb, ra["pump_seconds"] < rb["pump_seconds"])
+    return all(better) and any(strictly)
+
+
+def _pareto_figure(ranked, pareto, path, title) -> None:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from mhpsim.fileio import atomic_output
+    fig, ax = plt.subplots(figsize=(6.4, 4.4))
+    x = [r["ranking"]["median_time"] or np.nan for r in ranked]
+    y = [100 * r["ranking"]["worst_success"] for r in ranked]
+    s = [10 + 2 * r["ranking"]["pump_seconds"] ** 0.5 for r in ranked]
+    ax.scatter(x, y, s=s, color="#9fb6d6", edgecolors="#4a4a4a", label="verified controllers (size: pump-seconds)")
+    names = {r["name"] for r in pareto}
+    px = [xi for xi, r in zip(x, ranked) if r["name"] in names]
+    py = [yi for yi, r in zip(y, ranked) if r["name"] in names]
+    ax.scatter(px, py, s=60, color="#f07f12", edgecolors="#4a4a4a", label="Pareto front")
+    for r, xi, yi in zip(ranked, x, y):
+        if r["name"] in names or r["same_as"]:
+            ax.annotate(r["name"].split("-")[-1] + (f" = {','.join(r['same_as'])}" if r["same_as"] else ""), (xi, yi),
+                        fontsize=7, xytext=(4, 3), textcoords="offset points")
+    ax.set_xlabel("median completion time over the grid (s)")
+    ax.set_ylabel("worst-case success over the grid (%)")
+    ax.set_title(f"synthesized controllers, {title}", fontsize=10)
+    ax.legend(loc="lower left", fontsize=7, bbox_to_anchor=(0, 1.08), ncol=2, frameon=False)
+    fig.tight_layout()
+    with atomic_output(path) as tmp:
+        fig.savefig(tmp, dpi=110)
+    plt.close(fig)

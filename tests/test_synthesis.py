@@ -1,0 +1,128 @@
+"""Controller synthesis (issue #15): the design space's wrenches against direct geometry,
+the far-field transition rules against the sampled exact analysis, the exhaustive 2D
+search (2D-1SP rediscovered, every survivor verified), the export, symmetry, the CLI."""
+import json
+
+import numpy as np
+import pytest
+
+import mhpsim
+from mhpsim.analysis.graph import sensing_graph
+from mhpsim.analysis.states import patterns
+from mhpsim.cli import main
+from mhpsim.controllers import from_text
+from mhpsim.controllers import synthesis as sy
+from mhpsim.model.params import Params
+from mhpsim.model.robot import box
+
+
+@pytest.mark.parametrize("size", [(4, 5, 6), (2, 7, 3), (4, 7), (9, 2)])
+def test_rule_wrenches_equal_a_sum_over_the_robots_faces(size):
+    """The polynomial wrench of every pump rule, evaluated at a size, equals the sum of
+    r x (-n) over the faces the rule selects on a real box (model.robot)."""
+    dim = len(size)
+    r = box(list(size))
+    full = tuple(size) + (1,) * (3 - dim)
+    for f in sy.faces(dim):
+        for rule in sy.rules(dim, f):
+            if rule is None:
+                continue
+            sel = r.ext_face == f
+            if rule != "all":
+                sel &= np.isin(r.ext_module, r.ext_module[r.ext_face == rule])
+            want = np.r_[-r.ext_normal[sel].sum(axis=0), np.cross(r.ext_centre[sel], -r.ext_normal[sel]).sum(axis=0)]
+            w = sy.rule_wrench(dim, f, rule)
+            got = np.array([sy.evaluate(w[j], full) for j in range(6)])
+            assert np.allclose(got, want), (f, rule, got, want)
+
+
+def test_motion_classes_hold_for_every_size_checked_numerically():
+    real = sy.realisations(3)
+    for m, rz in real.items():
+        w = [dict() for _ in range(6)]
+        for f, rule in enumerate(rz.rules):
+            w = [sy._add(w[j], sy.rule_wrench(3, f, rule)[j]) for j in range(6)]
+        for size in [(2, 2, 2), (3, 10, 64), (17, 5, 2)]:
+            vec = np.array([sy.evaluate(w[j], size) for j in range(6)])
+            nz = np.nonzero(np.abs(vec) > 1e-9)[0]
+            if m[0] == "idle":
+                assert len(nz) == 0
+            else:
+                j = m[1] + (0 if m[0] == "translate" else 3)
+                assert list(nz) == [j] and np.sign(vec[j]) == m[2], (m, size, vec)
+
+
+@pytest.mark.parametrize("name", ["2d-1sp", "3d-2sp"])
+def test_far_field_successors_are_ones_the_sampled_analysis_finds(name):
+    """The search's transition rules against the independent sampled analysis
+    (mhpsim.analysis.graph) for the paper's controllers, whose behaviour is in the space."""
+    ctl = mhpsim.controller(name)
+    dim = ctl.dim
+    beh = sy.behaviour(ctl, dim)
+    assert beh is not None
+    size = [6, 5] if dim == 2 else [4, 5, 6]
+    g = sensing_graph(ctl, box(size), Params(), samples=150 if dim == 2 else 80, seed=2)
+    ids = {p: i + 1 for i, p in enumerate(patterns(dim))}
+    name_of = {sy.GOAL: "contact-face-1", sy.WRONG: "contact-other-face", sy.STUCK: "stays"}
+    for p, m in beh.items():
+        q = sy.successor(dim, p, m)
+        want = ids[q] if isinstance(q, tuple) else name_of[q]
+        assert want in g.state(ids[p]).successors, (p, m, q, g.state(ids[p]).successors)
+
+
+def test_2d_search_is_exhaustive_and_rediscovers_2d_1sp():
+    none, c0 = sy.search(2, 0)
+    assert none == [] and c0["valid_motion_level"] == 0                  # without a line nothing sees the goal
+    cands, counts = sy.search(2, 1)
+    assert counts == {"line_sets": 14, "motion_level": 98, "valid_motion_level": 4, "valid_pump_level": 144}
+    groups = sy.classes(cands)
+    assert len(groups) == 2 and sorted(len(g) for g in groups) == [2, 2]   # each with its mirror image
+    ref = sy.behaviour(mhpsim.controller("2d-1sp"), 2)
+    hits = [c for c in cands if sy.same_behaviour_up_to_symmetry(sy.behaviour_of(c), ref, 2)]
+    assert [tuple(tuple(f + 1 for f in S) for S in c.lines) for c in hits] == [((2, 3, 4),), ((2, 3, 4),)]
+
+
+def test_3d_needs_two_lines_and_3d_2sp_is_valid_in_the_model():
+    cands, counts = sy.search(3, 1)
+    assert cands == [] and counts["line_sets"] == 62
+    S = ((1, 2, 3), (4, 5))                                  # 3D-2SP: b1 = d2|d3|d4, b2 = d5|d6 (0-based faces)
+    lam_of = {p: tuple(int(bool(sy.seeing(p) & set(x))) for x in S) for p in sy.states(3)}
+    beh = sy.behaviour(mhpsim.controller("3d-2sp"), 3)
+    motions = {}
+    for p, m in beh.items():
+        assert motions.setdefault(lam_of[p], m) == m          # one motion per line pattern: it is in the space
+    ok, longest = sy.check(3, motions, lam_of)
+    assert ok and longest <= 9
+
+
+def test_exported_controllers_do_what_the_search_says(tmp_path):
+    cands, _ = sy.search(2, 2)
+    for c in cands[:: max(1, len(cands) // 12)]:
+        ctl = from_text(c.to_ctl("x"))
+        assert sy.behaviour(ctl, 2) == sy.behaviour_of(c)
+        mhpsim.check_controller(ctl)
+
+
+def test_synthesize_command_writes_resumes_and_refuses_bad_input(tmp_path, capsys):
+    out = tmp_path / "s"
+    assert main(["synthesize", "--dim", "2", "--lines", "1", "--trials", "2", "--out", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "rediscovered: 2d-1sp" in text and "2 symmetry classes" in text
+    summ = json.loads((out / "summary.json").read_text())
+    assert summ["verified"] == 2 and summ["ranked"] == 2 and (out / "pareto.png").stat().st_size > 1000
+    js = sorted((out / "candidates").glob("*.json"))
+    stamps = [p.stat().st_mtime_ns for p in js]
+    assert main(["synthesize", "--dim", "2", "--lines", "1", "--trials", "2", "--out", str(out)]) == 0
+    assert [p.stat().st_mtime_ns for p in js] == stamps                    # a rerun keeps finished results
+    capsys.readouterr()
+    for argv, words in [(["--dim", "3", "--lines", "3"], "supported maximum"),
+                        (["--dim", "2", "--lines", "1", "--budget", "0"], "--budget"),
+                        (["--dim", "2", "--lines", "1", "--objective", "fast"], "--objective"),
+                        (["--dim", "4", "--lines", "1"], "--dim"),
+                        (["--dim", "2", "--lines", "1", "--out", str(tmp_path / "no" / "such")], "does not exist")]:
+        if "--out" not in argv:
+            argv = argv + ["--out", str(tmp_path / "x")]
+        assert main(["synthesize", *argv]) == 2, argv
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and words in err[0], (argv, err)
+    assert not (tmp_path / "x").exists()
