@@ -126,3 +126,24 @@ def test_synthesize_command_writes_resumes_and_refuses_bad_input(tmp_path, capsy
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and words in err[0], (argv, err)
     assert not (tmp_path / "x").exists()
+
+
+def test_learning_example_writes_a_valid_controller(tmp_path, capsys):
+    """examples/learn_table_policy.py (issue #16) in a few seconds: its genome is a
+    line-gated table, written as a .ctl that loads and passes check_controller."""
+    import importlib.util
+    from pathlib import Path
+    spec = importlib.util.spec_from_file_location("learn", Path(__file__).parents[1] / "examples" / "learn_table_policy.py")
+    learn = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(learn)
+    rng = np.random.default_rng(3)
+    g = learn.random_genome(rng, 2)
+    ctl = from_text(learn.ctl_text(g))
+    mhpsim.check_controller(ctl)
+    assert ctl.num_lines == 2
+    child = learn.mutate(rng, learn.crossover(rng, g, learn.random_genome(rng, 2)), 0.2)
+    mhpsim.check_controller(from_text(learn.ctl_text(child)))
+    out = tmp_path / "l.ctl"
+    assert learn.main(["--minutes", "0.02", "--population", "4", "--trials", "2", "--out", str(out)]) == 0
+    assert "held-out (100 trials, seed 0)" in capsys.readouterr().out
+    mhpsim.check_controller(from_text(out.read_text()))

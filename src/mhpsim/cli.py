@@ -306,6 +306,8 @@ def build_parser() -> argparse.ArgumentParser:
     syn.add_argument("--trials", type=_int(1, hi=10_000), default=20, help="trials per ranking setting (default 20)")
     syn.add_argument("--full-grid", action="store_true", help="rank on drag 1.2^1..1.2^27 and six resolutions "
                                                               "(default: a quick grid of 4 drags, 3 distances, 3 resolutions)")
+    syn.add_argument("--workers", type=_int(1, hi=256), default=None, metavar="N",
+                     help="processes verifying and ranking side by side (default: the number of cores)")
     syn.add_argument("--out", required=True, type=_out_dir, metavar="DIR")
 
     sh = sub.add_parser("shapes", help="the shape library: list, show, render, and random polycubes")
@@ -487,7 +489,9 @@ def _cmd_synthesize(a) -> int:
         raise MhpsimError(f"argument --lines: {a.lines} lines in {a.dim}D is above the supported maximum "
                           f"({2 if a.dim == 3 else MAX_LINES[a.dim]})")
     log = (lambda m: print(f"mhpsim: {m}", file=sys.stderr, flush=True)) if sys.stderr.isatty() else None
-    s = run_synthesis(a.dim, a.lines, a.out, a.objective, a.budget, a.trials, a.full_grid, log=log)
+    import os
+    s = run_synthesis(a.dim, a.lines, a.out, a.objective, a.budget, a.trials, a.full_grid, log=log,
+                      workers=a.workers or os.cpu_count() or 1)
     c = s["counts"]
     print(f"{a.dim}D, {a.lines} line(s): {c['line_sets']} line sets, {c['motion_level']:,} motion assignments, "
           f"{c['valid_motion_level']} valid ({c['valid_pump_level']:,} at the pump level) in {s['classes']} symmetry classes")

@@ -273,31 +273,36 @@ class Candidate:
 
     def to_ctl(self, name: str, title: str = "") -> str:
         """The controller in the .ctl language."""
-        nf = 2 * self.dim
-        out = [f"# synthesized by mhpsim synthesize (docs/synthesis.md): lines {self._lines_text()}",
-               f"# motions: " + "; ".join(f"{''.join(map(str, lam)) or '-'} -> {_motion_text(m)}"
-                                         for lam, m in sorted(self.motions.items())),
-               f"name: {name}", f"dim: {self.dim}", f"title: {title or 'synthesized, ' + str(len(self.lines)) + ' lines'}",
-               ""]
-        for j, S in enumerate(self.lines):
-            out.append(f"b{j + 1} = " + " | ".join(f"d{f + 1}" for f in S))
-        out.append("")
-        for f in range(nf):
-            terms = []
-            for lam, rs in sorted(self.pump_rules.items()):
-                r = rs[f]
-                if r is None:
-                    continue
-                lit = [("" if bit else "~") + f"b{j + 1}" for j, bit in enumerate(lam)]
-                lit.append(f"~c{f + 1}")
-                if r != "all":
-                    lit.append(f"~c{r + 1}")
-                terms.append(" ".join(lit))
-            out.append(f"p{f + 1} = " + (" | ".join(terms) if terms else f"c{f + 1} ~c{f + 1}"))
-        return "\n".join(out) + "\n"
+        head = [f"# synthesized by mhpsim synthesize (docs/synthesis.md): lines {self._lines_text()}",
+                "# motions: " + "; ".join(f"{''.join(map(str, lam)) or '-'} -> {_motion_text(m)}"
+                                         for lam, m in sorted(self.motions.items()))]
+        return line_gated_ctl(self.dim, self.lines, self.pump_rules, name,
+                              title or f"synthesized, {len(self.lines)} lines", head)
 
     def _lines_text(self) -> str:
         return ", ".join("{" + ",".join(str(f + 1) for f in S) + "}" for S in self.lines) or "none"
+
+
+def line_gated_ctl(dim: int, lines, pump_rules: dict, name: str, title: str, comments=()) -> str:
+    """A line-gated controller as .ctl text: ``lines`` the face sets S_j (0-based), and
+    ``pump_rules`` a line pattern -> one rule per face (None, "all" or an adjacent face)."""
+    out = list(comments) + [f"name: {name}", f"dim: {dim}", f"title: {title}", ""]
+    for j, S in enumerate(lines):
+        out.append(f"b{j + 1} = " + " | ".join(f"d{f + 1}" for f in S))
+    out.append("")
+    for f in range(2 * dim):
+        terms = []
+        for lam, rs in sorted(pump_rules.items()):
+            r = rs[f]
+            if r is None:
+                continue
+            lit = [("" if bit else "~") + f"b{j + 1}" for j, bit in enumerate(lam)]
+            lit.append(f"~c{f + 1}")
+            if r != "all":
+                lit.append(f"~c{r + 1}")
+            terms.append(" ".join(lit))
+        out.append(f"p{f + 1} = " + (" | ".join(terms) if terms else f"c{f + 1} ~c{f + 1}"))
+    return "\n".join(out) + "\n"
 
 
 def _motion_text(m) -> str:
@@ -489,7 +494,8 @@ def rank(ctl, dim: int, trials: int, quick: bool = True) -> dict:
         n = st["n"]
         r = box([n] * dim, module_size=10.0 / n)
         T = max(1200.0, round(1200.0 * st["distance"] / 85.5 * (st["drag"] / 20.0) ** 0.5, 1))
-        df = mhpsim.run(r, ctl, Params(drag=st["drag"], distance=st["distance"], duration=T), trials=trials, seed=0)
+        df = mhpsim.run(r, ctl, Params(drag=st["drag"], distance=st["distance"], duration=T), trials=trials, seed=0,
+                        threads=1)
         ok = df[df.success]
         rows[st["label"]] = {"success": float(df.success.mean()),
                              "median_time": float(ok.time.median()) if len(ok) else None,
@@ -565,12 +571,13 @@ OBJECTIVES = ("worst-success", "median-time", "pump-seconds")
 
 
 def run_synthesis(dim: int, n_lines: int, out, objective: str = "worst-success", budget: float = 600.0,
-                  trials: int = 20, full_grid: bool = False, log=None) -> dict:
+                  trials: int = 20, full_grid: bool = False, log=None, workers: int = 1) -> dict:
     """``mhpsim synthesize``: search, verify each symmetry class's representative, rank the
     verified ones by simulation until the budget (seconds) is spent, and write into
     ``out``: ``candidates/NAME.ctl`` and ``NAME.json`` per class (a rerun resumes: finished
     JSON files are kept), ``summary.json``, ``summary.csv``, ``pareto.csv`` and
-    ``pareto.png``."""
+    ``pareto.png``.  ``workers`` processes verify and rank classes side by side (the results
+    do not depend on it: fixed seeds, one thread per trial batch)."""
     import json
     import time
     from pathlib import Path
@@ -598,7 +605,7 @@ def run_synthesis(dim: int, n_lines: int, out, objective: str = "worst-success",
             b = behaviour(ctl, dim)
             if b is not None:
                 known[name] = b
-    rows = []
+    rows, jobs = {}, []
     for k, group in enumerate(groups):
         c = group[0]
         name = f"synth-{dim}d-{n_lines}l-{k + 1:03d}"
@@ -607,26 +614,27 @@ def run_synthesis(dim: int, n_lines: int, out, objective: str = "worst-success",
         if not ctl_path.exists() or ctl_path.read_text() != text:
             with atomic_output(ctl_path) as tmp:
                 tmp.write_text(text)
-        rec = json.loads(res_path.read_text()) if res_path.exists() else None
-        if rec is None or (rec.get("ranking") is None and rec.get("verified", {}).get("passed")
-                           and time.time() - t0 < budget):
-            ctl = from_text(text, source=str(ctl_path))
-            beh = behaviour_of(c)
-            same = [n for n, b in known.items() if same_behaviour_up_to_symmetry(beh, b, dim)]
-            ver = rec["verified"] if rec else verify(ctl, dim)
-            ranking = None
-            if ver["passed"] and time.time() - t0 < budget:
-                ranking = rank(ctl, dim, trials, quick=not full_grid)
-            rec = {"name": name, "lines": [[f + 1 for f in S] for S in c.lines],
-                   "motions": {"".join(map(str, lam)) or "-": _motion_text(m) for lam, m in sorted(c.motions.items())},
-                   "longest_path": c.longest_path, "symmetric_variants": len(group),
-                   "pump_level_realisations": int(sum(g.pump_level_count for g in group)),
-                   "same_as": same, "verified": ver, "ranking": ranking}
-            with atomic_output(res_path) as tmp:
-                tmp.write_text(json.dumps(rec, indent=1))
-            log(f"{name}: verified {ver['passed']}" + (f", worst success {ranking['worst_success']:.2f}" if ranking else "")
-                + (f" (= {', '.join(same)})" if same else ""))
-        rows.append(rec)
+        rec = _read_record(res_path)
+        if rec is not None and (rec["ranking"] is not None or not rec["verified"]["passed"]):
+            rows[k] = rec
+            continue
+        beh = behaviour_of(c)
+        base = {"name": name, "lines": [[f + 1 for f in S] for S in c.lines],
+                "motions": {"".join(map(str, lam)) or "-": _motion_text(m) for lam, m in sorted(c.motions.items())},
+                "longest_path": c.longest_path, "symmetric_variants": len(group),
+                "pump_level_realisations": int(sum(g.pump_level_count for g in group)),
+                "same_as": [n for n, b in known.items() if same_behaviour_up_to_symmetry(beh, b, dim)]}
+        jobs.append((k, base, text, str(ctl_path), None if rec is None else rec["verified"], res_path))
+    deadline = t0 + budget
+    work = [(text, src, dim, trials, full_grid, deadline, ver) for _, _, text, src, ver, _ in jobs]
+    if workers > 1 and len(jobs) > 1:
+        from concurrent.futures import ProcessPoolExecutor
+        with ProcessPoolExecutor(max_workers=workers) as pool:
+            results = pool.map(_verify_and_rank, work)
+            _collect(jobs, results, rows, log)
+    else:
+        _collect(jobs, map(_verify_and_rank, work), rows, log)
+    rows = [rows[k] for k in sorted(rows)]
     ranked = [r for r in rows if r["ranking"]]
     key = {"worst-success": lambda r: (-r["ranking"]["worst_success"], r["ranking"]["median_time"] or 1e99),
            "median-time": lambda r: (r["ranking"]["median_time"] or 1e99, -r["ranking"]["worst_success"]),
@@ -658,6 +666,39 @@ def run_synthesis(dim: int, n_lines: int, out, objective: str = "worst-success",
     return summary
 
 
+def _read_record(path):
+    """A finished class record, or None (missing, or not readable: it is recomputed)."""
+    import json
+    try:
+        rec = json.loads(path.read_text())
+        rec["verified"]["passed"], rec["ranking"]          # noqa: B018 (the keys must be there)
+        return rec
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
+
+
+def _verify_and_rank(job):
+    import time
+    from mhpsim.controllers import from_text
+    text, src, dim, trials, full_grid, deadline, ver = job
+    ctl = from_text(text, source=src)
+    ver = ver or verify(ctl, dim)
+    ranking = rank(ctl, dim, trials, quick=not full_grid) if ver["passed"] and time.time() < deadline else None
+    return ver, ranking
+
+
+def _collect(jobs, results, rows, log):
+    import json
+    from mhpsim.fileio import atomic_output
+    for (k, base, _text, _src, _v, res_path), (ver, ranking) in zip(jobs, results):
+        rec = {**base, "verified": ver, "ranking": ranking}
+        with atomic_output(res_path) as tmp:
+            tmp.write_text(json.dumps(rec, indent=1))
+        rows[k] = rec
+        log(f"{rec['name']}: verified {ver['passed']}" + (f", worst success {ranking['worst_success']:.2f}" if ranking
+                                                           else "") + (f" (= {', '.join(rec['same_as'])})" if rec["same_as"] else ""))
+
+
 def _dominates(a, b) -> bool:
     ra, rb = a["ranking"], b["ranking"]
     ta, tb = ra["median_time"] or 1e99, rb["median_time"] or 1e99
@@ -674,8 +715,10 @@ def _pareto_figure(ranked, pareto, path, title) -> None:
     fig, ax = plt.subplots(figsize=(6.4, 4.4))
     x = [r["ranking"]["median_time"] or np.nan for r in ranked]
     y = [100 * r["ranking"]["worst_success"] for r in ranked]
-    s = [10 + 2 * r["ranking"]["pump_seconds"] ** 0.5 for r in ranked]
-    ax.scatter(x, y, s=s, color="#9fb6d6", edgecolors="#4a4a4a", label="verified controllers (size: pump-seconds)")
+    ps = np.array([r["ranking"]["pump_seconds"] for r in ranked])
+    s = 15 + 85 * (ps - ps.min()) / max(float(np.ptp(ps)), 1e-12)        # marker area: pump-seconds, min to max
+    ax.scatter(x, y, s=s, color="#9fb6d6", edgecolors="#4a4a4a", alpha=0.8,
+               label=f"verified controllers (area: mean pump-seconds, {ps.min():.3g} to {ps.max():.3g})")
     names = {r["name"] for r in pareto}
     px = [xi for xi, r in zip(x, ranked) if r["name"] in names]
     py = [yi for yi, r in zip(y, ranked) if r["name"] in names]
@@ -687,7 +730,7 @@ def _pareto_figure(ranked, pareto, path, title) -> None:
     ax.set_xlabel("median completion time over the grid (s)")
     ax.set_ylabel("worst-case success over the grid (%)")
     ax.set_title(f"synthesized controllers, {title}", fontsize=10)
-    ax.legend(loc="lower left", fontsize=7, bbox_to_anchor=(0, 1.08), ncol=2, frameon=False)
+    ax.legend(loc="lower left", fontsize=7, bbox_to_anchor=(0, 1.08), ncol=2, frameon=False, markerscale=0.6)
     fig.tight_layout()
     with atomic_output(path) as tmp:
         fig.savefig(tmp, dpi=110)
