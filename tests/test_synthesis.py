@@ -115,7 +115,7 @@ def test_synthesize_command_writes_resumes_and_refuses_bad_input(tmp_path, capsy
     assert main(["synthesize", "--dim", "2", "--lines", "1", "--trials", "2", "--out", str(out)]) == 0
     assert [p.stat().st_mtime_ns for p in js] == stamps                    # a rerun keeps finished results
     capsys.readouterr()
-    for argv, words in [(["--dim", "3", "--lines", "3"], "supported maximum"),
+    for argv, words in [(["--dim", "2", "--lines", "3"], "supported maximum"),
                         (["--dim", "2", "--lines", "1", "--budget", "0"], "--budget"),
                         (["--dim", "2", "--lines", "1", "--objective", "fast"], "--objective"),
                         (["--dim", "4", "--lines", "1"], "--dim"),
@@ -147,3 +147,21 @@ def test_learning_example_writes_a_valid_controller(tmp_path, capsys):
     assert learn.main(["--minutes", "0.02", "--population", "4", "--trials", "2", "--out", str(out)]) == 0
     assert "held-out (100 trials, seed 0)" in capsys.readouterr().out
     mhpsim.check_controller(from_text(out.read_text()))
+
+
+def test_the_sat_form_finds_exactly_the_enumerated_controllers():
+    """Two independent searches of the same space: the vectorised enumeration and the SAT
+    encoding (python-sat; lines ordered, so each unordered set of M distinct lines is
+    found M! times) agree on every controller, and the 3-line search's solutions pass the
+    direct check."""
+    pytest.importorskip("pysat")
+    for dim, M in ((2, 1), (2, 2), (3, 2)):
+        enum, _ = sy.search(dim, M)
+        sat, complete = sy.sat_search(dim, M, limit=100_000)
+        assert complete and len(sat) == len(enum) * (1 if M == 1 else 2)
+        assert {sy.canonical(c) for c in sat} == {sy.canonical(c) for c in enum}
+    three, complete = sy.sat_search(3, 3, limit=40)
+    assert len(three) == 40 and not complete
+    for c in three:
+        lam_of = {p: tuple(int(bool(sy.seeing(p) & set(x))) for x in c.lines) for p in sy.states(3)}
+        assert sy.check(3, c.motions, lam_of)[0]

@@ -60,3 +60,26 @@ def test_gallery_figures(tmp_path):
         img = imread(p)
         assert img.shape[1] >= 900
         assert colour_pixels(img, "#1f5fbf") > 500 and colour_pixels(img, "#f2c418") > 500
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_the_goal_is_always_drawn_at_contact_and_when_far(dim):
+    """Issue #19: the goal is drawn on top of the robot at the moment of contact, and as a
+    marker at the view's edge when it is outside; both dimensions share one legend."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from mhpsim.model.robot import box
+    from mhpsim.viz.pictures import snapshot
+    r = box([4, 3] if dim == 2 else [4, 3, 3])
+    q = np.array([1.0, 0, 0, 0])
+    labels = None
+    for goal in (np.array([-2.5, 0.0, 0.0]), np.array([60.0, 5.0, 0.0])):      # touching face 1; far away
+        ax = snapshot(r, np.zeros(3), q, goal)
+        marks = [a for a in ax.get_children() if a.get_zorder() == 5 and not isinstance(a, matplotlib.text.Text)]
+        assert marks, (dim, goal)                      # a goal mark drawn above the robot (zorder 5)
+        names = [t.get_text() for t in ax.get_legend().get_texts()]
+        assert any(n.startswith("goal") for n in names)
+        labels = labels or names
+        assert names == labels
+        plt.close(ax.figure)

@@ -298,7 +298,7 @@ def build_parser() -> argparse.ArgumentParser:
     syn.set_defaults(func=_cmd_synthesize)
     syn.add_argument("--dim", type=int, choices=[2, 3], required=True)
     syn.add_argument("--lines", type=_int(0, hi=3), required=True, metavar="M",
-                     help="number of power lines (2D: 0..2, 3D: 0..2; 3D with 3 lines is not searched yet)")
+                     help="number of power lines (2D: 0..2 by enumeration; 3D: 0..2 by enumeration, 3 by SAT)")
     syn.add_argument("--objective", choices=["worst-success", "median-time", "pump-seconds"], default="worst-success",
                      help="how survivors are ranked (default worst-success)")
     syn.add_argument("--budget", type=_positive, default=600.0, metavar="SECONDS",
@@ -485,18 +485,24 @@ def _cmd_analyze(a) -> int:
 
 def _cmd_synthesize(a) -> int:
     from mhpsim.controllers.synthesis import MAX_LINES, run_synthesis
-    if a.lines > MAX_LINES[a.dim] or (a.dim == 3 and a.lines > 2):
+    if a.lines > MAX_LINES[a.dim]:
         raise MhpsimError(f"argument --lines: {a.lines} lines in {a.dim}D is above the supported maximum "
-                          f"({2 if a.dim == 3 else MAX_LINES[a.dim]})")
+                          f"({MAX_LINES[a.dim]})")
     log = (lambda m: print(f"mhpsim: {m}", file=sys.stderr, flush=True)) if sys.stderr.isatty() else None
     import os
     s = run_synthesis(a.dim, a.lines, a.out, a.objective, a.budget, a.trials, a.full_grid, log=log,
                       workers=a.workers or os.cpu_count() or 1)
     c = s["counts"]
-    print(f"{a.dim}D, {a.lines} line(s): {c['line_sets']} line sets, {c['motion_level']:,} motion assignments, "
-          f"{c['valid_motion_level']} valid ({c['valid_pump_level']:,} at the pump level) in {s['classes']} symmetry classes")
+    if c["method"] == "sat":
+        print(f"{a.dim}D, {a.lines} line(s), SAT: {c['valid_motion_level_found']:,} valid controllers (ordered lines) "
+              f"found{', all of them' if c['complete'] else ' (not all: budget)'}, in {s['classes']} symmetry classes")
+    else:
+        print(f"{a.dim}D, {a.lines} line(s): {c['line_sets']} line sets, {c['motion_level']:,} motion assignments, "
+              f"{c['valid_motion_level']} valid ({c['valid_pump_level']:,} at the pump level) in {s['classes']} "
+              "symmetry classes")
+    left = len(s["not_ranked"]) + len(s["not_verified"])
     print(f"verified {s['verified']}, refuted {len(s['refuted'])}, ranked {s['ranked']}"
-          + (f" ({len(s['not_ranked'])} left for a rerun: budget)" if s["not_ranked"] else ""))
+          + (f" ({left} left for a rerun: budget)" if left else ""))
     print(f"rediscovered: {', '.join(s['rediscovered']) or 'none of the registered controllers'}")
     if s["best"]:
         print(f"best by {a.objective}: {s['best']}; Pareto front: {', '.join(s['pareto'])}")

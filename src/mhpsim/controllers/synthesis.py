@@ -591,7 +591,15 @@ def run_synthesis(dim: int, n_lines: int, out, objective: str = "worst-success",
         raise MhpsimError(f"--budget must be a positive number of seconds, got {budget!r}")
     log = log or (lambda msg: None)
     t0 = time.time()
-    cands, counts = search(dim, n_lines, progress=lambda i, n: log(f"line sets {i}/{n}"))
+    if dim == 3 and n_lines == 3:
+        # beyond enumeration: the SAT form, enumerated within half the budget
+        cands, complete = sat_search(dim, n_lines, limit=200_000, budget=budget / 2)
+        counts = {"line_sets": None, "motion_level": None, "valid_motion_level": len(cands) // 6 if complete else None,
+                  "valid_motion_level_found": len(cands), "complete": complete,
+                  "valid_pump_level": None, "method": "sat"}
+    else:
+        cands, counts = search(dim, n_lines, progress=lambda i, n: log(f"line sets {i}/{n}"))
+        counts["method"] = "enumeration"
     groups = sorted(classes(cands), key=lambda g: canonical(g[0]))
     log(f"{counts['valid_motion_level']} valid motion-level controllers in {len(groups)} symmetry classes "
         f"({time.time() - t0:.1f} s)")
@@ -642,9 +650,10 @@ def run_synthesis(dim: int, n_lines: int, out, objective: str = "worst-success",
     ranked.sort(key=key)
     pareto = [r for r in ranked if not any(_dominates(o, r) for o in ranked)]
     summary = {"dim": dim, "lines": n_lines, "objective": objective, "counts": counts, "classes": len(groups),
-               "verified": sum(1 for r in rows if r["verified"]["passed"]), "ranked": len(ranked),
+               "verified": sum(1 for r in rows if r["verified"]["passed"] is True), "ranked": len(ranked),
                "not_ranked": [r["name"] for r in rows if r["verified"]["passed"] and not r["ranking"]],
-               "refuted": [r["name"] for r in rows if not r["verified"]["passed"]],
+               "not_verified": [r["name"] for r in rows if r["verified"]["passed"] is None],
+               "refuted": [r["name"] for r in rows if r["verified"]["passed"] is False],
                "rediscovered": sorted({n for r in rows for n in r["same_as"]}),
                "best": ranked[0]["name"] if ranked else None, "pareto": [r["name"] for r in pareto],
                "seconds": round(time.time() - t0, 1)}
@@ -681,6 +690,8 @@ def _verify_and_rank(job):
     import time
     from mhpsim.controllers import from_text
     text, src, dim, trials, full_grid, deadline, ver = job
+    if ver is None and time.time() >= deadline:
+        return None, None                      # the budget is spent: left for a rerun
     ctl = from_text(text, source=src)
     ver = ver or verify(ctl, dim)
     ranking = rank(ctl, dim, trials, quick=not full_grid) if ver["passed"] and time.time() < deadline else None
@@ -691,6 +702,9 @@ def _collect(jobs, results, rows, log):
     import json
     from mhpsim.fileio import atomic_output
     for (k, base, _text, _src, _v, res_path), (ver, ranking) in zip(jobs, results):
+        if ver is None:
+            rows[k] = {**base, "verified": {"passed": None}, "ranking": None}
+            continue
         rec = {**base, "verified": ver, "ranking": ranking}
         with atomic_output(res_path) as tmp:
             tmp.write_text(json.dumps(rec, indent=1))
@@ -735,3 +749,101 @@ def _pareto_figure(ranked, pareto, path, title) -> None:
     with atomic_output(path) as tmp:
         fig.savefig(tmp, dpi=110)
     plt.close(fig)
+
+
+# ------------------------------------------------------------------ the same search as a SAT problem
+def sat_search(dim: int, n_lines: int, limit: int = 10_000, budget: float | None = None):
+    """The motion-level search as one SAT problem (python-sat), for line counts the
+    enumeration cannot reach.  Variables: x[j][f] (line j reads face f), the line states
+    of every state (ORs of x), the state's line pattern, one motion per pattern
+    (exactly one), and an order-encoded rank per state; every (state, pattern, motion)
+    whose far-field successor is a failure is forbidden, one whose successor is a state
+    must lower the rank, the target translates along -X1; lines are non-constant and
+    pairwise different.  Solutions are enumerated (each blocked on its lines and the
+    motions of the patterns that occur) up to ``limit`` or ``budget`` seconds.
+
+    Returns (candidates, complete): ``complete`` is True when the solver proved there are
+    no more (the list is then every valid controller, with ordered lines)."""
+    import time
+    try:
+        from pysat.card import CardEnc, EncType
+        from pysat.formula import IDPool
+        from pysat.solvers import Solver
+    except ImportError:
+        raise MhpsimError("the SAT search needs python-sat (pip install python-sat)") from None
+    real = realisations(dim)
+    motions = sorted(real, key=str)
+    sts = states(dim)
+    nf, M, R = 2 * dim, n_lines, len(sts)
+    pats = list(itertools.product((0, 1), repeat=M))
+    pool = IDPool()
+    X = lambda j, f: pool.id(("x", j, f))
+    L = lambda s, j: pool.id(("l", s, j))
+    E = lambda s, p: pool.id(("e", s, p))
+    Mv = lambda p, k: pool.id(("m", p, k))
+    Rk = lambda s, i: pool.id(("r", s, i))           # rank(s) >= i, i = 1..R
+    cls = []
+    for s, st in enumerate(sts):
+        see = sorted(seeing(st))
+        for j in range(M):
+            cls += [[-X(j, f), L(s, j)] for f in see]
+            cls.append([-L(s, j)] + [X(j, f) for f in see])
+        for p, pat in enumerate(pats):
+            lits = [L(s, j) if pat[j] else -L(s, j) for j in range(M)]
+            cls += [[-E(s, p), q] for q in lits]
+            cls.append([E(s, p)] + [-q for q in lits])
+        for i in range(2, R + 1):
+            cls.append([-Rk(s, i), Rk(s, i - 1)])
+    for p in range(len(pats)):
+        enc = CardEnc.equals(lits=[Mv(p, k) for k in range(len(motions))], bound=1, vpool=pool,
+                             encoding=EncType.pairwise)
+        cls += enc.clauses
+    target = sts.index((-1,) + (0,) * (dim - 1))
+    want = motions.index(("translate", 0, -1))
+    for p in range(len(pats)):
+        cls.append([-E(target, p), Mv(p, want)])
+    for s, st in enumerate(sts):
+        for k, m in enumerate(motions):
+            t = successor(dim, st, m)
+            for p in range(len(pats)):
+                pre = [-E(s, p), -Mv(p, k)]
+                if t in (WRONG, STUCK):
+                    cls.append(pre)
+                elif isinstance(t, tuple):
+                    ti = sts.index(t)
+                    cls.append(pre + [Rk(s, 1)])
+                    for i in range(1, R + 1):
+                        cls.append(pre + [-Rk(ti, i)] + ([Rk(s, i + 1)] if i < R else []))
+    for j in range(M):
+        cls.append([X(j, f) for f in range(nf)])
+        cls.append([-X(j, f) for f in range(nf)])
+        for j2 in range(j + 1, M):
+            diff = []
+            for f in range(nf):
+                d = pool.id(("d", j, j2, f))
+                cls += [[-d, X(j, f), X(j2, f)], [-d, -X(j, f), -X(j2, f)]]
+                diff.append(d)
+            cls.append(diff)
+    out, t0, complete = [], time.time(), False
+    with Solver(name="g4", bootstrap_with=cls) as solver:
+        while len(out) < limit and (budget is None or time.time() - t0 < budget):
+            if not solver.solve():
+                complete = True
+                break
+            model = set(v for v in solver.get_model() if v > 0)
+            S = tuple(tuple(f for f in range(nf) if X(j, f) in model) for j in range(M))
+            used = sorted({p for s in range(R) for p in range(len(pats)) if E(s, p) in model})
+            ms = {}
+            for p in used:
+                k = next(k for k in range(len(motions)) if Mv(p, k) in model)
+                ms[pats[p]] = motions[k]
+            lam_of = {st: tuple(int(bool(seeing(st) & set(x))) for x in S) for st in sts}
+            ok, longest = check(dim, ms, lam_of)
+            if not ok:
+                raise MhpsimError("internal: a SAT solution fails the direct check")   # the encoding is wrong
+            out.append(Candidate(dim, S, ms, {lam: real[m].rules for lam, m in ms.items()}, longest,
+                                 int(np.prod([real[m].count for m in ms.values()]))))
+            block = [-X(j, f) if X(j, f) in model else X(j, f) for j in range(M) for f in range(nf)]
+            block += [-Mv(pats.index(lam), motions.index(m)) for lam, m in ms.items()]
+            solver.add_clause(block)
+    return out, complete
