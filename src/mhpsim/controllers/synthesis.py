@@ -593,7 +593,7 @@ def run_synthesis(dim: int, n_lines: int, out, objective: str = "worst-success",
     t0 = time.time()
     if dim == 3 and n_lines == 3:
         # beyond enumeration: the SAT form, enumerated within half the budget
-        cands, complete = sat_search(dim, n_lines, limit=200_000, budget=budget / 2)
+        cands, complete = sat_search(dim, n_lines, limit=2_000, budget=budget / 4)
         counts = {"line_sets": None, "motion_level": None, "valid_motion_level": len(cands) // 6 if complete else None,
                   "valid_motion_level_found": len(cands), "complete": complete,
                   "valid_pump_level": None, "method": "sat"}
@@ -618,10 +618,7 @@ def run_synthesis(dim: int, n_lines: int, out, objective: str = "worst-success",
         c = group[0]
         name = f"synth-{dim}d-{n_lines}l-{k + 1:03d}"
         ctl_path, res_path = folder / f"{name}.ctl", folder / f"{name}.json"
-        text = c.to_ctl(name)
-        if not ctl_path.exists() or ctl_path.read_text() != text:
-            with atomic_output(ctl_path) as tmp:
-                tmp.write_text(text)
+        text = c.to_ctl(name)                  # written with its record (classes never reached stay unwritten)
         rec = _read_record(res_path)
         if rec is not None and (rec["ranking"] is not None or not rec["verified"]["passed"]):
             rows[k] = rec
@@ -654,7 +651,7 @@ def run_synthesis(dim: int, n_lines: int, out, objective: str = "worst-success",
                "not_ranked": [r["name"] for r in rows if r["verified"]["passed"] and not r["ranking"]],
                "not_verified": [r["name"] for r in rows if r["verified"]["passed"] is None],
                "refuted": [r["name"] for r in rows if r["verified"]["passed"] is False],
-               "rediscovered": sorted({n for r in rows for n in r["same_as"]}),
+               "rediscovered": sorted({n for r in rows if r["verified"]["passed"] for n in r["same_as"]}),
                "best": ranked[0]["name"] if ranked else None, "pareto": [r["name"] for r in pareto],
                "seconds": round(time.time() - t0, 1)}
     out = Path(out)
@@ -706,6 +703,10 @@ def _collect(jobs, results, rows, log):
             rows[k] = {**base, "verified": {"passed": None}, "ranking": None}
             continue
         rec = {**base, "verified": ver, "ranking": ranking}
+        ctl_path = res_path.with_suffix(".ctl")
+        if not ctl_path.exists() or ctl_path.read_text() != _text:
+            with atomic_output(ctl_path) as tmp:
+                tmp.write_text(_text)
         with atomic_output(res_path) as tmp:
             tmp.write_text(json.dumps(rec, indent=1))
         rows[k] = rec
