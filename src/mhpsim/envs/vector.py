@@ -163,7 +163,7 @@ def table_policy(controller, robot):
         if o.ndim != 2 or o.shape[1] != len(fm):
             raise MhpsimError(f"observations must have shape (B, {len(fm)}), got {o.shape}")
         out = np.zeros(o.shape, np.bool_)
-        scratch = np.zeros((o.shape[0], len(surf)), np.int64)
+        scratch = np.empty((o.shape[0], len(surf)), np.int16)          # per-module inputs (< 2^14)
         kernels.table_policy_batch(lt, pt, nf, lines0, np.ascontiguousarray(surf, np.int64), surf_c, ptr,
                                    np.ascontiguousarray(order, np.int64), fb, o, scratch, out)
         return out
