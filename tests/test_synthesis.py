@@ -165,3 +165,13 @@ def test_the_sat_form_finds_exactly_the_enumerated_controllers():
     for c in three:
         lam_of = {p: tuple(int(bool(sy.seeing(p) & set(x))) for x in c.lines) for p in sy.states(3)}
         assert sy.check(3, c.motions, lam_of)[0]
+
+
+def test_3d_synth_is_registered_and_passes_the_checks_of_every_synthesized_controller():
+    ctl = mhpsim.controller("3d-synth")
+    assert ctl.dim == 3 and ctl.num_lines <= 3
+    v = sy.verify(ctl, 3, samples=30)
+    assert v["passed"], v
+    cands, _ = sy.search(2, 1)                          # and the synthesized 2D ones pass them too
+    for c in cands[:2]:
+        assert sy.verify(from_text(c.to_ctl("x")), 2, samples=30)["passed"]

@@ -19,7 +19,7 @@ __all__ = ["get", "names", "BooleanController", "from_text", "load"]
 _BUILTIN = ("2d-0sp", "2d-1sp", "2d-2sp", "3d-0sp", "3d-2sp", "3d-5sp")
 #: our designs beyond the paper: memory and quorum lines (docs/controllers.md "3D-robust"), and
 #: 3D-5SP made consistent for non-convex robots ("3D-nonconvex")
-_BEYOND = ("3d-robust", "3d-nonconvex")
+_BEYOND = ("3d-robust", "3d-nonconvex", "3d-synth")
 _CENTRAL = {"centralized": 3, "2d-centralized": 2}
 _cache: dict = {}
 

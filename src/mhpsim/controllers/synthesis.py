@@ -703,7 +703,11 @@ def _collect(jobs, results, rows, log):
             rows[k] = {**base, "verified": {"passed": None}, "ranking": None}
             continue
         rec = {**base, "verified": ver, "ranking": ranking}
+        # verified controllers under candidates/, refuted ones under refuted/ (records stay in candidates/)
         ctl_path = res_path.with_suffix(".ctl")
+        if not ver["passed"]:
+            ctl_path = res_path.parent.parent / "refuted" / ctl_path.name
+            ctl_path.parent.mkdir(exist_ok=True)
         if not ctl_path.exists() or ctl_path.read_text() != _text:
             with atomic_output(ctl_path) as tmp:
                 tmp.write_text(_text)
