@@ -6,7 +6,8 @@
 # motions: 00 -> translate -X1; 01 -> rotate +X2; 10 -> rotate -X2; 11 -> rotate -X1
 name: 3d-synth
 dim: 3
-title: 3D, two lines, synthesized (the best by worst-case success, issue #15)
+title: 3D, two lines, synthesized (mhpsim synthesize; the best by worst-case success)
+equations: synthesized, docs/synthesis.md and docs/controllers.md "3D-synth"
 
 b1 = d3 | d4 | d5
 b2 = d2 | d3 | d4 | d6
