@@ -511,7 +511,8 @@ def _cmd_synthesize(a) -> int:
 
 
 def _analyze_shape(a, ctl) -> int:
-    from mhpsim.analysis.shapegraph import MAX_STARTS, default_setting, shape_graph, trap_pictures
+    from mhpsim.analysis.shapegraph import MAX_STARTS, shape_graph, trap_pictures
+    from mhpsim.studies.catalog import shape_distance_duration
     from mhpsim.model.params import Params
     if a.size:
         raise MhpsimError("give either --size or --shape, not both")
@@ -524,7 +525,7 @@ def _analyze_shape(a, ctl) -> int:
     robot = _robot(a, ctl.dim)
     if robot.dim != ctl.dim:
         raise MhpsimError(f"argument --shape: {a.shape!r} is {robot.dim}D but controller {ctl.name} is {ctl.dim}D")
-    d, t = default_setting(robot)
+    d, t = shape_distance_duration(robot)
     # the study's T is for c_d = 20; speeds scale as 1/sqrt(c_d), so the default T as sqrt(c_d / 20)
     params = Params(drag=a.drag, distance=a.distance or d,
                     duration=a.duration or round(t * max(1.0, (a.drag / 20.0) ** 0.5), 1))

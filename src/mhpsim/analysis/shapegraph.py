@@ -130,17 +130,6 @@ class ShapeGraph:
         return "\n".join(out)
 
 
-def default_setting(robot: Robot, module_size: float | None = None) -> tuple[float, float]:
-    """(D, T) of the shapes study for any robot: D = 8 body lengths from face 1, T scaled
-    from the paper's 1200 s at 85.5 cm (``studies.catalog.shape_setting``)."""
-    import math
-    s = robot.module_size if module_size is None else module_size
-    L = float(robot.extent.max() * s)
-    d = 8 * L + L / 2 + 0.5
-    d = max(d, math.ceil((robot.bounding_radius + 0.5) * 10 + 1) / 10)
-    return round(d, 6), max(300.0, round(1200.0 * d / 85.5, 1))
-
-
 def _directions(n: int, dim: int, rng) -> np.ndarray:
     """(n, 3) unit vectors, uniform on the sphere (3D) or circle (2D)."""
     if dim == 2:

@@ -72,17 +72,22 @@ def SHAPES_CONTROLLERS() -> tuple:
     return registry.all_names() + ("3d-nonconvex",)
 
 
-def shape_setting(name: str, module_size: float = 1.0) -> dict:
-    """A setting for one shape: D = 8 body lengths from face 1 (D = 8 L + L/2 + r_g, L the
-    largest extent; the paper's 85.5 cm for its 10 cm box) and T = 1200 s x D / 85.5 cm
-    (at least 300 s), the distance study's 8-body-length setting scaled to the shape."""
+def shape_distance_duration(robot) -> tuple[float, float]:
+    """(D, T) of the shapes study for any robot: D = 8 body lengths from face 1 (D = 8 L + L/2
+    + r_g, L the largest extent; the paper's 85.5 cm for its 10 cm box) and T = 1200 s x D /
+    85.5 cm (at least 300 s), the distance study's 8-body-length setting scaled to the shape."""
     import math
+    L = float(robot.extent.max() * robot.module_size)
+    d = 8 * L + L / 2 + 0.5
+    d = max(d, math.ceil((robot.bounding_radius + 0.5) * 10 + 1) / 10)
+    return round(d, 6), max(300.0, round(1200.0 * d / 85.5, 1))
+
+
+def shape_setting(name: str, module_size: float = 1.0) -> dict:
+    """A setting for one shape (``shape_distance_duration``) with its dimension's controllers."""
     from mhpsim.model.library import load
     r = load(name, module_size)
-    L = float(r.extent.max() * module_size)
-    d = 8 * L + L / 2 + 0.5
-    d = max(d, math.ceil((r.bounding_radius + 0.5) * 10 + 1) / 10)
-    t = max(300.0, round(1200.0 * d / 85.5, 1))
+    d, t = shape_distance_duration(r)
     from mhpsim import controllers as registry
     ctls = [c for c in SHAPES_CONTROLLERS() if registry.get(c).dim == r.dim]
     return {"label": name, "shape": name, "distance": round(d, 6), "duration": t, "controllers": list(ctls)}
