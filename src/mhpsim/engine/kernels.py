@@ -88,20 +88,23 @@ def draw(cdf, u):
 
 # ---------------------------------------------------------------- drag (docs/model.md "Drag")
 @njit(cache=True, inline="always")
-def _positive_range(alpha, beta, x0, sp, n):
-    """[lo, hi) of the k in 0..n-1 with alpha + beta * (x0 + sp k) > 0 (x sorted, step sp)."""
+def _positive_range(alpha, beta, inv, x0s, x0, sp, n):
+    """[lo, hi) of the k in 0..n-1 with alpha + beta * (x0 + sp k) > 0 (x sorted, step sp);
+    ``inv`` = -1 / (beta sp) (unused when beta = 0), ``x0s`` = x0 / sp.  The boundary is estimated as
+    -alpha / (beta sp) - x0 / sp and then settled by that exact test, so the range is the
+    test's, whatever the estimate's rounding."""
     if beta == 0.0:
         if alpha > 0.0:
             return 0, n
         return 0, 0
-    t = (-alpha / beta - x0) / sp
+    t = alpha * inv - x0s
     if beta > 0.0:
         if t >= n:
             lo = n
         elif t < 0.0:
             lo = 0
         else:
-            lo = int(math.floor(t)) + 1
+            lo = int(t) + 1
         while lo > 0 and alpha + beta * (x0 + sp * (lo - 1)) > 0.0:
             lo -= 1
         while lo < n and not (alpha + beta * (x0 + sp * lo) > 0.0):
@@ -157,7 +160,7 @@ def drag_wrench(drag, v0, v1, v2, w0, w1, w2):
     S1 = sum a_f r_f, S2 = sum a_f r_f r_f^T, the force is S0 v + w x S1 and the torque
     S1 x v + w tr(S2) - S2 w.  The faces come in rectangles (``drag.rects`` (R, 11):
     axis a, sign, plane coordinate r_a, p axis (a + 1) % 3, q axis (a + 2) % 3, p0, q0,
-    spacing, unused, n_p, n_q; ``drag.pre`` (R, 2, 4, nmax + 1): prefix power sums of
+    spacing, 1 / spacing, n_p, n_q; ``drag.pre`` (R, 2, 4, nmax + 1): prefix power sums of
     the p and q coordinates); on a rectangle u.n = A + B q + C p is linear, so each
     moment is a sum of a linear function times low powers over the part of the grid
     where it is positive: whole rows at once from prefix sums, crossed rows (at most
@@ -209,9 +212,23 @@ def drag_wrench(drag, v0, v1, v2, w0, w1, w2):
         nx = int(rects[s, 9 + xi])
         ny = int(rects[s, 9 + yi])
         xl = x0 + sp * (nx - 1)
-        # rows wholly positive: both ends positive; any positive: either end
-        lo1, hi1 = _positive_range(A + Cr * x0, Br, y0, sp, ny)
-        lo2, hi2 = _positive_range(A + Cr * xl, Br, y0, sp, ny)
+        yl = y0 + sp * (ny - 1)
+        # u is linear: its extremes over the rectangle are at the corners.  Clearly one sign
+        # everywhere (a margin far above rounding): the whole rectangle or none of it, no search
+        cx0, cxl, cy0, cyl = Cr * x0, Cr * xl, Br * y0, Br * yl
+        umax = A + max(cx0, cxl) + max(cy0, cyl)
+        umin = A + min(cx0, cxl) + min(cy0, cyl)
+        margin = 1e-9 * (abs(A) + max(abs(cx0), abs(cxl)) + max(abs(cy0), abs(cyl)))
+        if umax < -margin:
+            continue
+        if umin > margin:
+            lo1, hi1, lo2, hi2 = 0, ny, 0, ny
+        else:
+            # rows wholly positive: both ends positive; any positive: either end
+            ib = -rects[s, 8] / Br if Br != 0.0 else 0.0
+            y0s = y0 * rects[s, 8]
+            lo1, hi1 = _positive_range(A + cx0, Br, ib, y0s, y0, sp, ny)
+            lo2, hi2 = _positive_range(A + cxl, Br, ib, y0s, y0, sp, ny)
         flo, fhi = max(lo1, lo2), min(hi1, hi2)
         alo, ahi = min(lo1, lo2), max(hi1, hi2)
         if lo1 == hi1:
@@ -235,18 +252,42 @@ def drag_wrench(drag, v0, v1, v2, w0, w1, w2):
             r_a, r_b, r_c, r_d = alo, flo, fhi, ahi
         else:
             r_a, r_b, r_c, r_d = alo, ahi, ahi, ahi
+        # a crossed row's positive part is [j, nx) when u grows along the row (Cr > 0), else [0, j);
+        # j is first estimated without a division, then settled by the exact test of _positive_range
+        rising = Cr > 0.0
+        inv = -rects[s, 8] / Cr if (r_b > r_a or r_d > r_c) else 0.0
+        xs = x0 * rects[s, 8]
+        E0, E1, E2, E3 = pre[s, xi, 0, nx], pre[s, xi, 1, nx], pre[s, xi, 2, nx], pre[s, xi, 3, nx]
         for part in range(2):
             k0, k1 = (r_a, r_b) if part == 0 else (r_c, r_d)
             for k in range(k0, k1):
                 y = y0 + sp * k
                 u0 = A + Br * y
-                jlo, jhi = _positive_range(u0, Cr, x0, sp, nx)
-                if jhi <= jlo:
-                    continue
-                P0 = pre[s, xi, 0, jhi] - pre[s, xi, 0, jlo]
-                P1 = pre[s, xi, 1, jhi] - pre[s, xi, 1, jlo]
-                P2 = pre[s, xi, 2, jhi] - pre[s, xi, 2, jlo]
-                P3 = pre[s, xi, 3, jhi] - pre[s, xi, 3, jlo]
+                t = u0 * inv - xs
+                if rising:
+                    j = 0 if t < 0.0 else (nx if t >= nx else int(t) + 1)
+                    while j > 0 and u0 + Cr * (x0 + sp * (j - 1)) > 0.0:
+                        j -= 1
+                    while j < nx and not (u0 + Cr * (x0 + sp * j) > 0.0):
+                        j += 1
+                    if j >= nx:
+                        continue
+                    P0 = E0 - pre[s, xi, 0, j]
+                    P1 = E1 - pre[s, xi, 1, j]
+                    P2 = E2 - pre[s, xi, 2, j]
+                    P3 = E3 - pre[s, xi, 3, j]
+                else:
+                    j = 0 if t < 0.0 else (nx if t >= nx else int(math.ceil(t)))
+                    while j < nx and u0 + Cr * (x0 + sp * j) > 0.0:
+                        j += 1
+                    while j > 0 and not (u0 + Cr * (x0 + sp * (j - 1)) > 0.0):
+                        j -= 1
+                    if j <= 0:
+                        continue
+                    P0 = pre[s, xi, 0, j]
+                    P1 = pre[s, xi, 1, j]
+                    P2 = pre[s, xi, 2, j]
+                    P3 = pre[s, xi, 3, j]
                 r00 = u0 * P0 + Cr * P1
                 r10 = u0 * P1 + Cr * P2
                 r20 = u0 * P2 + Cr * P3
@@ -1158,25 +1199,39 @@ def _goal_step(motion, body, work, k):
         h = motion.speed * body.dt
         for j in range(3):
             gw[j] += h * u[j]
-        # turn by the fixed angle delta towards a random tangent direction (element k + 1)
-        r = uniform(work.goal_key[0], k + 1)
+        # turn by the fixed angle delta towards a random tangent direction
         c, s = motion.cos_turn, motion.sin_turn
         u0, u1, u2 = u[0], u[1], u[2]
-        if body.dim == 2:
-            sg = s if r < 0.5 else -s
+        if body.dim == 2:                       # left or right: element k + 1
+            sg = s if uniform(work.goal_key[0], k + 1) < 0.5 else -s
             n0, n1, n2 = c * u0 - sg * u1, c * u1 + sg * u0, 0.0
-        else:                                   # tangent basis of u (Duff et al. 2017)
-            sign = 1.0 if u2 >= 0.0 else -1.0
+        else:
+            cp, sp = _turn_direction(work.goal_key[0], k)
+            sign = 1.0 if u2 >= 0.0 else -1.0   # tangent basis of u (Duff et al. 2017)
             a_ = -1.0 / (sign + u2)
             b_ = u0 * u1 * a_
-            phi = 2.0 * math.pi * r
-            cp, sp = math.cos(phi), math.sin(phi)
             t0 = cp * (1.0 + sign * u0 * u0 * a_) + sp * b_
             t1 = cp * (sign * b_) + sp * (sign + u1 * u1 * a_)
             t2 = cp * (-sign * u0) + sp * (-u1)
             n0, n1, n2 = c * u0 + s * t0, c * u1 + s * t1, c * u2 + s * t2
-        nrm = math.sqrt(n0 * n0 + n1 * n1 + n2 * n2)
-        u[0], u[1], u[2] = n0 / nrm, n1 / nrm, n2 / nrm
+        # |n| = 1 up to rounding: one Newton step of 1/sqrt keeps u a unit vector
+        f = 1.5 - 0.5 * (n0 * n0 + n1 * n1 + n2 * n2)
+        u[0], u[1], u[2] = n0 * f, n1 * f, n2 * f
+
+
+@njit(cache=True, inline="always")
+def _turn_direction(key, k):
+    """(cos phi, sin phi) of a uniform angle phi for the 3D random walk's turn at step k, without
+    trigonometry: a point (a, b) uniform in the unit disc (pairs of elements 2^21 (k + 1) + 2i,
+    + 1 of the trial's GOAL stream, i = 0, 1, ... until one lies inside), phi twice its angle."""
+    e = np.uint64(k + 1) << np.uint64(21)
+    while True:
+        a = 2.0 * uniform(key, e) - 1.0
+        b = 2.0 * uniform(key, e + np.uint64(1)) - 1.0
+        r2 = a * a + b * b
+        if 0.0 < r2 < 1.0:
+            return (a * a - b * b) / r2, 2.0 * a * b / r2
+        e += np.uint64(2)
 
 
 @njit(cache=True, _nrt=False)

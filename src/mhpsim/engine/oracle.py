@@ -163,6 +163,22 @@ class GoalPath:
                 rho = np.sqrt(np.maximum(0.0, 1 - z * z))
                 self.u = np.stack([rho * np.cos(phi), rho * np.sin(phi), z], axis=1)
 
+    def _disc_angles(self, k: int) -> np.ndarray:
+        """(B,) the 3D turn direction's angle at step k: twice the polar angle of the first pair of
+        elements (2^21 (k + 1) + 2i, + 1) of the GOAL stream that maps into the open unit disc."""
+        B = len(self.trials)
+        phi = np.full(B, np.nan)
+        todo = np.arange(B)
+        e = (k + 1) << 21
+        while len(todo):
+            a = 2 * rng.element(self.seed, self.trials[todo], 0, rng.GOAL, e) - 1
+            b = 2 * rng.element(self.seed, self.trials[todo], 0, rng.GOAL, e + 1) - 1
+            inside = (a * a + b * b < 1) & (a * a + b * b > 0)
+            phi[todo[inside]] = 2 * np.arctan2(b[inside], a[inside])
+            todo = todo[~inside]
+            e += 2
+        return phi
+
     def take(self, keep: np.ndarray) -> None:
         self.pos, self.index, self.u, self.trials = self.pos[keep], self.index[keep], self.u[keep], self.trials[keep]
 
@@ -190,7 +206,7 @@ class GoalPath:
                 n = np.cos(delta) * self.u + np.sin(delta) * side * perp
             else:
                 b1, b2 = _tangent_basis(self.u)
-                phi = 2 * np.pi * r[:, None]
+                phi = self._disc_angles(k)[:, None]
                 n = np.cos(delta) * self.u + np.sin(delta) * (np.cos(phi) * b1 + np.sin(phi) * b2)
             self.u = n / np.linalg.norm(n, axis=1, keepdims=True)
         return self.pos
