@@ -803,6 +803,17 @@ def boolean_control(sense, geom, ctl, noise, g, key_s, key_a, work, thrust, reco
     return count, lines
 
 
+@njit(cache=True, inline="always")
+def table_control(sense, ctl, g, ranks, thrust):
+    """:func:`boolean_control` where no module can read differently from its class (a box
+    robot without noise): lines, wrench and pump count straight from the class table."""
+    code = plane_ranks(sense, g, ranks)
+    lines = ctl.tab_lines[code]
+    for j in range(6):
+        thrust[j] = ctl.tab_wrench[code, lines, j]
+    return ctl.tab_count[code, lines], lines
+
+
 @njit(cache=True)
 def boolean_control_call(sense, geom, ctl, noise, g, key_s, key_a, work, thrust, recording, rec_pumps, rec_d):
     """:func:`boolean_control` as one compiled function (for the probes and tests)."""
@@ -1370,7 +1381,7 @@ def _start_trial(motion, body, work, seed, trials, q0, b, out):
     out.status[b] = OK
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _advance(body, drag, axis_res, thrust, work, out, b, k):
     """One control period of motion (dynamics, or quasi-static); False if the trial stops."""
     if body.quasi_static:
@@ -1416,6 +1427,8 @@ def run_boolean(body, motion, drag, axis_res, geom, sense, ctl, noise, work, see
     With ``body.quasi_static`` the robot moves at the terminal twist of each step's
     wrench (``axis_res`` (6,): drag at unit speed along each body axis, the solver's start).
     """
+    # no exception is possible (a box, no noise): the table alone, without boolean_control's call
+    table_only = ctl.has_table and sense.occ_mod.shape[0] == 0 and noise.ps == 0.0 and noise.pa == 0.0
     for b in range(trials.shape[0]):
         _start_trial(motion, body, work, seed, trials, q0, b, out)
         if noise.model == BURST:
@@ -1425,8 +1438,11 @@ def run_boolean(body, motion, drag, axis_res, geom, sense, ctl, noise, work, see
             if _contact_check(body, geom, motion, work, out, seed, trials[b], b, k):
                 break
             recording, key_s, key_a = _step_start(noise, work, rec, seed, trials[b], k)
-            n_on, lines = boolean_control(sense, geom, ctl, noise, work.g, key_s, key_a, work, work.thrust, recording,
-                                          work.rec_pumps, work.rec_d)
+            if table_only and not recording:
+                n_on, lines = table_control(sense, ctl, work.g, work.ranks, work.thrust)
+            else:
+                n_on, lines = boolean_control(sense, geom, ctl, noise, work.g, key_s, key_a, work, work.thrust,
+                                              recording, work.rec_pumps, work.rec_d)
             if recording:
                 _record_step(rec, work, b, k, lines)
             count += n_on
