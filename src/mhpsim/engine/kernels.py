@@ -151,6 +151,22 @@ def _add_pair(i, j, val, xy, xz, yz):
     return xy, xz, yz + val
 
 
+@njit(cache=True, inline="always")
+def _moments(a, pa, qa, ra, t00, t10, t01, t20, t02, t11, m0, s1x, s1y, s1z, xx, yy, zz, xy, xz, yz):
+    """The moments (m0, S1, S2) plus one rectangle's sums t_ij = sum a_f p^i q^j, r = (r_a, p, q)."""
+    m0 += t00
+    s1x, s1y, s1z = _add_axis(a, ra * t00, s1x, s1y, s1z)
+    s1x, s1y, s1z = _add_axis(pa, t10, s1x, s1y, s1z)
+    s1x, s1y, s1z = _add_axis(qa, t01, s1x, s1y, s1z)
+    xx, yy, zz = _add_axis(a, ra * ra * t00, xx, yy, zz)
+    xx, yy, zz = _add_axis(pa, t20, xx, yy, zz)
+    xx, yy, zz = _add_axis(qa, t02, xx, yy, zz)
+    xy, xz, yz = _add_pair(a, pa, ra * t10, xy, xz, yz)
+    xy, xz, yz = _add_pair(a, qa, ra * t01, xy, xz, yz)
+    xy, xz, yz = _add_pair(pa, qa, t11, xy, xz, yz)
+    return m0, s1x, s1y, s1z, xx, yy, zz, xy, xz, yz
+
+
 @njit(cache=True, _nrt=False)
 def drag_wrench(drag, v0, v1, v2, w0, w1, w2):
     """Body-frame drag wrench (f1, f2, f3, t1, t2, t3) for body-frame v, w.
@@ -158,19 +174,26 @@ def drag_wrench(drag, v0, v1, v2, w0, w1, w2):
     F_f = -1/2 rho c_d A (u_f . n_f)+ u_f at every outer face f (docs/model.md "Drag"),
     summed as moments: with a_f = -1/2 rho c_d A max(u_f . n_f, 0), S0 = sum a_f,
     S1 = sum a_f r_f, S2 = sum a_f r_f r_f^T, the force is S0 v + w x S1 and the torque
-    S1 x v + w tr(S2) - S2 w.  The faces come in rectangles (``drag.rects`` (R, 11):
+    S1 x v + w tr(S2) - S2 w.  The faces come in rectangles (``drag.rects`` (R, 12):
     axis a, sign, plane coordinate r_a, p axis (a + 1) % 3, q axis (a + 2) % 3, p0, q0,
-    spacing, 1 / spacing, n_p, n_q; ``drag.pre`` (R, 2, 4, nmax + 1): prefix power sums of
-    the p and q coordinates); on a rectangle u.n = A + B q + C p is linear, so each
+    spacing, 1 / spacing, n_p, n_q, twin; ``drag.pre`` (R, 2, 4, nmax + 1): prefix power
+    sums of the p and q coordinates); on a rectangle u.n = A + B q + C p is linear, so each
     moment is a sum of a linear function times low powers over the part of the grid
     where it is positive: whole rows at once from prefix sums, crossed rows (at most
-    n - 1) one by one.  Scalars only: nothing is allocated.
+    n - 1) one by one.  A rectangle's *twin* (column 11: its index, or -1; -2 marks the
+    twin itself) is the rectangle of the same grid facing the other way (a box's opposite
+    sides): there u.n is exactly the negative, so its positive part is the rest of the
+    grid and its sums are the whole grid's minus this one's, negated.  Scalars only:
+    nothing is allocated.
     """
     rects, pre = drag.rects, drag.pre
     m0 = 0.0
     s1x = s1y = s1z = 0.0
     xx = yy = zz = xy = xz = yz = 0.0
     for s in range(rects.shape[0]):
+        twin = int(rects[s, 11])
+        if twin == -2:
+            continue                                    # summed with the rectangle it twins
         a = int(rects[s, 0])
         sg = rects[s, 1]
         ra = rects[s, 2]
@@ -186,18 +209,9 @@ def drag_wrench(drag, v0, v1, v2, w0, w1, w2):
             un = A + B * qq + C * pp
             if not un > 0.0:
                 continue
-            t00, t10, t01 = un, un * pp, un * qq
-            t20, t02, t11 = un * pp * pp, un * qq * qq, un * pp * qq
-            m0 += t00
-            s1x, s1y, s1z = _add_axis(a, ra * t00, s1x, s1y, s1z)
-            s1x, s1y, s1z = _add_axis(pa, t10, s1x, s1y, s1z)
-            s1x, s1y, s1z = _add_axis(qa, t01, s1x, s1y, s1z)
-            xx, yy, zz = _add_axis(a, ra * ra * t00, xx, yy, zz)
-            xx, yy, zz = _add_axis(pa, t20, xx, yy, zz)
-            xx, yy, zz = _add_axis(qa, t02, xx, yy, zz)
-            xy, xz, yz = _add_pair(a, pa, ra * t10, xy, xz, yz)
-            xy, xz, yz = _add_pair(a, qa, ra * t01, xy, xz, yz)
-            xy, xz, yz = _add_pair(pa, qa, t11, xy, xz, yz)
+            m0, s1x, s1y, s1z, xx, yy, zz, xy, xz, yz = _moments(
+                a, pa, qa, ra, un, un * pp, un * qq, un * pp * pp, un * qq * qq, un * pp * qq,
+                m0, s1x, s1y, s1z, xx, yy, zz, xy, xz, yz)
             continue
         swap = abs(C) > abs(B)
         # rows run along the "row" axis (coordinate x, slope Cr); rows are indexed by y (slope Br)
@@ -219,98 +233,113 @@ def drag_wrench(drag, v0, v1, v2, w0, w1, w2):
         umax = A + max(cx0, cxl) + max(cy0, cyl)
         umin = A + min(cx0, cxl) + min(cy0, cyl)
         margin = 1e-9 * (abs(A) + max(abs(cx0), abs(cxl)) + max(abs(cy0), abs(cyl)))
-        if umax < -margin:
-            continue
-        if umin > margin:
-            lo1, hi1, lo2, hi2 = 0, ny, 0, ny
-        else:
+        F0, F1, F2, F3 = pre[s, xi, 0, nx], pre[s, xi, 1, nx], pre[s, xi, 2, nx], pre[s, xi, 3, nx]
+        t00 = t10 = t01 = t20 = t02 = t11 = 0.0
+        # 0: none of it positive, 1: all of it, 2: part
+        part_sign = 0 if umax < -margin else (1 if umin > margin else 2)
+        if part_sign == 1:
+            G0, G1, G2, G3 = pre[s, yi, 0, ny], pre[s, yi, 1, ny], pre[s, yi, 2, ny], pre[s, yi, 3, ny]
+            t00 = A * F0 * G0 + Br * F0 * G1 + Cr * F1 * G0
+            t10 = A * F1 * G0 + Br * F1 * G1 + Cr * F2 * G0
+            t20 = A * F2 * G0 + Br * F2 * G1 + Cr * F3 * G0
+            t01 = A * F0 * G1 + Br * F0 * G2 + Cr * F1 * G1
+            t11 = A * F1 * G1 + Br * F1 * G2 + Cr * F2 * G1
+            t02 = A * F0 * G2 + Br * F0 * G3 + Cr * F1 * G2
+        elif part_sign == 2:
             # rows wholly positive: both ends positive; any positive: either end
             ib = -rects[s, 8] / Br if Br != 0.0 else 0.0
             y0s = y0 * rects[s, 8]
             lo1, hi1 = _positive_range(A + cx0, Br, ib, y0s, y0, sp, ny)
             lo2, hi2 = _positive_range(A + cxl, Br, ib, y0s, y0, sp, ny)
-        flo, fhi = max(lo1, lo2), min(hi1, hi2)
-        alo, ahi = min(lo1, lo2), max(hi1, hi2)
-        if lo1 == hi1:
-            alo, ahi = lo2, hi2
-        elif lo2 == hi2:
-            alo, ahi = lo1, hi1
-        t00 = t10 = t01 = t20 = t02 = t11 = 0.0
-        if fhi > flo:
-            F0, F1, F2, F3 = pre[s, xi, 0, nx], pre[s, xi, 1, nx], pre[s, xi, 2, nx], pre[s, xi, 3, nx]
-            Q0 = pre[s, yi, 0, fhi] - pre[s, yi, 0, flo]
-            Q1 = pre[s, yi, 1, fhi] - pre[s, yi, 1, flo]
-            Q2 = pre[s, yi, 2, fhi] - pre[s, yi, 2, flo]
-            Q3 = pre[s, yi, 3, fhi] - pre[s, yi, 3, flo]
-            t00 += A * F0 * Q0 + Br * F0 * Q1 + Cr * F1 * Q0
-            t10 += A * F1 * Q0 + Br * F1 * Q1 + Cr * F2 * Q0
-            t20 += A * F2 * Q0 + Br * F2 * Q1 + Cr * F3 * Q0
-            t01 += A * F0 * Q1 + Br * F0 * Q2 + Cr * F1 * Q1
-            t11 += A * F1 * Q1 + Br * F1 * Q2 + Cr * F2 * Q1
-            t02 += A * F0 * Q2 + Br * F0 * Q3 + Cr * F1 * Q2
-        if fhi > flo:       # crossed rows lie on either side of the wholly positive block
-            r_a, r_b, r_c, r_d = alo, flo, fhi, ahi
-        else:
-            r_a, r_b, r_c, r_d = alo, ahi, ahi, ahi
-        # a crossed row's positive part is [j, nx) when u grows along the row (Cr > 0), else [0, j);
-        # j is first estimated without a division, then settled by the exact test of _positive_range
-        rising = Cr > 0.0
-        inv = -rects[s, 8] / Cr if (r_b > r_a or r_d > r_c) else 0.0
-        xs = x0 * rects[s, 8]
-        E0, E1, E2, E3 = pre[s, xi, 0, nx], pre[s, xi, 1, nx], pre[s, xi, 2, nx], pre[s, xi, 3, nx]
-        for part in range(2):
-            k0, k1 = (r_a, r_b) if part == 0 else (r_c, r_d)
-            for k in range(k0, k1):
-                y = y0 + sp * k
-                u0 = A + Br * y
-                t = u0 * inv - xs
-                if rising:
-                    j = 0 if t < 0.0 else (nx if t >= nx else int(t) + 1)
-                    while j > 0 and u0 + Cr * (x0 + sp * (j - 1)) > 0.0:
-                        j -= 1
-                    while j < nx and not (u0 + Cr * (x0 + sp * j) > 0.0):
-                        j += 1
-                    if j >= nx:
-                        continue
-                    P0 = E0 - pre[s, xi, 0, j]
-                    P1 = E1 - pre[s, xi, 1, j]
-                    P2 = E2 - pre[s, xi, 2, j]
-                    P3 = E3 - pre[s, xi, 3, j]
-                else:
-                    j = 0 if t < 0.0 else (nx if t >= nx else int(math.ceil(t)))
-                    while j < nx and u0 + Cr * (x0 + sp * j) > 0.0:
-                        j += 1
-                    while j > 0 and not (u0 + Cr * (x0 + sp * (j - 1)) > 0.0):
-                        j -= 1
-                    if j <= 0:
-                        continue
-                    P0 = pre[s, xi, 0, j]
-                    P1 = pre[s, xi, 1, j]
-                    P2 = pre[s, xi, 2, j]
-                    P3 = pre[s, xi, 3, j]
-                r00 = u0 * P0 + Cr * P1
-                r10 = u0 * P1 + Cr * P2
-                r20 = u0 * P2 + Cr * P3
-                t00 += r00
-                t10 += r10
-                t20 += r20
-                t01 += y * r00
-                t11 += y * r10
-                t02 += y * y * r00
+            flo, fhi = max(lo1, lo2), min(hi1, hi2)
+            alo, ahi = min(lo1, lo2), max(hi1, hi2)
+            if lo1 == hi1:
+                alo, ahi = lo2, hi2
+            elif lo2 == hi2:
+                alo, ahi = lo1, hi1
+            if fhi > flo:
+                Q0 = pre[s, yi, 0, fhi] - pre[s, yi, 0, flo]
+                Q1 = pre[s, yi, 1, fhi] - pre[s, yi, 1, flo]
+                Q2 = pre[s, yi, 2, fhi] - pre[s, yi, 2, flo]
+                Q3 = pre[s, yi, 3, fhi] - pre[s, yi, 3, flo]
+                t00 += A * F0 * Q0 + Br * F0 * Q1 + Cr * F1 * Q0
+                t10 += A * F1 * Q0 + Br * F1 * Q1 + Cr * F2 * Q0
+                t20 += A * F2 * Q0 + Br * F2 * Q1 + Cr * F3 * Q0
+                t01 += A * F0 * Q1 + Br * F0 * Q2 + Cr * F1 * Q1
+                t11 += A * F1 * Q1 + Br * F1 * Q2 + Cr * F2 * Q1
+                t02 += A * F0 * Q2 + Br * F0 * Q3 + Cr * F1 * Q2
+            if fhi > flo:       # crossed rows lie on either side of the wholly positive block
+                r_a, r_b, r_c, r_d = alo, flo, fhi, ahi
+            else:
+                r_a, r_b, r_c, r_d = alo, ahi, ahi, ahi
+            # a crossed row's positive part is [j, nx) when u grows along the row (Cr > 0), else [0, j);
+            # j is first estimated without a division, then settled by the exact test of _positive_range
+            rising = Cr > 0.0
+            inv = -rects[s, 8] / Cr if (r_b > r_a or r_d > r_c) else 0.0
+            xs = x0 * rects[s, 8]
+            for part in range(2):
+                k0, k1 = (r_a, r_b) if part == 0 else (r_c, r_d)
+                for k in range(k0, k1):
+                    y = y0 + sp * k
+                    u0 = A + Br * y
+                    t = u0 * inv - xs
+                    if rising:
+                        j = 0 if t < 0.0 else (nx if t >= nx else int(t) + 1)
+                        while j > 0 and u0 + Cr * (x0 + sp * (j - 1)) > 0.0:
+                            j -= 1
+                        while j < nx and not (u0 + Cr * (x0 + sp * j) > 0.0):
+                            j += 1
+                        if j >= nx:
+                            continue
+                        P0 = F0 - pre[s, xi, 0, j]
+                        P1 = F1 - pre[s, xi, 1, j]
+                        P2 = F2 - pre[s, xi, 2, j]
+                        P3 = F3 - pre[s, xi, 3, j]
+                    else:
+                        j = 0 if t < 0.0 else (nx if t >= nx else int(math.ceil(t)))
+                        while j < nx and u0 + Cr * (x0 + sp * j) > 0.0:
+                            j += 1
+                        while j > 0 and not (u0 + Cr * (x0 + sp * (j - 1)) > 0.0):
+                            j -= 1
+                        if j <= 0:
+                            continue
+                        P0 = pre[s, xi, 0, j]
+                        P1 = pre[s, xi, 1, j]
+                        P2 = pre[s, xi, 2, j]
+                        P3 = pre[s, xi, 3, j]
+                    r00 = u0 * P0 + Cr * P1
+                    r10 = u0 * P1 + Cr * P2
+                    r20 = u0 * P2 + Cr * P3
+                    t00 += r00
+                    t10 += r10
+                    t20 += r20
+                    t01 += y * r00
+                    t11 += y * r10
+                    t02 += y * y * r00
+        if twin >= 0:
+            # the twin's u is -u here: its positive part is where u < 0, its sums -(whole - ours)
+            if part_sign == 1:
+                w00 = w10 = w01 = w20 = w02 = w11 = 0.0
+            else:
+                G0, G1, G2, G3 = pre[s, yi, 0, ny], pre[s, yi, 1, ny], pre[s, yi, 2, ny], pre[s, yi, 3, ny]
+                w00 = t00 - (A * F0 * G0 + Br * F0 * G1 + Cr * F1 * G0)
+                w10 = t10 - (A * F1 * G0 + Br * F1 * G1 + Cr * F2 * G0)
+                w20 = t20 - (A * F2 * G0 + Br * F2 * G1 + Cr * F3 * G0)
+                w01 = t01 - (A * F0 * G1 + Br * F0 * G2 + Cr * F1 * G1)
+                w11 = t11 - (A * F1 * G1 + Br * F1 * G2 + Cr * F2 * G1)
+                w02 = t02 - (A * F0 * G2 + Br * F0 * G3 + Cr * F1 * G2)
+            if swap:
+                w10, w01 = w01, w10
+                w20, w02 = w02, w20
+            m0, s1x, s1y, s1z, xx, yy, zz, xy, xz, yz = _moments(
+                a, pa, qa, rects[twin, 2], w00, w10, w01, w20, w02, w11, m0, s1x, s1y, s1z, xx, yy, zz, xy, xz, yz)
+        if part_sign == 0:
+            continue
         if swap:        # back to (p, q): x was q, y was p
             t10, t01 = t01, t10
             t20, t02 = t02, t20
-        # moments of this rectangle: r = (r_a, p, q) on axes (a, pa, qa)
-        m0 += t00
-        s1x, s1y, s1z = _add_axis(a, ra * t00, s1x, s1y, s1z)
-        s1x, s1y, s1z = _add_axis(pa, t10, s1x, s1y, s1z)
-        s1x, s1y, s1z = _add_axis(qa, t01, s1x, s1y, s1z)
-        xx, yy, zz = _add_axis(a, ra * ra * t00, xx, yy, zz)
-        xx, yy, zz = _add_axis(pa, t20, xx, yy, zz)
-        xx, yy, zz = _add_axis(qa, t02, xx, yy, zz)
-        xy, xz, yz = _add_pair(a, pa, ra * t10, xy, xz, yz)
-        xy, xz, yz = _add_pair(a, qa, ra * t01, xy, xz, yz)
-        xy, xz, yz = _add_pair(pa, qa, t11, xy, xz, yz)
+        m0, s1x, s1y, s1z, xx, yy, zz, xy, xz, yz = _moments(
+            a, pa, qa, ra, t00, t10, t01, t20, t02, t11, m0, s1x, s1y, s1z, xx, yy, zz, xy, xz, yz)
     dc = drag.dcoef
     s0 = dc * m0
     s1x, s1y, s1z = dc * s1x, dc * s1y, dc * s1z

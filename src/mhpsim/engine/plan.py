@@ -48,7 +48,7 @@ radius cm, omega rad/s, e1, e2 (3,) the circle's plane axes; cos_turn, sin_turn:
 turn per step; waypoints (W, 3) cm."""
 
 Drag = namedtuple("Drag", "rects pre dcoef")
-Drag.__doc__ = """Outer faces as rectangles: rects (R, 11) (column 8: 1 / spacing), pre (R, 2, 4, nmax + 1); dcoef = -rho c_d A / 2."""
+Drag.__doc__ = """Outer faces as rectangles: rects (R, 12) (column 8: 1 / spacing, 11: twin), pre (R, 2, 4, nmax + 1); dcoef = -rho c_d A / 2."""
 
 Geometry = namedtuple("Geometry", "is_box grid com_lattice module_size lo hi outer_cells")
 Geometry.__doc__ = """grid (a1, a2, a3) bool occupancy; com_lattice (3,); lo, hi (3,) bounding box
@@ -182,8 +182,19 @@ def drag_rectangles(robot: Robot) -> Drag:
                 pv = (np.arange(p_lo + i0, p_lo + i0 + n_p) + 0.5 - com[pa]) * s
                 qv = (np.arange(q_lo + j0, q_lo + j0 + n_q) + 0.5 - com[qa]) * s
                 ra = (plane + 0.5 - com[a]) * s + 0.5 * s * sign
-                rows.append([a, float(sign), ra, pa, qa, pv[0], qv[0], s, 1.0 / s, n_p, n_q])
+                rows.append([a, float(sign), ra, pa, qa, pv[0], qv[0], s, 1.0 / s, n_p, n_q, -1.0])
                 coords.append((pv, qv))
+    # twins: a rectangle (of more than one face) and the one of the same grid facing the other way
+    first = {}
+    for i, r in enumerate(rows):
+        if r[9] * r[10] > 1:
+            key = (r[0], r[5], r[6], r[9], r[10])
+            j = first.get(key)
+            if j is not None and rows[j][1] != r[1] and rows[j][11] == -1.0:
+                rows[j][11], r[11] = float(i), -2.0
+                del first[key]
+            elif j is None:
+                first[key] = i
     nmax = max(max(len(pv), len(qv)) for pv, qv in coords)
     pre = np.zeros((len(rows), 2, 4, nmax + 1))
     for i, (pv, qv) in enumerate(coords):
