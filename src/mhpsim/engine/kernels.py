@@ -44,6 +44,8 @@ _INV53 = 1.0 / 9007199254740992.0
 OK, NON_FINITE, NO_TWIST = 0, 1, 2
 #: noise models (:data:`mhpsim.engine.plan.NOISE_CODES`)
 REPLACE, FLIP, HELD, BURST = 0, 1, 2, 3
+#: sight-line verdicts of the direction tables (:func:`sight_table`)
+CLEAR, BLOCKED, UNDECIDED = 0, 1, 2
 #: goal motion kinds (:data:`mhpsim.model.goal.CODES`)
 STATIC, LINEAR, CIRCLE, RANDOM_WALK, WAYPOINTS = 0, 1, 2, 3, 4
 
@@ -528,6 +530,34 @@ def sight_blocked(geom, cell, face, gl):
     return -1
 
 
+@njit(cache=True, inline="always")
+def sight_table(bins, depth, o, cell, face, gl):
+    """Whether occludable face o (of ``cell`` (3,), face 0..5) sees gl (3,), lattice units, by its
+    direction table alone (:mod:`mhpsim.engine.visibility`): CLEAR (no cell can block any ray in
+    that direction), BLOCKED (the goal lies beyond a cell that every ray of the bin meets) or
+    UNDECIDED (the traversal decides)."""
+    ax = face >> 1
+    lx, ly = (ax + 1) % 3, (ax + 2) % 3
+    z = gl[ax] - (cell[ax] + 1) if face & 1 else cell[ax] - gl[ax]
+    if not z > 0.0:
+        return UNDECIDED
+    rx = gl[lx] - (cell[lx] + 0.5)
+    ry = gl[ly] - (cell[ly] + 0.5)
+    nb = int(math.sqrt(depth.shape[1]) + 0.5)          # bins per axis (the table's, not a constant:
+    k = _vis_bin(ry / (abs(ry) + z), nb) * nb + _vis_bin(rx / (abs(rx) + z), nb)   # cached code)
+    if (bins[o, k >> 6] >> np.uint64(k & 63)) & np.uint64(1) == 0:
+        return CLEAR
+    if z > depth[o, k] + 1e-9:
+        return BLOCKED
+    return UNDECIDED
+
+
+@njit(cache=True, inline="always")
+def _vis_bin(s, nb):
+    b = int((s + 1.0) * (0.5 * nb)) if s > -1.0 else 0
+    return min(max(b, 0), nb - 1)
+
+
 @njit(cache=True, _nrt=False)
 def segment_meets_cell(geom, cell, face, gl, flat):
     """Whether the segment from the sensor of (cell, face) to gl (t in (0, 1]) meets the
@@ -636,13 +666,18 @@ def occlusion_exceptions(sense, geom, g, cls_idx, work, n_exc):
         mi = work.mod_idx[m]
         cur = mi if mi >= 0 else cls_idx[k]
         bit = 1 << (nf + f)
-        if cur & bit:
-            # the cell that blocked this face last time is tried first (a slab test); else trace
+        if not cur & bit:
+            continue
+        # the direction table first; undecided: the cell that blocked this face last time
+        # (a slab test), else the traversal
+        vis = sight_table(sense.occ_bins, sense.occ_depth, o, sense.cells[m], f, gl)
+        if vis == UNDECIDED:
             wc = work.occ_witness[o]
             if not (wc >= 0 and segment_meets_cell(geom, sense.cells[m], f, gl, wc)):
                 wc = sight_blocked(geom, sense.cells[m], f, gl)
                 work.occ_witness[o] = wc
-            if wc >= 0:
+            vis = BLOCKED if wc >= 0 else CLEAR
+        if vis == BLOCKED:
                 if mi < 0:
                     work.exc_list[n_exc] = m
                     n_exc += 1
@@ -742,11 +777,13 @@ def boolean_control(sense, geom, ctl, noise, g, key_s, key_a, work, thrust, reco
         lines = ctl.tab_lines[code]
     else:
         cls_idx = work.cls_idx
-        if ctl.has_table:
-            for k in range(K):
-                cls_idx[k] = ctl.tab_cls_idx[code, k]
-        else:
-            class_inputs(sense, work.ranks, cls_idx)
+        if work.memo[0] != code:            # the class inputs are a function of the rank code
+            if ctl.has_table:
+                for k in range(K):
+                    cls_idx[k] = ctl.tab_cls_idx[code, k]
+            else:
+                class_inputs(sense, work.ranks, cls_idx)
+            work.memo[0] = code
         n_exc = occlusion_exceptions(sense, geom, g, cls_idx, work, 0)
         lines = 0
         int_noisy = False
@@ -773,8 +810,15 @@ def boolean_control(sense, geom, ctl, noise, g, key_s, key_a, work, thrust, reco
         for j in range(6):
             thrust[j] = ctl.tab_wrench[code, lines, j]
         count = ctl.tab_count[code, lines]
+    elif work.memo[1] == code and work.memo[2] == lines:        # the class sums of the last step
+        for j in range(6):
+            thrust[j] = work.memo_sum[j]
+        count = work.memo[3]
     else:
         count = class_pumps(ctl, work.cls_idx, lines, work.cls_pmask, thrust)
+        for j in range(6):
+            work.memo_sum[j] = thrust[j]
+        work.memo[1], work.memo[2], work.memo[3] = code, lines, count
     t0 = t1 = t2 = t3 = t4 = t5 = 0.0
     for i in range(n_exc):
         m = work.exc_list[i]
@@ -911,6 +955,7 @@ def true_readings(sense, geom, ctl_face_mod, ctl_face_bit, g, work, rec_d):
     plane_ranks(sense, g, ranks)
     cls_idx = work.cls_idx
     class_inputs(sense, ranks, cls_idx)
+    work.memo[0] = -1
     n_exc = occlusion_exceptions(sense, geom, g, cls_idx, work, 0)
     for f in range(ctl_face_mod.shape[0]):
         m = ctl_face_mod[f]

@@ -29,6 +29,7 @@ from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
+from mhpsim.engine.visibility import visibility_tables
 from mhpsim.errors import MhpsimError
 from mhpsim.model.robot import FACE_AXIS, FACE_SIGN, RHO, Robot
 from mhpsim.physics.actuation import face_wrenches
@@ -55,11 +56,13 @@ Geometry.__doc__ = """grid (a1, a2, a3) bool occupancy; com_lattice (3,); lo, hi
 (body frame, cm); outer_cells (N_out, 3) int cells with an outer face."""
 
 Sense = namedtuple("Sense", "nf planes n_planes rank_stride cls_code cls_plane cls_count mod_class occ_mod "
-                            "occ_face cells")
+                            "occ_face cells occ_bins occ_depth")
 Sense.__doc__ = """planes (nf, P) sorted offsets per direction (padded with +inf); n_planes (nf,);
 rank_stride (nf,) mixed-radix strides; cls_code (K,) contact codes; cls_plane (K, nf) plane
 index of each class face (2^30 where joined); cls_count (K,); mod_class (N,); occ_mod, occ_face
-(O,) the occludable faces; cells (N, 3)."""
+(O,) the occludable faces; cells (N, 3); occ_bins (O, visibility.WORDS) uint64: the directions
+in which each occludable face might be blocked, occ_depth (O, visibility.BINS^2) the depth beyond which
+it surely is (:mod:`mhpsim.engine.visibility`)."""
 
 BooleanTables = namedtuple("BooleanTables", "nf line_table pump_table cls_nface cls_wrench per_face face_mod "
                                             "face_bit mod_face_ptr mod_faces has_table tab_cls_idx tab_lines "
@@ -109,8 +112,10 @@ int_class: the interior modules' class (-1: none); int_cdf (2^M,) CDF of their l
 
 Work = namedtuple("Work", "ranks cls_idx cls_pmask exc_list mod_idx exc_count gl R g rel thrust x v w q rec_pumps "
                            "rec_d pump_on prev qs_cache qs_n qs_ws qs_wm occ_witness goal_w goal_u goal_i goal_key "
-                           "burst_end burst_val burst_act burst_on burst_n burst_k pump_end pump_val")
-Work.__doc__ = """Scratch of one thread: per-class and per-module buffers, the body state and recording rows."""
+                           "burst_end burst_val burst_act burst_on burst_n burst_k pump_end pump_val memo memo_sum")
+Work.__doc__ = """Scratch of one thread: per-class and per-module buffers, the body state and recording rows;
+memo (4,): the rank code that cls_idx holds, and the (code, lines) whose class pump sum memo_sum (6,) and
+count (memo[3]) hold (-1: none; the class sums depend on nothing else)."""
 Out = namedtuple("Out", "done_step reached final_dist pump_count final_g status goals_reached goal_steps")
 Out.__doc__ = """Per trial (B,): done_step, reached, final_dist, pump_count, final_g (B, 3) body frame,
 status; goals_reached (B,) and goal_steps (B, W) the waypoints touched by face 1 and when (W = 0
@@ -287,7 +292,8 @@ def sense_tables(robot: Robot) -> Sense:
     occ_f = np.concatenate(occ_f) if occ_f else np.zeros(0, np.int64)
     return Sense(nf, _c(plane_arr), _c(n_planes), _c(stride), _c(uniq[:, 0], np.int64), _c(uniq[:, 1:], np.int64),
                  _c(np.bincount(mod_class, minlength=len(uniq)), np.int64), _c(mod_class, np.int64),
-                 _c(occ_m, np.int64), _c(occ_f, np.int64), _c(cells, np.int64))
+                 _c(occ_m, np.int64), _c(occ_f, np.int64), _c(cells, np.int64),
+                 *visibility_tables(cells, occ_m, occ_f))
 
 
 def faces_of(robot: Robot):
@@ -312,7 +318,7 @@ def new_work(robot: Robot, sense: Sense, burst_bits: int = 0) -> Work:
                 np.zeros((nb, max(burst_bits, 1)), np.int64), np.zeros(nb, np.int64), np.zeros(nb, np.int64),
                 np.zeros(nb, np.bool_), np.zeros(1, np.int64), np.zeros(1, np.int64), np.zeros(F if burst_bits else 0,
                                                                                              np.int64),
-                np.zeros(F if burst_bits else 0, np.int64))
+                np.zeros(F if burst_bits else 0, np.int64), np.full(4, -1, np.int64), np.zeros(6))
 
 
 # ---------------------------------------------------------------- controller structures

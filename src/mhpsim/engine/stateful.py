@@ -154,6 +154,7 @@ def stateful_control(sense, geom, prog, noise, g, key_s, key_a, work, sw, thrust
     plane_ranks(sense, g, work.ranks)
     cls_idx = work.cls_idx
     class_inputs(sense, work.ranks, cls_idx)
+    work.memo[0] = -1                   # cls_idx is this kernel's now (kernels.boolean_control's memo)
     n_exc = occlusion_exceptions(sense, geom, g, cls_idx, work, 0)
     if noise.ps > 0.0:
         if noise.model == BURST:

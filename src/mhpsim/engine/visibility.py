@@ -1,0 +1,151 @@
+"""Direction tables that spare most sight-line traversals of non-box robots.
+
+For every occludable face (:func:`mhpsim.engine.plan.sense_tables`), the directions in
+front of it are split into ``BINS`` x ``BINS`` bins and a bin is marked when some ray
+from the face's sensor (its centre) in a direction of the bin might meet an occupied
+cell.  A goal whose direction falls in an unmarked bin is in plain sight, whatever its
+distance: the engine skips the traversal (:func:`mhpsim.engine.kernels.sight_table`).
+The marking is conservative, so the readings are exactly those of the traversal:
+
+* a direction in front of the face (depth z > 0 along its normal, lateral offsets x, y
+  in lattice units) is written as the ratios (x / z, y / z) and compressed to
+  s = t / (1 + |t|) in (-1, 1), cut into ``BINS`` equal bins per axis;
+* the ratios of the points of a cell (its cube widened by 1e-9 on every side, depth
+  clipped to z >= 0) lie in a rectangle: [min x / z, max x / z] x [min y / z, max y / z]
+  over the cube; every bin the rectangle touches (widened by 1e-9 in s) is marked;
+* only cells with a part in front of the face's plane are considered (the traversal
+  only steps forward along the normal);
+* a bin is also given a depth beyond which it is surely blocked: the deepest point at which
+  one of its four corner rays enters a cell that all four meet (the cube shrunk by 1e-9;
+  the directions that meet a cube form a convex set, so every ray of the bin meets it);
+  a goal deeper than that (plus 1e-9) is blocked, whatever cell the traversal would find
+  first.  Bins at the table's border (unbounded ratios) never are.
+
+The table costs one pass over the cells per occludable face; above ``MAX_PAIRS`` face-cell
+pairs (a robot of many thousand modules) every bin is marked and every face traced, as
+without the table (same readings, no saving).
+"""
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+#: bins per axis of each face's table (BINS^2 bits per face)
+BINS = 32
+#: words per face
+WORDS = (BINS * BINS + 63) // 64
+#: most face-cell pairs examined (about a second on one core); above it every bin is marked
+MAX_PAIRS = 200_000_000
+_EPS = 1e-9
+
+
+@njit(cache=True, inline="always")
+def _squash(t):
+    if t == np.inf:
+        return 1.0
+    if t == -np.inf:
+        return -1.0
+    return t / (1.0 + abs(t))
+
+
+@njit(cache=True, inline="always")
+def _bin(s, nb):
+    b = int((s + 1.0) * 0.5 * nb) if s > -1.0 else 0
+    return min(max(b, 0), nb - 1)
+
+
+@njit(cache=True, inline="always")
+def _ratio_range(x0, x1, z0, z1):
+    """[min, max] of x / z over x in [x0, x1], z in [z0, z1] (0 <= z0 < z1; z0 = 0: unbounded)."""
+    lo = x0 / z1 if x0 >= 0.0 else (x0 / z0 if z0 > 0.0 else -np.inf)
+    hi = (x1 / z0 if z0 > 0.0 else np.inf) if x1 >= 0.0 else x1 / z1
+    return lo, hi
+
+
+@njit(cache=True, inline="always")
+def _entry_depth(tx, ty, x0, x1, y0, y1, z0, z1):
+    """Depth at which the ray (tx z, ty z, z), z > 0, enters the box, or +inf if it misses it."""
+    lo, hi = z0, z1
+    for t, a0, a1 in ((tx, x0, x1), (ty, y0, y1)):
+        if t == 0.0:
+            if not (a0 < 0.0 < a1):
+                return np.inf
+        else:
+            e, f = a0 / t, a1 / t
+            if e > f:
+                e, f = f, e
+            lo, hi = max(lo, e), min(hi, f)
+    return lo if lo < hi else np.inf
+
+
+@njit(cache=True)
+def _tables(cells, occ_mod, occ_face, nb, words, marks, depth):
+    O, N = occ_mod.shape[0], cells.shape[0]
+    full = nb * nb
+    one = np.uint64(1)
+    edge = np.empty(nb + 1)                             # bin edges as ratios (+-inf at the ends)
+    for i in range(nb + 1):
+        sq = 2.0 * i / nb - 1.0
+        edge[i] = -np.inf if i == 0 else (np.inf if i == nb else sq / (1.0 - abs(sq)))
+    for o in range(O):
+        m, f = occ_mod[o], occ_face[o]
+        ax = f >> 1
+        lx, ly = (ax + 1) % 3, (ax + 2) % 3
+        forward = (f & 1) == 1
+        plane = cells[m, ax] + 1 if forward else cells[m, ax]
+        px, py = cells[m, lx] + 0.5, cells[m, ly] + 0.5
+        marked = 0
+        for j in range(N):
+            if forward:
+                z0 = float(cells[j, ax] - plane)
+            else:
+                z0 = float(plane - cells[j, ax] - 1)
+            if z0 + 1.0 <= 0.0:
+                continue                                # wholly behind the plane
+            x0 = cells[j, lx] - px
+            y0 = cells[j, ly] - py
+            # might block: the cube widened by eps
+            z0e = max(z0 - _EPS, 0.0)
+            z1e = z0 + 1.0 + _EPS
+            tx0, tx1 = _ratio_range(x0 - _EPS, x0 + 1.0 + _EPS, z0e, z1e)
+            ty0, ty1 = _ratio_range(y0 - _EPS, y0 + 1.0 + _EPS, z0e, z1e)
+            bx0, bx1 = _bin(_squash(tx0) - _EPS, nb), _bin(_squash(tx1) + _EPS, nb)
+            by0, by1 = _bin(_squash(ty0) - _EPS, nb), _bin(_squash(ty1) + _EPS, nb)
+            for by in range(by0, by1 + 1):
+                for bx in range(bx0, bx1 + 1):
+                    k = by * nb + bx
+                    w = marks[o, k >> 6]
+                    bit = one << np.uint64(k & 63)
+                    if not (w & bit):
+                        marks[o, k >> 6] = w | bit
+                        marked += 1
+                    # surely blocked beyond some depth: every ray of the bin (its four corner
+                    # rays: the directions that meet a box are convex) meets the cube shrunk by eps
+                    if bx == 0 or by == 0 or bx == nb - 1 or by == nb - 1:
+                        continue                        # unbounded bins
+                    zmax = 0.0
+                    for cx in range(2):
+                        for cy in range(2):
+                            ze = _entry_depth(edge[bx + cx], edge[by + cy], x0 + _EPS, x0 + 1.0 - _EPS,
+                                              y0 + _EPS, y0 + 1.0 - _EPS, max(z0, 0.0) + _EPS, z0 + 1.0 - _EPS)
+                            zmax = max(zmax, ze)
+                    if zmax < depth[o, k]:
+                        depth[o, k] = zmax
+    return marked == full
+
+
+def visibility_tables(cells: np.ndarray, occ_mod: np.ndarray, occ_face: np.ndarray):
+    """(marks (O, WORDS) uint64, depth (O, BINS^2)): bit by * BINS + bx of face o set where a ray in
+    that bin might be blocked; depth[o, k]: a goal deeper than this along the face's normal is
+    surely blocked in bin k (+inf: never sure)."""
+    O = len(occ_mod)
+    marks = np.zeros((O, WORDS), np.uint64)
+    depth = np.full((O, BINS * BINS), np.inf)
+    if O == 0:
+        return marks, depth
+    if O * len(cells) > MAX_PAIRS:
+        marks[:] = np.uint64(2**64 - 1)
+        return marks, depth
+    _tables(np.ascontiguousarray(cells, np.int64), np.ascontiguousarray(occ_mod, np.int64),
+            np.ascontiguousarray(occ_face, np.int64), BINS, WORDS, marks, depth)
+    return marks, depth

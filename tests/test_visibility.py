@@ -1,0 +1,86 @@
+"""The direction tables of non-box robots (engine/visibility.py) against the voxel traversal.
+
+A table verdict must never contradict the traversal it spares (CLEAR where a cell blocks the
+sight line, BLOCKED where none does), and trials must be identical with the tables and with
+tables that decide nothing (every face traced, as the engine ran before they existed).
+"""
+import numpy as np
+import pytest
+from numba import njit
+
+from mhpsim import controllers
+from mhpsim.engine import kernels, visibility
+from mhpsim.engine.plan import Plan, sense_tables
+from mhpsim.engine.trials import initial_quaternions
+from mhpsim.model import library
+from mhpsim.model.params import Params
+from mhpsim.model.polycube import random_polycube
+
+
+@njit(cache=False)
+def _verdicts(sense, geom, gls, out):
+    """out[verdict, traversal blocked] counts over every goal (G, 3) and occludable face in front."""
+    for i in range(gls.shape[0]):
+        gl = gls[i]
+        for o in range(sense.occ_mod.shape[0]):
+            cell = sense.cells[sense.occ_mod[o]]
+            f = sense.occ_face[o]
+            ax = f >> 1
+            z = gl[ax] - (cell[ax] + 1) if f & 1 else cell[ax] - gl[ax]
+            if not z > 0.0:
+                continue
+            v = kernels.sight_table(sense.occ_bins, sense.occ_depth, o, cell, f, gl)
+            out[v, 1 if kernels.sight_blocked(geom, cell, f, gl) >= 0 else 0] += 1
+
+
+def _goals(cells, rng, n):
+    lo, hi = cells.min(0), cells.max(0) + 1
+    near = rng.uniform(lo - 3, hi + 3, (n, 3))
+    far = (lo + hi) / 2 + rng.normal(size=(n, 3)) * 10 * (hi - lo).max()
+    # on lattice planes, edges and corners, and at face centres' heights: the traversal's tie cases
+    snapped = np.round(rng.uniform(lo - 2, hi + 2, (n, 3)) * 2) / 2
+    return np.ascontiguousarray(np.concatenate([near, far, snapped]))
+
+
+SHAPES = ["cup", "hollow-box", "ring", "comb", "tunnel-box", "stairs", "l"]
+
+
+@pytest.mark.parametrize("name", SHAPES + ["random-300-s7", "random-150-s2"])
+def test_table_verdicts_agree_with_the_traversal(name):
+    robot = (random_polycube(int(name.split("-")[1]), seed=int(name.split("s")[-1]))
+             if name.startswith("random") else library.load(name))
+    ctl = controllers.get("3d-0sp")
+    plan = Plan(robot, ctl, Params())
+    out = np.zeros((3, 2), np.int64)
+    _verdicts(plan.sense, plan.geometry, _goals(plan.sense.cells, np.random.default_rng(1), 300), out)
+    assert out[kernels.CLEAR, 1] == 0, f"{name}: the table says clear where a cell blocks ({out.tolist()})"
+    assert out[kernels.BLOCKED, 0] == 0, f"{name}: the table says blocked where nothing blocks ({out.tolist()})"
+    # and it is worth having: it decides a good part of the sight lines, both ways
+    decided = out[kernels.CLEAR, 0] + out[kernels.BLOCKED, 1]
+    assert decided > 0.3 * out.sum() and out[kernels.CLEAR, 0] > 0 and out[kernels.BLOCKED, 1] > 0, out.tolist()
+
+
+def test_a_box_has_no_tables_and_a_huge_shape_traces_every_face(monkeypatch):
+    assert sense_tables(library.load("box-6")).occ_bins.shape[0] == 0
+    robot = random_polycube(60, seed=4)
+    monkeypatch.setattr(visibility, "MAX_PAIRS", 10)
+    marks, depth = visibility.visibility_tables(robot.cells, np.array([0, 1]), np.array([0, 1]))
+    assert (marks == np.uint64(2**64 - 1)).all() and np.isinf(depth).all()
+
+
+@pytest.mark.parametrize("name,ctl_name", [("cup", "3d-5sp"), ("random-120-s3", "3d-0sp"), ("comb", "3d-2sp")])
+def test_trials_identical_without_the_tables(name, ctl_name):
+    robot = (random_polycube(int(name.split("-")[1]), seed=int(name.split("s")[-1]))
+             if name.startswith("random") else library.load(name))
+    ctl = controllers.get(ctl_name)
+    p = Params(distance=4 * robot.bounding_radius, duration=150.0)
+    idx = np.arange(6)
+    q0 = initial_quaternions(robot, 5, idx)
+    with_tables = Plan(robot, ctl, p)
+    blind = Plan(robot, ctl, p)
+    blind.sense = blind.sense._replace(occ_bins=np.full_like(blind.sense.occ_bins, np.uint64(2**64 - 1)),
+                                       occ_depth=np.full_like(blind.sense.occ_depth, np.inf))
+    a, _ = with_tables.run(5, idx, q0, threads=1)
+    b, _ = blind.run(5, idx, q0, threads=1)
+    for field in ("done_step", "reached", "final_dist", "pump_count", "final_g", "status"):
+        np.testing.assert_array_equal(getattr(a, field), getattr(b, field), err_msg=field)
