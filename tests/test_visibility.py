@@ -29,7 +29,8 @@ def _verdicts(sense, geom, gls, out):
             z = gl[ax] - (cell[ax] + 1) if f & 1 else cell[ax] - gl[ax]
             if not z > 0.0:
                 continue
-            v = kernels.sight_table(sense.occ_bins, sense.occ_depth, o, cell, f, gl)
+            v = kernels.sight_table(sense.occ_bins, sense.occ_depth, visibility.BINS, o, z,
+                                    gl[(ax + 1) % 3] - (cell[(ax + 1) % 3] + 0.5), gl[(ax + 2) % 3] - (cell[(ax + 2) % 3] + 0.5))
             out[v, 1 if kernels.sight_blocked(geom, cell, f, gl) >= 0 else 0] += 1
 
 

@@ -185,8 +185,10 @@ def drag_wrench(drag, v0, v1, v2, w0, w1, w2):
     n - 1) one by one.  A rectangle's *twin* (column 11: its index, or -1; -2 marks the
     twin itself) is the rectangle of the same grid facing the other way (a box's opposite
     sides): there u.n is exactly the negative, so its positive part is the rest of the
-    grid and its sums are the whole grid's minus this one's, negated.  Scalars only:
-    nothing is allocated.
+    grid and its sums are the whole grid's minus this one's, negated.  Non-box robots' small
+    rectangles come as single faces instead (``drag.faces`` (Fs, 3): r_a, p, q, grouped by
+    direction at ``drag.face_ptr`` (7,)), summed without a branch.  Scalars only: nothing is
+    allocated.
     """
     rects, pre = drag.rects, drag.pre
     m0 = 0.0
@@ -342,6 +344,43 @@ def drag_wrench(drag, v0, v1, v2, w0, w1, w2):
             t20, t02 = t02, t20
         m0, s1x, s1y, s1z, xx, yy, zz, xy, xz, yz = _moments(
             a, pa, qa, ra, t00, t10, t01, t20, t02, t11, m0, s1x, s1y, s1z, xx, yy, zz, xy, xz, yz)
+    # the faces of small rectangles (non-box robots), one direction at a time, without branches
+    fp, fc = drag.face_ptr, drag.faces
+    for d in range(6):
+        if fp[d + 1] == fp[d]:
+            continue
+        a = d >> 1
+        pa, qa = (a + 1) % 3, (a + 2) % 3
+        sg = 1.0 if d & 1 else -1.0
+        A = sg * _pick(a, v0, v1, v2)
+        B = sg * _pick(pa, w0, w1, w2)
+        C = -sg * _pick(qa, w0, w1, w2)
+        t00 = t10 = t01 = t20 = t02 = t11 = r0 = r1 = r2 = r00 = 0.0
+        for i in range(fp[d], fp[d + 1]):
+            ra, pp, qq = fc[i, 0], fc[i, 1], fc[i, 2]
+            un = A + B * qq + C * pp
+            un = un if un > 0.0 else 0.0
+            up, uq, ur = un * pp, un * qq, un * ra
+            t00 += un
+            t10 += up
+            t01 += uq
+            t20 += up * pp
+            t02 += uq * qq
+            t11 += up * qq
+            r0 += ur
+            r1 += ur * pp
+            r2 += ur * qq
+            r00 += ur * ra
+        m0 += t00
+        s1x, s1y, s1z = _add_axis(a, r0, s1x, s1y, s1z)
+        s1x, s1y, s1z = _add_axis(pa, t10, s1x, s1y, s1z)
+        s1x, s1y, s1z = _add_axis(qa, t01, s1x, s1y, s1z)
+        xx, yy, zz = _add_axis(a, r00, xx, yy, zz)
+        xx, yy, zz = _add_axis(pa, t20, xx, yy, zz)
+        xx, yy, zz = _add_axis(qa, t02, xx, yy, zz)
+        xy, xz, yz = _add_pair(a, pa, r1, xy, xz, yz)
+        xy, xz, yz = _add_pair(a, qa, r2, xy, xz, yz)
+        xy, xz, yz = _add_pair(pa, qa, t11, xy, xz, yz)
     dc = drag.dcoef
     s0 = dc * m0
     s1x, s1y, s1z = dc * s1x, dc * s1y, dc * s1z
@@ -531,20 +570,17 @@ def sight_blocked(geom, cell, face, gl):
 
 
 @njit(cache=True, inline="always")
-def sight_table(bins, depth, o, cell, face, gl):
-    """Whether occludable face o (of ``cell`` (3,), face 0..5) sees gl (3,), lattice units, by its
-    direction table alone (:mod:`mhpsim.engine.visibility`): CLEAR (no cell can block any ray in
-    that direction), BLOCKED (the goal lies beyond a cell that every ray of the bin meets) or
-    UNDECIDED (the traversal decides)."""
-    ax = face >> 1
-    lx, ly = (ax + 1) % 3, (ax + 2) % 3
-    z = gl[ax] - (cell[ax] + 1) if face & 1 else cell[ax] - gl[ax]
+def sight_table(bins, depth, nb, o, z, rx, ry):
+    """Whether occludable face o sees the goal by its direction table alone
+    (:mod:`mhpsim.engine.visibility`): the goal at depth z along the face's normal and lateral
+    offsets rx, ry from the face's centre (lattice units, axes (a + 1) % 3 and (a + 2) % 3).
+    CLEAR: no cell can block any ray in that direction; BLOCKED: the goal lies beyond a cell that
+    every ray of the bin meets; UNDECIDED: the traversal decides.  ``nb``: the tables' bins per
+    axis (from their shape, not a constant of :mod:`mhpsim.engine.visibility`: compiled code is
+    cached per file)."""
     if not z > 0.0:
         return UNDECIDED
-    rx = gl[lx] - (cell[lx] + 0.5)
-    ry = gl[ly] - (cell[ly] + 0.5)
-    nb = int(math.sqrt(depth.shape[1]) + 0.5)          # bins per axis (the table's, not a constant:
-    k = _vis_bin(ry / (abs(ry) + z), nb) * nb + _vis_bin(rx / (abs(rx) + z), nb)   # cached code)
+    k = _vis_bin(ry / (abs(ry) + z), nb) * nb + _vis_bin(rx / (abs(rx) + z), nb)
     if (bins[o, k >> 6] >> np.uint64(k & 63)) & np.uint64(1) == 0:
         return CLEAR
     if z > depth[o, k] + 1e-9:
@@ -659,25 +695,31 @@ def occlusion_exceptions(sense, geom, g, cls_idx, work, n_exc):
     gl = work.gl
     for j in range(3):
         gl[j] = g[j] / geom.module_size + geom.com_lattice[j]
-    for o in range(nocc):
-        m = sense.occ_mod[o]
-        f = sense.occ_face[o]
-        k = sense.mod_class[m]
-        mi = work.mod_idx[m]
-        cur = mi if mi >= 0 else cls_idx[k]
+    nb = int(math.sqrt(sense.occ_depth.shape[1]) + 0.5)
+    geo = sense.occ_geo
+    for f in range(nf):                     # the occludable faces come grouped by direction
+        ax = f >> 1
+        forward = f & 1 == 1
+        gax, glx, gly = gl[ax], gl[(ax + 1) % 3], gl[(ax + 2) % 3]
         bit = 1 << (nf + f)
-        if not cur & bit:
-            continue
-        # the direction table first; undecided: the cell that blocked this face last time
-        # (a slab test), else the traversal
-        vis = sight_table(sense.occ_bins, sense.occ_depth, o, sense.cells[m], f, gl)
-        if vis == UNDECIDED:
-            wc = work.occ_witness[o]
-            if not (wc >= 0 and segment_meets_cell(geom, sense.cells[m], f, gl, wc)):
-                wc = sight_blocked(geom, sense.cells[m], f, gl)
-                work.occ_witness[o] = wc
-            vis = BLOCKED if wc >= 0 else CLEAR
-        if vis == BLOCKED:
+        for o in range(sense.occ_ptr[f], sense.occ_ptr[f + 1]):
+            m = sense.occ_mod[o]
+            k = sense.mod_class[m]
+            mi = work.mod_idx[m]
+            cur = mi if mi >= 0 else cls_idx[k]
+            if not cur & bit:
+                continue
+            # the direction table first; undecided: the cell that blocked this face last time
+            # (a slab test), else the traversal
+            z = gax - geo[o, 0] if forward else geo[o, 0] - gax
+            vis = sight_table(sense.occ_bins, sense.occ_depth, nb, o, z, glx - geo[o, 1], gly - geo[o, 2])
+            if vis == UNDECIDED:
+                wc = work.occ_witness[o]
+                if not (wc >= 0 and segment_meets_cell(geom, sense.cells[m], f, gl, wc)):
+                    wc = sight_blocked(geom, sense.cells[m], f, gl)
+                    work.occ_witness[o] = wc
+                vis = BLOCKED if wc >= 0 else CLEAR
+            if vis == BLOCKED:
                 if mi < 0:
                     work.exc_list[n_exc] = m
                     n_exc += 1
@@ -754,8 +796,8 @@ def burst_hit(noise, work, f, u):
     return work.pump_end[f] > kk
 
 
-@njit(cache=True, _nrt=False)
-def boolean_control(sense, geom, ctl, noise, g, key_s, key_a, work, thrust, recording, rec_pumps, rec_d):
+@njit(cache=True, _nrt=False, inline="always")
+def _boolean_control(sense, geom, ctl, noise, g, key_s, key_a, work, thrust, recording, rec_pumps, rec_d):
     """Pump wrench (into ``thrust``) of a Boolean controller for one trial-step.
 
     Returns (number of active external pumps, line bit mask).  Every module's inputs
@@ -824,6 +866,8 @@ def boolean_control(sense, geom, ctl, noise, g, key_s, key_a, work, thrust, reco
         m = work.exc_list[i]
         nm = ctl.pump_table[work.mod_idx[m] | high]
         tm = ctl.pump_table[work.cls_idx[sense.mod_class[m]] | high]
+        if nm == tm:
+            continue                        # pumps as its class's: nothing to correct
         for t in range(ctl.mod_face_ptr[m], ctl.mod_face_ptr[m + 1]):
             f = ctl.mod_faces[t]
             bit = ctl.face_bit[f]
@@ -885,6 +929,13 @@ def table_control(sense, ctl, g, ranks, thrust):
     for j in range(6):
         thrust[j] = ctl.tab_wrench[code, lines, j]
     return ctl.tab_count[code, lines], lines
+
+
+@njit(cache=True, _nrt=False)
+def boolean_control(sense, geom, ctl, noise, g, key_s, key_a, work, thrust, recording, rec_pumps, rec_d):
+    """:func:`_boolean_control` as a function of its own (the trial loop has its own inlined copy:
+    a call passes every array of the scratch, about 100 ns a step)."""
+    return _boolean_control(sense, geom, ctl, noise, g, key_s, key_a, work, thrust, recording, rec_pumps, rec_d)
 
 
 @njit(cache=True)
@@ -1515,8 +1566,8 @@ def run_boolean(body, motion, drag, axis_res, geom, sense, ctl, noise, work, see
             if table_only and not recording:
                 n_on, lines = table_control(sense, ctl, work.g, work.ranks, work.thrust)
             else:
-                n_on, lines = boolean_control(sense, geom, ctl, noise, work.g, key_s, key_a, work, work.thrust,
-                                              recording, work.rec_pumps, work.rec_d)
+                n_on, lines = _boolean_control(sense, geom, ctl, noise, work.g, key_s, key_a, work, work.thrust,
+                                               recording, work.rec_pumps, work.rec_d)
             if recording:
                 _record_step(rec, work, b, k, lines)
             count += n_on

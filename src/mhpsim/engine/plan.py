@@ -48,21 +48,25 @@ Motion.__doc__ = """How the goal moves (:mod:`mhpsim.model.goal`): kind (0 stati
 radius cm, omega rad/s, e1, e2 (3,) the circle's plane axes; cos_turn, sin_turn: the random walk's
 turn per step; waypoints (W, 3) cm."""
 
-Drag = namedtuple("Drag", "rects pre dcoef")
-Drag.__doc__ = """Outer faces as rectangles: rects (R, 12) (column 8: 1 / spacing, 11: twin), pre (R, 2, 4, nmax + 1); dcoef = -rho c_d A / 2."""
+Drag = namedtuple("Drag", "rects pre faces face_ptr dcoef")
+Drag.__doc__ = """Outer faces as rectangles: rects (R, 12) (column 8: 1 / spacing, 11: twin), pre (R, 2, 4, nmax + 1);
+and (non-box robots) the faces of small rectangles one by one: faces (Fs, 3) (r_a, p, q) grouped by direction
+0..5, face_ptr (7,) the groups' starts; dcoef = -rho c_d A / 2."""
 
 Geometry = namedtuple("Geometry", "is_box grid com_lattice module_size lo hi outer_cells")
 Geometry.__doc__ = """grid (a1, a2, a3) bool occupancy; com_lattice (3,); lo, hi (3,) bounding box
 (body frame, cm); outer_cells (N_out, 3) int cells with an outer face."""
 
 Sense = namedtuple("Sense", "nf planes n_planes rank_stride cls_code cls_plane cls_count mod_class occ_mod "
-                            "occ_face cells occ_bins occ_depth")
+                            "occ_face cells occ_bins occ_depth occ_geo occ_ptr")
 Sense.__doc__ = """planes (nf, P) sorted offsets per direction (padded with +inf); n_planes (nf,);
 rank_stride (nf,) mixed-radix strides; cls_code (K,) contact codes; cls_plane (K, nf) plane
 index of each class face (2^30 where joined); cls_count (K,); mod_class (N,); occ_mod, occ_face
 (O,) the occludable faces; cells (N, 3); occ_bins (O, visibility.WORDS) uint64: the directions
 in which each occludable face might be blocked, occ_depth (O, visibility.BINS^2) the depth beyond which
-it surely is (:mod:`mhpsim.engine.visibility`)."""
+it surely is (:mod:`mhpsim.engine.visibility`); occ_geo (O, 3) each face's plane coordinate along its
+axis a and its centre on axes (a + 1) % 3, (a + 2) % 3 (lattice units); occ_ptr (nf + 1,) where each
+direction's faces start (they come grouped by direction)."""
 
 BooleanTables = namedtuple("BooleanTables", "nf line_table pump_table cls_nface cls_wrench per_face face_mod "
                                             "face_bit mod_face_ptr mod_faces has_table tab_cls_idx tab_lines "
@@ -161,6 +165,10 @@ def _per_robot(build):
     return cached
 
 
+#: rectangles of at most this many faces (non-box robots) are summed face by face
+SMALL_RECT = 8
+
+
 @_per_robot
 def drag_rectangles(robot: Robot) -> Drag:
     """The robot's outer faces (all six directions) grouped into rectangles (dcoef 0)."""
@@ -189,6 +197,17 @@ def drag_rectangles(robot: Robot) -> Drag:
                 ra = (plane + 0.5 - com[a]) * s + 0.5 * s * sign
                 rows.append([a, float(sign), ra, pa, qa, pv[0], qv[0], s, 1.0 / s, n_p, n_q, -1.0])
                 coords.append((pv, qv))
+    # non-box robots: rectangles of a few faces are cheaper summed face by face (no search)
+    single = [[] for _ in range(6)]
+    if not robot.is_box:
+        keep = []
+        for r, (pv, qv) in zip(rows, coords):
+            if r[9] * r[10] <= SMALL_RECT:
+                d = 2 * int(r[0]) + (1 if r[1] > 0 else 0)
+                single[d].extend((r[2], p, q) for p in pv for q in qv)
+            else:
+                keep.append((r, (pv, qv)))
+        rows, coords = [r for r, _ in keep], [c for _, c in keep]
     # twins: a rectangle (of more than one face) and the one of the same grid facing the other way
     first = {}
     for i, r in enumerate(rows):
@@ -200,6 +219,10 @@ def drag_rectangles(robot: Robot) -> Drag:
                 del first[key]
             elif j is None:
                 first[key] = i
+    face_ptr = np.cumsum([0] + [len(g) for g in single]).astype(np.int64)
+    faces = np.array([f for g in single for f in g], dtype=float).reshape(-1, 3)
+    if not rows:
+        return Drag(np.zeros((0, 12)), np.zeros((0, 2, 4, 1)), _c(faces), _c(face_ptr), 0.0)
     nmax = max(max(len(pv), len(qv)) for pv, qv in coords)
     pre = np.zeros((len(rows), 2, 4, nmax + 1))
     for i, (pv, qv) in enumerate(coords):
@@ -207,7 +230,7 @@ def drag_rectangles(robot: Robot) -> Drag:
             for m in range(4):
                 pre[i, j, m, 1:len(vals) + 1] = np.cumsum(vals**m)
                 pre[i, j, m, len(vals) + 1:] = pre[i, j, m, len(vals)]
-    return Drag(_c(np.array(rows, dtype=float)), _c(pre), 0.0)
+    return Drag(_c(np.array(rows, dtype=float)), _c(pre), _c(faces), _c(face_ptr), 0.0)
 
 
 def _rectangles(grid: np.ndarray):
@@ -290,10 +313,16 @@ def sense_tables(robot: Robot) -> Sense:
             occ_f.append(np.full(int(front.sum()), i))
     occ_m = np.concatenate(occ_m) if occ_m else np.zeros(0, np.int64)
     occ_f = np.concatenate(occ_f) if occ_f else np.zeros(0, np.int64)
+    occ_ptr = np.searchsorted(occ_f, np.arange(nf + 1))          # occ_f is sorted (by direction)
+    ax = FACE_AXIS[occ_f]
+    oc = cells[occ_m].astype(float)
+    rows = np.arange(len(occ_m))
+    occ_geo = np.stack([oc[rows, ax] + (FACE_SIGN[occ_f] > 0), oc[rows, (ax + 1) % 3] + 0.5,
+                        oc[rows, (ax + 2) % 3] + 0.5], axis=1).reshape(-1, 3)
     return Sense(nf, _c(plane_arr), _c(n_planes), _c(stride), _c(uniq[:, 0], np.int64), _c(uniq[:, 1:], np.int64),
                  _c(np.bincount(mod_class, minlength=len(uniq)), np.int64), _c(mod_class, np.int64),
                  _c(occ_m, np.int64), _c(occ_f, np.int64), _c(cells, np.int64),
-                 *visibility_tables(cells, occ_m, occ_f))
+                 *visibility_tables(cells, occ_m, occ_f), _c(occ_geo), _c(occ_ptr, np.int64))
 
 
 def faces_of(robot: Robot):
