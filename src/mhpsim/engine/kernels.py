@@ -1729,7 +1729,7 @@ def env_batch_start(body, motion, geom, sense, work, out, seed, trials, q0, whic
         _env_store(work, b, X, V, Q, W, GW, GU, GI, GK)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, _nrt=False)
 def env_batch_step(body, motion, drag, axis_res, geom, sense, work, out, seed, trials, active, ks, counts, X, V, Q, W,
                    GW, GU, GI, GK, per_face, actions, face_mod, face_bit, obs, dist, done):
     """One control period for every active row b: pumps ``actions[b]`` (F,), motion, the contact
@@ -1757,27 +1757,22 @@ def env_batch_step(body, motion, drag, axis_res, geom, sense, work, out, seed, t
 
 
 @njit(cache=True, parallel=True)
-def table_policy_batch(line_table, pump_table, nf, lines0, surf, surf_c, mod_face_ptr, mod_faces, face_bit, obs, idx,
-                       actions):
+def table_policy_batch(line_table, pump_table, nf, lines0, surf_c, face_pos, face_bit, obs, idx, actions):
     """A Boolean controller's per-module policies and wired-OR lines for a batch: goal readings
     obs (B, F) of the actuated faces -> pump bits actions (B, F).  Only the S modules with an
-    actuated face (``surf``, their contact bits ``surf_c``, their faces in CSR ``mod_face_ptr``
-    (S + 1,), ``mod_faces``) can read the goal; ``lines0``: the constant OR of the others' lines.
-    idx (B, S) scratch.  Rows in parallel."""
-    S = surf.shape[0]
+    actuated face can read the goal: ``surf_c`` (S,) their contact bits, ``face_pos`` (F,) the
+    module of each actuated face among them; ``lines0``: the constant OR of the other modules'
+    lines.  idx (B, S) scratch.  Rows in parallel; within a row, three passes without branches:
+    inputs from the faces, lines from the modules, pumps to the faces."""
+    S, F = surf_c.shape[0], face_pos.shape[0]
     for b in prange(obs.shape[0]):
+        for i in range(S):
+            idx[b, i] = surf_c[i]
+        for f in range(F):
+            idx[b, face_pos[f]] |= np.int16(obs[b, f]) << (nf + face_bit[f])
         lines = lines0
         for i in range(S):
-            v = surf_c[i]
-            for t in range(mod_face_ptr[i], mod_face_ptr[i + 1]):
-                f = mod_faces[t]
-                if obs[b, f]:
-                    v |= 1 << (nf + face_bit[f])
-            idx[b, i] = v
-            lines |= line_table[v]
-        high = lines << (2 * nf)
-        for i in range(S):
-            mask = pump_table[idx[b, i] | high]
-            for t in range(mod_face_ptr[i], mod_face_ptr[i + 1]):
-                f = mod_faces[t]
-                actions[b, f] = (mask >> face_bit[f]) & 1 == 1
+            lines |= line_table[idx[b, i]]
+        high = np.int64(lines) << (2 * nf)
+        for f in range(F):
+            actions[b, f] = (pump_table[idx[b, face_pos[f]] | high] >> face_bit[f]) & 1 == 1

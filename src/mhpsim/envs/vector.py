@@ -147,16 +147,13 @@ def table_policy(controller, robot):
     surf = np.unique(fm)                                   # modules with an actuated face
     pos = np.full(robot.n_modules, -1, np.int64)
     pos[surf] = np.arange(len(surf))
-    order = np.argsort(pos[fm], kind="stable")
-    ptr = np.zeros(len(surf) + 1, np.int64)
-    np.add.at(ptr, pos[fm] + 1, 1)
-    ptr = np.cumsum(ptr)
+    face_pos = np.ascontiguousarray(pos[fm], np.int64)
     c_all = (robot.contact[:, :nf].astype(np.int64) << np.arange(nf)).sum(axis=1)
     lt = np.ascontiguousarray(controller.line_table, np.uint8)
     pt = np.ascontiguousarray(controller.pump_table, np.uint8)
     others = np.setdiff1d(np.arange(robot.n_modules), surf)
     lines0 = int(np.bitwise_or.reduce(lt[c_all[others]])) if len(others) else 0   # they never see the goal
-    surf_c = np.ascontiguousarray(c_all[surf])
+    surf_c = np.ascontiguousarray(c_all[surf], np.int16)
 
     def act(obs):
         o = np.ascontiguousarray(np.asarray(obs).astype(np.bool_))
@@ -164,7 +161,6 @@ def table_policy(controller, robot):
             raise MhpsimError(f"observations must have shape (B, {len(fm)}), got {o.shape}")
         out = np.zeros(o.shape, np.bool_)
         scratch = np.empty((o.shape[0], len(surf)), np.int16)          # per-module inputs (< 2^14)
-        kernels.table_policy_batch(lt, pt, nf, lines0, np.ascontiguousarray(surf, np.int64), surf_c, ptr,
-                                   np.ascontiguousarray(order, np.int64), fb, o, scratch, out)
+        kernels.table_policy_batch(lt, pt, nf, lines0, surf_c, face_pos, fb, o, scratch, out)
         return out
     return act
