@@ -119,3 +119,14 @@ def test_vector_env_with_the_table_policy_reproduces_mhpsim_run():
         ve.step(np.zeros((4, 3)))
     with pytest.raises(MhpsimError, match="num_envs"):
         envs.vector_env(0, size=(3, 3, 3))
+
+
+def test_table_policy_does_not_depend_on_its_threads():
+    robot = mhpsim.box((4, 3, 3))
+    ctl = mhpsim.controller("3d-2sp")
+    o = np.random.default_rng(3).random((301, int(robot.ext_active.sum()))) < 0.4
+    one = envs.table_policy(ctl, robot, threads=1)(o)
+    assert np.array_equal(envs.table_policy(ctl, robot, threads=3)(o), one)
+    assert np.array_equal(envs.table_policy(ctl, robot)(o[:7]), one[:7])
+    with pytest.raises(mhpsim.MhpsimError, match="threads"):
+        envs.table_policy(ctl, robot, threads=0)

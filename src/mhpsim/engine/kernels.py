@@ -31,7 +31,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from mhpsim.engine.rng import ACTUATION, GOAL, HELD_ACTUATION, HELD_SENSOR_GROUPED, SENSOR_GROUPED
 
@@ -1756,16 +1756,17 @@ def env_batch_step(body, motion, drag, axis_res, geom, sense, work, out, seed, t
         _env_store(work, b, X, V, Q, W, GW, GU, GI, GK)
 
 
-@njit(cache=True, parallel=True)
-def table_policy_batch(line_table, pump_table, nf, lines0, surf_c, face_pos, face_bit, obs, idx, actions):
+@njit(cache=True, nogil=True, _nrt=False)
+def table_policy_batch(line_table, pump_table, nf, lines0, surf_c, face_pos, face_bit, obs, idx, actions, lo, hi):
     """A Boolean controller's per-module policies and wired-OR lines for a batch: goal readings
     obs (B, F) of the actuated faces -> pump bits actions (B, F).  Only the S modules with an
     actuated face can read the goal: ``surf_c`` (S,) their contact bits, ``face_pos`` (F,) the
     module of each actuated face among them; ``lines0``: the constant OR of the other modules'
-    lines.  idx (B, S) scratch.  Rows in parallel; within a row, three passes without branches:
-    inputs from the faces, lines from the modules, pumps to the faces."""
+    lines.  idx (B, S) scratch.  Rows lo..hi-1 (callers split the rows between threads: the GIL
+    is released); within a row, three passes without branches: inputs from the faces, lines
+    from the modules, pumps to the faces."""
     S, F = surf_c.shape[0], face_pos.shape[0]
-    for b in prange(obs.shape[0]):
+    for b in range(lo, hi):
         for i in range(S):
             idx[b, i] = surf_c[i]
         for f in range(F):

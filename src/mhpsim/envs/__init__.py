@@ -22,10 +22,10 @@ def vector_env(num_envs: int = 16, **options):
     return PoseControlVectorEnv(num_envs, **options)
 
 
-def table_policy(controller, robot):
+def table_policy(controller, robot, threads: int | None = None):
     """A compiled batch policy obs (B, F) -> pumps (B, F) for a Boolean controller (:mod:`mhpsim.envs.vector`)."""
     from mhpsim.envs.vector import table_policy as _tp
-    return _tp(controller, robot)
+    return _tp(controller, robot, threads=threads)
 
 
 def modular_parallel_env(**options):

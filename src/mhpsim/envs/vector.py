@@ -9,6 +9,8 @@ run are trials 0, 1, 2, ... of ``mhpsim run --seed S``.
 """
 from __future__ import annotations
 
+from concurrent.futures import ThreadPoolExecutor
+
 import numpy as np
 from gymnasium import spaces
 from gymnasium.vector import AutoresetMode, VectorEnv
@@ -135,9 +137,11 @@ class PoseControlVectorEnv(VectorEnv):
         return self.obs.astype(np.int8), rewards, term, trunc, info
 
 
-def table_policy(controller, robot):
+def table_policy(controller, robot, threads: int | None = None):
     """A compiled batch policy for a Boolean controller: obs (B, F) -> pump bits (B, F), the
-    per-module policies and wired-OR lines (the paper's semantics) on the faces' readings."""
+    per-module policies and wired-OR lines (the paper's semantics) on the faces' readings.
+    Rows are split between ``threads`` threads (default: all cores, ``$MHPSIM_THREADS``) when
+    there are at least 64; the result does not depend on it."""
     if getattr(controller, "kind", None) != "boolean":
         raise MhpsimError(f"controller {getattr(controller, 'name', controller)!r} is not a Boolean controller")
     if controller.dim != robot.dim:
@@ -154,13 +158,26 @@ def table_policy(controller, robot):
     others = np.setdiff1d(np.arange(robot.n_modules), surf)
     lines0 = int(np.bitwise_or.reduce(lt[c_all[others]])) if len(others) else 0   # they never see the goal
     surf_c = np.ascontiguousarray(c_all[surf], np.int16)
+    from mhpsim.engine.plan import default_threads
+    if threads is not None and (isinstance(threads, bool) or not isinstance(threads, int) or not 1 <= threads <= 256):
+        raise MhpsimError(f"threads must be None or an integer in [1, 256], got {threads!r}")
+    n_threads = threads or default_threads()
+    pool: list = []
 
     def act(obs):
         o = np.ascontiguousarray(np.asarray(obs).astype(np.bool_))
         if o.ndim != 2 or o.shape[1] != len(fm):
             raise MhpsimError(f"observations must have shape (B, {len(fm)}), got {o.shape}")
+        B = o.shape[0]
         out = np.zeros(o.shape, np.bool_)
-        scratch = np.empty((o.shape[0], len(surf)), np.int16)          # per-module inputs (< 2^14)
-        kernels.table_policy_batch(lt, pt, nf, lines0, surf_c, face_pos, fb, o, scratch, out)
+        scratch = np.empty((B, len(surf)), np.int16)          # per-module inputs (< 2^14)
+        run = lambda ab: kernels.table_policy_batch(lt, pt, nf, lines0, surf_c, face_pos, fb, o, scratch, out, *ab)
+        if n_threads == 1 or B < 64:
+            run((0, B))
+        else:
+            bounds = np.linspace(0, B, n_threads + 1).astype(int)
+            if not pool:
+                pool.append(ThreadPoolExecutor(n_threads))
+            list(pool[0].map(run, zip(bounds[:-1], bounds[1:])))
         return out
     return act
