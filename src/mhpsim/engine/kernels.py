@@ -681,12 +681,15 @@ def _add_face(t0, t1, t2, t3, t4, t5, per_face, f, c):
 
 # ---------------------------------------------------------------- Boolean controllers
 @njit(cache=True, _nrt=False)
-def occlusion_exceptions(sense, geom, g, cls_idx, work, n_exc):
+def occlusion_exceptions(sense, geom, g, cls_idx, work, n_exc, code):
     """Clear the goal bit of every occludable face whose sight line is blocked.
 
     A module whose inputs then differ from its class's becomes an exception:
     ``work.mod_idx[m]`` holds its own input index, ``work.exc_list`` lists it and
     ``work.exc_count`` counts it in its class.  Returns the new number of exceptions.
+    Only the faces whose class reads the goal can be blocked: their list
+    (``work.occ_cand``, per direction from ``work.occ_cand_ptr``) is a function of the
+    rank code, kept while ``code`` (>= 0; -1: rebuild) stays the same.
     """
     nocc = sense.occ_mod.shape[0]
     if nocc == 0:
@@ -697,18 +700,29 @@ def occlusion_exceptions(sense, geom, g, cls_idx, work, n_exc):
         gl[j] = g[j] / geom.module_size + geom.com_lattice[j]
     nb = int(math.sqrt(sense.occ_depth.shape[1]) + 0.5)
     geo = sense.occ_geo
+    cand, cptr = work.occ_cand, work.occ_cand_ptr
+    if code < 0 or work.memo[4] != code:
+        n = 0
+        for f in range(nf):
+            cptr[f] = n
+            bit = 1 << (nf + f)
+            for o in range(sense.occ_ptr[f], sense.occ_ptr[f + 1]):
+                if cls_idx[sense.mod_class[sense.occ_mod[o]]] & bit:
+                    cand[n] = o
+                    n += 1
+        cptr[nf] = n
+        work.memo[4] = code
     for f in range(nf):                     # the occludable faces come grouped by direction
         ax = f >> 1
         forward = f & 1 == 1
         gax, glx, gly = gl[ax], gl[(ax + 1) % 3], gl[(ax + 2) % 3]
         bit = 1 << (nf + f)
-        for o in range(sense.occ_ptr[f], sense.occ_ptr[f + 1]):
+        for c in range(cptr[f], cptr[f + 1]):
+            o = cand[c]
             m = sense.occ_mod[o]
             k = sense.mod_class[m]
             mi = work.mod_idx[m]
             cur = mi if mi >= 0 else cls_idx[k]
-            if not cur & bit:
-                continue
             # the direction table first; undecided: the cell that blocked this face last time
             # (a slab test), else the traversal
             z = gax - geo[o, 0] if forward else geo[o, 0] - gax
@@ -826,7 +840,7 @@ def _boolean_control(sense, geom, ctl, noise, g, key_s, key_a, work, thrust, rec
             else:
                 class_inputs(sense, work.ranks, cls_idx)
             work.memo[0] = code
-        n_exc = occlusion_exceptions(sense, geom, g, cls_idx, work, 0)
+        n_exc = occlusion_exceptions(sense, geom, g, cls_idx, work, 0, code)
         lines = 0
         int_noisy = False
         if noise.ps > 0.0 and noise.model == BURST:
@@ -1007,7 +1021,7 @@ def true_readings(sense, geom, ctl_face_mod, ctl_face_bit, g, work, rec_d):
     cls_idx = work.cls_idx
     class_inputs(sense, ranks, cls_idx)
     work.memo[0] = -1
-    n_exc = occlusion_exceptions(sense, geom, g, cls_idx, work, 0)
+    n_exc = occlusion_exceptions(sense, geom, g, cls_idx, work, 0, -1)
     for f in range(ctl_face_mod.shape[0]):
         m = ctl_face_mod[f]
         mi = work.mod_idx[m]
