@@ -187,3 +187,27 @@ def test_stiffness_and_substeps():
     rows = run_trials(r, ctl, Params(drag=200.0, distance=2.0, duration=20.0), trials=5)
     assert rows[0]["substeps_used"] == n
     assert all(np.isfinite(row["final_distance"]) for row in rows)
+
+
+def test_drag_of_vanishing_twists_terminates_and_matches_the_faces():
+    # denormal angular velocities (a symmetric robot's spin decays into them) make the row
+    # searches' boundary estimate 0 * inf; the search must still end, with the faces' answer.
+    # Run in a child process: a regression would hang.
+    import subprocess
+    import sys
+    code = """
+import numpy as np
+from mhpsim.model.robot import box
+from mhpsim.model import library
+from mhpsim.physics.drag import drag_wrench, drag_wrench_reference
+tw = [((0, 0, 0), (5e-324, 0, 0)), ((0, 0, 0), (0, 1e-310, 0)), ((0, 0, 0), (1e-320, -1e-321, 4e-323)),
+      ((1e-320, 0, 0), (0, 0, 1e-315)), ((0.1, 0, 0), (0, 1e-318, 0))]
+for r in (box((1, 1, 20)), box((10, 10, 10)), library.load('cup'), library.load('plus')):
+    for v, w in tw:
+        got = drag_wrench(r, 20.0, np.array([v], float), np.array([w], float))
+        ref = drag_wrench_reference(r, 20.0, np.array([v], float), np.array([w], float))
+        assert np.allclose(got, ref, rtol=1e-9, atol=1e-12 * max(1e-300, abs(ref).max())), (r.name, v, w, got, ref)
+print("ok")
+"""
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0 and out.stdout.strip() == "ok", out.stderr[-2000:]

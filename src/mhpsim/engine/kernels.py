@@ -90,6 +90,18 @@ def draw(cdf, u):
 
 # ---------------------------------------------------------------- drag (docs/model.md "Drag")
 @njit(cache=True, inline="always")
+def _start_index(t, n, above):
+    """A search's first index in [0, n] from the estimate t: floor(t) + 1 (``above``) or ceil(t),
+    clamped; 0 when t is not a number (0 * inf: a slope so small that its reciprocal overflows),
+    so that the exact test's walk from it takes at most n steps."""
+    if t >= n:
+        return n
+    if t >= 0.0:
+        return int(t) + 1 if above else int(math.ceil(t))
+    return 0
+
+
+@njit(cache=True, inline="always")
 def _positive_range(alpha, beta, inv, x0s, x0, sp, n):
     """[lo, hi) of the k in 0..n-1 with alpha + beta * (x0 + sp k) > 0 (x sorted, step sp);
     ``inv`` = -1 / (beta sp) (unused when beta = 0), ``x0s`` = x0 / sp.  The boundary is estimated as
@@ -101,23 +113,13 @@ def _positive_range(alpha, beta, inv, x0s, x0, sp, n):
         return 0, 0
     t = alpha * inv - x0s
     if beta > 0.0:
-        if t >= n:
-            lo = n
-        elif t < 0.0:
-            lo = 0
-        else:
-            lo = int(t) + 1
+        lo = _start_index(t, n, True)
         while lo > 0 and alpha + beta * (x0 + sp * (lo - 1)) > 0.0:
             lo -= 1
         while lo < n and not (alpha + beta * (x0 + sp * lo) > 0.0):
             lo += 1
         return lo, n
-    if t >= n:
-        hi = n
-    elif t < 0.0:
-        hi = 0
-    else:
-        hi = int(math.ceil(t))
+    hi = _start_index(t, n, False)
     while hi < n and alpha + beta * (x0 + sp * hi) > 0.0:
         hi += 1
     while hi > 0 and not (alpha + beta * (x0 + sp * (hi - 1)) > 0.0):
@@ -288,7 +290,7 @@ def drag_wrench(drag, v0, v1, v2, w0, w1, w2):
                     u0 = A + Br * y
                     t = u0 * inv - xs
                     if rising:
-                        j = 0 if t < 0.0 else (nx if t >= nx else int(t) + 1)
+                        j = _start_index(t, nx, True)
                         while j > 0 and u0 + Cr * (x0 + sp * (j - 1)) > 0.0:
                             j -= 1
                         while j < nx and not (u0 + Cr * (x0 + sp * j) > 0.0):
@@ -300,7 +302,7 @@ def drag_wrench(drag, v0, v1, v2, w0, w1, w2):
                         P2 = F2 - pre[s, xi, 2, j]
                         P3 = F3 - pre[s, xi, 3, j]
                     else:
-                        j = 0 if t < 0.0 else (nx if t >= nx else int(math.ceil(t)))
+                        j = _start_index(t, nx, False)
                         while j < nx and u0 + Cr * (x0 + sp * j) > 0.0:
                             j += 1
                         while j > 0 and not (u0 + Cr * (x0 + sp * (j - 1)) > 0.0):
