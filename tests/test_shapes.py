@@ -146,4 +146,8 @@ def test_shapes_study_settings_controllers_and_claims(tmp_path):
     assert first.verdict == FAILS
     perfect = df.assign(success=True, reached=True)
     assert all(c.verdict == HOLDS for c in claims_shapes(perfect, summary_table(perfect)))
-    assert plot_shapes(df, small, tmp_path).exists()
+    from mhpsim.studies.figures import plot_study
+    grid = plot_shapes(df, small, tmp_path)
+    standard, _ = plot_study(df, small, tmp_path)
+    # the grid must not overwrite the study's standard figure (they once shared fig-shapes.png)
+    assert grid.exists() and standard.exists() and grid != standard and grid.read_bytes() != standard.read_bytes()

@@ -178,7 +178,7 @@ def plot_goal_speed(df, study, out_dir, stem: str = "fig-moving-goal-speed") -> 
     return paths[0]
 
 
-def plot_shapes(df, study, out_dir, stem: str = "fig-shapes") -> Path:
+def plot_shapes(df, study, out_dir, stem: str = "fig-shapes-grid") -> Path:
     """Success per shape (rows, each with a thumbnail) and controller (columns), one panel per
     dimension; cells coloured by success rate and labelled successes/trials."""
     import matplotlib
