@@ -855,7 +855,17 @@ def _boolean_control(sense, geom, ctl, noise, g, key_s, key_a, work, thrust, rec
         if n_exc == 0 and not int_noisy and ctl.has_table:
             lines = ctl.tab_lines[code]
         else:
-            for k in range(K):
+            # only classes whose inputs drive a line can add to the OR: listed once per rank code
+            drv = work.drv_cls
+            if work.memo[5] != code:
+                n = 0
+                for k in range(K):
+                    if ctl.line_table[cls_idx[k]] != 0:
+                        drv[n] = k
+                        n += 1
+                work.memo[5], work.memo[6] = code, n
+            for i in range(work.memo[6]):
+                k = drv[i]
                 live = sense.cls_count[k] - work.exc_count[k]
                 if int_noisy and k == noise.int_class:
                     live = 0

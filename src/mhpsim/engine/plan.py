@@ -117,11 +117,13 @@ int_class: the interior modules' class (-1: none); int_cdf (2^M,) CDF of their l
 Work = namedtuple("Work", "ranks cls_idx cls_pmask exc_list mod_idx exc_count gl R g rel thrust x v w q rec_pumps "
                            "rec_d pump_on prev qs_cache qs_n qs_ws qs_wm occ_witness goal_w goal_u goal_i goal_key "
                            "burst_end burst_val burst_act burst_on burst_n burst_k pump_end pump_val memo memo_sum occ_cand "
-                           "occ_cand_ptr")
+                           "occ_cand_ptr drv_cls")
 Work.__doc__ = """Scratch of one thread: per-class and per-module buffers, the body state and recording rows;
-memo (5,): the rank code that cls_idx holds, the (code, lines) whose class pump sum memo_sum (6,) and
-count (memo[3]) hold, and the code of the occludable faces listed in occ_cand (O,) (those whose class
-reads the goal, per direction from occ_cand_ptr (7,)); -1: none (each depends on nothing else)."""
+memo (7,): the rank code that cls_idx holds, the (code, lines) whose class pump sum memo_sum (6,) and
+count (memo[3]) hold, the code of the occludable faces listed in occ_cand (O,) (those whose class
+reads the goal, per direction from occ_cand_ptr (7,)), and the code and number (memo[5], memo[6]) of
+the classes listed in drv_cls (K,) (those whose inputs drive a line); -1: none (each depends on the
+code alone)."""
 Out = namedtuple("Out", "done_step reached final_dist pump_count final_g status goals_reached goal_steps")
 Out.__doc__ = """Per trial (B,): done_step, reached, final_dist, pump_count, final_g (B, 3) body frame,
 status; goals_reached (B,) and goal_steps (B, W) the waypoints touched by face 1 and when (W = 0
@@ -349,8 +351,8 @@ def new_work(robot: Robot, sense: Sense, burst_bits: int = 0) -> Work:
                 np.zeros((nb, max(burst_bits, 1)), np.int64), np.zeros(nb, np.int64), np.zeros(nb, np.int64),
                 np.zeros(nb, np.bool_), np.zeros(1, np.int64), np.zeros(1, np.int64), np.zeros(F if burst_bits else 0,
                                                                                              np.int64),
-                np.zeros(F if burst_bits else 0, np.int64), np.full(5, -1, np.int64), np.zeros(6),
-                np.zeros(len(sense.occ_mod), np.int64), np.zeros(7, np.int64))
+                np.zeros(F if burst_bits else 0, np.int64), np.full(7, -1, np.int64), np.zeros(6),
+                np.zeros(len(sense.occ_mod), np.int64), np.zeros(7, np.int64), np.zeros(K, np.int64))
 
 
 # ---------------------------------------------------------------- controller structures
