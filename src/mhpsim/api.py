@@ -81,9 +81,9 @@ def controller(name_or_path: str):
 
 def _check_run_args(robot, seed, threads, orientations, first_trial):
     from mhpsim.engine import rng
-    from mhpsim.engine.trials import _check_threads, check_orientations
+    from mhpsim.engine.trials import check_orientations, check_threads
     _wrap("seed", rng.check_seed, seed)
-    _wrap("threads", _check_threads, threads)
+    _wrap("threads", check_threads, threads)
     if orientations is not None:
         _wrap("orientations", check_orientations, robot, orientations)
     if isinstance(first_trial, bool) or not isinstance(first_trial, (int, np.integer)) or not 0 <= first_trial < 2**62:

@@ -73,7 +73,8 @@ def _count(name, v, lo=1):
     return int(v)
 
 
-def _check_threads(threads):
+def check_threads(threads):
+    """``threads`` as given (None: all cores) or a one-line error naming it."""
     if threads is None:
         return None
     if isinstance(threads, bool) or not isinstance(threads, (int, np.integer)) or not 1 <= threads <= 1024:
@@ -204,7 +205,7 @@ def run_trials(robot: Robot, controller, params: Params | None = None, trials: i
     if not isinstance(params, Params):
         raise MhpsimError(f"params must be a mhpsim.Params, got {type(params).__name__}")
     seed, idx, q0 = _start(robot, params, seed, trials, orientations, first_trial)
-    threads = _check_threads(threads)
+    threads = check_threads(threads)
     n = len(idx)
     bs = n if batch_size is None else _count("batch size", batch_size)
     rows = []
@@ -245,7 +246,7 @@ def rollout(robot: Robot, controller, params: Params | None = None, trials: int 
     if isinstance(stride, bool) or not isinstance(stride, (int, np.integer)) or not 1 <= stride <= params.n_steps + 1:
         raise MhpsimError(f"stride must be an integer in [1, {params.n_steps + 1}], got {stride!r}")
     seed, idx, q0 = _start(robot, params, seed, trials, orientations, first_trial)
-    threads = _check_threads(threads)
+    threads = check_threads(threads)
     limit = MAX_RECORDING_BYTES if max_bytes is None else max_bytes
     need = recording_bytes(len(idx), params.n_steps, int(stride), int(robot.ext_active.sum()), controller.num_lines)
     if need > limit:

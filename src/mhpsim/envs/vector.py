@@ -18,7 +18,7 @@ from gymnasium.vector.utils import batch_space
 
 from mhpsim.engine import kernels
 from mhpsim.engine.plan import Physics, faces_of, new_work
-from mhpsim.engine.trials import initial_quaternions
+from mhpsim.engine.trials import check_threads, initial_quaternions
 from mhpsim.envs.core import build
 from mhpsim.errors import MhpsimError
 
@@ -42,8 +42,7 @@ class PoseControlVectorEnv(VectorEnv):
         self.observation_space = batch_space(self.single_observation_space, n)
         self.action_space = batch_space(self.single_action_space, n)
         from mhpsim.engine.plan import default_threads
-        if threads is not None and (isinstance(threads, bool) or not isinstance(threads, int) or not 1 <= threads <= 256):
-            raise MhpsimError(f"threads must be None or an integer in [1, 256], got {threads!r}")
+        threads = check_threads(threads)
         self.threads = max(1, min(threads or default_threads(), int(num_envs)))
         self.works = [new_work(robot, self.phys.sense) for _ in range(self.threads)]
         self.work = self.works[0]
@@ -159,9 +158,7 @@ def table_policy(controller, robot, threads: int | None = None):
     lines0 = int(np.bitwise_or.reduce(lt[c_all[others]])) if len(others) else 0   # they never see the goal
     surf_c = np.ascontiguousarray(c_all[surf], np.int16)
     from mhpsim.engine.plan import default_threads
-    if threads is not None and (isinstance(threads, bool) or not isinstance(threads, int) or not 1 <= threads <= 256):
-        raise MhpsimError(f"threads must be None or an integer in [1, 256], got {threads!r}")
-    n_threads = threads or default_threads()
+    n_threads = check_threads(threads) or default_threads()
     pool: list = []
 
     def act(obs):
