@@ -128,6 +128,24 @@ def _positive_range(alpha, beta, inv, x0s, x0, sp, n):
 
 
 @njit(cache=True, inline="always")
+def _positive_range_near(alpha, beta, start, x0, sp, n):
+    """:func:`_positive_range` (beta != 0) searched from ``start`` in [0, n], a boundary known to be
+    near (the other end of the same rows), by the same exact test."""
+    k = start
+    if beta > 0.0:
+        while k > 0 and alpha + beta * (x0 + sp * (k - 1)) > 0.0:
+            k -= 1
+        while k < n and not (alpha + beta * (x0 + sp * k) > 0.0):
+            k += 1
+        return k, n
+    while k < n and alpha + beta * (x0 + sp * k) > 0.0:
+        k += 1
+    while k > 0 and not (alpha + beta * (x0 + sp * (k - 1)) > 0.0):
+        k -= 1
+    return 0, k
+
+
+@njit(cache=True, inline="always")
 def _pick(a, x0, x1, x2):
     if a == 0:
         return x0
@@ -256,7 +274,7 @@ def drag_wrench(drag, v0, v1, v2, w0, w1, w2):
             ib = -rects[s, 8] / Br if Br != 0.0 else 0.0
             y0s = y0 * rects[s, 8]
             lo1, hi1 = _positive_range(A + cx0, Br, ib, y0s, y0, sp, ny)
-            lo2, hi2 = _positive_range(A + cxl, Br, ib, y0s, y0, sp, ny)
+            lo2, hi2 = _positive_range_near(A + cxl, Br, lo1 if Br > 0.0 else hi1, y0, sp, ny)
             flo, fhi = max(lo1, lo2), min(hi1, hi2)
             alo, ahi = min(lo1, lo2), max(hi1, hi2)
             if lo1 == hi1:
