@@ -582,7 +582,6 @@ def run_synthesis(dim: int, n_lines: int, out, objective: str = "worst-success",
     import time
     from pathlib import Path
 
-    from mhpsim.controllers import from_text
     from mhpsim.fileio import atomic_output
 
     if objective not in OBJECTIVES:
