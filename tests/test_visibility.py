@@ -64,9 +64,15 @@ def test_table_verdicts_agree_with_the_traversal(name):
 def test_a_box_has_no_tables_and_a_huge_shape_traces_every_face(monkeypatch):
     assert sense_tables(library.load("box-6")).occ_bins.shape[0] == 0
     robot = random_polycube(60, seed=4)
-    monkeypatch.setattr(visibility, "MAX_PAIRS", 10)
-    marks, depth = visibility.visibility_tables(robot.cells, np.array([0, 1]), np.array([0, 1]))
-    assert (marks == np.uint64(2**64 - 1)).all() and np.isinf(depth).all()
+    faces = (np.array([0, 1]), np.array([0, 1]))
+    marks, depth = visibility.visibility_tables(robot.cells, *faces)
+    assert marks.shape == (2, visibility.WORDS) and depth.shape == (2, visibility.BINS ** 2)
+    assert depth.dtype == np.float32 and marks.nbytes + depth.nbytes <= 2 * 4300
+    for limit, value in (("MAX_PAIRS", 10), ("MAX_TABLE_BYTES", 8000)):
+        monkeypatch.setattr(visibility, limit, value)
+        marks, depth = visibility.visibility_tables(robot.cells, *faces)
+        assert marks.shape == (2, 0) and depth.shape == (2, 0), limit      # nothing allocated
+        monkeypatch.undo()
 
 
 @pytest.mark.parametrize("name,ctl_name", [("cup", "3d-5sp"), ("random-120-s3", "3d-0sp"), ("comb", "3d-2sp")])
@@ -79,8 +85,8 @@ def test_trials_identical_without_the_tables(name, ctl_name):
     q0 = initial_quaternions(robot, 5, idx)
     with_tables = Plan(robot, ctl, p)
     blind = Plan(robot, ctl, p)
-    blind.sense = blind.sense._replace(occ_bins=np.full_like(blind.sense.occ_bins, np.uint64(2**64 - 1)),
-                                       occ_depth=np.full_like(blind.sense.occ_depth, np.inf))
+    O = len(blind.sense.occ_mod)
+    blind.sense = blind.sense._replace(occ_bins=np.zeros((O, 0), np.uint64), occ_depth=np.zeros((O, 0), np.float32))
     a, _ = with_tables.run(5, idx, q0, threads=1)
     b, _ = blind.run(5, idx, q0, threads=1)
     for field in ("done_step", "reached", "final_dist", "pump_count", "final_g", "status"):

@@ -598,7 +598,7 @@ def sight_table(bins, depth, nb, o, z, rx, ry):
     every ray of the bin meets; UNDECIDED: the traversal decides.  ``nb``: the tables' bins per
     axis (from their shape, not a constant of :mod:`mhpsim.engine.visibility`: compiled code is
     cached per file)."""
-    if not z > 0.0:
+    if nb == 0 or not z > 0.0:               # no tables (too large a robot), or behind
         return UNDECIDED
     k = _vis_bin(ry / (abs(ry) + z), nb) * nb + _vis_bin(rx / (abs(rx) + z), nb)
     if (bins[o, k >> 6] >> np.uint64(k & 63)) & np.uint64(1) == 0:

@@ -21,9 +21,9 @@ The marking is conservative, so the readings are exactly those of the traversal:
   a goal deeper than that (plus 1e-9) is blocked, whatever cell the traversal would find
   first.  Bins at the table's border (unbounded ratios) never are.
 
-The table costs one pass over the cells per occludable face; above ``MAX_PAIRS`` face-cell
-pairs (a robot of many thousand modules) every bin is marked and every face traced, as
-without the table (same readings, no saving).
+The table costs one pass over the cells per occludable face and about 4.2 KB; above
+``MAX_PAIRS`` face-cell pairs or ``MAX_TABLE_BYTES`` (a robot of many thousand modules) the
+robot has no tables and every face is traced, as without them (same readings, no saving).
 """
 from __future__ import annotations
 
@@ -34,8 +34,11 @@ from numba import njit
 BINS = 32
 #: words per face
 WORDS = (BINS * BINS + 63) // 64
-#: most face-cell pairs examined (about a second on one core); above it every bin is marked
+#: most face-cell pairs examined (about a second on one core) ...
 MAX_PAIRS = 200_000_000
+#: ... and most bytes of tables (marks and float32 depths: 4.2 KB a face, so about 16,000 faces);
+#: above either the robot has no tables (shape (O, 0)) and every sight line is traced
+MAX_TABLE_BYTES = 64 * 2**20
 _EPS = 1e-9
 
 
@@ -129,23 +132,23 @@ def _tables(cells, occ_mod, occ_face, nb, words, marks, depth):
                             ze = _entry_depth(edge[bx + cx], edge[by + cy], x0 + _EPS, x0 + 1.0 - _EPS,
                                               y0 + _EPS, y0 + 1.0 - _EPS, max(z0, 0.0) + _EPS, z0 + 1.0 - _EPS)
                             zmax = max(zmax, ze)
-                    if zmax < depth[o, k]:
-                        depth[o, k] = zmax
+                    # stored as float32, rounded up (a larger threshold is still safe)
+                    zs = np.float32(zmax * (1.0 + 1e-6) + 1e-6)
+                    if zs < depth[o, k]:
+                        depth[o, k] = zs
     return marked == full
 
 
 def visibility_tables(cells: np.ndarray, occ_mod: np.ndarray, occ_face: np.ndarray):
-    """(marks (O, WORDS) uint64, depth (O, BINS^2)): bit by * BINS + bx of face o set where a ray in
-    that bin might be blocked; depth[o, k]: a goal deeper than this along the face's normal is
-    surely blocked in bin k (+inf: never sure)."""
+    """(marks (O, WORDS) uint64, depth (O, BINS^2) float32): bit by * BINS + bx of face o set where
+    a ray in that bin might be blocked; depth[o, k]: a goal deeper than this along the face's
+    normal is surely blocked in bin k (+inf: never sure).  Both (O, 0) (no tables: every sight
+    line traced) above ``MAX_PAIRS`` face-cell pairs or ``MAX_TABLE_BYTES``."""
     O = len(occ_mod)
+    if O == 0 or O * len(cells) > MAX_PAIRS or O * (8 * WORDS + 4 * BINS * BINS) > MAX_TABLE_BYTES:
+        return np.zeros((O, 0), np.uint64), np.zeros((O, 0), np.float32)
     marks = np.zeros((O, WORDS), np.uint64)
-    depth = np.full((O, BINS * BINS), np.inf)
-    if O == 0:
-        return marks, depth
-    if O * len(cells) > MAX_PAIRS:
-        marks[:] = np.uint64(2**64 - 1)
-        return marks, depth
+    depth = np.full((O, BINS * BINS), np.inf, np.float32)
     _tables(np.ascontiguousarray(cells, np.int64), np.ascontiguousarray(occ_mod, np.int64),
             np.ascontiguousarray(occ_face, np.int64), BINS, WORDS, marks, depth)
     return marks, depth
