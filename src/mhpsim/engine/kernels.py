@@ -111,20 +111,7 @@ def _positive_range(alpha, beta, inv, x0s, x0, sp, n):
         if alpha > 0.0:
             return 0, n
         return 0, 0
-    t = alpha * inv - x0s
-    if beta > 0.0:
-        lo = _start_index(t, n, True)
-        while lo > 0 and alpha + beta * (x0 + sp * (lo - 1)) > 0.0:
-            lo -= 1
-        while lo < n and not (alpha + beta * (x0 + sp * lo) > 0.0):
-            lo += 1
-        return lo, n
-    hi = _start_index(t, n, False)
-    while hi < n and alpha + beta * (x0 + sp * hi) > 0.0:
-        hi += 1
-    while hi > 0 and not (alpha + beta * (x0 + sp * (hi - 1)) > 0.0):
-        hi -= 1
-    return 0, hi
+    return _positive_range_near(alpha, beta, _start_index(alpha * inv - x0s, n, beta > 0.0), x0, sp, n)
 
 
 @njit(cache=True, inline="always")
@@ -174,19 +161,40 @@ def _add_pair(i, j, val, xy, xz, yz):
 
 
 @njit(cache=True, inline="always")
-def _moments(a, pa, qa, ra, t00, t10, t01, t20, t02, t11, m0, s1x, s1y, s1z, xx, yy, zz, xy, xz, yz):
-    """The moments (m0, S1, S2) plus one rectangle's sums t_ij = sum a_f p^i q^j, r = (r_a, p, q)."""
+def _moments_of(a, pa, qa, t00, t10, t01, t20, t02, t11, r0, r00, r1, r2,
+                m0, s1x, s1y, s1z, xx, yy, zz, xy, xz, yz):
+    """The moments (m0, S1, S2) plus one group of faces' sums on axes (a, pa, qa): t_ij = sum a_f p^i q^j,
+    r0 = sum a_f r_a, r00 = sum a_f r_a^2, r1 = sum a_f r_a p, r2 = sum a_f r_a q."""
     m0 += t00
-    s1x, s1y, s1z = _add_axis(a, ra * t00, s1x, s1y, s1z)
+    s1x, s1y, s1z = _add_axis(a, r0, s1x, s1y, s1z)
     s1x, s1y, s1z = _add_axis(pa, t10, s1x, s1y, s1z)
     s1x, s1y, s1z = _add_axis(qa, t01, s1x, s1y, s1z)
-    xx, yy, zz = _add_axis(a, ra * ra * t00, xx, yy, zz)
+    xx, yy, zz = _add_axis(a, r00, xx, yy, zz)
     xx, yy, zz = _add_axis(pa, t20, xx, yy, zz)
     xx, yy, zz = _add_axis(qa, t02, xx, yy, zz)
-    xy, xz, yz = _add_pair(a, pa, ra * t10, xy, xz, yz)
-    xy, xz, yz = _add_pair(a, qa, ra * t01, xy, xz, yz)
+    xy, xz, yz = _add_pair(a, pa, r1, xy, xz, yz)
+    xy, xz, yz = _add_pair(a, qa, r2, xy, xz, yz)
     xy, xz, yz = _add_pair(pa, qa, t11, xy, xz, yz)
     return m0, s1x, s1y, s1z, xx, yy, zz, xy, xz, yz
+
+
+@njit(cache=True, inline="always")
+def _moments(a, pa, qa, ra, t00, t10, t01, t20, t02, t11, m0, s1x, s1y, s1z, xx, yy, zz, xy, xz, yz):
+    """:func:`_moments_of` for faces in one plane r_a = ra (a rectangle)."""
+    return _moments_of(a, pa, qa, t00, t10, t01, t20, t02, t11, ra * t00, ra * ra * t00, ra * t10, ra * t01,
+                       m0, s1x, s1y, s1z, xx, yy, zz, xy, xz, yz)
+
+
+@njit(cache=True, inline="always")
+def _grid_sums(A, B, C, F0, F1, F2, F3, G0, G1, G2, G3):
+    """(t00, t10, t20, t01, t11, t02): sums of (A + B y + C x) x^i y^j over a grid block from the
+    power sums F_k = sum x^k of its rows' coordinates and G_k = sum y^k of its rows' positions."""
+    return (A * F0 * G0 + B * F0 * G1 + C * F1 * G0,
+            A * F1 * G0 + B * F1 * G1 + C * F2 * G0,
+            A * F2 * G0 + B * F2 * G1 + C * F3 * G0,
+            A * F0 * G1 + B * F0 * G2 + C * F1 * G1,
+            A * F1 * G1 + B * F1 * G2 + C * F2 * G1,
+            A * F0 * G2 + B * F0 * G3 + C * F1 * G2)
 
 
 @njit(cache=True, _nrt=False)
@@ -263,12 +271,7 @@ def drag_wrench(drag, v0, v1, v2, w0, w1, w2):
         part_sign = 0 if umax < -margin else (1 if umin > margin else 2)
         if part_sign == 1:
             G0, G1, G2, G3 = pre[s, yi, 0, ny], pre[s, yi, 1, ny], pre[s, yi, 2, ny], pre[s, yi, 3, ny]
-            t00 = A * F0 * G0 + Br * F0 * G1 + Cr * F1 * G0
-            t10 = A * F1 * G0 + Br * F1 * G1 + Cr * F2 * G0
-            t20 = A * F2 * G0 + Br * F2 * G1 + Cr * F3 * G0
-            t01 = A * F0 * G1 + Br * F0 * G2 + Cr * F1 * G1
-            t11 = A * F1 * G1 + Br * F1 * G2 + Cr * F2 * G1
-            t02 = A * F0 * G2 + Br * F0 * G3 + Cr * F1 * G2
+            t00, t10, t20, t01, t11, t02 = _grid_sums(A, Br, Cr, F0, F1, F2, F3, G0, G1, G2, G3)
         elif part_sign == 2:
             # rows wholly positive: both ends positive; any positive: either end
             ib = -rects[s, 8] / Br if Br != 0.0 else 0.0
@@ -286,18 +289,13 @@ def drag_wrench(drag, v0, v1, v2, w0, w1, w2):
                 Q1 = pre[s, yi, 1, fhi] - pre[s, yi, 1, flo]
                 Q2 = pre[s, yi, 2, fhi] - pre[s, yi, 2, flo]
                 Q3 = pre[s, yi, 3, fhi] - pre[s, yi, 3, flo]
-                t00 += A * F0 * Q0 + Br * F0 * Q1 + Cr * F1 * Q0
-                t10 += A * F1 * Q0 + Br * F1 * Q1 + Cr * F2 * Q0
-                t20 += A * F2 * Q0 + Br * F2 * Q1 + Cr * F3 * Q0
-                t01 += A * F0 * Q1 + Br * F0 * Q2 + Cr * F1 * Q1
-                t11 += A * F1 * Q1 + Br * F1 * Q2 + Cr * F2 * Q1
-                t02 += A * F0 * Q2 + Br * F0 * Q3 + Cr * F1 * Q2
+                t00, t10, t20, t01, t11, t02 = _grid_sums(A, Br, Cr, F0, F1, F2, F3, Q0, Q1, Q2, Q3)
             if fhi > flo:       # crossed rows lie on either side of the wholly positive block
                 r_a, r_b, r_c, r_d = alo, flo, fhi, ahi
             else:
                 r_a, r_b, r_c, r_d = alo, ahi, ahi, ahi
-            # a crossed row's positive part is [j, nx) when u grows along the row (Cr > 0), else [0, j);
-            # j is first estimated without a division, then settled by the exact test of _positive_range
+            # a crossed row's positive part: its boundary estimated without a division, then settled
+            # by the exact test of _positive_range
             rising = Cr > 0.0
             inv = -rects[s, 8] / Cr if (r_b > r_a or r_d > r_c) else 0.0
             xs = x0 * rects[s, 8]
@@ -306,31 +304,13 @@ def drag_wrench(drag, v0, v1, v2, w0, w1, w2):
                 for k in range(k0, k1):
                     y = y0 + sp * k
                     u0 = A + Br * y
-                    t = u0 * inv - xs
-                    if rising:
-                        j = _start_index(t, nx, True)
-                        while j > 0 and u0 + Cr * (x0 + sp * (j - 1)) > 0.0:
-                            j -= 1
-                        while j < nx and not (u0 + Cr * (x0 + sp * j) > 0.0):
-                            j += 1
-                        if j >= nx:
-                            continue
-                        P0 = F0 - pre[s, xi, 0, j]
-                        P1 = F1 - pre[s, xi, 1, j]
-                        P2 = F2 - pre[s, xi, 2, j]
-                        P3 = F3 - pre[s, xi, 3, j]
-                    else:
-                        j = _start_index(t, nx, False)
-                        while j < nx and u0 + Cr * (x0 + sp * j) > 0.0:
-                            j += 1
-                        while j > 0 and not (u0 + Cr * (x0 + sp * (j - 1)) > 0.0):
-                            j -= 1
-                        if j <= 0:
-                            continue
-                        P0 = pre[s, xi, 0, j]
-                        P1 = pre[s, xi, 1, j]
-                        P2 = pre[s, xi, 2, j]
-                        P3 = pre[s, xi, 3, j]
+                    lo, hi = _positive_range_near(u0, Cr, _start_index(u0 * inv - xs, nx, rising), x0, sp, nx)
+                    if hi <= lo:
+                        continue
+                    P0 = pre[s, xi, 0, hi] - pre[s, xi, 0, lo]
+                    P1 = pre[s, xi, 1, hi] - pre[s, xi, 1, lo]
+                    P2 = pre[s, xi, 2, hi] - pre[s, xi, 2, lo]
+                    P3 = pre[s, xi, 3, hi] - pre[s, xi, 3, lo]
                     r00 = u0 * P0 + Cr * P1
                     r10 = u0 * P1 + Cr * P2
                     r20 = u0 * P2 + Cr * P3
@@ -346,12 +326,8 @@ def drag_wrench(drag, v0, v1, v2, w0, w1, w2):
                 w00 = w10 = w01 = w20 = w02 = w11 = 0.0
             else:
                 G0, G1, G2, G3 = pre[s, yi, 0, ny], pre[s, yi, 1, ny], pre[s, yi, 2, ny], pre[s, yi, 3, ny]
-                w00 = t00 - (A * F0 * G0 + Br * F0 * G1 + Cr * F1 * G0)
-                w10 = t10 - (A * F1 * G0 + Br * F1 * G1 + Cr * F2 * G0)
-                w20 = t20 - (A * F2 * G0 + Br * F2 * G1 + Cr * F3 * G0)
-                w01 = t01 - (A * F0 * G1 + Br * F0 * G2 + Cr * F1 * G1)
-                w11 = t11 - (A * F1 * G1 + Br * F1 * G2 + Cr * F2 * G1)
-                w02 = t02 - (A * F0 * G2 + Br * F0 * G3 + Cr * F1 * G2)
+                g00, g10, g20, g01, g11, g02 = _grid_sums(A, Br, Cr, F0, F1, F2, F3, G0, G1, G2, G3)
+                w00, w10, w20, w01, w11, w02 = t00 - g00, t10 - g10, t20 - g20, t01 - g01, t11 - g11, t02 - g02
             if swap:
                 w10, w01 = w01, w10
                 w20, w02 = w02, w20
@@ -391,16 +367,8 @@ def drag_wrench(drag, v0, v1, v2, w0, w1, w2):
             r1 += ur * pp
             r2 += ur * qq
             r00 += ur * ra
-        m0 += t00
-        s1x, s1y, s1z = _add_axis(a, r0, s1x, s1y, s1z)
-        s1x, s1y, s1z = _add_axis(pa, t10, s1x, s1y, s1z)
-        s1x, s1y, s1z = _add_axis(qa, t01, s1x, s1y, s1z)
-        xx, yy, zz = _add_axis(a, r00, xx, yy, zz)
-        xx, yy, zz = _add_axis(pa, t20, xx, yy, zz)
-        xx, yy, zz = _add_axis(qa, t02, xx, yy, zz)
-        xy, xz, yz = _add_pair(a, pa, r1, xy, xz, yz)
-        xy, xz, yz = _add_pair(a, qa, r2, xy, xz, yz)
-        xy, xz, yz = _add_pair(pa, qa, t11, xy, xz, yz)
+        m0, s1x, s1y, s1z, xx, yy, zz, xy, xz, yz = _moments_of(
+            a, pa, qa, t00, t10, t01, t20, t02, t11, r0, r00, r1, r2, m0, s1x, s1y, s1z, xx, yy, zz, xy, xz, yz)
     dc = drag.dcoef
     s0 = dc * m0
     s1x, s1y, s1z = dc * s1x, dc * s1y, dc * s1z
