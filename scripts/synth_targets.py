@@ -1,27 +1,23 @@
-"""Issue #15's 3d-synth target for given controllers: success per setting over drag
-c_d = 1.2^k, k = 1 ... 26 (D = 8 body lengths), and distances 2, 8 and 32 body lengths
-(c_d = 20), on the paper's 10x10x10 box, TRIALS trials per setting (seed 0; T = 1200 s,
-scaled with the distance as in the distance study); with --resolution also the
-resolution study's boxes (n^3 modules of 10/n cm, n = 2 ... 64, c_d = 20, D = 85.5 cm).
+"""Issue #15's 3d-synth target for given controllers: success per setting of the target
+grid (``synthesis.grid(3, "target")``: the paper's drag study c_d = 1.2^1 ... 1.2^26 at
+D = 85.5 cm, T = 1200 s, and its distance study: 2, 8 and 32 body lengths with T = 300,
+1200 and 4800 s), on the paper's 10x10x10 box, TRIALS trials per setting (seed 0); with
+--resolution also the resolution study's boxes (n^3 modules of 10/n cm, n = 2 ... 64,
+c_d = 20, D = 85.5 cm).
 
     python scripts/synth_targets.py [--resolution] TRIALS CTL [CTL ...]
 
-Prints one row per controller: the worst setting and its success, and the successes at
-the low-drag end and at 32 body lengths; the target is a worst case of at least 95%.
+Prints one row per controller: the worst setting and its success, the successes at the
+low-drag end and at the three distances, and the 95th percentile of the completion time
+at the highest drag; the target is a worst case of at least 95%.
 """
 import sys
 import time
 
+import numpy as np
+
 import mhpsim
-
-
-def settings():
-    L = 10.0
-    out = [(f"c_d=1.2^{k}", {"drag": 1.2 ** k, "distance": 85.5, "duration": 1200.0}) for k in range(1, 27)]
-    for bl in (2, 8, 32):
-        d = bl * L + L / 2 + 0.5
-        out.append((f"D={bl} BL", {"drag": 20.0, "distance": d, "duration": max(1200.0, round(1200.0 * d / 85.5, 1))}))
-    return out
+from mhpsim.controllers import synthesis as sy
 
 
 def main(argv):
@@ -32,16 +28,20 @@ def main(argv):
     for name in names:
         ctl = mhpsim.controller(name)
         t0 = time.process_time()
-        res = {}
-        for label, kw in settings():
-            df = mhpsim.run(robot, ctl, mhpsim.Params(**kw), trials=trials, seed=0)
-            res[label] = float(df.success.mean())
+        res, t95 = {}, None
+        for st in sy.grid(3, "target"):
+            df = mhpsim.run(robot, ctl, mhpsim.Params(drag=st["drag"], distance=st["distance"],
+                                                      duration=st["duration"]), trials=trials, seed=0)
+            res[st["label"]] = float(df.success.mean())
+            if st["label"] == "drag 1.2^26" and df.success.any():
+                t95 = float(np.percentile(df.time[df.success], 95))
         worst = min(res, key=res.get)
-        low = " ".join(f"{res[f'c_d=1.2^{k}']:.2f}" for k in range(1, 7))
-        print(f"{ctl.name:18s} worst {res[worst]:.2f} at {worst:10s} | c_d=1.2^1..6: {low} | D=2,8,32 BL: "
-              f"{res['D=2 BL']:.2f} {res['D=8 BL']:.2f} {res['D=32 BL']:.2f} | {time.process_time() - t0:.0f} s CPU",
+        low = " ".join(f"{res[f'drag 1.2^{k}']:.2f}" for k in range(1, 7))
+        print(f"{ctl.name:18s} worst {res[worst]:.2f} at {worst:14s} | c_d=1.2^1..6: {low} | D=2,8,32 BL: "
+              f"{res['distance 2 BL']:.2f} {res['distance 8 BL']:.2f} {res['distance 32 BL']:.2f} | "
+              f"95th pct time at 1.2^26: {t95 if t95 is None else round(t95)} s | {time.process_time() - t0:.0f} s CPU",
               flush=True)
-        print("   drag  " + " ".join(f"{res[f'c_d=1.2^{k}']:.2f}" for k in range(1, 27)), flush=True)
+        print("   drag  " + " ".join(f"{res[f'drag 1.2^{k}']:.2f}" for k in range(1, 27)), flush=True)
         if resolution:
             out = []
             for n in (2, 4, 8, 16, 32, 64):

@@ -175,3 +175,85 @@ def test_3d_synth_is_registered_and_passes_the_checks_of_every_synthesized_contr
     cands, _ = sy.search(2, 1)                          # and the synthesized 2D ones pass them too
     for c in cands[:2]:
         assert sy.verify(from_text(c.to_ctl("x")), 2, samples=30)["passed"]
+
+
+def test_class_blocking_finds_the_same_classes_as_plain_enumeration():
+    """sat_search(by_class=True) blocks each solution's whole symmetry class: the same
+    classes as the plain SAT enumeration, and the class sizes add up to its count."""
+    pytest.importorskip("pysat")
+    for dim, M in ((2, 2), (3, 2)):
+        plain, complete = sy.sat_search(dim, M, limit=100_000)
+        reps, complete2 = sy.sat_search(dim, M, limit=100_000, by_class=True)
+        assert complete and complete2
+        assert sorted(sy.canonical(c) for c in reps) == sorted({sy.canonical(c) for c in plain})
+        assert sum(c.n_variants for c in reps) == len(plain)
+        sizes = {}
+        for c in plain:
+            sizes[sy.canonical(c)] = sizes.get(sy.canonical(c), 0) + 1
+        assert {sy.canonical(c): c.n_variants for c in reps} == sizes
+
+
+def test_the_reversal_condition_theorems_and_both_searches_agree():
+    """The overshoot condition (every near-target state turns straight to the target):
+    no 2D controller with one line and no 3D controller with two lines meets it (a 3D
+    controller needs five different motions in the target and its four neighbours, so
+    at least three lines); the enumeration filtered by the condition and the SAT form with
+    it agree; 2D-2SP, which the paper designed to correct overshoot, is among them, and
+    2D-1SP, which does not, is not."""
+    pytest.importorskip("pysat")
+    assert sy.sat_search(2, 1, reversal=True) == ([], True)
+    assert sy.sat_search(3, 2, reversal=True) == ([], True)
+    enum, _ = sy.search(2, 2)
+    kept = [c for c in enum if sy.corrects_overshoot(2, c.motions, sy._patterns_of(c))]
+    sat, complete = sy.sat_search(2, 2, reversal=True, by_class=True)
+    assert complete and 0 < len(kept) < len(enum)
+    assert sorted(sy.canonical(c) for c in sat) == sorted({sy.canonical(c) for c in kept})
+    for c in sat:
+        assert sy.corrects_overshoot(2, c.motions, sy._patterns_of(c))
+    b2, b1 = sy.behaviour(mhpsim.controller("2d-2sp"), 2), sy.behaviour(mhpsim.controller("2d-1sp"), 2)
+    assert any(sy.same_behaviour_up_to_symmetry(sy.behaviour_of(c), b2, 2) for c in sat)
+    assert not any(sy.same_behaviour_up_to_symmetry(sy.behaviour_of(c), b1, 2) for c in sat)
+    lam = {p: (0,) for p in sy.states(2)}                     # a controller that never turns fails it
+    assert not sy.corrects_overshoot(2, {(0,): ("translate", 0, -1)}, lam)
+
+
+def test_the_target_grid_is_the_papers_drag_and_distance_studies():
+    from mhpsim.studies.catalog import DEFAULTS, settings
+    g = sy.grid(3, "target")
+    drags = [st for st in g if st["label"].startswith("drag")]
+    assert [st["drag"] for st in drags] == [1.2 ** k for k in range(1, 27)]
+    assert {(st["distance"], st["duration"]) for st in drags} == {(DEFAULTS["distance"], DEFAULTS["duration"])}
+    dist = [(st["distance"], st["duration"]) for st in g if st["label"].startswith("distance")]
+    assert dist == [(s["distance"], s["duration"]) for s in settings("distance")]
+    assert [st["label"] for st in sy.screening_settings(3, "target")] == [
+        "drag 1.2^1", "drag 1.2^26", "distance 2 BL", "distance 32 BL"]
+    with pytest.raises(mhpsim.MhpsimError, match="--grid"):
+        sy.grid(3, "huge")
+
+
+def test_a_screened_search_orders_by_its_screen_and_resumes(tmp_path, monkeypatch, capsys):
+    """Above SCREEN_ABOVE classes every class is screened first (screen.csv), the classes
+    are then verified and ranked best-screened first, and a rerun reuses the screen."""
+    pytest.importorskip("pysat")
+    monkeypatch.setattr(sy, "SCREEN_ABOVE", 3)
+    out = tmp_path / "s"
+    argv = ["synthesize", "--dim", "2", "--lines", "2", "--reversal", "--trials", "2", "--screen-trials", "2",
+            "--grid", "target", "--workers", "1", "--out", str(out)]
+    assert main(argv) == 0
+    assert "screened 9 of 9 classes" in capsys.readouterr().out
+    import csv
+    rows = list(csv.DictReader(open(out / "screen.csv")))
+    assert len(rows) == 9 and set(rows[0]) >= {"name", "worst", "distance 32 BL"}
+    summ = json.loads((out / "summary.json").read_text())
+    assert summ["screened"] == 9 and summ["counts"]["reversal"] and summ["grid"] == "target"
+    rec = json.loads(next((out / "candidates").glob("*.json")).read_text())
+    assert set(rec["screen"]) >= {"worst", "drag 1.2^26"} and "drag 1.2^26" in rec["ranking"]["settings"]
+    monkeypatch.setattr(sy, "_screen_one", lambda job: (_ for _ in ()).throw(AssertionError("rescreened")))
+    monkeypatch.setattr(sy, "verify", lambda *a, **k: (_ for _ in ()).throw(AssertionError("reverified")))
+    assert main(argv) == 0                                   # everything is reused
+    for bad, words in [(["--grid", "huge"], "--grid"), (["--grid", "target", "--full-grid"], "--full-grid"),
+                       (["--screen-trials", "0"], "--screen-trials")]:
+        capsys.readouterr()
+        assert main(["synthesize", "--dim", "2", "--lines", "1", *bad, "--out", str(tmp_path / "x")]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and words in err[0], (bad, err)

@@ -304,8 +304,16 @@ def build_parser() -> argparse.ArgumentParser:
     syn.add_argument("--budget", type=_positive, default=600.0, metavar="SECONDS",
                      help="stop ranking after this long (a rerun resumes; default 600)")
     syn.add_argument("--trials", type=_int(1, hi=10_000), default=20, help="trials per ranking setting (default 20)")
-    syn.add_argument("--full-grid", action="store_true", help="rank on drag 1.2^1..1.2^27 and six resolutions "
-                                                              "(default: a quick grid of 4 drags, 3 distances, 3 resolutions)")
+    syn.add_argument("--grid", choices=["quick", "full", "target"], default=None,
+                     help="ranking grid: quick (4 drags, 3 distances, 3 resolutions; default), full (drag "
+                          "1.2^1..1.2^27, six resolutions) or target (the paper's drag study k = 1..26 and distance "
+                          "study: issue #15's measure)")
+    syn.add_argument("--full-grid", action="store_true", help="the same as --grid full")
+    syn.add_argument("--reversal", action="store_true",
+                     help="also require the overshoot condition: the four near-target states turn straight back "
+                          "to the target (docs/synthesis.md)")
+    syn.add_argument("--screen-trials", type=_int(1, hi=10_000), default=20, metavar="N",
+                     help="trials per screening setting when there are too many classes to verify all (default 20)")
     syn.add_argument("--workers", type=_int(1, hi=256), default=None, metavar="N",
                      help="processes verifying and ranking side by side (default: the number of cores)")
     syn.add_argument("--out", required=True, type=_out_dir, metavar="DIR")
@@ -490,8 +498,11 @@ def _cmd_synthesize(a) -> int:
                           f"({MAX_LINES[a.dim]})")
     log = (lambda m: print(f"mhpsim: {m}", file=sys.stderr, flush=True)) if sys.stderr.isatty() else None
     import os
-    s = run_synthesis(a.dim, a.lines, a.out, a.objective, a.budget, a.trials, a.full_grid, log=log,
-                      workers=a.workers or os.cpu_count() or 1)
+    if a.full_grid and a.grid not in (None, "full"):
+        raise MhpsimError(f"argument --full-grid: conflicts with --grid {a.grid}")
+    s = run_synthesis(a.dim, a.lines, a.out, a.objective, a.budget, a.trials, "full" if a.full_grid else (a.grid or "quick"),
+                      log=log, workers=a.workers or os.cpu_count() or 1, reversal=a.reversal,
+                      screen_trials=a.screen_trials)
     c = s["counts"]
     if c["method"] == "sat":
         print(f"{a.dim}D, {a.lines} line(s), SAT: {c['valid_motion_level_found']:,} valid controllers (ordered lines) "
@@ -500,7 +511,9 @@ def _cmd_synthesize(a) -> int:
         print(f"{a.dim}D, {a.lines} line(s): {c['line_sets']} line sets, {c['motion_level']:,} motion assignments, "
               f"{c['valid_motion_level']} valid ({c['valid_pump_level']:,} at the pump level) in {s['classes']} "
               "symmetry classes")
-    left = len(s["not_ranked"]) + len(s["not_verified"])
+    if s["screened"] is not None:
+        print(f"screened {s['screened']} of {s['classes']} classes on the grid's extremes (screen.csv)")
+    left = len(s["not_ranked"]) + len(s["not_verified"]) + (s["not_screened"] or 0)
     print(f"verified {s['verified']}, refuted {len(s['refuted'])}, ranked {s['ranked']}"
           + (f" ({left} left for a rerun: budget)" if left else ""))
     print(f"rediscovered: {', '.join(s['rediscovered']) or 'none of the registered controllers'}")

@@ -270,6 +270,7 @@ class Candidate:
     pump_level_count: int        # pump-rule assignments with these motions
     name: str = ""
     verified: dict = field(default_factory=dict)
+    n_variants: int = 1          # controllers (ordered lines) in its symmetry class, where known
 
     def to_ctl(self, name: str, title: str = "") -> str:
         """The controller in the .ctl language."""
@@ -408,9 +409,11 @@ def _map_motion(m, perm, flips, dim):
     return ("rotate", full_perm[k], m[2] * full_flips[k] * det)
 
 
-def canonical(c: Candidate) -> tuple:
-    """A key equal for controllers that are the same up to a symmetry and relabelling the lines."""
-    best = None
+def variants(c: Candidate) -> set:
+    """The distinct controllers equivalent to ``c`` (its symmetry images, lines relabelled),
+    each as (lines, motions) with ordered lines and ``motions`` a sorted tuple of
+    (line pattern, motion) over the patterns that occur; ``c`` itself is one of them."""
+    out = set()
     M = len(c.lines)
     for perm, flips in symmetries(c.dim):
         lines = [tuple(sorted(_map_face(f, perm, flips) for f in S)) for S in c.lines]
@@ -418,10 +421,13 @@ def canonical(c: Candidate) -> tuple:
             L = [lines[o] for o in order]
             ms = tuple(sorted((tuple(lam[o] for o in order), _map_motion(m, perm, flips, c.dim))
                               for lam, m in c.motions.items()))
-            key = (tuple(L), ms)
-            if best is None or key < best:
-                best = key
-    return best
+            out.add((tuple(L), ms))
+    return out
+
+
+def canonical(c: Candidate) -> tuple:
+    """A key equal for controllers that are the same up to a symmetry and relabelling the lines."""
+    return min(variants(c))
 
 
 def classes(cands: list[Candidate]) -> list[list[Candidate]]:
@@ -466,13 +472,39 @@ def verify(ctl, dim: int, samples: int = 40, quasi_trials: int = 40) -> dict:
     return out
 
 
-def grid(dim: int, quick: bool = True) -> list[dict]:
-    """The ranking grid: drag levels 1.2^k, distances 2, 8 and 32 body lengths, resolutions
-    (modules per side, same body length); the quick grid keeps the extremes and the middle."""
-    ks = (1, 9, 18, 27) if quick else tuple(range(1, 28))
-    res = (2, 10, 64) if quick else (2, 4, 8, 16, 32, 64)
+#: the ranking grids (``--grid``)
+GRIDS = ("quick", "full", "target")
+
+
+def grid(dim: int, which: str = "quick") -> list[dict]:
+    """The ranking grid, one dict per setting (label, drag, n modules per side, distance,
+    and for the target grid the duration).
+
+    * ``quick``: drag 1.2^1, 1.2^9, 1.2^18, 1.2^27; distances 2, 8 and 32 body lengths;
+      resolutions 2, 10 and 32 (3D) or 64 (2D) modules per side;
+    * ``full``: drag 1.2^1 ... 1.2^27 and resolutions 2, 4, 8, 16, 32, 64;
+    * ``target``: issue #15's measure, the paper's own settings on the 10^dim box: the drag
+      study's c_d = 1.2^1 ... 1.2^26 (D = 85.5 cm, T = 1200 s) and the distance study's
+      three settings (2, 8 and 32 body lengths, T = 300, 1200, 4800 s).
+
+    Without a duration the time limit grows with the distance and the terminal speed
+    (``rank``)."""
+    if which not in GRIDS:
+        raise MhpsimError(f"--grid must be one of {', '.join(GRIDS)}, got {which!r}")
     L = 10.0
     out = []
+    if which == "target":
+        from mhpsim.studies.catalog import DEFAULTS, settings
+        for k in range(1, 27):
+            out.append({"label": f"drag 1.2^{k}", "drag": 1.2 ** k, "n": 10, "distance": DEFAULTS["distance"],
+                        "duration": DEFAULTS["duration"]})
+        for st in settings("distance"):
+            out.append({"label": f"distance {st['label'].split()[0]} BL", "drag": DEFAULTS["drag"], "n": 10,
+                        "distance": st["distance"], "duration": st["duration"]})
+        return out
+    quick = which == "quick"
+    ks = (1, 9, 18, 27) if quick else tuple(range(1, 28))
+    res = (2, 10, 64) if quick else (2, 4, 8, 16, 32, 64)
     for k in ks:
         out.append({"label": f"drag 1.2^{k}", "drag": 1.2 ** k, "n": 10, "distance": 8 * L + L / 2 + 0.5})
     for bl in (2, 8, 32):
@@ -484,16 +516,26 @@ def grid(dim: int, quick: bool = True) -> list[dict]:
     return out
 
 
-def rank(ctl, dim: int, trials: int, quick: bool = True) -> dict:
-    """Success, median time and pump-seconds on every setting of the grid (fixed seed 0)."""
+def screening_settings(dim: int, which: str = "quick") -> list[dict]:
+    """The settings a large search screens every class on: the grid's extremes (lowest and
+    highest drag, shortest and longest distance), where the paper's controllers fail."""
+    g = grid(dim, which)
+    drags = [st for st in g if st["label"].startswith("drag")]
+    dists = [st for st in g if st["label"].startswith("distance")]
+    return [drags[0], drags[-1], dists[0], dists[-1]]
+
+
+def rank(ctl, dim: int, trials: int, which: str = "quick", settings: list | None = None) -> dict:
+    """Success, median time and pump-seconds on every setting of the grid (or of
+    ``settings``), fixed seed 0, one thread."""
     import mhpsim
     from mhpsim.model.params import Params
     from mhpsim.model.robot import box
     rows = {}
-    for st in grid(dim, quick):
+    for st in (settings if settings is not None else grid(dim, which)):
         n = st["n"]
         r = box([n] * dim, module_size=10.0 / n)
-        T = max(1200.0, round(1200.0 * st["distance"] / 85.5 * (st["drag"] / 20.0) ** 0.5, 1))
+        T = st.get("duration") or max(1200.0, round(1200.0 * st["distance"] / 85.5 * (st["drag"] / 20.0) ** 0.5, 1))
         df = mhpsim.run(r, ctl, Params(drag=st["drag"], distance=st["distance"], duration=T), trials=trials, seed=0,
                         threads=1)
         ok = df[df.success]
@@ -570,14 +612,22 @@ def same_behaviour_up_to_symmetry(a: dict, b: dict, dim: int) -> bool:
 OBJECTIVES = ("worst-success", "median-time", "pump-seconds")
 
 
+#: above this many symmetry classes every class is first screened (``screening_settings``)
+SCREEN_ABOVE = 256
+
+
 def run_synthesis(dim: int, n_lines: int, out, objective: str = "worst-success", budget: float = 600.0,
-                  trials: int = 20, full_grid: bool = False, log=None, workers: int = 1) -> dict:
+                  trials: int = 20, grid_name: str = "quick", log=None, workers: int = 1, reversal: bool = False,
+                  screen_trials: int = 20) -> dict:
     """``mhpsim synthesize``: search, verify each symmetry class's representative, rank the
     verified ones by simulation until the budget (seconds) is spent, and write into
     ``out``: ``candidates/NAME.ctl`` and ``NAME.json`` per class (a rerun resumes: finished
     JSON files are kept), ``summary.json``, ``summary.csv``, ``pareto.csv`` and
-    ``pareto.png``.  ``workers`` processes verify and rank classes side by side (the results
-    do not depend on it: fixed seeds, one thread per trial batch)."""
+    ``pareto.png``.  ``reversal`` adds the overshoot condition (:func:`corrects_overshoot`).
+    With more than :data:`SCREEN_ABOVE` classes every class is first simulated on the
+    grid's extremes (``screen_trials`` trials each; ``screen.csv``, resumable), and classes
+    are verified and ranked best-screened first.  ``workers`` processes work side by side
+    (the results do not depend on it: fixed seeds, one thread per trial batch)."""
     import json
     import time
     from pathlib import Path
@@ -588,22 +638,42 @@ def run_synthesis(dim: int, n_lines: int, out, objective: str = "worst-success",
         raise MhpsimError(f"--objective must be one of {', '.join(OBJECTIVES)}, got {objective!r}")
     if not (isinstance(budget, (int, float)) and budget > 0 and np.isfinite(budget)):
         raise MhpsimError(f"--budget must be a positive number of seconds, got {budget!r}")
+    grid(dim, grid_name)                                   # refuses an unknown grid before any work
     log = log or (lambda msg: None)
     t0 = time.time()
     if dim == 3 and n_lines == 3:
-        # beyond enumeration: the SAT form, enumerated within half the budget
-        cands, complete = sat_search(dim, n_lines, limit=2_000, budget=budget / 4)
-        counts = {"line_sets": None, "motion_level": None, "valid_motion_level": len(cands) // 6 if complete else None,
-                  "valid_motion_level_found": len(cands), "complete": complete,
+        # beyond enumeration: the SAT form, one representative per symmetry class, within a quarter of the budget
+        cands, complete = sat_search(dim, n_lines, limit=50_000, budget=budget / 4, reversal=reversal, by_class=True)
+        found = sum(c.n_variants for c in cands)
+        counts = {"line_sets": None, "motion_level": None,
+                  "valid_motion_level": found // 6 if complete else None,
+                  "valid_motion_level_found": found, "complete": complete,
                   "valid_pump_level": None, "method": "sat"}
+        groups = sorted(([c] * c.n_variants for c in cands), key=lambda g: canonical(g[0]))
     else:
         cands, counts = search(dim, n_lines, progress=lambda i, n: log(f"line sets {i}/{n}"))
+        if reversal:
+            cands = [c for c in cands if corrects_overshoot(dim, c.motions, _patterns_of(c))]
+            counts["valid_motion_level"] = len(cands)
+            counts["valid_pump_level"] = sum(c.pump_level_count for c in cands)
         counts["method"] = "enumeration"
-    groups = sorted(classes(cands), key=lambda g: canonical(g[0]))
-    log(f"{counts['valid_motion_level']} valid motion-level controllers in {len(groups)} symmetry classes "
-        f"({time.time() - t0:.1f} s)")
-    folder = Path(out) / "candidates"
+        groups = sorted(classes(cands), key=lambda g: canonical(g[0]))
+    counts["reversal"] = reversal
+    log(f"{counts['valid_motion_level'] or counts.get('valid_motion_level_found')} valid motion-level controllers "
+        f"in {len(groups)} symmetry classes ({time.time() - t0:.1f} s)")
+    out = Path(out)
+    folder = out / "candidates"
     folder.mkdir(parents=True, exist_ok=True)
+    names = [f"synth-{dim}d-{n_lines}l-{k + 1:03d}" for k in range(len(groups))]
+    texts = [g[0].to_ctl(n) for g, n in zip(groups, names)]
+    deadline = t0 + budget
+    order = list(range(len(groups)))
+    screened = None
+    if len(groups) > SCREEN_ABOVE:
+        screened = _screen(texts, names, dim, grid_name, screen_trials, out / "screen.csv", deadline, workers, log)
+        done = [k for k in order if names[k] in screened]
+        order = sorted(done, key=lambda k: (-screened[names[k]]["worst"], -screened[names[k]]["mean"],
+                                            screened[names[k]]["median_time"], k))
     known = {}
     from mhpsim import controllers as registry
     for name in registry.all_names():
@@ -613,11 +683,9 @@ def run_synthesis(dim: int, n_lines: int, out, objective: str = "worst-success",
             if b is not None:
                 known[name] = b
     rows, jobs = {}, []
-    for k, group in enumerate(groups):
-        c = group[0]
-        name = f"synth-{dim}d-{n_lines}l-{k + 1:03d}"
+    for k in order:
+        c, group, name, text = groups[k][0], groups[k], names[k], texts[k]
         ctl_path, res_path = folder / f"{name}.ctl", folder / f"{name}.json"
-        text = c.to_ctl(name)                  # written with its record (classes never reached stay unwritten)
         rec = _read_record(res_path)
         if rec is not None and (rec["ranking"] is not None or not rec["verified"]["passed"]):
             rows[k] = rec
@@ -628,9 +696,10 @@ def run_synthesis(dim: int, n_lines: int, out, objective: str = "worst-success",
                 "longest_path": c.longest_path, "symmetric_variants": len(group),
                 "pump_level_realisations": int(sum(g.pump_level_count for g in group)),
                 "same_as": [n for n, b in known.items() if same_behaviour_up_to_symmetry(beh, b, dim)]}
+        if screened is not None:
+            base["screen"] = screened[name]
         jobs.append((k, base, text, str(ctl_path), None if rec is None else rec["verified"], res_path))
-    deadline = t0 + budget
-    work = [(text, src, dim, trials, full_grid, deadline, ver) for _, _, text, src, ver, _ in jobs]
+    work = [(text, src, dim, trials, grid_name, deadline, ver) for _, _, text, src, ver, _ in jobs]
     if workers > 1 and len(jobs) > 1:
         from concurrent.futures import ProcessPoolExecutor
         with ProcessPoolExecutor(max_workers=workers) as pool:
@@ -645,15 +714,17 @@ def run_synthesis(dim: int, n_lines: int, out, objective: str = "worst-success",
            "pump-seconds": lambda r: (r["ranking"]["pump_seconds"], -r["ranking"]["worst_success"])}[objective]
     ranked.sort(key=key)
     pareto = [r for r in ranked if not any(_dominates(o, r) for o in ranked)]
-    summary = {"dim": dim, "lines": n_lines, "objective": objective, "counts": counts, "classes": len(groups),
+    summary = {"dim": dim, "lines": n_lines, "objective": objective, "grid": grid_name, "counts": counts,
+               "classes": len(groups),
+               "screened": None if screened is None else len(screened),
                "verified": sum(1 for r in rows if r["verified"]["passed"] is True), "ranked": len(ranked),
                "not_ranked": [r["name"] for r in rows if r["verified"]["passed"] and not r["ranking"]],
                "not_verified": [r["name"] for r in rows if r["verified"]["passed"] is None],
+               "not_screened": None if screened is None else len(groups) - len(screened),
                "refuted": [r["name"] for r in rows if r["verified"]["passed"] is False],
                "rediscovered": sorted({n for r in rows if r["verified"]["passed"] for n in r["same_as"]}),
                "best": ranked[0]["name"] if ranked else None, "pareto": [r["name"] for r in pareto],
                "seconds": round(time.time() - t0, 1)}
-    out = Path(out)
     with atomic_output(out / "summary.json") as tmp:
         tmp.write_text(json.dumps(summary, indent=1))
     head = "name,lines,verified,worst_success,median_time,pump_seconds,same_as"
@@ -671,6 +742,70 @@ def run_synthesis(dim: int, n_lines: int, out, objective: str = "worst-success",
     return summary
 
 
+def _patterns_of(c: Candidate) -> dict:
+    """state -> line pattern of a candidate."""
+    return {p: tuple(int(bool(seeing(p) & set(S))) for S in c.lines) for p in states(c.dim)}
+
+
+SCREEN_COLUMNS = ("name", "worst", "mean", "median_time")
+
+
+def _screen(texts, names, dim, grid_name, trials, path, deadline, workers, log) -> dict:
+    """Every class simulated on ``screening_settings`` (``trials`` trials each): name ->
+    {worst, mean, median_time, and the success per setting}.  Kept in ``path`` (a CSV,
+    rewritten after every chunk, so an interrupted screen resumes where it stopped)."""
+    import csv
+    import time
+
+    from mhpsim.fileio import atomic_output
+    labels = [st["label"] for st in screening_settings(dim, grid_name)]
+    done: dict = {}
+    try:
+        with open(path, newline="") as fh:
+            for row in csv.DictReader(fh):
+                if row.get("name") in names and all(row.get(k) not in (None, "") for k in SCREEN_COLUMNS + tuple(labels)):
+                    done[row["name"]] = {k: float(row[k]) for k in SCREEN_COLUMNS[1:] + tuple(labels)}
+    except (OSError, ValueError, csv.Error):
+        done = {}
+    todo = [k for k in range(len(names)) if names[k] not in done]
+    chunk = 64 * max(1, workers)
+    pool = None
+    if workers > 1 and len(todo) > 1:
+        from concurrent.futures import ProcessPoolExecutor
+        pool = ProcessPoolExecutor(max_workers=workers)
+    try:
+        for i in range(0, len(todo), chunk):
+            if time.time() >= deadline:
+                break
+            part = todo[i:i + chunk]
+            work = [(texts[k], names[k], dim, grid_name, trials) for k in part]
+            res = list(pool.map(_screen_one, work, chunksize=8) if pool else map(_screen_one, work))
+            for k, r in zip(part, res):
+                done[names[k]] = r
+            with atomic_output(path) as tmp:
+                with open(tmp, "w", newline="") as fh:
+                    w = csv.writer(fh)
+                    w.writerow(SCREEN_COLUMNS + tuple(labels))
+                    for n in names:
+                        if n in done:
+                            w.writerow([n] + [repr(done[n][k]) for k in SCREEN_COLUMNS[1:] + tuple(labels)])
+            log(f"screened {len(done)}/{len(names)} classes")
+    finally:
+        if pool is not None:
+            pool.shutdown()
+    return done
+
+
+def _screen_one(job) -> dict:
+    from mhpsim.controllers import from_text
+    text, name, dim, grid_name, trials = job
+    r = rank(from_text(text, source=name), dim, trials, settings=screening_settings(dim, grid_name))
+    out = {"worst": r["worst_success"], "mean": float(np.mean([v["success"] for v in r["settings"].values()])),
+           "median_time": r["median_time"] if r["median_time"] is not None else float("inf")}
+    out.update({lab: v["success"] for lab, v in r["settings"].items()})
+    return out
+
+
 def _read_record(path):
     """A finished class record, or None (missing, or not readable: it is recomputed)."""
     import json
@@ -685,12 +820,12 @@ def _read_record(path):
 def _verify_and_rank(job):
     import time
     from mhpsim.controllers import from_text
-    text, src, dim, trials, full_grid, deadline, ver = job
+    text, src, dim, trials, grid_name, deadline, ver = job
     if ver is None and time.time() >= deadline:
         return None, None                      # the budget is spent: left for a rerun
     ctl = from_text(text, source=src)
     ver = ver or verify(ctl, dim)
-    ranking = rank(ctl, dim, trials, quick=not full_grid) if ver["passed"] and time.time() < deadline else None
+    ranking = rank(ctl, dim, trials, grid_name) if ver["passed"] and time.time() < deadline else None
     return ver, ranking
 
 
@@ -756,7 +891,24 @@ def _pareto_figure(ranked, pareto, path, title) -> None:
 
 
 # ------------------------------------------------------------------ the same search as a SAT problem
-def sat_search(dim: int, n_lines: int, limit: int = 10_000, budget: float | None = None):
+def near_target_states(dim: int) -> list[tuple]:
+    """The states next to the target: face 1 and exactly one side face see the goal
+    (2 in 2D, 4 in 3D).  The robot passes through one of them whenever it turns past the
+    aligned pose."""
+    return [p for p in states(dim) if p[0] == -1 and sum(1 for x in p[1:] if x) == 1]
+
+
+def corrects_overshoot(dim: int, motions: dict, lam_of: dict) -> bool:
+    """The reversal condition (docs/synthesis.md): every near-target state turns straight
+    back to the target in one step, so a robot that turns past the aligned pose, on
+    either side and about either axis, is turned back (the far-field rules say nothing
+    about inertia; without this the robot overshoots at low drag and goes round again)."""
+    target = (-1,) + (0,) * (dim - 1)
+    return all(successor(dim, p, motions[lam_of[p]]) == target for p in near_target_states(dim))
+
+
+def sat_search(dim: int, n_lines: int, limit: int = 10_000, budget: float | None = None,
+               reversal: bool = False, by_class: bool = False):
     """The motion-level search as one SAT problem (python-sat), for line counts the
     enumeration cannot reach.  Variables: x[j][f] (line j reads face f), the line states
     of every state (ORs of x), the state's line pattern, one motion per pattern
@@ -764,7 +916,11 @@ def sat_search(dim: int, n_lines: int, limit: int = 10_000, budget: float | None
     whose far-field successor is a failure is forbidden, one whose successor is a state
     must lower the rank, the target translates along -X1; lines are non-constant and
     pairwise different.  Solutions are enumerated (each blocked on its lines and the
-    motions of the patterns that occur) up to ``limit`` or ``budget`` seconds.
+    motions of the patterns that occur) up to ``limit`` or ``budget`` seconds.  With
+    ``reversal`` the near-target states must also turn straight to the target
+    (:func:`corrects_overshoot`).  With ``by_class`` each solution's whole symmetry class
+    (:func:`variants`) is blocked at once, so one representative per class is returned
+    (its ``n_variants`` the class's size): the same classes, found many times faster.
 
     Returns (candidates, complete): ``complete`` is True when the solver proved there are
     no more (the list is then every valid controller, with ordered lines)."""
@@ -818,6 +974,13 @@ def sat_search(dim: int, n_lines: int, limit: int = 10_000, budget: float | None
                     cls.append(pre + [Rk(s, 1)])
                     for i in range(1, R + 1):
                         cls.append(pre + [-Rk(ti, i)] + ([Rk(s, i + 1)] if i < R else []))
+    if reversal:
+        tgt = (-1,) + (0,) * (dim - 1)
+        for st in near_target_states(dim):
+            s = sts.index(st)
+            for k, m in enumerate(motions):
+                if successor(dim, st, m) != tgt:
+                    cls += [[-E(s, p), -Mv(p, k)] for p in range(len(pats))]
     for j in range(M):
         cls.append([X(j, f) for f in range(nf)])
         cls.append([-X(j, f) for f in range(nf)])
@@ -843,11 +1006,15 @@ def sat_search(dim: int, n_lines: int, limit: int = 10_000, budget: float | None
                 ms[pats[p]] = motions[k]
             lam_of = {st: tuple(int(bool(seeing(st) & set(x))) for x in S) for st in sts}
             ok, longest = check(dim, ms, lam_of)
-            if not ok:
+            if not ok or (reversal and not corrects_overshoot(dim, ms, lam_of)):
                 raise MhpsimError("internal: a SAT solution fails the direct check")   # the encoding is wrong
             out.append(Candidate(dim, S, ms, {lam: real[m].rules for lam, m in ms.items()}, longest,
                                  int(np.prod([real[m].count for m in ms.values()]))))
-            block = [-X(j, f) if X(j, f) in model else X(j, f) for j in range(M) for f in range(nf)]
-            block += [-Mv(pats.index(lam), motions.index(m)) for lam, m in ms.items()]
-            solver.add_clause(block)
+            cand = out[-1]
+            found = variants(cand) if by_class else {(S, tuple(sorted(ms.items())))}
+            cand.n_variants = len(found)
+            for lines_v, ms_v in found:
+                block = [-X(j, f) if f in lines_v[j] else X(j, f) for j in range(M) for f in range(nf)]
+                block += [-Mv(pats.index(lam), motions.index(m)) for lam, m in ms_v]
+                solver.add_clause(block)
     return out, complete
