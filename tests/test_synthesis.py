@@ -170,6 +170,10 @@ def test_the_sat_form_finds_exactly_the_enumerated_controllers():
 def test_3d_synth_is_registered_and_passes_the_checks_of_every_synthesized_controller():
     ctl = mhpsim.controller("3d-synth")
     assert ctl.dim == 3 and ctl.num_lines <= 3
+    c = sy.Candidate(3, ((1, 2, 4, 5), (3, 5), (2, 5)), {}, {}, 0, 0)       # its lines, 0-based faces
+    lam_of = sy._patterns_of(c)
+    motions = {lam_of[p]: m for p, m in sy.behaviour(ctl, 3).items()}
+    assert sy.check(3, motions, lam_of)[0] and sy.corrects_overshoot(3, motions, lam_of)
     v = sy.verify(ctl, 3, samples=30)
     assert v["passed"], v
     cands, _ = sy.search(2, 1)                          # and the synthesized 2D ones pass them too
@@ -248,12 +252,31 @@ def test_a_screened_search_orders_by_its_screen_and_resumes(tmp_path, monkeypatc
     assert summ["screened"] == 9 and summ["counts"]["reversal"] and summ["grid"] == "target"
     rec = json.loads(next((out / "candidates").glob("*.json")).read_text())
     assert set(rec["screen"]) >= {"worst", "drag 1.2^26"} and "drag 1.2^26" in rec["ranking"]["settings"]
+    assert summ["unranked_worst_success_at_most"] is None    # every class was verified and ranked
     monkeypatch.setattr(sy, "_screen_one", lambda job: (_ for _ in ()).throw(AssertionError("rescreened")))
     monkeypatch.setattr(sy, "verify", lambda *a, **k: (_ for _ in ()).throw(AssertionError("reverified")))
     assert main(argv) == 0                                   # everything is reused
+    # as if the budget ran out after the screen: the bound on what the unranked classes could reach
+    fresh = tmp_path / "t"
+    fresh.mkdir()
+    (fresh / "screen.csv").write_text((out / "screen.csv").read_text())
+    monkeypatch.setattr(sy, "_verify_and_rank", lambda job: (None, None))
+    assert main(argv[:-1] + [str(fresh), "--trials", "4"]) == 0
+    labels = ["drag 1.2^1", "drag 1.2^26", "distance 2 BL", "distance 32 BL"]
+    want = max(min(float(r[k]) * 2 + 2 for k in labels) / 4 for r in rows)
+    got = json.loads((fresh / "summary.json").read_text())
+    assert got["ranked"] == 0 and got["unranked_worst_success_at_most"] == want
     for bad, words in [(["--grid", "huge"], "--grid"), (["--grid", "target", "--full-grid"], "--full-grid"),
                        (["--screen-trials", "0"], "--screen-trials")]:
         capsys.readouterr()
         assert main(["synthesize", "--dim", "2", "--lines", "1", *bad, "--out", str(tmp_path / "x")]) == 2
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and words in err[0], (bad, err)
+
+
+def test_3d_synth_on_the_target_grid_as_documented():
+    """docs/synthesis.md and docs/controllers.md "3D-synth": 100 trials per setting of the
+    target grid, flawless but at the highest drag (90%, the time limit)."""
+    r = sy.rank(mhpsim.controller("3d-synth"), 3, 100, "target")
+    lost = {k: v["success"] for k, v in r["settings"].items() if v["success"] < 1}
+    assert lost == {"drag 1.2^26": 0.9}

@@ -512,7 +512,10 @@ def _cmd_synthesize(a) -> int:
               f"{c['valid_motion_level']} valid ({c['valid_pump_level']:,} at the pump level) in {s['classes']} "
               "symmetry classes")
     if s["screened"] is not None:
-        print(f"screened {s['screened']} of {s['classes']} classes on the grid's extremes (screen.csv)")
+        print(f"screened {s['screened']} of {s['classes']} classes on the grid's extremes (screen.csv)"
+              + ("" if s["unranked_worst_success_at_most"] is None else
+                 f"; no screened class left unranked can have a worst-case success above "
+                 f"{s['unranked_worst_success_at_most']:.2f}"))
     left = len(s["not_ranked"]) + len(s["not_verified"]) + (s["not_screened"] or 0)
     print(f"verified {s['verified']}, refuted {len(s['refuted'])}, ranked {s['ranked']}"
           + (f" ({left} left for a rerun: budget)" if left else ""))

@@ -714,7 +714,17 @@ def run_synthesis(dim: int, n_lines: int, out, objective: str = "worst-success",
            "pump-seconds": lambda r: (r["ranking"]["pump_seconds"], -r["ranking"]["worst_success"])}[objective]
     ranked.sort(key=key)
     pareto = [r for r in ranked if not any(_dominates(o, r) for o in ranked)]
+    bound = None
+    if screened is not None and screen_trials <= trials:
+        # the screen's trials are the ranking's first ones (trial i's randomness depends on seed and i only),
+        # so a class's worst case over the grid is at most its screen's best completion at each screened setting
+        labels = [st["label"] for st in screening_settings(dim, grid_name)]
+        settled = {r["name"] for r in rows if r["ranking"] or r["verified"]["passed"] is False}
+        open_bounds = [min(screened[n][lab] * screen_trials + trials - screen_trials for lab in labels) / trials
+                       for n in screened if n not in settled]
+        bound = max(open_bounds) if open_bounds else None
     summary = {"dim": dim, "lines": n_lines, "objective": objective, "grid": grid_name, "counts": counts,
+               "unranked_worst_success_at_most": bound,
                "classes": len(groups),
                "screened": None if screened is None else len(screened),
                "verified": sum(1 for r in rows if r["verified"]["passed"] is True), "ranked": len(ranked),
