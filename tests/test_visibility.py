@@ -18,7 +18,7 @@ from mhpsim.model.polycube import random_polycube
 
 
 @njit(cache=False)
-def _verdicts(sense, geom, gls, out):
+def _verdicts(sense, geom, gls, nb, out):
     """out[verdict, traversal blocked] counts over every goal (G, 3) and occludable face in front."""
     for i in range(gls.shape[0]):
         gl = gls[i]
@@ -29,7 +29,7 @@ def _verdicts(sense, geom, gls, out):
             z = gl[ax] - (cell[ax] + 1) if f & 1 else cell[ax] - gl[ax]
             if not z > 0.0:
                 continue
-            v = kernels.sight_table(sense.occ_bins, sense.occ_depth, visibility.BINS, o, z,
+            v = kernels.sight_table(sense.occ_bins, sense.occ_depth, nb, o, z,
                                     gl[(ax + 1) % 3] - (cell[(ax + 1) % 3] + 0.5), gl[(ax + 2) % 3] - (cell[(ax + 2) % 3] + 0.5))
             out[v, 1 if kernels.sight_blocked(geom, cell, f, gl) >= 0 else 0] += 1
 
@@ -53,7 +53,9 @@ def test_table_verdicts_agree_with_the_traversal(name):
     ctl = controllers.get("3d-0sp")
     plan = Plan(robot, ctl, Params())
     out = np.zeros((3, 2), np.int64)
-    _verdicts(plan.sense, plan.geometry, _goals(plan.sense.cells, np.random.default_rng(1), 300), out)
+    nb = int(round(np.sqrt(plan.sense.occ_depth.shape[1])))
+    assert nb in visibility.BIN_CHOICES
+    _verdicts(plan.sense, plan.geometry, _goals(plan.sense.cells, np.random.default_rng(1), 300), nb, out)
     assert out[kernels.CLEAR, 1] == 0, f"{name}: the table says clear where a cell blocks ({out.tolist()})"
     assert out[kernels.BLOCKED, 0] == 0, f"{name}: the table says blocked where nothing blocks ({out.tolist()})"
     # and it is worth having: it decides a good part of the sight lines, both ways
@@ -66,8 +68,12 @@ def test_a_box_has_no_tables_and_a_huge_shape_traces_every_face(monkeypatch):
     robot = random_polycube(60, seed=4)
     faces = (np.array([0, 1]), np.array([0, 1]))
     marks, depth = visibility.visibility_tables(robot.cells, *faces)
-    assert marks.shape == (2, visibility.WORDS) and depth.shape == (2, visibility.BINS ** 2)
-    assert depth.dtype == np.float32 and marks.nbytes + depth.nbytes <= 2 * 4300
+    assert marks.shape == (2, 64) and depth.shape == (2, 64 ** 2)            # the finest bins that fit
+    assert depth.dtype == np.float32 and marks.nbytes + depth.nbytes == visibility.table_bytes(2, 64) <= 2 * 17_000
+    monkeypatch.setattr(visibility, "MAX_TABLE_BYTES", visibility.table_bytes(2, 64) - 1)
+    marks, depth = visibility.visibility_tables(robot.cells, *faces)         # 64 bins do not fit: 32
+    assert marks.shape == (2, 16) and depth.shape == (2, 32 ** 2) and marks.nbytes + depth.nbytes <= 2 * 4300
+    monkeypatch.undo()
     for limit, value in (("MAX_PAIRS", 10), ("MAX_TABLE_BYTES", 8000)):
         monkeypatch.setattr(visibility, limit, value)
         marks, depth = visibility.visibility_tables(robot.cells, *faces)

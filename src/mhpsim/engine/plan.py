@@ -62,8 +62,8 @@ Sense = namedtuple("Sense", "nf planes n_planes rank_stride cls_code cls_plane c
 Sense.__doc__ = """planes (nf, P) sorted offsets per direction (padded with +inf); n_planes (nf,);
 rank_stride (nf,) mixed-radix strides; cls_code (K,) contact codes; cls_plane (K, nf) plane
 index of each class face (2^30 where joined); cls_count (K,); mod_class (N,); occ_mod, occ_face
-(O,) the occludable faces; cells (N, 3); occ_bins (O, visibility.WORDS) uint64: the directions
-in which each occludable face might be blocked, occ_depth (O, visibility.BINS^2) float32 the depth beyond which
+(O,) the occludable faces; cells (N, 3); occ_bins (O, visibility.words(B)) uint64: the directions
+in which each occludable face might be blocked, occ_depth (O, B^2) float32 (B bins per axis, visibility.BIN_CHOICES) the depth beyond which
 it surely is (:mod:`mhpsim.engine.visibility`); occ_geo (O, 3) each face's plane coordinate along its
 axis a and its centre on axes (a + 1) % 3, (a + 2) % 3 (lattice units); occ_ptr (nf + 1,) where each
 direction's faces start (they come grouped by direction)."""

@@ -1,7 +1,7 @@
 """Direction tables that spare most sight-line traversals of non-box robots.
 
 For every occludable face (:func:`mhpsim.engine.plan.sense_tables`), the directions in
-front of it are split into ``BINS`` x ``BINS`` bins and a bin is marked when some ray
+front of it are split into B x B bins (B = 64, or 32 where 64 would not fit: ``BIN_CHOICES``) and a bin is marked when some ray
 from the face's sensor (its centre) in a direction of the bin might meet an occupied
 cell.  A goal whose direction falls in an unmarked bin is in plain sight, whatever its
 distance: the engine skips the traversal (:func:`mhpsim.engine.kernels.sight_table`).
@@ -9,7 +9,7 @@ The marking is conservative, so the readings are exactly those of the traversal:
 
 * a direction in front of the face (depth z > 0 along its normal, lateral offsets x, y
   in lattice units) is written as the ratios (x / z, y / z) and compressed to
-  s = t / (1 + |t|) in (-1, 1), cut into ``BINS`` equal bins per axis;
+  s = t / (1 + |t|) in (-1, 1), cut into B equal bins per axis;
 * the ratios of the points of a cell (its cube widened by 1e-9 on every side, depth
   clipped to z >= 0) lie in a rectangle: [min x / z, max x / z] x [min y / z, max y / z]
   over the cube; every bin the rectangle touches (widened by 1e-9 in s) is marked;
@@ -21,7 +21,8 @@ The marking is conservative, so the readings are exactly those of the traversal:
   a goal deeper than that (plus 1e-9) is blocked, whatever cell the traversal would find
   first.  Bins at the table's border (unbounded ratios) never are.
 
-The table costs one pass over the cells per occludable face and about 4.2 KB; above
+The table costs one pass over the cells per occludable face and 16.9 KB (B = 64) or
+4.2 KB (B = 32); above
 ``MAX_PAIRS`` face-cell pairs or ``MAX_TABLE_BYTES`` (a robot of many thousand modules) the
 robot has no tables and every face is traced, as without them (same readings, no saving).
 """
@@ -30,14 +31,26 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-#: bins per axis of each face's table (BINS^2 bits per face)
-BINS = 32
-#: words per face
-WORDS = (BINS * BINS + 63) // 64
+#: bins per axis of each face's table, finest first: a robot gets the finest whose tables fit in
+#: ``MAX_TABLE_BYTES`` (64 bins: 16.9 KB a face, so up to about 3,900 occludable faces; 32 bins:
+#: 4.2 KB, about 15,900 faces).  Finer bins leave fewer directions undecided (traced).
+BIN_CHOICES = (64, 32)
+
+
+def words(bins: int) -> int:
+    """uint64 words of one face's marks."""
+    return (bins * bins + 63) // 64
+
+
+def table_bytes(faces: int, bins: int) -> int:
+    """Bytes of the tables of ``faces`` faces at ``bins`` bins per axis (marks and float32 depths)."""
+    return faces * (8 * words(bins) + 4 * bins * bins)
+
+
 #: most face-cell pairs examined (about a second on one core) ...
 MAX_PAIRS = 200_000_000
-#: ... and most bytes of tables (marks and float32 depths: 4.2 KB a face, so about 16,000 faces);
-#: above either the robot has no tables (shape (O, 0)) and every sight line is traced
+#: ... and most bytes of tables; above either the robot has no tables (shape (O, 0)) and
+#: every sight line is traced
 MAX_TABLE_BYTES = 64 * 2**20
 _EPS = 1e-9
 
@@ -140,15 +153,18 @@ def _tables(cells, occ_mod, occ_face, nb, words, marks, depth):
 
 
 def visibility_tables(cells: np.ndarray, occ_mod: np.ndarray, occ_face: np.ndarray):
-    """(marks (O, WORDS) uint64, depth (O, BINS^2) float32): bit by * BINS + bx of face o set where
-    a ray in that bin might be blocked; depth[o, k]: a goal deeper than this along the face's
-    normal is surely blocked in bin k (+inf: never sure).  Both (O, 0) (no tables: every sight
-    line traced) above ``MAX_PAIRS`` face-cell pairs or ``MAX_TABLE_BYTES``."""
+    """(marks (O, words(B)) uint64, depth (O, B^2) float32), B the finest of ``BIN_CHOICES``
+    that fits in ``MAX_TABLE_BYTES`` (the kernels read B from ``depth.shape``): bit by * B + bx
+    of face o set where a ray in that bin might be blocked; depth[o, k]: a goal deeper than this
+    along the face's normal is surely blocked in bin k (+inf: never sure).  Both (O, 0) (no
+    tables: every sight line traced) above ``MAX_PAIRS`` face-cell pairs or when no choice fits."""
     O = len(occ_mod)
-    if O == 0 or O * len(cells) > MAX_PAIRS or O * (8 * WORDS + 4 * BINS * BINS) > MAX_TABLE_BYTES:
+    fits = [b for b in BIN_CHOICES if table_bytes(O, b) <= MAX_TABLE_BYTES]
+    if O == 0 or O * len(cells) > MAX_PAIRS or not fits:
         return np.zeros((O, 0), np.uint64), np.zeros((O, 0), np.float32)
-    marks = np.zeros((O, WORDS), np.uint64)
-    depth = np.full((O, BINS * BINS), np.inf, np.float32)
+    B = fits[0]
+    marks = np.zeros((O, words(B)), np.uint64)
+    depth = np.full((O, B * B), np.inf, np.float32)
     _tables(np.ascontiguousarray(cells, np.int64), np.ascontiguousarray(occ_mod, np.int64),
-            np.ascontiguousarray(occ_face, np.int64), BINS, WORDS, marks, depth)
+            np.ascontiguousarray(occ_face, np.int64), B, words(B), marks, depth)
     return marks, depth
