@@ -256,13 +256,29 @@ def test_a_screened_search_orders_by_its_screen_and_resumes(tmp_path, monkeypatc
     monkeypatch.setattr(sy, "_screen_one", lambda job: (_ for _ in ()).throw(AssertionError("rescreened")))
     monkeypatch.setattr(sy, "verify", lambda *a, **k: (_ for _ in ()).throw(AssertionError("reverified")))
     assert main(argv) == 0                                   # everything is reused
+    # a stored result is reused only for the class it was made for (its key), not for its name alone
+    text = (out / "screen.csv").read_text().splitlines()
+    first = text[1].split(",")
+    first[1] = "0" * 16
+    (out / "screen.csv").write_text("\n".join([text[0], ",".join(first)] + text[2:]) + "\n")
+    rec_path = next((out / "candidates").glob("*.json"))
+    rec = json.loads(rec_path.read_text())
+    rec["key"] = "0" * 16
+    rec_path.write_text(json.dumps(rec))
+    screened, verified = [], []
+    labels = ["drag 1.2^1", "drag 1.2^26", "distance 2 BL", "distance 32 BL"]
+    monkeypatch.setattr(sy, "_screen_one", lambda job: screened.append(job[1]) or dict(
+        {"worst": 1.0, "mean": 1.0, "median_time": 1.0}, **{k: 1.0 for k in labels}))
+    monkeypatch.setattr(sy, "verify", lambda *a, **k: verified.append(1) or {"passed": False})
+    assert main(argv) == 0
+    assert screened == [first[0]] and verified == [1]
     # as if the budget ran out after the screen: the bound on what the unranked classes could reach
     fresh = tmp_path / "t"
     fresh.mkdir()
     (fresh / "screen.csv").write_text((out / "screen.csv").read_text())
     monkeypatch.setattr(sy, "_verify_and_rank", lambda job: (None, None))
     assert main(argv[:-1] + [str(fresh), "--trials", "4"]) == 0
-    labels = ["drag 1.2^1", "drag 1.2^26", "distance 2 BL", "distance 32 BL"]
+    rows = list(csv.DictReader(open(fresh / "screen.csv")))
     want = max(min(float(r[k]) * 2 + 2 for k in labels) / 4 for r in rows)
     got = json.loads((fresh / "summary.json").read_text())
     assert got["ranked"] == 0 and got["unranked_worst_success_at_most"] == want

@@ -666,11 +666,15 @@ def run_synthesis(dim: int, n_lines: int, out, objective: str = "worst-success",
     folder.mkdir(parents=True, exist_ok=True)
     names = [f"synth-{dim}d-{n_lines}l-{k + 1:03d}" for k in range(len(groups))]
     texts = [g[0].to_ctl(n) for g, n in zip(groups, names)]
+    # what a stored result must match to be reused (a search cut short by its budget may find other
+    # classes on a rerun, so the same name can stand for another class)
+    keys = [class_key(g[0]) for g in groups]
     deadline = t0 + budget
     order = list(range(len(groups)))
     screened = None
     if len(groups) > SCREEN_ABOVE:
-        screened = _screen(texts, names, dim, grid_name, screen_trials, out / "screen.csv", deadline, workers, log)
+        screened = _screen(texts, names, keys, dim, grid_name, screen_trials, out / "screen.csv", deadline, workers,
+                           log)
         done = [k for k in order if names[k] in screened]
         order = sorted(done, key=lambda k: (-screened[names[k]]["worst"], -screened[names[k]]["mean"],
                                             screened[names[k]]["median_time"], k))
@@ -687,11 +691,13 @@ def run_synthesis(dim: int, n_lines: int, out, objective: str = "worst-success",
         c, group, name, text = groups[k][0], groups[k], names[k], texts[k]
         ctl_path, res_path = folder / f"{name}.ctl", folder / f"{name}.json"
         rec = _read_record(res_path)
+        if rec is not None and rec.get("key") != keys[k]:
+            rec = None                                     # another class's result under this name
         if rec is not None and (rec["ranking"] is not None or not rec["verified"]["passed"]):
             rows[k] = rec
             continue
         beh = behaviour_of(c)
-        base = {"name": name, "lines": [[f + 1 for f in S] for S in c.lines],
+        base = {"name": name, "key": keys[k], "lines": [[f + 1 for f in S] for S in c.lines],
                 "motions": {"".join(map(str, lam)) or "-": _motion_text(m) for lam, m in sorted(c.motions.items())},
                 "longest_path": c.longest_path, "symmetric_variants": len(group),
                 "pump_level_realisations": int(sum(g.pump_level_count for g in group)),
@@ -757,10 +763,16 @@ def _patterns_of(c: Candidate) -> dict:
     return {p: tuple(int(bool(seeing(p) & set(S))) for S in c.lines) for p in states(c.dim)}
 
 
-SCREEN_COLUMNS = ("name", "worst", "mean", "median_time")
+SCREEN_COLUMNS = ("name", "key", "worst", "mean", "median_time")
 
 
-def _screen(texts, names, dim, grid_name, trials, path, deadline, workers, log) -> dict:
+def class_key(c: Candidate) -> str:
+    """A short digest of a class's canonical form (the same for every member of the class)."""
+    import hashlib
+    return hashlib.sha256(repr(canonical(c)).encode()).hexdigest()[:16]
+
+
+def _screen(texts, names, keys, dim, grid_name, trials, path, deadline, workers, log) -> dict:
     """Every class simulated on ``screening_settings`` (``trials`` trials each): name ->
     {worst, mean, median_time, and the success per setting}.  Kept in ``path`` (a CSV,
     rewritten after every chunk, so an interrupted screen resumes where it stopped)."""
@@ -769,12 +781,14 @@ def _screen(texts, names, dim, grid_name, trials, path, deadline, workers, log) 
 
     from mhpsim.fileio import atomic_output
     labels = [st["label"] for st in screening_settings(dim, grid_name)]
+    key_of = dict(zip(names, keys))
     done: dict = {}
     try:
         with open(path, newline="") as fh:
             for row in csv.DictReader(fh):
-                if row.get("name") in names and all(row.get(k) not in (None, "") for k in SCREEN_COLUMNS + tuple(labels)):
-                    done[row["name"]] = {k: float(row[k]) for k in SCREEN_COLUMNS[1:] + tuple(labels)}
+                if (row.get("name") in key_of and row.get("key") == key_of[row["name"]]
+                        and all(row.get(k) not in (None, "") for k in SCREEN_COLUMNS + tuple(labels))):
+                    done[row["name"]] = {k: float(row[k]) for k in SCREEN_COLUMNS[2:] + tuple(labels)}
     except (OSError, ValueError, csv.Error):
         done = {}
     todo = [k for k in range(len(names)) if names[k] not in done]
@@ -798,7 +812,7 @@ def _screen(texts, names, dim, grid_name, trials, path, deadline, workers, log) 
                     w.writerow(SCREEN_COLUMNS + tuple(labels))
                     for n in names:
                         if n in done:
-                            w.writerow([n] + [repr(done[n][k]) for k in SCREEN_COLUMNS[1:] + tuple(labels)])
+                            w.writerow([n, key_of[n]] + [repr(done[n][k]) for k in SCREEN_COLUMNS[2:] + tuple(labels)])
             log(f"screened {len(done)}/{len(names)} classes")
     finally:
         if pool is not None:
