@@ -52,13 +52,15 @@ def _probability(text: str) -> float:
 
 
 def _int(lo: int, what: str = "integer", hi: int | None = None):
+    article = "an" if what[:1] in "aeiou" else "a"
+
     def conv(text: str) -> int:
         if len(text) > 40:
-            raise argparse.ArgumentTypeError(f"expected an {what}, got a {len(text)}-character value")
+            raise argparse.ArgumentTypeError(f"expected {article} {what}, got a {len(text)}-character value")
         try:
             v = int(text)
         except ValueError:
-            raise argparse.ArgumentTypeError(f"expected an {what}, got {text!r}") from None
+            raise argparse.ArgumentTypeError(f"expected {article} {what}, got {text!r}") from None
         if v < lo:
             raise argparse.ArgumentTypeError(f"must be >= {lo}, got {text!r}")
         if hi is not None and v > hi:

@@ -76,6 +76,20 @@ def uniform(key, e):
 
 
 @njit(cache=True, inline="always")
+def stream_hits(key, n, thr, below, out):
+    """The elements e < n of a stream with ``uniform(key, e) < p`` (``below``) or ``>= p`` (not
+    ``below``), in increasing order, into out[:count]; returns count.  ``thr`` is
+    :func:`mhpsim.engine.plan.uniform_threshold` of p: the same verdicts as comparing the uniform,
+    on its 53 bits.  Branch-free (the verdicts are unpredictable at the noise levels studied)."""
+    count = 0
+    for e in range(n):
+        bits = mix(key + np.uint64(e) * _GOLDEN) >> _U11
+        out[count] = e
+        count += 1 if (bits < thr) == below else 0
+    return count
+
+
+@njit(cache=True, inline="always")
 def draw(cdf, u):
     """Smallest i with u < cdf[i] (inverse CDF; the last entry is 1)."""
     lo, hi = 0, len(cdf) - 1
@@ -756,25 +770,26 @@ def _exception(work, m, k, cls_idx, n_exc):
 @njit(cache=True, inline="always")
 def surface_sensor_noise(noise, sense, work, key_s, cls_idx, n_exc):
     """Sensor noise (replace, flip, held) of the modules ``noise.surf_mod`` (S,) for one step:
-    module j is changed unless ``uniform(key_s, j) >= p_clean`` says otherwise, its nonzero
+    module j is changed if ``uniform(key_s, j) >= p_clean`` (:func:`stream_hits`), its nonzero
     mask drawn exactly (Walker alias table); replace and flip XOR the mask into the
     readings, held sets the masked (faulty) sensors to the trial's own random values.
     Changed modules become exceptions (``work.mod_idx``); returns the number of exceptions."""
     S = noise.surf_mod.shape[0]
     n_alias = noise.alias_prob.shape[0]
-    for j in range(S):
-        if uniform(key_s, j) >= noise.p_clean:
-            m = noise.surf_mod[j]
-            k = sense.mod_class[m]
-            x = uniform(key_s, S + 1 + j) * n_alias
-            jj = int(x)
-            e = (jj if x - jj < noise.alias_prob[jj] else noise.alias_of[jj]) + 1
-            cur, n_exc = _exception(work, m, k, cls_idx, n_exc)
-            if noise.model == HELD:           # faulty sensors read their own random values
-                v = int(mix(key_s + np.uint64(2 * S + 1 + j) * _GOLDEN) >> _U11) & e
-                work.mod_idx[m] = (cur & ~(e << noise.shift)) | (v << noise.shift)
-            else:
-                work.mod_idx[m] = cur ^ (e << noise.shift)
+    hits = work.hit_list
+    for i in range(stream_hits(key_s, S, noise.clean_bits, False, hits)):
+        j = hits[i]
+        m = noise.surf_mod[j]
+        k = sense.mod_class[m]
+        x = uniform(key_s, S + 1 + j) * n_alias
+        jj = int(x)
+        e = (jj if x - jj < noise.alias_prob[jj] else noise.alias_of[jj]) + 1
+        cur, n_exc = _exception(work, m, k, cls_idx, n_exc)
+        if noise.model == HELD:           # faulty sensors read their own random values
+            v = int(mix(key_s + np.uint64(2 * S + 1 + j) * _GOLDEN) >> _U11) & e
+            work.mod_idx[m] = (cur & ~(e << noise.shift)) | (v << noise.shift)
+        else:
+            work.mod_idx[m] = cur ^ (e << noise.shift)
     return n_exc
 
 
@@ -887,24 +902,23 @@ def _boolean_control(sense, geom, ctl, noise, g, key_s, key_a, work, thrust, rec
             count += c
             t0, t1, t2, t3, t4, t5 = _add_face(t0, t1, t2, t3, t4, t5, ctl.per_face, f, float(c))
     pa = noise.pa
-    if pa > 0.0:
-        burst = noise.model == BURST
+    if pa > 0.0 and noise.model == BURST:
         for f in range(ctl.face_mod.shape[0]):
-            u = uniform(key_a, f)
-            if burst:
-                if burst_hit(noise, work, f, u):
-                    idx = _module_idx(ctl, sense, work, code, ctl.face_mod[f], from_table)
-                    cur = (ctl.pump_table[idx | high] >> ctl.face_bit[f]) & 1
-                    c = work.pump_val[f] - cur
-                    count += c
-                    t0, t1, t2, t3, t4, t5 = _add_face(t0, t1, t2, t3, t4, t5, ctl.per_face, f, float(c))
-            elif u < pa:
+            if burst_hit(noise, work, f, uniform(key_a, f)):
                 idx = _module_idx(ctl, sense, work, code, ctl.face_mod[f], from_table)
-                mask = ctl.pump_table[idx | high]
-                cur = (mask >> ctl.face_bit[f]) & 1
-                c = pump_hit(noise, u, cur) - cur
+                cur = (ctl.pump_table[idx | high] >> ctl.face_bit[f]) & 1
+                c = work.pump_val[f] - cur
                 count += c
                 t0, t1, t2, t3, t4, t5 = _add_face(t0, t1, t2, t3, t4, t5, ctl.per_face, f, float(c))
+    elif pa > 0.0:
+        hits = work.hit_list
+        for i in range(stream_hits(key_a, ctl.face_mod.shape[0], noise.pa_bits, True, hits)):
+            f = hits[i]                                 # uniform(key_a, f) < pa: replaced
+            idx = _module_idx(ctl, sense, work, code, ctl.face_mod[f], from_table)
+            cur = (ctl.pump_table[idx | high] >> ctl.face_bit[f]) & 1
+            c = pump_hit(noise, uniform(key_a, f), cur) - cur
+            count += c
+            t0, t1, t2, t3, t4, t5 = _add_face(t0, t1, t2, t3, t4, t5, ctl.per_face, f, float(c))
     thrust[0] += t0
     thrust[1] += t1
     thrust[2] += t2
@@ -965,20 +979,21 @@ def _burst_sensors(noise, sense, work, key_s, cls_idx, n_exc):
     N = sense.mod_class.shape[0]
     bits = work.burst_end.shape[1]
     n_alias = noise.alias_prob.shape[0]
-    for m in range(N):
-        if uniform(key_s, m) >= noise.p_clean:
-            x = uniform(key_s, N + 1 + m) * n_alias
-            jj = int(x)
-            e = (jj if x - jj < noise.alias_prob[jj] else noise.alias_of[jj]) + 1
-            v = int(mix(key_s + np.uint64(2 * N + 1 + m) * _GOLDEN) >> _U11) & e
-            for i in range(bits):
-                if (e >> i) & 1:
-                    work.burst_end[m, i] = k + noise.hold
-            work.burst_val[m] = (work.burst_val[m] & ~e) | v
-            if not work.burst_on[m]:
-                work.burst_on[m] = True
-                work.burst_act[work.burst_n[0]] = m
-                work.burst_n[0] += 1
+    hits = work.hit_list
+    for h in range(stream_hits(key_s, N, noise.clean_bits, False, hits)):
+        m = hits[h]                                     # uniform(key_s, m) >= p_clean: hit
+        x = uniform(key_s, N + 1 + m) * n_alias
+        jj = int(x)
+        e = (jj if x - jj < noise.alias_prob[jj] else noise.alias_of[jj]) + 1
+        v = int(mix(key_s + np.uint64(2 * N + 1 + m) * _GOLDEN) >> _U11) & e
+        for i in range(bits):
+            if (e >> i) & 1:
+                work.burst_end[m, i] = k + noise.hold
+        work.burst_val[m] = (work.burst_val[m] & ~e) | v
+        if not work.burst_on[m]:
+            work.burst_on[m] = True
+            work.burst_act[work.burst_n[0]] = m
+            work.burst_n[0] += 1
     i = 0
     while i < work.burst_n[0]:
         m = work.burst_act[i]

@@ -105,25 +105,28 @@ equations' next-state bits; drivers (M,).  A key is the unit's word masked to wh
 Central = namedtuple("Central", "dim a_pinv b_pinv per_face lam_length tau_t tau_r face_mod face_bit")
 Central.__doc__ = """a_pinv, b_pinv (F, 3) pseudo-inverse allocation; per_face (F, 6); gains."""
 
-Noise = namedtuple("Noise", "model hold ps pa shift p_clean alias_prob alias_of surf_mod int_class int_cdf")
+Noise = namedtuple("Noise", "model hold ps pa shift p_clean alias_prob alias_of surf_mod int_class int_cdf clean_bits "
+                             "pa_bits")
 Noise.__doc__ = """model: 0 replace, 1 flip, 2 held, 3 burst (docs/model.md "Noise models");
 ps, pa: sensor and actuation noise; shift: nf (goal sensors) or 0 (contact too);
 hold: steps a burst lasts (burst model);
 p_clean: probability that none of a module's sensors is changed (replace, flip: flipped this step;
 held: faulty this trial; burst: hit this step); alias_prob, alias_of
 (2^bits - 1,) Walker table of the nonzero flip masks; surf_mod (S,) the modules with an outer face;
-int_class: the interior modules' class (-1: none); int_cdf (2^M,) CDF of their lines' OR."""
+int_class: the interior modules' class (-1: none); int_cdf (2^M,) CDF of their lines' OR;
+clean_bits, pa_bits: :func:`uniform_threshold` of p_clean and pa (the kernels compare a stream's
+53 bits with them instead of its uniform)."""
 
 Work = namedtuple("Work", "ranks cls_idx cls_pmask exc_list mod_idx exc_count gl R g rel thrust x v w q rec_pumps "
                            "rec_d pump_on prev qs_cache qs_n qs_ws qs_wm occ_witness goal_w goal_u goal_i goal_key "
                            "burst_end burst_val burst_act burst_on burst_n burst_k pump_end pump_val memo memo_sum occ_cand "
-                           "occ_cand_ptr drv_cls")
+                           "occ_cand_ptr drv_cls hit_list")
 Work.__doc__ = """Scratch of one thread: per-class and per-module buffers, the body state and recording rows;
 memo (7,): the rank code that cls_idx holds, the (code, lines) whose class pump sum memo_sum (6,) and
 count (memo[3]) hold, the code of the occludable faces listed in occ_cand (O,) (those whose class
 reads the goal, per direction from occ_cand_ptr (7,)), and the code and number (memo[5], memo[6]) of
 the classes listed in drv_cls (K,) (those whose inputs drive a line); -1: none (each depends on the
-code alone)."""
+code alone); hit_list (max(N, F),): the modules or faces a noise draw hit this step."""
 Out = namedtuple("Out", "done_step reached final_dist pump_count final_g status goals_reached goal_steps")
 Out.__doc__ = """Per trial (B,): done_step, reached, final_dist, pump_count, final_g (B, 3) body frame,
 status; goals_reached (B,) and goal_steps (B, W) the waypoints touched by face 1 and when (W = 0
@@ -352,7 +355,8 @@ def new_work(robot: Robot, sense: Sense, burst_bits: int = 0) -> Work:
                 np.zeros(nb, np.bool_), np.zeros(1, np.int64), np.zeros(1, np.int64), np.zeros(F if burst_bits else 0,
                                                                                              np.int64),
                 np.zeros(F if burst_bits else 0, np.int64), np.full(7, -1, np.int64), np.zeros(6),
-                np.zeros(len(sense.occ_mod), np.int64), np.zeros(7, np.int64), np.zeros(K, np.int64))
+                np.zeros(len(sense.occ_mod), np.int64), np.zeros(7, np.int64), np.zeros(K, np.int64),
+                np.zeros(max(N, F), np.int64))
 
 
 # ---------------------------------------------------------------- controller structures
@@ -554,6 +558,17 @@ def _cdf(prob: np.ndarray) -> np.ndarray:
     return c
 
 
+def uniform_threshold(p: float) -> np.uint64:
+    """The integer t with ``uniform < p`` exactly when the uniform's 53 bits are ``< t``.
+
+    A stream's uniform is ``bits * 2**-53`` (:func:`mhpsim.engine.rng.uniforms`), exact in
+    float64, and p * 2**53 is exact too (a power-of-two scaling), so bits < p * 2**53 iff
+    bits < ceil(p * 2**53).  Clamped to [0, 2**53]."""
+    if not p > 0.0:
+        return np.uint64(0)
+    return np.uint64(min(math.ceil(p * 9007199254740992.0), 9007199254740992))
+
+
 def noise_tables(robot: Robot, ctl, params, sense: Sense, every_module: bool = False) -> Noise:
     """``every_module``: draw every module's sensor noise one by one (controllers with state: an
     interior module's noisy readings change its own state, so their lines' OR has no fixed law)."""
@@ -567,7 +582,7 @@ def noise_tables(robot: Robot, ctl, params, sense: Sense, every_module: bool = F
     if ps == 0 or not getattr(ctl, "uses_sensors", True) or getattr(ctl, "kind", "") != "boolean":
         # sensor noise off: the sampler's tables are empty (never read)
         return Noise(model, int(params.hold_steps), 0.0, pa, nf, 1.0, np.zeros(0), np.zeros(0, np.int64),
-                     _c(surf, np.int64), -1, np.zeros(0))
+                     _c(surf, np.int64), -1, np.zeros(0), uniform_threshold(1.0), uniform_threshold(pa))
     bits = 2 * nf if params.contact_noise else nf
     shift = 0 if params.contact_noise else nf
     # per-step flip masks (replace: each bit flips w.p. P/2; flip: w.p. P) or, held, the mask of
@@ -588,7 +603,7 @@ def noise_tables(robot: Robot, ctl, params, sense: Sense, every_module: bool = F
             q[int(lt[code ^ (e << shift)])] += pe
         int_cdf = _cdf(or_power(q, int(sense.cls_count[int_class])))
     return Noise(model, int(params.hold_steps), ps, pa, shift, float(probs[0]), _c(thr), _c(alias, np.int64),
-                 _c(surf, np.int64), int_class, _c(int_cdf))
+                 _c(surf, np.int64), int_class, _c(int_cdf), uniform_threshold(float(probs[0])), uniform_threshold(pa))
 
 
 # ---------------------------------------------------------------- goal motion
