@@ -1,6 +1,8 @@
 """The quasi-static shape analysis (`mhpsim analyze CTL --shape S`) beside measured trials.
 
-    python scripts/shape_analysis_table.py [STARTS] [TRIALS] [SHAPE ...]
+    python scripts/shape_analysis_table.py [STARTS] [TRIALS] [SHAPE ...] [--controllers A,B]
+
+(--controllers: the 3D controllers, names or .ctl paths; default 3d-5sp,3d-nonconvex.)
 
 For each shape and controller: the analysis's predicted success (fraction of STARTS start
 directions whose quasi-static goal path ends in a face-1 contact) and its other endings,
@@ -21,6 +23,12 @@ DEFAULT = ["l", "t", "cup", "ring", "dumbbell", "plus", "random-100-s1", "random
 
 
 def main(argv):
+    argv = list(argv)
+    ctls3 = ("3d-5sp", "3d-nonconvex")
+    if "--controllers" in argv:           # --controllers A,B: the 3D controllers (names or .ctl paths)
+        i = argv.index("--controllers")
+        ctls3 = tuple(argv[i + 1].split(","))
+        del argv[i:i + 2]
     starts = int(argv[0]) if argv else 100
     trials = int(argv[1]) if len(argv) > 1 else 100
     shapes = argv[2:] or DEFAULT
@@ -31,7 +39,7 @@ def main(argv):
         st = shape_setting(name)
         robot = resolve(name)
         params = Params(distance=st["distance"], duration=st["duration"])
-        for ctl in ("3d-5sp", "3d-nonconvex") if robot.dim == 3 else ("2d-0sp", "2d-1sp"):
+        for ctl in ctls3 if robot.dim == 3 else ("2d-0sp", "2d-1sp"):
             c = mhpsim.controller(ctl)
             t0 = time.process_time()
             g = shape_graph(c, robot, params, starts=starts, resolution=0.1)

@@ -135,3 +135,23 @@ def test_pruned_run_directory_reads_its_combined_table(tmp_path, study):
     (tmp_path / "p" / "results.parquet").unlink()
     with pytest.raises(MhpsimError, match="holds no results"):
         load_results(tmp_path / "p")
+
+
+def test_changed_controller_definition_is_refused_on_resume(tmp_path):
+    """A run directory records a digest of each controller's definition: resuming after the
+    equations changed is refused (naming the controller); a comment-only edit is not a change."""
+    ctl = tmp_path / "mine.ctl"
+    text = "name: mine\ndim: 3\np1 = ~c1 d3\n" + "".join(f"p{i} = ~c{i}\n" for i in range(2, 7))
+    ctl.write_text(text)
+    toml = tmp_path / "s.toml"
+    toml.write_text(TOML.replace('controllers = ["3d-2sp", "3d-0sp"]', f'controllers = ["{ctl}"]')
+                    .replace("trials = 12", "trials = 2"))
+    st = load_toml(toml)
+    run_study(st, tmp_path / "r", workers=1, quiet=True)
+    manifest = json.loads((tmp_path / "r" / "manifest.json").read_text())
+    assert set(manifest["controllers"]) == {str(ctl)}
+    ctl.write_text("# a comment\n" + text)
+    run_study(st, tmp_path / "r", workers=1, quiet=True)                 # same equations: resumes
+    ctl.write_text(text.replace("~c1 d3", "~c1 d4"))
+    with pytest.raises(MhpsimError, match="another definition of controller"):
+        run_study(st, tmp_path / "r", workers=1, quiet=True)

@@ -210,14 +210,24 @@ def test_shortcuts_do_not_change_noisy_trials(monkeypatch, model):
 
 
 def test_3d_nonconvex_is_3d_5sp_on_convex_robots_and_reaches_on_trees():
-    """Opposite lines never both fire on a convex robot: there 3D-nonconvex gives 3D-5SP's trials; on a
-    tree-like polycube, where they do, it reaches the goal and 3D-5SP does not (docs/controllers.md)."""
+    """Opposite lines never both fire on a convex robot: there 3D-nonconvex's steady control (goal
+    held, docs/controllers.md) is 3D-5SP's at every goal, and its trials succeed like 3D-5SP's; on
+    tree-like polycubes, where the lines contradict, it reaches the goal and 3D-5SP does not, also on
+    the one where the yaw and pitch lines swap sides from step to step near the goal (random-100-s1-oc:
+    the one-step memory's case; without it every trial there times out)."""
+    from mhpsim.engine.probe import control_at
     from mhpsim.studies.catalog import resolve, shape_setting
     nc, c5 = controllers.get("3d-nonconvex"), controllers.get("3d-5sp")
+    assert nc.state_names == ("m3", "m4", "m5", "m6")
+    g = np.random.default_rng(5).normal(size=(400, 3))
+    for r in (box((4, 3, 5)), box((10, 10, 10))):
+        goals = g / np.linalg.norm(g, axis=1, keepdims=True) * (r.bounding_radius + 3.0 + 20.0 * np.abs(g[:, :1]))
+        a, b = control_at(r, nc, goals), control_at(r, c5, goals)
+        assert np.array_equal(a.pumps, b.pumps) and np.array_equal(a.lines, b.lines)
     p = Params(distance=20.0, duration=400.0, actuation_noise=0.1)
-    r = box((4, 3, 5))
-    _same(run_trials(r, c5, p, trials=8, seed=2), run_trials(r, nc, p, trials=8, seed=2))
-    tree, pt = resolve(shape_setting("random-300-s3"))
-    a = run_trials(tree, nc, pt, trials=4, seed=0)
-    b = run_trials(tree, c5, pt, trials=4, seed=0)
-    assert sum(x["reached"] for x in a) == 4 and sum(x["reached"] for x in b) == 0
+    assert all(x["success"] for x in run_trials(box((4, 3, 5)), nc, p, trials=8, seed=2))
+    for name in ("random-300-s3", "random-100-s1-oc"):
+        tree, pt = resolve(shape_setting(name))
+        a = run_trials(tree, nc, pt, trials=4, seed=0)
+        b = run_trials(tree, c5, pt, trials=4, seed=0)
+        assert sum(x["success"] for x in a) == 4 and sum(x["reached"] for x in b) == 0, name

@@ -350,7 +350,24 @@ def _differences(old, new, where="") -> list[str]:
     return []
 
 
-def _prepare(out: Path, cfg: dict) -> dict:
+def controller_digest(ctl) -> str:
+    """A digest of what a controller computes (its equations, state and quorum declarations,
+    or the centralized controller's gains), not of its comments: a run directory records one
+    per controller, and resuming with a controller whose definition changed is refused."""
+    if hasattr(ctl, "equations"):
+        what = [ctl.dim, sorted((k, e.text) for k, e in ctl.equations.items()),
+                list(ctl.state_names), list(ctl.state_init), [str(q) for q in ctl.quorum]]
+    else:
+        what = [ctl.dim, type(ctl).__name__, sorted((k, float(v)) for k, v in getattr(ctl, "gains", {}).items())]
+    return hashlib.sha256(json.dumps(what, sort_keys=True).encode()).hexdigest()[:16]
+
+
+def _controller_digests(study: Study) -> dict:
+    from mhpsim import controllers as registry
+    return {c: controller_digest(registry.get(c)) for c in study.controllers}
+
+
+def _prepare(out: Path, cfg: dict, study: Study | None = None) -> dict:
     out.mkdir(parents=True, exist_ok=True)
     (out / "chunks").mkdir(exist_ok=True)
     mpath = out / "manifest.json"
@@ -367,11 +384,22 @@ def _prepare(out: Path, cfg: dict) -> dict:
             raise MhpsimError(
                 f"run directory {out} holds a different configuration ({shown or 'digest ' + str(manifest.get('digest'))}); "
                 "use another --out instead of mixing results")
+        if study is not None:
+            now = _controller_digests(study)
+            old = manifest.get("controllers")
+            changed = [c for c in now if old is not None and c in old and old[c] != now[c]]
+            if changed:
+                raise MhpsimError(f"run directory {out} was made with another definition of controller "
+                                  f"{changed[0]!r} (digest {old[changed[0]]}, now {now[changed[0]]}); "
+                                  "use another --out instead of mixing results")
+            manifest["controllers"] = now       # an older run directory (none recorded) gets them now
         manifest.setdefault("runs", []).append({"started": _now(), "version": __version__})
     else:
         manifest = {"digest": digest, "config": cfg, "version": __version__, "created": _now(),
                     "runs": [{"started": _now(), "version": __version__}],
                     "python": sys.version.split()[0]}
+        if study is not None:
+            manifest["controllers"] = _controller_digests(study)
     _atomic_text(mpath, json.dumps(manifest, indent=1))
     return manifest
 
@@ -531,7 +559,7 @@ def run_study(study: Study, out, workers: int | None = None, scheduler: str | No
 
 
 def _run_locked(study, out, cfg, workers, scheduler, dask_local, quiet, chunk_size):
-    _prepare(out, cfg)
+    _prepare(out, cfg, study)
     for stale in (out / "chunks").glob(".*.tmp"):       # half-written by a killed run: redone below
         stale.unlink(missing_ok=True)
     finished_keys = _done(out, repair=True)
