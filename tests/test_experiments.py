@@ -155,3 +155,7 @@ def test_changed_controller_definition_is_refused_on_resume(tmp_path):
     ctl.write_text(text.replace("~c1 d3", "~c1 d4"))
     with pytest.raises(MhpsimError, match="another definition of controller"):
         run_study(st, tmp_path / "r", workers=1, quiet=True)
+    manifest["controllers"] = 5                                            # a hostile manifest
+    (tmp_path / "r" / "manifest.json").write_text(json.dumps(manifest))
+    with pytest.raises(MhpsimError, match="not a valid manifest"):
+        run_study(st, tmp_path / "r", workers=1, quiet=True)

@@ -387,6 +387,9 @@ def _prepare(out: Path, cfg: dict, study: Study | None = None) -> dict:
         if study is not None:
             now = _controller_digests(study)
             old = manifest.get("controllers")
+            if old is not None and not (isinstance(old, dict) and all(isinstance(v, str) for v in old.values())):
+                raise MhpsimError(f"{mpath} is not a valid manifest (its 'controllers' entry is not a table of "
+                                  "digests); remove the directory or use another --out")
             changed = [c for c in now if old is not None and c in old and old[c] != now[c]]
             if changed:
                 raise MhpsimError(f"run directory {out} was made with another definition of controller "
