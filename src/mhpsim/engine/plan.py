@@ -96,11 +96,14 @@ modules can influence nothing (no actuated face, and every line equation false w
 state given the class's contact bits: such modules, e.g. the interior of a box, are not evaluated);
 the rest as in BooleanTables."""
 
-StateWork = namedtuple("StateWork", "nd div isdiv ndiv st k1 drive kp pm ks ns cst ck1 cdrive ckp cpm cks cns drivers")
+StateWork = namedtuple("StateWork", "nd div isdiv ndiv st k1 drive kp pm ks ns cst ck1 cdrive ckp cpm cks cns drivers "
+                                     "cmemo csum")
 StateWork.__doc__ = """Per trial: nd (1,) modules apart from their class, div (N,) their list, isdiv (N,), ndiv (K,)
 per class; per module (N,) and per
 class (K,): state, the last drive key and drives, pump key and pump mask, next-state key and the
-equations' next-state bits; drivers (M,).  A key is the unit's word masked to what the equations read."""
+equations' next-state bits; drivers (M,).  A key is the unit's word masked to what the equations read.;
+cmemo (4,) and csum (6,): the class units' last pump sums (valid flag, rank code, lines, pump count;
+the wrench), reused while the code and lines repeat and no class state changed"""
 
 Central = namedtuple("Central", "dim a_pinv b_pinv per_face lam_length tau_t tau_r face_mod face_bit")
 Central.__doc__ = """a_pinv, b_pinv (F, 3) pseudo-inverse allocation; per_face (F, 6); gains."""
@@ -483,7 +486,7 @@ def new_state_work(robot: Robot, sense: Sense, ctl) -> StateWork:
     N, K, M = robot.n_modules, len(sense.cls_code), max(ctl.num_lines, 1)
     z = lambda n: np.zeros(n, np.int64)                 # noqa: E731
     return StateWork(z(1), z(N), np.zeros(N, np.bool_), z(K), *(z(N) for _ in range(7)), *(z(K) for _ in range(7)),
-                     z(M))
+                     z(M), z(4), np.zeros(6))
 
 
 def central_tables(robot: Robot, ctl, per_face: np.ndarray) -> Central:

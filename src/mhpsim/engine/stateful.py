@@ -122,6 +122,7 @@ def state_reset(prog, sw):
     for i in range(sw.nd[0]):
         sw.isdiv[sw.div[i]] = False
     sw.nd[0] = 0
+    sw.cmemo[0] = 0
 
 
 @njit(cache=True, inline="always")
@@ -151,7 +152,7 @@ def stateful_control(sense, geom, prog, noise, g, key_s, key_a, work, sw, thrust
     of classes that can influence nothing never part."""
     nf, S, M = prog.nf, prog.n_state, prog.n_lines
     sh_s, sh_l = 2 * nf, 2 * nf + S
-    plane_ranks(sense, g, work.ranks)
+    code = plane_ranks(sense, g, work.ranks)
     cls_idx = work.cls_idx
     class_inputs(sense, work.ranks, cls_idx)
     work.memo[0] = -1                   # cls_idx is this kernel's now (kernels.boolean_control's memo)
@@ -190,20 +191,32 @@ def stateful_control(sense, geom, prog, noise, g, key_s, key_a, work, sw, thrust
         if sw.drivers[ln] >= prog.quorum[ln]:
             lines |= 1 << ln
     high = np.int64(lines) << sh_l
-    count = 0
-    t0 = t1 = t2 = t3 = t4 = t5 = 0.0
-    for k in range(K):                              # every class, as if none of its modules were apart
-        pm, nxt = _unit_step(prog, cls_idx[k] | (sw.cst[k] << sh_s) | high, sw.ckp, sw.cpm, sw.cks, sw.cns, k)
-        sw.cst[k] = nxt
-        for i in range(nf):
-            if (pm >> i) & 1:
-                count += prog.cls_nface[k, i]
-                t0 += prog.cls_wrench[k, i, 0]
-                t1 += prog.cls_wrench[k, i, 1]
-                t2 += prog.cls_wrench[k, i, 2]
-                t3 += prog.cls_wrench[k, i, 3]
-                t4 += prog.cls_wrench[k, i, 4]
-                t5 += prog.cls_wrench[k, i, 5]
+    cm, cs = sw.cmemo, sw.csum
+    if cm[0] == 1 and cm[1] == code and cm[2] == lines:
+        # every class unit reads what it read last step (cls_idx is a function of the rank code) in
+        # the state it had then, which that step left unchanged: the same pumps and next states
+        count = cm[3]
+        t0, t1, t2, t3, t4, t5 = cs[0], cs[1], cs[2], cs[3], cs[4], cs[5]
+    else:
+        count = 0
+        t0 = t1 = t2 = t3 = t4 = t5 = 0.0
+        still = True
+        for k in range(K):                          # every class, as if none of its modules were apart
+            pm, nxt = _unit_step(prog, cls_idx[k] | (sw.cst[k] << sh_s) | high, sw.ckp, sw.cpm, sw.cks, sw.cns, k)
+            if nxt != sw.cst[k]:
+                still = False
+            sw.cst[k] = nxt
+            for i in range(nf):
+                if (pm >> i) & 1:
+                    count += prog.cls_nface[k, i]
+                    t0 += prog.cls_wrench[k, i, 0]
+                    t1 += prog.cls_wrench[k, i, 1]
+                    t2 += prog.cls_wrench[k, i, 2]
+                    t3 += prog.cls_wrench[k, i, 3]
+                    t4 += prog.cls_wrench[k, i, 4]
+                    t5 += prog.cls_wrench[k, i, 5]
+        cm[0], cm[1], cm[2], cm[3] = (1 if still else 0), code, lines, count
+        cs[0], cs[1], cs[2], cs[3], cs[4], cs[5] = t0, t1, t2, t3, t4, t5
     for i in range(nd):                             # the modules apart: own state, own pumps (a correction)
         m = sw.div[i]
         kc = sense.mod_class[m]
