@@ -768,6 +768,15 @@ def _exception(work, m, k, cls_idx, n_exc):
 
 
 @njit(cache=True, inline="always")
+def _flip_mask(noise, key_s, e):
+    """The nonzero sensor mask of a hit module: element e of the step's stream through the Walker
+    alias table (exact for the law of the nonzero masks)."""
+    x = uniform(key_s, e) * noise.alias_prob.shape[0]
+    jj = int(x)
+    return (jj if x - jj < noise.alias_prob[jj] else noise.alias_of[jj]) + 1
+
+
+@njit(cache=True, inline="always")
 def surface_sensor_noise(noise, sense, work, key_s, cls_idx, n_exc):
     """Sensor noise (replace, flip, held) of the modules ``noise.surf_mod`` (S,) for one step:
     module j is changed if ``uniform(key_s, j) >= p_clean`` (:func:`stream_hits`), its nonzero
@@ -775,15 +784,12 @@ def surface_sensor_noise(noise, sense, work, key_s, cls_idx, n_exc):
     readings, held sets the masked (faulty) sensors to the trial's own random values.
     Changed modules become exceptions (``work.mod_idx``); returns the number of exceptions."""
     S = noise.surf_mod.shape[0]
-    n_alias = noise.alias_prob.shape[0]
     hits = work.hit_list
     for i in range(stream_hits(key_s, S, noise.clean_bits, False, hits)):
         j = hits[i]
         m = noise.surf_mod[j]
         k = sense.mod_class[m]
-        x = uniform(key_s, S + 1 + j) * n_alias
-        jj = int(x)
-        e = (jj if x - jj < noise.alias_prob[jj] else noise.alias_of[jj]) + 1
+        e = _flip_mask(noise, key_s, S + 1 + j)
         cur, n_exc = _exception(work, m, k, cls_idx, n_exc)
         if noise.model == HELD:           # faulty sensors read their own random values
             v = int(mix(key_s + np.uint64(2 * S + 1 + j) * _GOLDEN) >> _U11) & e
@@ -978,13 +984,10 @@ def _burst_sensors(noise, sense, work, key_s, cls_idx, n_exc):
     k = work.burst_k[0]
     N = sense.mod_class.shape[0]
     bits = work.burst_end.shape[1]
-    n_alias = noise.alias_prob.shape[0]
     hits = work.hit_list
     for h in range(stream_hits(key_s, N, noise.clean_bits, False, hits)):
         m = hits[h]                                     # uniform(key_s, m) >= p_clean: hit
-        x = uniform(key_s, N + 1 + m) * n_alias
-        jj = int(x)
-        e = (jj if x - jj < noise.alias_prob[jj] else noise.alias_of[jj]) + 1
+        e = _flip_mask(noise, key_s, N + 1 + m)
         v = int(mix(key_s + np.uint64(2 * N + 1 + m) * _GOLDEN) >> _U11) & e
         for i in range(bits):
             if (e >> i) & 1:

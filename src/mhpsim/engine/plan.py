@@ -101,24 +101,23 @@ StateWork = namedtuple("StateWork", "nd div isdiv ndiv st k1 drive kp pm ks ns c
 StateWork.__doc__ = """Per trial: nd (1,) modules apart from their class, div (N,) their list, isdiv (N,), ndiv (K,)
 per class; per module (N,) and per
 class (K,): state, the last drive key and drives, pump key and pump mask, next-state key and the
-equations' next-state bits; drivers (M,).  A key is the unit's word masked to what the equations read.;
+equations' next-state bits; drivers (M,).  A key is the unit's word masked to what the equations read;
 cmemo (4,) and csum (6,): the class units' last pump sums (valid flag, rank code, lines, pump count;
 the wrench), reused while the code and lines repeat and no class state changed"""
 
 Central = namedtuple("Central", "dim a_pinv b_pinv per_face lam_length tau_t tau_r face_mod face_bit")
 Central.__doc__ = """a_pinv, b_pinv (F, 3) pseudo-inverse allocation; per_face (F, 6); gains."""
 
-Noise = namedtuple("Noise", "model hold ps pa shift p_clean alias_prob alias_of surf_mod int_class int_cdf clean_bits "
-                             "pa_bits")
+Noise = namedtuple("Noise", "model hold ps pa shift clean_bits alias_prob alias_of surf_mod int_class int_cdf pa_bits")
 Noise.__doc__ = """model: 0 replace, 1 flip, 2 held, 3 burst (docs/model.md "Noise models");
 ps, pa: sensor and actuation noise; shift: nf (goal sensors) or 0 (contact too);
 hold: steps a burst lasts (burst model);
-p_clean: probability that none of a module's sensors is changed (replace, flip: flipped this step;
-held: faulty this trial; burst: hit this step); alias_prob, alias_of
+clean_bits: :func:`uniform_threshold` of p_clean, the probability that none of a module's sensors is
+changed (replace, flip: flipped this step; held: faulty this trial; burst: hit this step: the kernels
+compare a stream's 53 bits with it instead of its uniform); alias_prob, alias_of
 (2^bits - 1,) Walker table of the nonzero flip masks; surf_mod (S,) the modules with an outer face;
 int_class: the interior modules' class (-1: none); int_cdf (2^M,) CDF of their lines' OR;
-clean_bits, pa_bits: :func:`uniform_threshold` of p_clean and pa (the kernels compare a stream's
-53 bits with them instead of its uniform)."""
+pa_bits: :func:`uniform_threshold` of pa."""
 
 Work = namedtuple("Work", "ranks cls_idx cls_pmask exc_list mod_idx exc_count gl R g rel thrust x v w q rec_pumps "
                            "rec_d pump_on prev qs_cache qs_n qs_ws qs_wm occ_witness goal_w goal_u goal_i goal_key "
@@ -584,8 +583,8 @@ def noise_tables(robot: Robot, ctl, params, sense: Sense, every_module: bool = F
     surf = np.nonzero(sense.mod_class != int_class)[0] if int_class >= 0 else np.arange(robot.n_modules)
     if ps == 0 or not getattr(ctl, "uses_sensors", True) or getattr(ctl, "kind", "") != "boolean":
         # sensor noise off: the sampler's tables are empty (never read)
-        return Noise(model, int(params.hold_steps), 0.0, pa, nf, 1.0, np.zeros(0), np.zeros(0, np.int64),
-                     _c(surf, np.int64), -1, np.zeros(0), uniform_threshold(1.0), uniform_threshold(pa))
+        return Noise(model, int(params.hold_steps), 0.0, pa, nf, uniform_threshold(1.0), np.zeros(0),
+                     np.zeros(0, np.int64), _c(surf, np.int64), -1, np.zeros(0), uniform_threshold(pa))
     bits = 2 * nf if params.contact_noise else nf
     shift = 0 if params.contact_noise else nf
     # per-step flip masks (replace: each bit flips w.p. P/2; flip: w.p. P) or, held, the mask of
@@ -605,8 +604,8 @@ def noise_tables(robot: Robot, ctl, params, sense: Sense, every_module: bool = F
         for e, pe in enumerate(int_probs):
             q[int(lt[code ^ (e << shift)])] += pe
         int_cdf = _cdf(or_power(q, int(sense.cls_count[int_class])))
-    return Noise(model, int(params.hold_steps), ps, pa, shift, float(probs[0]), _c(thr), _c(alias, np.int64),
-                 _c(surf, np.int64), int_class, _c(int_cdf), uniform_threshold(float(probs[0])), uniform_threshold(pa))
+    return Noise(model, int(params.hold_steps), ps, pa, shift, uniform_threshold(float(probs[0])), _c(thr),
+                 _c(alias, np.int64), _c(surf, np.int64), int_class, _c(int_cdf), uniform_threshold(pa))
 
 
 # ---------------------------------------------------------------- goal motion
