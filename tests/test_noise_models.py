@@ -177,3 +177,78 @@ def test_stream_hits_give_the_uniform_comparisons_exactly():
             c = kernels.stream_hits(key, n, uniform_threshold(p), below, out)
             want = np.nonzero(u < p)[0] if below else np.nonzero(u >= p)[0]
             assert c == len(want) and np.array_equal(out[:c], want), (p, below)
+
+
+@pytest.mark.parametrize("model,name,robot,ps,pa,contact", [
+    ("replace", "3d-2sp", box((4, 3, 3)), 0.15, 0.1, False), ("flip", "3d-5sp", CUP, 0.1, 0.0, True),
+    ("held", "3d-0sp", CUP, 0.3, 0.2, False), ("replace", "2d-2sp", box((4, 3)), 0.2, 0.0, False),
+    ("replace", "3d-5sp", parse_shape_text("XXX\nX.X\n---\nX..\n...\n", name="hook"), 0.4, 0.1, False)],
+    ids=lambda x: getattr(x, "name", x))
+def test_dense_and_exception_sensor_noise_give_the_same_trials(model, name, robot, ps, pa, contact):
+    """Noise.dense (every surface module in turn) and the exception list compute the same exact pump
+    census from the same draws, so the trials are identical, recorded or not (a recording always
+    takes the exception list)."""
+    p = _params(model, sensor_noise=ps, actuation_noise=pa, contact_noise=contact, distance=10.0, duration=60.0)
+    ctl = controllers.get(name)
+    pl = Plan(robot, ctl, p)
+    idx = np.arange(12)
+    from mhpsim.engine.trials import initial_quaternions
+    q0 = initial_quaternions(robot, 3, idx)
+    outs = []
+    for dense in (False, True):
+        pl.noise = pl.noise._replace(dense=dense)
+        for stride in (0, 7):
+            out, _ = pl.run(3, idx, q0, threads=1, stride=stride)
+            outs.append(out)
+    for o in outs[1:]:
+        for a, b in zip(outs[0], o):
+            assert np.array_equal(a, b, equal_nan=True)
+    assert outs[0].pump_count.sum() > 0
+
+
+def test_pump_census_wrench_equals_the_face_by_face_sum():
+    """The census (integers per direction, docs/model.md "Lines and pumps") against the plain sum of
+    each active face's force and torque, for random pump sets on a box and a cup."""
+    from mhpsim.engine.plan import boolean_tables, sense_tables
+    rs = np.random.default_rng(4)
+    for robot in (box((5, 3, 2)), CUP, box((4, 3))):
+        p = Params(distance=20.0)
+        per_face = face_wrenches(robot, p)
+        ctl = boolean_tables(robot, controllers.get("3d-2sp" if robot.dim == 3 else "2d-2sp"), per_face,
+                             sense_tables(robot))
+        for _ in range(20):
+            on = rs.random(len(per_face)) < 0.4
+            census = np.zeros((robot.n_faces, 4), np.int64)
+            for f in np.nonzero(on)[0]:
+                kernels.census_face(census, ctl, f, 1)
+            thrust = np.zeros(6)
+            count = kernels.census_wrench(ctl, census, thrust)
+            assert count == on.sum()
+            np.testing.assert_allclose(thrust, per_face[on].sum(axis=0), rtol=1e-12, atol=1e-12)
+
+
+def test_alias_words_draw_each_mask_with_its_probability_exactly():
+    """plan.alias_words: over every column and its threshold, the probability of each outcome is the
+    table's (summed exactly from the thresholds), within 2^-(64 - bits) of the target."""
+    from mhpsim.engine.plan import alias_words, flip_probs
+    for bits, p in ((6, 0.5), (6, 1e-3), (4, 0.3), (12, 0.05), (6, 1e-300)):
+        prob = flip_probs(bits, p)[1:]
+        prob = prob / prob.sum() if prob.sum() > 0 else np.full(len(prob), 1 / len(prob))
+        words = alias_words(flip_probs(bits, p)[1:], bits)
+        n, low = 1 << bits, 64 - bits
+        got = np.zeros(n)
+        for c in range(n):
+            w = int(words[c])
+            keep = (w >> bits) / 2.0**low
+            got[c] += keep / n
+            got[w & (n - 1)] += (1 - keep) / n
+        assert got[-1] == 0.0                   # the padding column is never drawn
+        np.testing.assert_allclose(got[:-1], prob, rtol=0, atol=1e-15 + 4 * 2.0**-low * n)
+        # and the compiled draw agrees with that reading of the table
+        x = np.random.default_rng(bits).integers(0, 2**63, 2000, dtype=np.uint64) * np.uint64(2)
+        for xi in x[:200]:
+            xi = np.uint64(xi)
+            c = int(xi >> np.uint64(low))
+            w = int(words[c])
+            want = c if int(xi) & ((1 << low) - 1) < (w >> bits) else w & (n - 1)
+            assert int(kernels.alias_draw(words, bits, xi)) == want

@@ -768,12 +768,22 @@ def _exception(work, m, k, cls_idx, n_exc):
 
 
 @njit(cache=True, inline="always")
+def alias_draw(words, bits, x):
+    """Walker alias draw from a 64-bit random word x and the table ``words``
+    (:func:`mhpsim.engine.plan.alias_words`): one load, no branch; unsigned indices (no
+    wraparound test: it kept the loop from being vectorized, about 5 ns an element)."""
+    b = np.uint64(bits)
+    col = x >> (np.uint64(64) - b)
+    w = words[col]
+    keep = (x & ((np.uint64(1) << (np.uint64(64) - b)) - np.uint64(1))) < (w >> b)
+    return col if keep else w & ((np.uint64(1) << b) - np.uint64(1))
+
+
+@njit(cache=True, inline="always")
 def _flip_mask(noise, key_s, e):
-    """The nonzero sensor mask of a hit module: element e of the step's stream through the Walker
-    alias table (exact for the law of the nonzero masks)."""
-    x = uniform(key_s, e) * noise.alias_prob.shape[0]
-    jj = int(x)
-    return (jj if x - jj < noise.alias_prob[jj] else noise.alias_of[jj]) + 1
+    """The nonzero sensor mask of a hit module: element e of the step's stream (its 64 bits)
+    through the alias table of the nonzero masks (mask m at column m - 1)."""
+    return np.int64(alias_draw(noise.alias_word, noise.alias_bits, mix(key_s + np.uint64(e) * _GOLDEN))) + 1
 
 
 @njit(cache=True, inline="always")
@@ -797,6 +807,126 @@ def surface_sensor_noise(noise, sense, work, key_s, cls_idx, n_exc):
         else:
             work.mod_idx[m] = cur ^ (e << noise.shift)
     return n_exc
+
+
+@njit(cache=True, inline="always")
+def dense_sensor_noise(noise, sense, ctl, work, key_s, cls_idx):
+    """Sensor noise as :func:`surface_sensor_noise` (the same draws: the same readings), for every
+    module of ``noise.surf_mod`` (S,) and without a branch on the draws: the masks (0: not hit)
+    into ``work.dense_pm``, then each module's inputs into ``work.dense_idx`` (a blocked face as
+    ``work.mod_idx`` has it), class by class.  Returns the OR of their lines.  Used where most
+    modules are hit (``noise.dense``): a branch on a coin flip costs more than the draws of the
+    modules that are not hit."""
+    S = noise.surf_mod.shape[0]
+    shift = noise.shift
+    masks, out = work.dense_pm, work.dense_idx
+    for j in range(S):                      # arithmetic and one table load: the draws
+        hit = np.int64((mix(key_s + np.uint64(j) * _GOLDEN) >> _U11) >= noise.clean_bits)
+        masks[j] = _flip_mask(noise, key_s, S + 1 + j) * hit
+    if noise.model == HELD:                 # faulty sensors read their own random values
+        for j in range(S):
+            v = int(mix(key_s + np.uint64(2 * S + 1 + j) * _GOLDEN) >> _U11) & masks[j]
+            masks[j] |= v << 32             # (masks have at most 12 bits)
+    occluded = sense.occ_mod.shape[0] > 0
+    has_lines = ctl.pump_table.shape[0] > ctl.line_table.shape[0]         # M > 0
+    lines = 0
+    for k in range(noise.dense_ptr.shape[0] - 1):
+        ck = cls_idx[k]
+        for j in range(noise.dense_ptr[k], noise.dense_ptr[k + 1]):
+            cur = ck
+            if occluded:
+                mi = work.mod_idx[noise.surf_mod[j]]
+                cur = ck + np.int64(mi >= 0) * (mi - ck)
+            e = masks[j]
+            if noise.model == HELD:
+                f = e & 0xFFFFFFFF
+                idx = (cur & ~(f << shift)) | ((e >> 32) << shift)
+            else:
+                idx = cur ^ (e << shift)
+            out[j] = idx
+            if has_lines:
+                lines |= ctl.line_table[np.uint64(idx)]
+    return lines
+
+
+@njit(cache=True, inline="always")
+def census_face(census, ctl, f, c):
+    """Pump census (``work.census`` (nf, 4)): face f's pump counted c (+1, 0 or -1) times."""
+    i = ctl.face_bit[f]
+    census[i, 0] += c
+    census[i, 1] += c * ctl.face_cell[f, 0]
+    census[i, 2] += c * ctl.face_cell[f, 1]
+    census[i, 3] += c * ctl.face_cell[f, 2]
+
+
+@njit(cache=True, inline="always")
+def census_classes(ctl, cls_idx, high, census):
+    """The census of every class's pumps (each module as its class) into census (nf, 4)."""
+    nf = ctl.nf
+    for i in range(nf):
+        for j in range(4):
+            census[i, j] = 0
+    for k in range(cls_idx.shape[0]):
+        m = ctl.pump_table[cls_idx[k] | high]
+        for i in range(nf):
+            if (m >> i) & 1 and ctl.cls_nface[k, i] > 0:
+                census[i, 0] += ctl.cls_nface[k, i]
+                for j in range(3):
+                    census[i, 1 + j] += ctl.cls_csum[k, i, j]
+
+
+@njit(cache=True, inline="always")
+def census_dense(noise, ctl, work, high, census):
+    """The census of every surface module's pumps from its inputs ``work.dense_idx``, class by class
+    (a class's modules share their outer faces), each direction's sums in registers."""
+    nf = ctl.nf
+    pm = work.dense_pm
+    for j in range(noise.surf_mod.shape[0]):
+        pm[j] = ctl.pump_table[np.uint64(work.dense_idx[j] | high)]
+    for i in range(nf):
+        for j in range(4):
+            census[i, j] = 0
+    cx, cy, cz = noise.dense_cell[0], noise.dense_cell[1], noise.dense_cell[2]     # rows: vectorized
+    for k in range(noise.dense_ptr.shape[0] - 1):
+        lo, hi = noise.dense_ptr[k], noise.dense_ptr[k + 1]
+        for i in range(nf):
+            if lo == hi or ctl.cls_nface[k, i] == 0:
+                continue
+            n = x = y = z = 0
+            for jj in range(lo, hi):
+                c = (pm[jj] >> i) & 1
+                on = -c                     # all ones or zero: a mask, no multiplication
+                n += c
+                x += cx[jj] & on
+                y += cy[jj] & on
+                z += cz[jj] & on
+            census[i, 0] += n
+            census[i, 1] += x
+            census[i, 2] += y
+            census[i, 3] += z
+
+
+@njit(cache=True, inline="always")
+def census_wrench(ctl, census, thrust):
+    """The pump wrench of a census into thrust (6,): per direction i, n_i (F_i, a_i x F_i) plus
+    s C_i x F_i (:func:`mhpsim.engine.plan.pump_census`); returns the number of active pumps."""
+    s = ctl.cell_size
+    t0 = t1 = t2 = t3 = t4 = t5 = 0.0
+    count = 0
+    for i in range(ctl.nf):
+        n = census[i, 0]
+        count += n
+        fn = float(n)
+        f0, f1, f2 = ctl.dir_force[i, 0], ctl.dir_force[i, 1], ctl.dir_force[i, 2]
+        c0, c1, c2 = s * float(census[i, 1]), s * float(census[i, 2]), s * float(census[i, 3])
+        t0 += fn * f0
+        t1 += fn * f1
+        t2 += fn * f2
+        t3 += fn * ctl.dir_torque[i, 0] + (c1 * f2 - c2 * f1)
+        t4 += fn * ctl.dir_torque[i, 1] + (c2 * f0 - c0 * f2)
+        t5 += fn * ctl.dir_torque[i, 2] + (c0 * f1 - c1 * f0)
+    thrust[0], thrust[1], thrust[2], thrust[3], thrust[4], thrust[5] = t0, t1, t2, t3, t4, t5
+    return count
 
 
 @njit(cache=True, inline="always")
@@ -837,6 +967,8 @@ def _boolean_control(sense, geom, ctl, noise, g, key_s, key_a, work, thrust, rec
     code = plane_ranks(sense, g, work.ranks)
     K = sense.cls_code.shape[0]
     from_table = ctl.has_table and sense.occ_mod.shape[0] == 0 and noise.ps == 0.0
+    # sensor noise, most modules hit: every surface module in turn (a recording reads the exceptions)
+    dense = noise.dense and not recording
     n_exc = 0
     if from_table:
         lines = ctl.tab_lines[code]
@@ -858,8 +990,13 @@ def _boolean_control(sense, geom, ctl, noise, g, key_s, key_a, work, thrust, rec
             if noise.int_class >= 0:
                 lines = draw(noise.int_cdf, uniform(key_s, noise.surf_mod.shape[0]))
                 int_noisy = True
-            n_exc = surface_sensor_noise(noise, sense, work, key_s, cls_idx, n_exc)
-        if n_exc == 0 and not int_noisy and ctl.has_table:
+            if dense:
+                lines |= dense_sensor_noise(noise, sense, ctl, work, key_s, cls_idx)
+            else:
+                n_exc = surface_sensor_noise(noise, sense, work, key_s, cls_idx, n_exc)
+        if dense:
+            pass                            # every surface module's lines are in already
+        elif n_exc == 0 and not int_noisy and ctl.has_table:
             lines = ctl.tab_lines[code]
         else:
             # only classes whose inputs drive a line can add to the OR: listed once per rank code
@@ -881,6 +1018,38 @@ def _boolean_control(sense, geom, ctl, noise, g, key_s, key_a, work, thrust, rec
             for i in range(n_exc):
                 lines |= ctl.line_table[work.mod_idx[work.exc_list[i]]]
     high = lines << (2 * nf)
+    if noise.ps > 0.0:
+        count = _census_pumps(sense, ctl, noise, work, code, lines, key_a, dense, n_exc, thrust)
+    else:
+        count = _float_pumps(sense, ctl, noise, work, code, lines, key_a, from_table, n_exc, thrust)
+    if recording:
+        pa = noise.pa
+        for f in range(ctl.face_mod.shape[0]):
+            idx = _module_idx(ctl, sense, work, code, ctl.face_mod[f], from_table)
+            bit = ctl.face_bit[f]
+            on = (ctl.pump_table[idx | high] >> bit) & 1
+            if pa > 0.0 and noise.model == BURST:
+                if work.pump_end[f] > work.burst_k[0]:
+                    on = work.pump_val[f]
+            elif pa > 0.0:
+                u = uniform(key_a, f)
+                if u < pa:
+                    on = pump_hit(noise, u, on)
+            rec_pumps[f] = on == 1
+            rec_d[f] = (idx >> (nf + bit)) & 1 == 1
+    for i in range(n_exc):
+        m = work.exc_list[i]
+        work.mod_idx[m] = -1
+        work.exc_count[sense.mod_class[m]] = 0
+    return count, lines
+
+
+@njit(cache=True, inline="always")
+def _float_pumps(sense, ctl, noise, work, code, lines, key_a, from_table, n_exc, thrust):
+    """Pump wrench (into thrust) and count without sensor noise: the class sums (the table or
+    ``work.memo_sum``), a correction per exception (a blocked face) and per replaced pump, face by
+    face in floating point (the oracle's order of the same terms)."""
+    high = lines << (2 * ctl.nf)
     if ctl.has_table:
         for j in range(6):
             thrust[j] = ctl.tab_wrench[code, lines, j]
@@ -931,25 +1100,53 @@ def _boolean_control(sense, geom, ctl, noise, g, key_s, key_a, work, thrust, rec
     thrust[3] += t3
     thrust[4] += t4
     thrust[5] += t5
-    if recording:
-        for f in range(ctl.face_mod.shape[0]):
-            idx = _module_idx(ctl, sense, work, code, ctl.face_mod[f], from_table)
-            bit = ctl.face_bit[f]
-            on = (ctl.pump_table[idx | high] >> bit) & 1
-            if pa > 0.0 and noise.model == BURST:
-                if work.pump_end[f] > work.burst_k[0]:
-                    on = work.pump_val[f]
-            elif pa > 0.0:
-                u = uniform(key_a, f)
-                if u < pa:
-                    on = pump_hit(noise, u, on)
-            rec_pumps[f] = on == 1
-            rec_d[f] = (idx >> (nf + bit)) & 1 == 1
-    for i in range(n_exc):
-        m = work.exc_list[i]
-        work.mod_idx[m] = -1
-        work.exc_count[sense.mod_class[m]] = 0
-    return count, lines
+    return count
+
+
+@njit(cache=True, inline="always")
+def _census_pumps(sense, ctl, noise, work, code, lines, key_a, dense, n_exc, thrust):
+    """Pump wrench (into thrust) and count with sensor noise, by the exact pump census: the
+    classes' census and a correction per exception, or (``dense``) every surface module's pumps;
+    then the replaced pumps (actuation noise).  Integers: the same census, so the same wrench, by
+    either way."""
+    high = lines << (2 * ctl.nf)
+    census = work.census
+    if dense:
+        census_dense(noise, ctl, work, high, census)
+    else:
+        cm = work.census_memo
+        if work.memo[7] != code or work.memo[8] != lines:
+            census_classes(ctl, work.cls_idx, high, cm)
+            work.memo[7], work.memo[8] = code, lines
+        for i in range(ctl.nf):
+            for j in range(4):
+                census[i, j] = cm[i, j]
+        for i in range(n_exc):
+            m = work.exc_list[i]
+            nm = ctl.pump_table[work.mod_idx[m] | high]
+            tm = ctl.pump_table[work.cls_idx[sense.mod_class[m]] | high]
+            if nm == tm:
+                continue                    # pumps as its class's: nothing to correct
+            for t in range(ctl.mod_face_ptr[m], ctl.mod_face_ptr[m + 1]):
+                f = ctl.mod_faces[t]
+                bit = ctl.face_bit[f]
+                census_face(census, ctl, f, ((nm >> bit) & 1) - ((tm >> bit) & 1))
+    pa = noise.pa
+    if pa > 0.0:
+        burst = noise.model == BURST
+        hits = work.hit_list
+        n_hit = ctl.face_mod.shape[0] if burst else stream_hits(key_a, ctl.face_mod.shape[0], noise.pa_bits, True, hits)
+        for h in range(n_hit):
+            f = h if burst else hits[h]
+            u = uniform(key_a, f)
+            if burst and not burst_hit(noise, work, f, u):
+                continue
+            m = ctl.face_mod[f]
+            idx = work.dense_idx[noise.dense_pos[m]] if dense else _module_idx(ctl, sense, work, code, m, False)
+            cur = (ctl.pump_table[idx | high] >> ctl.face_bit[f]) & 1
+            new = work.pump_val[f] if burst else pump_hit(noise, u, cur)
+            census_face(census, ctl, f, new - cur)
+    return census_wrench(ctl, census, thrust)
 
 
 @njit(cache=True, inline="always")

@@ -69,12 +69,15 @@ axis a and its centre on axes (a + 1) % 3, (a + 2) % 3 (lattice units); occ_ptr 
 direction's faces start (they come grouped by direction)."""
 
 BooleanTables = namedtuple("BooleanTables", "nf line_table pump_table cls_nface cls_wrench per_face face_mod "
-                                            "face_bit mod_face_ptr mod_faces has_table tab_cls_idx tab_lines "
-                                            "tab_wrench tab_count")
+                                            "face_bit mod_face_ptr mod_faces face_cell cls_csum dir_force dir_torque "
+                                            "cell_size has_table tab_cls_idx tab_lines tab_wrench tab_count")
 BooleanTables.__doc__ = """line_table (2^(2nf),), pump_table (2^(2nf+M),) uint8; cls_nface (K, nf);
 cls_wrench (K, nf, 6); per_face (F, 6); face_mod, face_bit (F,); mod_face_ptr (N + 1,), mod_faces (F,)
-(CSR: each module's actuated faces); tab_cls_idx (R, K), tab_lines (R,), tab_wrench (R, 2^M, 6),
-tab_count (R, 2^M) when has_table (else empty)."""
+(CSR: each module's actuated faces); the pump census (sensor noise, :func:`pump_census`): face_cell (F, 3)
+int64 each face's module cell (relative to the robot's lowest corner), cls_csum (K, nf, 3) int64 those
+cells summed per class and direction, dir_force (nf, 3) and dir_torque (nf, 3) a pump's force in each
+direction and the torque of that force at the face of cell 0, cell_size the module size;
+tab_cls_idx (R, K), tab_lines (R,), tab_wrench (R, 2^M, 6), tab_count (R, 2^M) when has_table (else empty)."""
 
 StateTables = namedtuple("StateTables", "nf n_state n_lines sup_ptr sup_pos tab_ptr tab init quorum drive_mask "
                                         "pump_mask state_mask copy_src reg_start reg_len reg_src reg_shift pumps_by_class cls_count "
@@ -108,27 +111,37 @@ the wrench), reused while the code and lines repeat and no class state changed""
 Central = namedtuple("Central", "dim a_pinv b_pinv per_face lam_length tau_t tau_r face_mod face_bit")
 Central.__doc__ = """a_pinv, b_pinv (F, 3) pseudo-inverse allocation; per_face (F, 6); gains."""
 
-Noise = namedtuple("Noise", "model hold ps pa shift clean_bits alias_prob alias_of surf_mod int_class int_cdf pa_bits")
+Noise = namedtuple("Noise", "model hold ps pa shift clean_bits alias_bits alias_word surf_mod int_class int_cdf "
+                             "pa_bits dense dense_pos dense_ptr dense_cell")
 Noise.__doc__ = """model: 0 replace, 1 flip, 2 held, 3 burst (docs/model.md "Noise models");
 ps, pa: sensor and actuation noise; shift: nf (goal sensors) or 0 (contact too);
 hold: steps a burst lasts (burst model);
 clean_bits: :func:`uniform_threshold` of p_clean, the probability that none of a module's sensors is
 changed (replace, flip: flipped this step; held: faulty this trial; burst: hit this step: the kernels
-compare a stream's 53 bits with it instead of its uniform); alias_prob, alias_of
-(2^bits - 1,) Walker table of the nonzero flip masks; surf_mod (S,) the modules with an outer face;
+compare a stream's 53 bits with it instead of its uniform); alias_bits, alias_word (2^bits,) uint64
+the Walker table of the nonzero flip masks (mask e at column e - 1, the last column empty;
+:func:`alias_words`); surf_mod (S,) the modules with an outer face, grouped by class (class k at
+dense_ptr[k]:dense_ptr[k + 1], dense_ptr (K + 1,));
 int_class: the interior modules' class (-1: none); int_cdf (2^M,) CDF of their lines' OR;
-pa_bits: :func:`uniform_threshold` of pa."""
+pa_bits: :func:`uniform_threshold` of pa; dense: every surface module's inputs and pumps are
+evaluated in turn, without exceptions (:func:`mhpsim.engine.kernels.dense_sensor_noise`; the census
+is exact, so the trials are the same either way; chosen for speed where a module is changed with
+probability >= DENSE_HIT_PROB); dense_pos (N,) each module's place in surf_mod (-1: interior),
+dense_cell (3, S) int64 their cells (as BooleanTables.face_cell; one row per axis)."""
 
 Work = namedtuple("Work", "ranks cls_idx cls_pmask exc_list mod_idx exc_count gl R g rel thrust x v w q rec_pumps "
                            "rec_d pump_on prev qs_cache qs_n qs_ws qs_wm occ_witness goal_w goal_u goal_i goal_key "
                            "burst_end burst_val burst_act burst_on burst_n burst_k pump_end pump_val memo memo_sum occ_cand "
-                           "occ_cand_ptr drv_cls hit_list")
+                           "occ_cand_ptr drv_cls hit_list census census_memo dense_idx dense_pm")
 Work.__doc__ = """Scratch of one thread: per-class and per-module buffers, the body state and recording rows;
-memo (7,): the rank code that cls_idx holds, the (code, lines) whose class pump sum memo_sum (6,) and
+memo (9,): the rank code that cls_idx holds, the (code, lines) whose class pump sum memo_sum (6,) and
 count (memo[3]) hold, the code of the occludable faces listed in occ_cand (O,) (those whose class
 reads the goal, per direction from occ_cand_ptr (7,)), and the code and number (memo[5], memo[6]) of
 the classes listed in drv_cls (K,) (those whose inputs drive a line); -1: none (each depends on the
-code alone); hit_list (max(N, F),): the modules or faces a noise draw hit this step."""
+code alone); hit_list (max(N, F),): the modules or faces a noise draw hit this step; census (nf, 4)
+int64 the pump census (per direction: active pumps, their cells' sum), census_memo (nf, 4) the class
+part of it for the (code, lines) in memo[7], memo[8]; dense_idx, dense_pm (N,): each surface module's
+inputs and pump mask this step (``Noise.dense``)."""
 Out = namedtuple("Out", "done_step reached final_dist pump_count final_g status goals_reached goal_steps")
 Out.__doc__ = """Per trial (B,): done_step, reached, final_dist, pump_count, final_g (B, 3) body frame,
 status; goals_reached (B,) and goal_steps (B, W) the waypoints touched by face 1 and when (W = 0
@@ -356,9 +369,10 @@ def new_work(robot: Robot, sense: Sense, burst_bits: int = 0) -> Work:
                 np.zeros((nb, max(burst_bits, 1)), np.int64), np.zeros(nb, np.int64), np.zeros(nb, np.int64),
                 np.zeros(nb, np.bool_), np.zeros(1, np.int64), np.zeros(1, np.int64), np.zeros(F if burst_bits else 0,
                                                                                              np.int64),
-                np.zeros(F if burst_bits else 0, np.int64), np.full(7, -1, np.int64), np.zeros(6),
+                np.zeros(F if burst_bits else 0, np.int64), np.full(9, -1, np.int64), np.zeros(6),
                 np.zeros(len(sense.occ_mod), np.int64), np.zeros(7, np.int64), np.zeros(K, np.int64),
-                np.zeros(max(N, F), np.int64))
+                np.zeros(max(N, F), np.int64), np.zeros((sense.nf, 4), np.int64), np.zeros((sense.nf, 4), np.int64),
+                np.zeros(N, np.int64), np.zeros(N, np.int64))
 
 
 # ---------------------------------------------------------------- controller structures
@@ -379,6 +393,33 @@ def boolean_geometry(robot: Robot, per_face: np.ndarray, sense: Sense):
     return _c(cls_nface), _c(cls_wrench), _c(per_face), face_mod, face_bit, ptr, _c(order, np.int64)
 
 
+def pump_census(robot: Robot, per_face: np.ndarray, sense: Sense, face_mod: np.ndarray, face_bit: np.ndarray):
+    """The tables of the exact pump census (docs/model.md "Lines and pumps"): with sensor noise the
+    kernel counts, per face direction i, the active pumps n_i and the sum C_i of their modules' cells
+    (integers, exact in any order), and the wrench is sum_i n_i (F_i, a_i x F_i) + (0, s C_i x F_i):
+    a pump's force F_i is the same for every face of direction i and its face centre is s c + a_i
+    for the module at cell c.  Returns (face_cell (F, 3), cls_csum (K, nf, 3), dir_force (nf, 3),
+    dir_torque (nf, 3), s)."""
+    nf, K, s = robot.n_faces, len(sense.cls_code), float(robot.module_size)
+    cells = np.asarray(robot.cells, np.int64)
+    rel = cells - cells.min(axis=0) if len(cells) else cells
+    face_cell = _c(rel[face_mod], np.int64)
+    centre = robot.ext_centre[robot.ext_active]
+    dir_force, dir_torque = np.zeros((nf, 3)), np.zeros((nf, 3))
+    for i in range(nf):
+        on = face_bit == i
+        if not on.any():
+            continue
+        force = per_face[on, :3]
+        arm = centre[on] - s * face_cell[on]
+        if np.abs(force - force[0]).max() > 0 or np.abs(arm - arm[0]).max() > 1e-9 * (1 + np.abs(arm).max()):
+            raise AssertionError("pump census: faces of one direction differ in force or offset")
+        dir_force[i], dir_torque[i] = force[0], np.cross(arm[0], force[0])
+    cls_csum = np.zeros((K, nf, 3), np.int64)
+    np.add.at(cls_csum, (sense.mod_class[face_mod], face_bit), face_cell)
+    return face_cell, _c(cls_csum), _c(dir_force), _c(dir_torque), s
+
+
 def boolean_tables(robot: Robot, ctl, per_face: np.ndarray, sense: Sense) -> BooleanTables:
     from mhpsim.engine import kernels
     K = len(sense.cls_code)
@@ -388,8 +429,9 @@ def boolean_tables(robot: Robot, ctl, per_face: np.ndarray, sense: Sense) -> Boo
     pump_table = _c(ctl.pump_table, np.uint8)
     R = int(np.prod(sense.n_planes + 1))
     empty = (np.zeros((0, K), np.int64), np.zeros(0, np.int64), np.zeros((0, 1 << M, 6)), np.zeros((0, 1 << M), np.int64))
+    census = pump_census(robot, per_face, sense, face_mod, face_bit)
     base = BooleanTables(robot.n_faces, line_table, pump_table, cls_nface, cls_wrench, per_face, face_mod, face_bit,
-                         ptr, order, False, *empty)
+                         ptr, order, *census, False, *empty)
     if R * K > MAX_TABLE or R * (1 << M) * 7 > MAX_TABLE:
         return base
     tabs = (np.zeros((R, K), np.int64), np.zeros(R, np.int64), np.zeros((R, 1 << M, 6)), np.zeros((R, 1 << M), np.int64))
@@ -530,6 +572,23 @@ def alias_table(prob: np.ndarray):
     return thr, alias
 
 
+def alias_words(prob: np.ndarray, bits: int) -> np.ndarray:
+    """A Walker table over 2^bits columns for a 64-bit random word x (:func:`alias_table` of prob,
+    padded with zero-probability columns), one word per column: threshold << bits | alias.  The
+    draw: column c = x >> (64 - bits); c if the low 64 - bits bits of x are below the threshold,
+    else the alias.  Each column's threshold is exact to 2^-(64 - bits) (bits <= 12)."""
+    n = 1 << bits
+    p = np.zeros(n)
+    p[:len(prob)] = prob
+    thr, alias = alias_table(p)
+    scale = 2.0 ** (64 - bits)
+    t = np.minimum(np.floor(thr * scale), scale - 1).astype(np.uint64)    # fits 64 - bits bits
+    t[thr >= 1.0] = np.uint64(2**(64 - bits) - 1)
+    full = thr >= 1.0
+    alias = np.where(full, np.arange(n), alias)                  # a full column: its alias is itself
+    return ((t << np.uint64(bits)) | alias.astype(np.uint64)).astype(np.uint64)
+
+
 def or_combine(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Distribution of x | y for independent x ~ a, y ~ b (both over 0..size-1)."""
     size = len(a)
@@ -571,6 +630,27 @@ def uniform_threshold(p: float) -> np.uint64:
     return np.uint64(min(math.ceil(p * 9007199254740992.0), 9007199254740992))
 
 
+#: A module's probability of being changed by sensor noise from which every surface module is
+#: evaluated in turn instead of listing the changed ones as exceptions (``Noise.dense``; measured
+#: on the 10^3 box, ``benchmarks/bench_noise.py``; the same trials either way).
+DENSE_HIT_PROB = 0.3
+
+
+def _surface(robot: Robot, sense: Sense, surf: np.ndarray):
+    """(surf_mod (S,) grouped by class, then (dense_pos (N,), dense_ptr (K + 1,), dense_cell (3, S))
+    of :class:`Noise`)."""
+    surf = np.asarray(surf, np.int64)
+    K = len(sense.cls_code)
+    surf = surf[np.argsort(sense.mod_class[surf], kind="stable")]
+    pos = np.full(robot.n_modules, -1, np.int64)
+    pos[surf] = np.arange(len(surf))
+    ptr = np.zeros(K + 1, np.int64)
+    np.add.at(ptr, sense.mod_class[surf] + 1, 1)
+    cells = np.asarray(robot.cells, np.int64)
+    rel = cells - cells.min(axis=0) if len(cells) else cells
+    return _c(surf), (_c(pos), _c(np.cumsum(ptr)), _c(rel[surf].T, np.int64))
+
+
 def noise_tables(robot: Robot, ctl, params, sense: Sense, every_module: bool = False) -> Noise:
     """``every_module``: draw every module's sensor noise one by one (controllers with state: an
     interior module's noisy readings change its own state, so their lines' OR has no fixed law)."""
@@ -581,10 +661,11 @@ def noise_tables(robot: Robot, ctl, params, sense: Sense, every_module: bool = F
     interior = np.nonzero(sense.cls_code == full)[0]
     int_class = int(interior[0]) if len(interior) and not every_module else -1
     surf = np.nonzero(sense.mod_class != int_class)[0] if int_class >= 0 else np.arange(robot.n_modules)
+    surf, dense_tables = _surface(robot, sense, surf)
     if ps == 0 or not getattr(ctl, "uses_sensors", True) or getattr(ctl, "kind", "") != "boolean":
         # sensor noise off: the sampler's tables are empty (never read)
-        return Noise(model, int(params.hold_steps), 0.0, pa, nf, uniform_threshold(1.0), np.zeros(0),
-                     np.zeros(0, np.int64), _c(surf, np.int64), -1, np.zeros(0), uniform_threshold(pa))
+        return Noise(model, int(params.hold_steps), 0.0, pa, nf, uniform_threshold(1.0), 0, np.zeros(0, np.uint64),
+                     surf, -1, np.zeros(0), uniform_threshold(pa), False, *dense_tables)
     bits = 2 * nf if params.contact_noise else nf
     shift = 0 if params.contact_noise else nf
     # per-step flip masks (replace: each bit flips w.p. P/2; flip: w.p. P) or, held, the mask of
@@ -593,7 +674,7 @@ def noise_tables(robot: Robot, ctl, params, sense: Sense, every_module: bool = F
     # interior modules read c = 1, d = 0 whatever the pose: their lines' OR has one law per step
     # (replace, flip) or per trial (held: a faulty sensor reads 1 w.p. P/2, as a replaced one)
     int_probs = flip_probs(bits, ps, ps if model == 1 else None)
-    thr, alias = alias_table(probs[1:])
+    words = alias_words(probs[1:], bits)
     int_cdf = np.ones(1)
     if model == 3:              # burst: every module, interior ones too, keeps its own state
         int_class = -1
@@ -604,8 +685,10 @@ def noise_tables(robot: Robot, ctl, params, sense: Sense, every_module: bool = F
         for e, pe in enumerate(int_probs):
             q[int(lt[code ^ (e << shift)])] += pe
         int_cdf = _cdf(or_power(q, int(sense.cls_count[int_class])))
-    return Noise(model, int(params.hold_steps), ps, pa, shift, uniform_threshold(float(probs[0])), _c(thr),
-                 _c(alias, np.int64), _c(surf, np.int64), int_class, _c(int_cdf), uniform_threshold(pa))
+    return Noise(model, int(params.hold_steps), ps, pa, shift, uniform_threshold(float(probs[0])), bits,
+                 _c(words, np.uint64), surf, int_class, _c(int_cdf), uniform_threshold(pa),
+                 bool(model != 3 and not every_module and 1.0 - probs[0] >= DENSE_HIT_PROB),
+                 *dense_tables)
 
 
 # ---------------------------------------------------------------- goal motion
