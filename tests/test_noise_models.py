@@ -231,10 +231,10 @@ def test_alias_words_draw_each_mask_with_its_probability_exactly():
     """plan.alias_words: over every column and its threshold, the probability of each outcome is the
     table's (summed exactly from the thresholds), within 2^-(64 - bits) of the target."""
     from mhpsim.engine.plan import alias_words, flip_probs
-    for bits, p in ((6, 0.5), (6, 1e-3), (4, 0.3), (12, 0.05), (6, 1e-300)):
-        prob = flip_probs(bits, p)[1:]
-        prob = prob / prob.sum() if prob.sum() > 0 else np.full(len(prob), 1 / len(prob))
-        words = alias_words(flip_probs(bits, p)[1:], bits)
+    for bits, p in ((6, 0.5), (6, 1e-3), (4, 0.3), (12, 0.05), (6, 1e-300), (6, 1.0)):
+        prob = flip_probs(bits, p)
+        prob = prob / prob.sum()
+        words = alias_words(prob, bits)
         n, low = 1 << bits, 64 - bits
         got = np.zeros(n)
         for c in range(n):
@@ -242,8 +242,7 @@ def test_alias_words_draw_each_mask_with_its_probability_exactly():
             keep = (w >> bits) / 2.0**low
             got[c] += keep / n
             got[w & (n - 1)] += (1 - keep) / n
-        assert got[-1] == 0.0                   # the padding column is never drawn
-        np.testing.assert_allclose(got[:-1], prob, rtol=0, atol=1e-15 + 4 * 2.0**-low * n)
+        np.testing.assert_allclose(got, prob, rtol=0, atol=1e-15 + 4 * 2.0**-low * n)
         # and the compiled draw agrees with that reading of the table
         x = np.random.default_rng(bits).integers(0, 2**63, 2000, dtype=np.uint64) * np.uint64(2)
         for xi in x[:200]:

@@ -780,30 +780,43 @@ def alias_draw(words, bits, x):
 
 
 @njit(cache=True, inline="always")
-def _flip_mask(noise, key_s, e):
-    """The nonzero sensor mask of a hit module: element e of the step's stream (its 64 bits)
-    through the alias table of the nonzero masks (mask m at column m - 1)."""
-    return np.int64(alias_draw(noise.alias_word, noise.alias_bits, mix(key_s + np.uint64(e) * _GOLDEN))) + 1
+def sensor_masks(noise, key_s, n, masks):
+    """masks[j] (j < n) = the sensor mask of module j this step: the 64 bits of element j of the
+    step's stream through the alias table of every mask (0: the module is not changed; its law in
+    ``noise.alias_word``, :func:`mhpsim.engine.plan.alias_words`).  One mix and one table load an
+    element, no branch; unsigned indices (no wraparound test, which kept the loop from vectorizing)."""
+    for j in range(n):
+        u = np.uint64(j)
+        masks[u] = np.int64(alias_draw(noise.alias_word, noise.alias_bits, mix(key_s + u * _GOLDEN)))
+
+
+@njit(cache=True, inline="always")
+def _held_values(key_s, n, j, e):
+    """The random values of the faulty sensors e of module j (held, burst): element n + 1 + j."""
+    return int(mix(key_s + np.uint64(n + 1 + j) * _GOLDEN) >> _U11) & e
 
 
 @njit(cache=True, inline="always")
 def surface_sensor_noise(noise, sense, work, key_s, cls_idx, n_exc):
-    """Sensor noise (replace, flip, held) of the modules ``noise.surf_mod`` (S,) for one step:
-    module j is changed if ``uniform(key_s, j) >= p_clean`` (:func:`stream_hits`), its nonzero
-    mask drawn exactly (Walker alias table); replace and flip XOR the mask into the
-    readings, held sets the masked (faulty) sensors to the trial's own random values.
-    Changed modules become exceptions (``work.mod_idx``); returns the number of exceptions."""
+    """Sensor noise (replace, flip, held) of the modules ``noise.surf_mod`` (S,) for one step: each
+    module's mask (:func:`sensor_masks`); replace and flip XOR it into the readings, held sets the
+    masked (faulty) sensors to the trial's own random values.  The changed modules (a nonzero mask,
+    listed without a branch) become exceptions (``work.mod_idx``); returns the number of exceptions."""
     S = noise.surf_mod.shape[0]
-    hits = work.hit_list
-    for i in range(stream_hits(key_s, S, noise.clean_bits, False, hits)):
+    masks, hits = work.dense_pm, work.hit_list
+    sensor_masks(noise, key_s, S, masks)
+    n_hit = 0
+    for j in range(S):
+        u = np.uint64(j)
+        hits[n_hit] = j
+        n_hit += masks[u] != 0
+    for i in range(n_hit):
         j = hits[i]
         m = noise.surf_mod[j]
-        k = sense.mod_class[m]
-        e = _flip_mask(noise, key_s, S + 1 + j)
-        cur, n_exc = _exception(work, m, k, cls_idx, n_exc)
+        e = masks[j]
+        cur, n_exc = _exception(work, m, sense.mod_class[m], cls_idx, n_exc)
         if noise.model == HELD:           # faulty sensors read their own random values
-            v = int(mix(key_s + np.uint64(2 * S + 1 + j) * _GOLDEN) >> _U11) & e
-            work.mod_idx[m] = (cur & ~(e << noise.shift)) | (v << noise.shift)
+            work.mod_idx[m] = (cur & ~(e << noise.shift)) | (_held_values(key_s, S, j, e) << noise.shift)
         else:
             work.mod_idx[m] = cur ^ (e << noise.shift)
     return n_exc
@@ -820,30 +833,30 @@ def dense_sensor_noise(noise, sense, ctl, work, key_s, cls_idx):
     S = noise.surf_mod.shape[0]
     shift = noise.shift
     masks, out = work.dense_pm, work.dense_idx
-    for j in range(S):                      # arithmetic and one table load: the draws
-        hit = np.int64((mix(key_s + np.uint64(j) * _GOLDEN) >> _U11) >= noise.clean_bits)
-        masks[j] = _flip_mask(noise, key_s, S + 1 + j) * hit
+    sensor_masks(noise, key_s, S, masks)
+    # unsigned indices: no wraparound test, which kept these loops from vectorizing
     if noise.model == HELD:                 # faulty sensors read their own random values
         for j in range(S):
-            v = int(mix(key_s + np.uint64(2 * S + 1 + j) * _GOLDEN) >> _U11) & masks[j]
-            masks[j] |= v << 32             # (masks have at most 12 bits)
+            u = np.uint64(j)
+            masks[u] |= _held_values(key_s, S, j, masks[u]) << 32         # (masks have at most 12 bits)
     occluded = sense.occ_mod.shape[0] > 0
     has_lines = ctl.pump_table.shape[0] > ctl.line_table.shape[0]         # M > 0
     lines = 0
     for k in range(noise.dense_ptr.shape[0] - 1):
         ck = cls_idx[k]
         for j in range(noise.dense_ptr[k], noise.dense_ptr[k + 1]):
+            u = np.uint64(j)
             cur = ck
             if occluded:
-                mi = work.mod_idx[noise.surf_mod[j]]
+                mi = work.mod_idx[noise.surf_mod[u]]
                 cur = ck + np.int64(mi >= 0) * (mi - ck)
-            e = masks[j]
+            e = masks[u]
             if noise.model == HELD:
                 f = e & 0xFFFFFFFF
                 idx = (cur & ~(f << shift)) | ((e >> 32) << shift)
             else:
                 idx = cur ^ (e << shift)
-            out[j] = idx
+            out[u] = idx
             if has_lines:
                 lines |= ctl.line_table[np.uint64(idx)]
     return lines
@@ -876,13 +889,16 @@ def census_classes(ctl, cls_idx, high, census):
 
 
 @njit(cache=True, inline="always")
-def census_dense(noise, ctl, work, high, census):
+def census_dense(noise, ctl, work, high, key_a, census):
     """The census of every surface module's pumps from its inputs ``work.dense_idx``, class by class
-    (a class's modules share their outer faces), each direction's sums in registers."""
+    (a class's modules share their outer faces), each direction's sums in registers; with actuation
+    noise (not burst) each face's pump is replaced there too (the draw of :func:`pump_hit`, on the
+    53 bits of element f of the actuation stream: the same pumps as the exception path's)."""
     nf = ctl.nf
     pm = work.dense_pm
     for j in range(noise.surf_mod.shape[0]):
-        pm[j] = ctl.pump_table[np.uint64(work.dense_idx[j] | high)]
+        u = np.uint64(j)
+        pm[u] = ctl.pump_table[np.uint64(work.dense_idx[u] | high)]
     for i in range(nf):
         for j in range(4):
             census[i, j] = 0
@@ -893,13 +909,30 @@ def census_dense(noise, ctl, work, high, census):
             if lo == hi or ctl.cls_nface[k, i] == 0:
                 continue
             n = x = y = z = 0
-            for jj in range(lo, hi):
-                c = (pm[jj] >> i) & 1
-                on = -c                     # all ones or zero: a mask, no multiplication
-                n += c
-                x += cx[jj] & on
-                y += cy[jj] & on
-                z += cz[jj] & on
+            if noise.pa > 0.0:
+                fr = noise.dense_face[i]
+                flip = noise.model == FLIP
+                for jj in range(lo, hi):
+                    u = np.uint64(jj)
+                    c = (pm[u] >> i) & 1
+                    b = mix(key_a + np.uint64(fr[u]) * _GOLDEN) >> _U11
+                    hit = np.int64(b < noise.pa_bits)
+                    new = 1 - c if flip else np.int64(b >= noise.pa_half_bits)
+                    c += hit * (new - c)
+                    on = -c
+                    n += c
+                    x += cx[u] & on
+                    y += cy[u] & on
+                    z += cz[u] & on
+            else:
+                for jj in range(lo, hi):
+                    u = np.uint64(jj)       # unsigned: no wraparound test, so the loop vectorizes
+                    c = (pm[u] >> i) & 1
+                    on = -c                 # all ones or zero: a mask, no multiplication
+                    n += c
+                    x += cx[u] & on
+                    y += cy[u] & on
+                    z += cz[u] & on
             census[i, 0] += n
             census[i, 1] += x
             census[i, 2] += y
@@ -1112,7 +1145,7 @@ def _census_pumps(sense, ctl, noise, work, code, lines, key_a, dense, n_exc, thr
     high = lines << (2 * ctl.nf)
     census = work.census
     if dense:
-        census_dense(noise, ctl, work, high, census)
+        census_dense(noise, ctl, work, high, key_a, census)
     else:
         cm = work.census_memo
         if work.memo[7] != code or work.memo[8] != lines:
@@ -1132,7 +1165,7 @@ def _census_pumps(sense, ctl, noise, work, code, lines, key_a, dense, n_exc, thr
                 bit = ctl.face_bit[f]
                 census_face(census, ctl, f, ((nm >> bit) & 1) - ((tm >> bit) & 1))
     pa = noise.pa
-    if pa > 0.0:
+    if pa > 0.0 and not dense:              # (dense: in census_dense)
         burst = noise.model == BURST
         hits = work.hit_list
         n_hit = ctl.face_mod.shape[0] if burst else stream_hits(key_a, ctl.face_mod.shape[0], noise.pa_bits, True, hits)
@@ -1142,7 +1175,7 @@ def _census_pumps(sense, ctl, noise, work, code, lines, key_a, dense, n_exc, thr
             if burst and not burst_hit(noise, work, f, u):
                 continue
             m = ctl.face_mod[f]
-            idx = work.dense_idx[noise.dense_pos[m]] if dense else _module_idx(ctl, sense, work, code, m, False)
+            idx = _module_idx(ctl, sense, work, code, m, False)
             cur = (ctl.pump_table[idx | high] >> ctl.face_bit[f]) & 1
             new = work.pump_val[f] if burst else pump_hit(noise, u, cur)
             census_face(census, ctl, f, new - cur)
@@ -1181,11 +1214,16 @@ def _burst_sensors(noise, sense, work, key_s, cls_idx, n_exc):
     k = work.burst_k[0]
     N = sense.mod_class.shape[0]
     bits = work.burst_end.shape[1]
-    hits = work.hit_list
-    for h in range(stream_hits(key_s, N, noise.clean_bits, False, hits)):
-        m = hits[h]                                     # uniform(key_s, m) >= p_clean: hit
-        e = _flip_mask(noise, key_s, N + 1 + m)
-        v = int(mix(key_s + np.uint64(2 * N + 1 + m) * _GOLDEN) >> _U11) & e
+    masks, hits = work.dense_pm, work.hit_list
+    sensor_masks(noise, key_s, N, masks)
+    n_hit = 0
+    for m in range(N):
+        hits[n_hit] = m
+        n_hit += masks[np.uint64(m)] != 0
+    for h in range(n_hit):
+        m = hits[h]                                     # the sensors e of module m are hit
+        e = masks[m]
+        v = _held_values(key_s, N, m, e)
         for i in range(bits):
             if (e >> i) & 1:
                 work.burst_end[m, i] = k + noise.hold

@@ -111,23 +111,24 @@ the wrench), reused while the code and lines repeat and no class state changed""
 Central = namedtuple("Central", "dim a_pinv b_pinv per_face lam_length tau_t tau_r face_mod face_bit")
 Central.__doc__ = """a_pinv, b_pinv (F, 3) pseudo-inverse allocation; per_face (F, 6); gains."""
 
-Noise = namedtuple("Noise", "model hold ps pa shift clean_bits alias_bits alias_word surf_mod int_class int_cdf "
-                             "pa_bits dense dense_pos dense_ptr dense_cell")
+Noise = namedtuple("Noise", "model hold ps pa shift alias_bits alias_word surf_mod int_class int_cdf "
+                             "pa_bits pa_half_bits dense dense_pos dense_ptr dense_cell dense_face")
 Noise.__doc__ = """model: 0 replace, 1 flip, 2 held, 3 burst (docs/model.md "Noise models");
 ps, pa: sensor and actuation noise; shift: nf (goal sensors) or 0 (contact too);
 hold: steps a burst lasts (burst model);
-clean_bits: :func:`uniform_threshold` of p_clean, the probability that none of a module's sensors is
-changed (replace, flip: flipped this step; held: faulty this trial; burst: hit this step: the kernels
-compare a stream's 53 bits with it instead of its uniform); alias_bits, alias_word (2^bits,) uint64
-the Walker table of the nonzero flip masks (mask e at column e - 1, the last column empty;
-:func:`alias_words`); surf_mod (S,) the modules with an outer face, grouped by class (class k at
-dense_ptr[k]:dense_ptr[k + 1], dense_ptr (K + 1,));
+alias_bits (b), alias_word (2^b,) uint64: the Walker table (:func:`alias_words`) of the law of a
+module's sensor mask e (bit i: sensor i is flipped this step (replace, flip), faulty this trial
+(held), hit this step (burst); e = 0: unchanged), from which the kernels draw each module's mask
+with one 64-bit stream element; surf_mod (S,) the modules with an outer face, grouped by class
+(class k at dense_ptr[k]:dense_ptr[k + 1], dense_ptr (K + 1,));
 int_class: the interior modules' class (-1: none); int_cdf (2^M,) CDF of their lines' OR;
 pa_bits: :func:`uniform_threshold` of pa; dense: every surface module's inputs and pumps are
 evaluated in turn, without exceptions (:func:`mhpsim.engine.kernels.dense_sensor_noise`; the census
 is exact, so the trials are the same either way; chosen for speed where a module is changed with
 probability >= DENSE_HIT_PROB); dense_pos (N,) each module's place in surf_mod (-1: interior),
-dense_cell (3, S) int64 their cells (as BooleanTables.face_cell; one row per axis)."""
+dense_cell (3, S) int64 their cells (as BooleanTables.face_cell; one row per axis), dense_face
+(nf, S) the actuated face of each module in each direction (-1: none; (nf, 0) without actuation
+noise); pa_half_bits: :func:`uniform_threshold` of pa / 2 (a replaced pump is on iff u >= pa / 2)."""
 
 Work = namedtuple("Work", "ranks cls_idx cls_pmask exc_list mod_idx exc_count gl R g rel thrust x v w q rec_pumps "
                            "rec_d pump_on prev qs_cache qs_n qs_ws qs_wm occ_witness goal_w goal_u goal_i goal_key "
@@ -574,7 +575,7 @@ def alias_table(prob: np.ndarray):
 
 def alias_words(prob: np.ndarray, bits: int) -> np.ndarray:
     """A Walker table over 2^bits columns for a 64-bit random word x (:func:`alias_table` of prob,
-    padded with zero-probability columns), one word per column: threshold << bits | alias.  The
+    padded with zero-probability columns to 2^bits), one word per column: threshold << bits | alias.  The
     draw: column c = x >> (64 - bits); c if the low 64 - bits bits of x are below the threshold,
     else the alias.  Each column's threshold is exact to 2^-(64 - bits) (bits <= 12)."""
     n = 1 << bits
@@ -633,12 +634,12 @@ def uniform_threshold(p: float) -> np.uint64:
 #: A module's probability of being changed by sensor noise from which every surface module is
 #: evaluated in turn instead of listing the changed ones as exceptions (``Noise.dense``; measured
 #: on the 10^3 box, ``benchmarks/bench_noise.py``; the same trials either way).
-DENSE_HIT_PROB = 0.3
+DENSE_HIT_PROB = 0.1
 
 
-def _surface(robot: Robot, sense: Sense, surf: np.ndarray):
-    """(surf_mod (S,) grouped by class, then (dense_pos (N,), dense_ptr (K + 1,), dense_cell (3, S))
-    of :class:`Noise`)."""
+def _surface(robot: Robot, sense: Sense, surf: np.ndarray, faces: bool):
+    """(surf_mod (S,) grouped by class, then (dense_pos (N,), dense_ptr (K + 1,), dense_cell (3, S),
+    dense_face (nf, S), or (nf, 0) unless ``faces``) of :class:`Noise`)."""
     surf = np.asarray(surf, np.int64)
     K = len(sense.cls_code)
     surf = surf[np.argsort(sense.mod_class[surf], kind="stable")]
@@ -648,7 +649,12 @@ def _surface(robot: Robot, sense: Sense, surf: np.ndarray):
     np.add.at(ptr, sense.mod_class[surf] + 1, 1)
     cells = np.asarray(robot.cells, np.int64)
     rel = cells - cells.min(axis=0) if len(cells) else cells
-    return _c(surf), (_c(pos), _c(np.cumsum(ptr)), _c(rel[surf].T, np.int64))
+    dense_face = np.full((robot.n_faces, len(surf) if faces else 0), -1, np.int64)
+    if faces:
+        face_mod, face_bit = faces_of(robot)
+        ok = pos[face_mod] >= 0
+        dense_face[face_bit[ok], pos[face_mod[ok]]] = np.nonzero(ok)[0]
+    return _c(surf), (_c(pos), _c(np.cumsum(ptr)), _c(rel[surf].T, np.int64), dense_face)
 
 
 def noise_tables(robot: Robot, ctl, params, sense: Sense, every_module: bool = False) -> Noise:
@@ -661,11 +667,12 @@ def noise_tables(robot: Robot, ctl, params, sense: Sense, every_module: bool = F
     interior = np.nonzero(sense.cls_code == full)[0]
     int_class = int(interior[0]) if len(interior) and not every_module else -1
     surf = np.nonzero(sense.mod_class != int_class)[0] if int_class >= 0 else np.arange(robot.n_modules)
-    surf, dense_tables = _surface(robot, sense, surf)
+    surf, dense_tables = _surface(robot, sense, surf, ps > 0 and pa > 0)
     if ps == 0 or not getattr(ctl, "uses_sensors", True) or getattr(ctl, "kind", "") != "boolean":
         # sensor noise off: the sampler's tables are empty (never read)
-        return Noise(model, int(params.hold_steps), 0.0, pa, nf, uniform_threshold(1.0), 0, np.zeros(0, np.uint64),
-                     surf, -1, np.zeros(0), uniform_threshold(pa), False, *dense_tables)
+        return Noise(model, int(params.hold_steps), 0.0, pa, nf, 0, np.zeros(0, np.uint64),
+                     surf, -1, np.zeros(0), uniform_threshold(pa), uniform_threshold(0.5 * pa), False,
+                     *dense_tables)
     bits = 2 * nf if params.contact_noise else nf
     shift = 0 if params.contact_noise else nf
     # per-step flip masks (replace: each bit flips w.p. P/2; flip: w.p. P) or, held, the mask of
@@ -674,7 +681,7 @@ def noise_tables(robot: Robot, ctl, params, sense: Sense, every_module: bool = F
     # interior modules read c = 1, d = 0 whatever the pose: their lines' OR has one law per step
     # (replace, flip) or per trial (held: a faulty sensor reads 1 w.p. P/2, as a replaced one)
     int_probs = flip_probs(bits, ps, ps if model == 1 else None)
-    words = alias_words(probs[1:], bits)
+    words = alias_words(probs, bits)
     int_cdf = np.ones(1)
     if model == 3:              # burst: every module, interior ones too, keeps its own state
         int_class = -1
@@ -685,8 +692,8 @@ def noise_tables(robot: Robot, ctl, params, sense: Sense, every_module: bool = F
         for e, pe in enumerate(int_probs):
             q[int(lt[code ^ (e << shift)])] += pe
         int_cdf = _cdf(or_power(q, int(sense.cls_count[int_class])))
-    return Noise(model, int(params.hold_steps), ps, pa, shift, uniform_threshold(float(probs[0])), bits,
-                 _c(words, np.uint64), surf, int_class, _c(int_cdf), uniform_threshold(pa),
+    return Noise(model, int(params.hold_steps), ps, pa, shift, bits,
+                 _c(words, np.uint64), surf, int_class, _c(int_cdf), uniform_threshold(pa), uniform_threshold(0.5 * pa),
                  bool(model != 3 and not every_module and 1.0 - probs[0] >= DENSE_HIT_PROB),
                  *dense_tables)
 
