@@ -833,12 +833,18 @@ def dense_sensor_noise(noise, sense, ctl, work, key_s, cls_idx):
     S = noise.surf_mod.shape[0]
     shift = noise.shift
     masks, out = work.dense_pm, work.dense_idx
-    sensor_masks(noise, key_s, S, masks)
-    # unsigned indices: no wraparound test, which kept these loops from vectorizing
-    if noise.model == HELD:                 # faulty sensors read their own random values
-        for j in range(S):
-            u = np.uint64(j)
-            masks[u] |= _held_values(key_s, S, j, masks[u]) << 32         # (masks have at most 12 bits)
+    if noise.model == HELD:
+        # faulty sensors read their own random values; both are drawn once per trial (key_s is the
+        # trial's), so they are kept while the key stays the same
+        masks = work.held_masks
+        if work.held_key[0] != key_s or work.held_key[1] == 0:
+            sensor_masks(noise, key_s, S, masks)
+            for j in range(S):
+                u = np.uint64(j)            # unsigned: no wraparound test, so the loop vectorizes
+                masks[u] |= _held_values(key_s, S, j, masks[u]) << 32     # (masks have at most 12 bits)
+            work.held_key[0], work.held_key[1] = key_s, 1
+    else:
+        sensor_masks(noise, key_s, S, masks)
     occluded = sense.occ_mod.shape[0] > 0
     has_lines = ctl.pump_table.shape[0] > ctl.line_table.shape[0]         # M > 0
     lines = 0

@@ -133,7 +133,7 @@ noise); pa_half_bits: :func:`uniform_threshold` of pa / 2 (a replaced pump is on
 Work = namedtuple("Work", "ranks cls_idx cls_pmask exc_list mod_idx exc_count gl R g rel thrust x v w q rec_pumps "
                            "rec_d pump_on prev qs_cache qs_n qs_ws qs_wm occ_witness goal_w goal_u goal_i goal_key "
                            "burst_end burst_val burst_act burst_on burst_n burst_k pump_end pump_val memo memo_sum occ_cand "
-                           "occ_cand_ptr drv_cls hit_list census census_memo dense_idx dense_pm")
+                           "occ_cand_ptr drv_cls hit_list census census_memo dense_idx dense_pm held_masks held_key")
 Work.__doc__ = """Scratch of one thread: per-class and per-module buffers, the body state and recording rows;
 memo (9,): the rank code that cls_idx holds, the (code, lines) whose class pump sum memo_sum (6,) and
 count (memo[3]) hold, the code of the occludable faces listed in occ_cand (O,) (those whose class
@@ -142,7 +142,9 @@ the classes listed in drv_cls (K,) (those whose inputs drive a line); -1: none (
 code alone); hit_list (max(N, F),): the modules or faces a noise draw hit this step; census (nf, 4)
 int64 the pump census (per direction: active pumps, their cells' sum), census_memo (nf, 4) the class
 part of it for the (code, lines) in memo[7], memo[8]; dense_idx, dense_pm (N,): each surface module's
-inputs and pump mask this step (``Noise.dense``)."""
+inputs and pump mask this step (``Noise.dense``); held_masks (N,) the held model's masks and values
+of the trial whose sensor key is held_key[0] (held_key (2,) uint64; [1] = 1 once drawn; the draws are
+once per trial)."""
 Out = namedtuple("Out", "done_step reached final_dist pump_count final_g status goals_reached goal_steps")
 Out.__doc__ = """Per trial (B,): done_step, reached, final_dist, pump_count, final_g (B, 3) body frame,
 status; goals_reached (B,) and goal_steps (B, W) the waypoints touched by face 1 and when (W = 0
@@ -373,7 +375,7 @@ def new_work(robot: Robot, sense: Sense, burst_bits: int = 0) -> Work:
                 np.zeros(F if burst_bits else 0, np.int64), np.full(9, -1, np.int64), np.zeros(6),
                 np.zeros(len(sense.occ_mod), np.int64), np.zeros(7, np.int64), np.zeros(K, np.int64),
                 np.zeros(max(N, F), np.int64), np.zeros((sense.nf, 4), np.int64), np.zeros((sense.nf, 4), np.int64),
-                np.zeros(N, np.int64), np.zeros(N, np.int64))
+                np.zeros(N, np.int64), np.zeros(N, np.int64), np.zeros(N, np.int64), np.zeros(2, np.uint64))
 
 
 # ---------------------------------------------------------------- controller structures
