@@ -164,33 +164,55 @@ def _rk4(g, v, w, dt):
     return g + dt[:, None] / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
 
 
-def _follow(robot: Robot, pattern, g0, twist, goal_radius, resolution, max_steps=200000):
-    """Outcome label for each start: next state's pattern, GOAL, WRONG or STUCK."""
-    v = np.broadcast_to(twist[:3], g0.shape)
-    w = np.broadcast_to(twist[3:], g0.shape)
-    speed = lambda g: np.linalg.norm(twist[:3]) + np.linalg.norm(twist[3:]) * np.linalg.norm(g, axis=1)
+def _follow(robot: Robot, patterns_, starts, twists, goal_radius, resolution, max_steps=200000):
+    """Outcome labels (next state's pattern, GOAL, WRONG or STUCK) of the starts of every state at once:
+    ``patterns_`` (S,) 3-tuples, ``starts`` S arrays (n_s, 3), ``twists`` (S, 6).  Each start is
+    followed with its own state's twist, step length, time cap and escape radius, so its path is the
+    one of a state-by-state loop (the same arithmetic, element by element); all states advance
+    together, so the loop runs as long as the slowest state, not as long as all of them in turn."""
+    S = len(patterns_)
+    outs = [np.empty(len(g), dtype=object) for g in starts]
     delta = resolution * float(robot.half_extent[: robot.dim].min())
-    out = np.empty(len(g0), dtype=object)
-    if np.abs(twist).max() == 0:
-        out[:] = STUCK
-        return out
-    # time cap: a full revolution plus crossing the sampled region twice; a goal that
-    # recedes beyond three times the farthest start is "stays" too (it escapes)
-    wn, vn = np.linalg.norm(twist[3:]), np.linalg.norm(twist[:3])
-    far = float(np.linalg.norm(g0, axis=1).max())
-    cap = (2 * np.pi / wn if wn > 0 else 0.0) + (4 * far / vn if vn > 0 else 0.0)
-    g = g0.copy()
+    rows, owner = [], []
+    v_all, w_all, cap_all, far_all, pat_all, spd_v, spd_w = [], [], [], [], [], [], []
+    for s in range(S):
+        twist, g0 = twists[s], starts[s]
+        if np.abs(twist).max() == 0:
+            outs[s][:] = STUCK
+            continue
+        # time cap: a full revolution plus crossing the sampled region twice; a goal that
+        # recedes beyond three times the farthest start is "stays" too (it escapes)
+        wn, vn = np.linalg.norm(twist[3:]), np.linalg.norm(twist[:3])
+        far = float(np.linalg.norm(g0, axis=1).max())
+        cap = (2 * np.pi / wn if wn > 0 else 0.0) + (4 * far / vn if vn > 0 else 0.0)
+        n = len(g0)
+        rows.append(g0)
+        owner += [(s, k) for k in range(n)]
+        v_all.append(np.broadcast_to(twist[:3], g0.shape))
+        w_all.append(np.broadcast_to(twist[3:], g0.shape))
+        cap_all.append(np.full(n, cap))
+        far_all.append(np.full(n, far))
+        pat_all.append(np.broadcast_to(np.array(patterns_[s][: robot.dim]), (n, robot.dim)))
+        spd_v.append(np.full(n, vn))
+        spd_w.append(np.full(n, wn))
+    if not rows:
+        return outs
+    g = np.concatenate(rows)
+    v, w = np.concatenate(v_all), np.concatenate(w_all)
+    cap, far, pat = np.concatenate(cap_all), np.concatenate(far_all), np.concatenate(pat_all)
+    vn_all, wn_all = np.concatenate(spd_v), np.concatenate(spd_w)
+    out = np.empty(len(g), dtype=object)
     t = np.zeros(len(g))
     alive = np.arange(len(g))
-    pat = np.array(pattern[: robot.dim])
     for _ in range(max_steps):
         if len(alive) == 0:
             break
         ga = g[alive]
-        dt = delta / np.maximum(speed(ga), 1e-300)
-        gn = _rk4(ga, v[alive], w[alive], dt)
+        dt = delta / np.maximum(vn_all[alive] + wn_all[alive] * np.linalg.norm(ga, axis=1), 1e-300)
+        va, wa, pa = v[alive], w[alive], pat[alive]
+        gn = _rk4(ga, va, wa, dt)
         t[alive] += dt
-        left = np.any(_pattern_of(robot, gn) != pat, axis=1)
+        left = np.any(_pattern_of(robot, gn) != pa, axis=1)
         touch = distance(robot, gn) <= goal_radius
         event = left | touch
         if event.any():
@@ -199,11 +221,11 @@ def _follow(robot: Robot, pattern, g0, twist, goal_radius, resolution, max_steps
             hi_dt = dt[idx]
             for _ in range(40):                               # bisect to the first event
                 mid_dt = 0.5 * (lo_dt + hi_dt)
-                gm = _rk4(ga[idx], v[alive][idx], w[alive][idx], mid_dt)
-                ev = np.any(_pattern_of(robot, gm) != pat, axis=1) | (distance(robot, gm) <= goal_radius)
+                gm = _rk4(ga[idx], va[idx], wa[idx], mid_dt)
+                ev = np.any(_pattern_of(robot, gm) != pa[idx], axis=1) | (distance(robot, gm) <= goal_radius)
                 hi_dt = np.where(ev, mid_dt, hi_dt)
                 lo_dt = np.where(ev, lo_dt, mid_dt)
-            gh = _rk4(ga[idx], v[alive][idx], w[alive][idx], hi_dt)
+            gh = _rk4(ga[idx], va[idx], wa[idx], hi_dt)
             hit = distance(robot, gh) <= goal_radius
             newpat = _pattern_of(robot, gh)
             for k, i in enumerate(alive[idx]):
@@ -212,11 +234,13 @@ def _follow(robot: Robot, pattern, g0, twist, goal_radius, resolution, max_steps
                 else:
                     out[i] = tuple(int(x) for x in newpat[k])
         g[alive] = gn
-        stuck = (~event) & ((t[alive] > cap) | (np.linalg.norm(gn, axis=1) > 3 * far))
+        stuck = (~event) & ((t[alive] > cap[alive]) | (np.linalg.norm(gn, axis=1) > 3 * far[alive]))
         out[alive[stuck]] = STUCK
         alive = alive[~event & ~stuck]
     out[alive] = STUCK
-    return out
+    for (s, k), o in zip(owner, out):
+        outs[s][k] = o
+    return outs
 
 
 def sensing_graph(controller, robot: Robot, params: Params | None = None, samples: int = 300,
@@ -246,12 +270,13 @@ def sensing_graph(controller, robot: Robot, params: Params | None = None, sample
     ids = {p: i + 1 for i, p in enumerate(pats)}
     target = ids[(-1,) + (0,) * (robot.dim - 1)]
     nodes = []
+    all_starts = [_samples(robot, full[i], samples, r_min, r_max, rng) for i in range(len(pats))]
+    all_outcomes = _follow(robot, full, all_starts, twists, params.goal_radius, resolution)
     for i, p in enumerate(pats):
         F, T = wrench[i, :3], wrench[i, 3:]
         action = classify(F, T, scale)
         exact = not action.startswith("mixed")
-        starts = _samples(robot, full[i], samples, r_min, r_max, rng)
-        outcomes = _follow(robot, full[i], starts, twists[i], params.goal_radius, resolution)
+        starts, outcomes = all_starts[i], all_outcomes[i]
         counts: dict = {}
         examples: dict = {}
         for o, g0 in zip(outcomes, starts):
