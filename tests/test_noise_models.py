@@ -182,12 +182,13 @@ def test_stream_hits_give_the_uniform_comparisons_exactly():
 @pytest.mark.parametrize("model,name,robot,ps,pa,contact", [
     ("replace", "3d-2sp", box((4, 3, 3)), 0.15, 0.1, False), ("flip", "3d-5sp", CUP, 0.1, 0.0, True),
     ("held", "3d-0sp", CUP, 0.3, 0.2, False), ("replace", "2d-2sp", box((4, 3)), 0.2, 0.0, False),
-    ("replace", "3d-5sp", parse_shape_text("XXX\nX.X\n---\nX..\n...\n", name="hook"), 0.4, 0.1, False)],
+    ("replace", "3d-5sp", parse_shape_text("XXX\nX.X\n---\nX..\n...\n", name="hook"), 0.4, 0.1, False),
+    ("burst", "3d-0sp", box((3, 3, 3)), 0.2, 0.2, False), ("burst", "3d-2sp", CUP, 0.05, 0.3, True)],
     ids=lambda x: getattr(x, "name", x))
 def test_dense_and_exception_sensor_noise_give_the_same_trials(model, name, robot, ps, pa, contact):
     """Noise.dense (every surface module in turn) and the exception list compute the same exact pump
-    census from the same draws, so the trials are identical, recorded or not (a recording always
-    takes the exception list)."""
+    census from the same draws, so the trials are identical, recorded or not (a recorded dense step
+    lists its modules as exceptions too)."""
     p = _params(model, sensor_noise=ps, actuation_noise=pa, contact_noise=contact, distance=10.0, duration=60.0)
     ctl = controllers.get(name)
     pl = Plan(robot, ctl, p)

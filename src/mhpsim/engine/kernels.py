@@ -833,7 +833,31 @@ def dense_sensor_noise(noise, sense, ctl, work, key_s, cls_idx):
     S = noise.surf_mod.shape[0]
     shift = noise.shift
     masks, out = work.dense_pm, work.dense_idx
-    if noise.model == HELD:
+    if noise.model == BURST:
+        # each module's hit sensors (re)start a burst holding a random value for noise.hold steps;
+        # a sensor in a burst reads its value (the state of :func:`_burst_sensors`, kept per place
+        # j in surf_mod, which holds every module, interior ones too);
+        # then masks[j] = active bits | their values << 32
+        sensor_masks(noise, key_s, S, masks)
+        kk = work.burst_k[0]
+        act = work.dense_idx                # scratch here: pass A below overwrites it
+        for j in range(S):
+            u = np.uint64(j)
+            e = masks[u]
+            work.burst_val[u] = (work.burst_val[u] & ~e) | _held_values(key_s, S, j, e)
+            act[u] = 0
+        for t in range(work.burst_end.shape[0]):         # one row per sensor bit: loops over j
+            row = work.burst_end[t]
+            for j in range(S):
+                u = np.uint64(j)
+                end = row[u]
+                end += ((masks[u] >> t) & 1) * (kk + noise.hold - end)
+                row[u] = end
+                act[u] |= np.int64(end > kk) << t
+        for j in range(S):
+            u = np.uint64(j)
+            masks[u] = act[u] | ((work.burst_val[u] & act[u]) << 32)
+    elif noise.model == HELD:
         # faulty sensors read their own random values; both are drawn once per trial (key_s is the
         # trial's), so they are kept while the key stays the same
         masks = work.held_masks
@@ -857,7 +881,7 @@ def dense_sensor_noise(noise, sense, ctl, work, key_s, cls_idx):
                 mi = work.mod_idx[noise.surf_mod[u]]
                 cur = ck + np.int64(mi >= 0) * (mi - ck)
             e = masks[u]
-            if noise.model == HELD:
+            if noise.model == HELD or noise.model == BURST:     # the masked sensors read their values
                 f = e & 0xFFFFFFFF
                 idx = (cur & ~(f << shift)) | ((e >> 32) << shift)
             else:
@@ -866,6 +890,24 @@ def dense_sensor_noise(noise, sense, ctl, work, key_s, cls_idx):
             if has_lines:
                 lines |= ctl.line_table[np.uint64(idx)]
     return lines
+
+
+@njit(cache=True, inline="always")
+def _dense_exceptions(noise, sense, work, cls_idx, n_exc):
+    """After :func:`dense_sensor_noise`: every module whose inputs differ from its class's listed as
+    an exception (``work.mod_idx``), as the exception path would have it (for a recorded step)."""
+    for j in range(noise.surf_mod.shape[0]):
+        m = noise.surf_mod[j]
+        k = sense.mod_class[m]
+        idx = work.dense_idx[j]
+        if work.mod_idx[m] >= 0:
+            work.mod_idx[m] = idx
+        elif idx != cls_idx[k]:
+            work.exc_list[n_exc] = m
+            n_exc += 1
+            work.exc_count[k] += 1
+            work.mod_idx[m] = idx
+    return n_exc
 
 
 @njit(cache=True, inline="always")
@@ -909,13 +951,37 @@ def census_dense(noise, ctl, work, high, key_a, census):
         for j in range(4):
             census[i, j] = 0
     cx, cy, cz = noise.dense_cell[0], noise.dense_cell[1], noise.dense_cell[2]     # rows: vectorized
+    act = work.hit_list
+    if noise.pa > 0.0 and noise.model == BURST:
+        # each pump's burst (burst_hit without a branch): a hit (u < pa) (re)starts it with the
+        # state u >= pa / 2; act[f] = 0 (no burst) or 1 + the state it holds
+        kk = work.burst_k[0]
+        for f in range(ctl.face_mod.shape[0]):
+            u = np.uint64(f)
+            b = mix(key_a + u * _GOLDEN) >> _U11
+            hit = np.int64(b < noise.pa_bits)
+            work.pump_end[u] += hit * (kk + noise.hold - work.pump_end[u])
+            work.pump_val[u] += hit * (np.int64(b >= noise.pa_half_bits) - work.pump_val[u])
+            act[u] = np.int64(work.pump_end[u] > kk) * (1 + work.pump_val[u])
     for k in range(noise.dense_ptr.shape[0] - 1):
         lo, hi = noise.dense_ptr[k], noise.dense_ptr[k + 1]
         for i in range(nf):
             if lo == hi or ctl.cls_nface[k, i] == 0:
                 continue
             n = x = y = z = 0
-            if noise.pa > 0.0:
+            if noise.pa > 0.0 and noise.model == BURST:
+                fr = noise.dense_face[i]
+                for jj in range(lo, hi):
+                    u = np.uint64(jj)
+                    c = (pm[u] >> i) & 1
+                    a = act[np.uint64(fr[u])]           # 0: as commanded, 1: off, 2: on (a burst)
+                    c += np.int64(a > 0) * (a - 1 - c)
+                    on = -c
+                    n += c
+                    x += cx[u] & on
+                    y += cy[u] & on
+                    z += cz[u] & on
+            elif noise.pa > 0.0:
                 fr = noise.dense_face[i]
                 flip = noise.model == FLIP
                 for jj in range(lo, hi):
@@ -1006,8 +1072,8 @@ def _boolean_control(sense, geom, ctl, noise, g, key_s, key_a, work, thrust, rec
     code = plane_ranks(sense, g, work.ranks)
     K = sense.cls_code.shape[0]
     from_table = ctl.has_table and sense.occ_mod.shape[0] == 0 and noise.ps == 0.0
-    # sensor noise, most modules hit: every surface module in turn (a recording reads the exceptions)
-    dense = noise.dense and not recording
+    # sensor noise, most modules hit: every surface module in turn
+    dense = noise.dense
     n_exc = 0
     if from_table:
         lines = ctl.tab_lines[code]
@@ -1023,7 +1089,7 @@ def _boolean_control(sense, geom, ctl, noise, g, key_s, key_a, work, thrust, rec
         n_exc = occlusion_exceptions(sense, geom, g, cls_idx, work, 0, code)
         lines = 0
         int_noisy = False
-        if noise.ps > 0.0 and noise.model == BURST:
+        if noise.ps > 0.0 and noise.model == BURST and not dense:
             n_exc = _burst_sensors(noise, sense, work, key_s, cls_idx, n_exc)
         elif noise.ps > 0.0:
             if noise.int_class >= 0:
@@ -1031,6 +1097,8 @@ def _boolean_control(sense, geom, ctl, noise, g, key_s, key_a, work, thrust, rec
                 int_noisy = True
             if dense:
                 lines |= dense_sensor_noise(noise, sense, ctl, work, key_s, cls_idx)
+                if recording:               # the recording reads each module's inputs as an exception
+                    n_exc = _dense_exceptions(noise, sense, work, cls_idx, n_exc)
             else:
                 n_exc = surface_sensor_noise(noise, sense, work, key_s, cls_idx, n_exc)
         if dense:
@@ -1215,43 +1283,46 @@ def boolean_control_call(sense, geom, ctl, noise, g, key_s, key_a, work, thrust,
 @njit(cache=True, inline="always")
 def _burst_sensors(noise, sense, work, key_s, cls_idx, n_exc):
     """The burst model's sensors at step ``work.burst_k[0]``: each sensor of every module is hit
-    w.p. P (the grouped draw of :func:`boolean_control`, over all modules); a hit holds a random
-    value for ``noise.hold`` steps.  Modules with a live burst become exceptions."""
+    w.p. P (:func:`sensor_masks` over ``noise.surf_mod``, which holds every module for this model);
+    a hit holds a random value for ``noise.hold`` steps (the state per place j in surf_mod:
+    ``work.burst_end`` (bits, N), ``work.burst_val`` (N,)).  Modules with a live burst become
+    exceptions."""
     k = work.burst_k[0]
-    N = sense.mod_class.shape[0]
-    bits = work.burst_end.shape[1]
+    N = noise.surf_mod.shape[0]
+    bits = work.burst_end.shape[0]
     masks, hits = work.dense_pm, work.hit_list
     sensor_masks(noise, key_s, N, masks)
     n_hit = 0
-    for m in range(N):
-        hits[n_hit] = m
-        n_hit += masks[np.uint64(m)] != 0
+    for j in range(N):
+        hits[n_hit] = j
+        n_hit += masks[np.uint64(j)] != 0
     for h in range(n_hit):
-        m = hits[h]                                     # the sensors e of module m are hit
-        e = masks[m]
-        v = _held_values(key_s, N, m, e)
+        j = hits[h]                                     # the sensors e of the module at j are hit
+        e = masks[j]
+        v = _held_values(key_s, N, j, e)
         for i in range(bits):
             if (e >> i) & 1:
-                work.burst_end[m, i] = k + noise.hold
-        work.burst_val[m] = (work.burst_val[m] & ~e) | v
-        if not work.burst_on[m]:
-            work.burst_on[m] = True
-            work.burst_act[work.burst_n[0]] = m
+                work.burst_end[i, j] = k + noise.hold
+        work.burst_val[j] = (work.burst_val[j] & ~e) | v
+        if not work.burst_on[j]:
+            work.burst_on[j] = True
+            work.burst_act[work.burst_n[0]] = j
             work.burst_n[0] += 1
     i = 0
     while i < work.burst_n[0]:
-        m = work.burst_act[i]
+        j = work.burst_act[i]
         a = 0
         for t in range(bits):
-            if work.burst_end[m, t] > k:
+            if work.burst_end[t, j] > k:
                 a |= 1 << t
-        if a == 0:                                      # every burst of m is over
-            work.burst_on[m] = False
+        if a == 0:                                      # every burst of the module is over
+            work.burst_on[j] = False
             work.burst_n[0] -= 1
             work.burst_act[i] = work.burst_act[work.burst_n[0]]
             continue
+        m = noise.surf_mod[j]
         cur, n_exc = _exception(work, m, sense.mod_class[m], cls_idx, n_exc)
-        work.mod_idx[m] = (cur & ~(a << noise.shift)) | ((work.burst_val[m] & a) << noise.shift)
+        work.mod_idx[m] = (cur & ~(a << noise.shift)) | ((work.burst_val[j] & a) << noise.shift)
         i += 1
     return n_exc
 
@@ -1259,11 +1330,12 @@ def _burst_sensors(noise, sense, work, key_s, cls_idx, n_exc):
 @njit(cache=True)
 def _burst_reset(work):
     """No burst at the start of a trial."""
-    for m in range(work.burst_end.shape[0]):
-        for t in range(work.burst_end.shape[1]):
-            work.burst_end[m, t] = 0
-        work.burst_val[m] = 0
-        work.burst_on[m] = False
+    for t in range(work.burst_end.shape[0]):
+        for j in range(work.burst_end.shape[1]):
+            work.burst_end[t, j] = 0
+    for j in range(work.burst_val.shape[0]):
+        work.burst_val[j] = 0
+        work.burst_on[j] = False
     work.burst_n[0] = 0
     for f in range(work.pump_end.shape[0]):
         work.pump_end[f] = 0

@@ -144,7 +144,9 @@ int64 the pump census (per direction: active pumps, their cells' sum), census_me
 part of it for the (code, lines) in memo[7], memo[8]; dense_idx, dense_pm (N,): each surface module's
 inputs and pump mask this step (``Noise.dense``); held_masks (N,) the held model's masks and values
 of the trial whose sensor key is held_key[0] (held_key (2,) uint64; [1] = 1 once drawn; the draws are
-once per trial)."""
+once per trial).; burst_end (bits, N), burst_val (N,), burst_act, burst_on (N,), burst_n (1,): the burst model's
+state per sensor, by place in surf_mod (every module), and its list of modules in a burst (the
+exception path); burst_k (1,) the step; pump_end, pump_val (F,) the pumps' bursts"""
 Out = namedtuple("Out", "done_step reached final_dist pump_count final_g status goals_reached goal_steps")
 Out.__doc__ = """Per trial (B,): done_step, reached, final_dist, pump_count, final_g (B, 3) body frame,
 status; goals_reached (B,) and goal_steps (B, W) the waypoints touched by face 1 and when (W = 0
@@ -369,7 +371,7 @@ def new_work(robot: Robot, sense: Sense, burst_bits: int = 0) -> Work:
                 np.zeros(F, np.int64), np.zeros(6), np.zeros((64, 12)), np.zeros(1, np.int64), np.zeros(64),
                 np.zeros((12, 6)), np.full(len(sense.occ_mod), -1, np.int64), np.zeros(3), np.zeros(3),
                 np.zeros(1, np.int64), np.zeros(1, np.uint64),
-                np.zeros((nb, max(burst_bits, 1)), np.int64), np.zeros(nb, np.int64), np.zeros(nb, np.int64),
+                np.zeros((max(burst_bits, 1), nb), np.int64), np.zeros(nb, np.int64), np.zeros(nb, np.int64),
                 np.zeros(nb, np.bool_), np.zeros(1, np.int64), np.zeros(1, np.int64), np.zeros(F if burst_bits else 0,
                                                                                              np.int64),
                 np.zeros(F if burst_bits else 0, np.int64), np.full(9, -1, np.int64), np.zeros(6),
@@ -667,7 +669,8 @@ def noise_tables(robot: Robot, ctl, params, sense: Sense, every_module: bool = F
     model = NOISE_CODES[params.noise_model]
     full = (1 << nf) - 1
     interior = np.nonzero(sense.cls_code == full)[0]
-    int_class = int(interior[0]) if len(interior) and not every_module else -1
+    # burst: every module, interior ones too, keeps its own state (surf_mod: all of them)
+    int_class = int(interior[0]) if len(interior) and not every_module and params.noise_model != "burst" else -1
     surf = np.nonzero(sense.mod_class != int_class)[0] if int_class >= 0 else np.arange(robot.n_modules)
     surf, dense_tables = _surface(robot, sense, surf, ps > 0 and pa > 0)
     if ps == 0 or not getattr(ctl, "uses_sensors", True) or getattr(ctl, "kind", "") != "boolean":
@@ -685,8 +688,6 @@ def noise_tables(robot: Robot, ctl, params, sense: Sense, every_module: bool = F
     int_probs = flip_probs(bits, ps, ps if model == 1 else None)
     words = alias_words(probs, bits)
     int_cdf = np.ones(1)
-    if model == 3:              # burst: every module, interior ones too, keeps its own state
-        int_class = -1
     if int_class >= 0:
         q = np.zeros(1 << ctl.num_lines)
         code = int(sense.cls_code[int_class])          # interior faces never see the goal: d = 0
@@ -696,7 +697,8 @@ def noise_tables(robot: Robot, ctl, params, sense: Sense, every_module: bool = F
         int_cdf = _cdf(or_power(q, int(sense.cls_count[int_class])))
     return Noise(model, int(params.hold_steps), ps, pa, shift, bits,
                  _c(words, np.uint64), surf, int_class, _c(int_cdf), uniform_threshold(pa), uniform_threshold(0.5 * pa),
-                 bool(model != 3 and not every_module and 1.0 - probs[0] >= DENSE_HIT_PROB),
+                 bool(not every_module and 1.0 - probs[0] ** (int(params.hold_steps) if model == 3 else 1)
+                      >= DENSE_HIT_PROB),
                  *dense_tables)
 
 

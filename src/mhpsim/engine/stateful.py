@@ -32,9 +32,13 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from mhpsim.engine import cachestamp, kernels as _kernels
 from mhpsim.engine.kernels import (BURST, _add_face, _advance, _burst_reset, _burst_sensors, _contact_check, _record_step,
                                    _start_trial, _step_start, burst_hit, class_inputs, occlusion_exceptions,
                                    plane_ranks, pump_hit, surface_sensor_noise, uniform)
+
+# these kernels inline kernels.py's helpers: their cache must be rebuilt when that file changes
+cachestamp.depend_on(__file__, _kernels.__file__)
 
 
 @njit(cache=True, inline="always")
