@@ -147,24 +147,38 @@ def _stored_study(folder: Path, fallback: Study) -> Study:
         raise MhpsimError(f"{folder / 'manifest.json'} is missing or corrupt") from None
 
 
+def study_figures(df, st: Study, out_dir: Path) -> dict:
+    """Every figure of one study into out_dir: {figure name: PNG path}."""
+    png, _svg = plot_study(df, st, out_dir)
+    figs = {st.name: png}
+    if st.name == "shapes":
+        from mhpsim.studies.figures import plot_shapes
+        figs["shapes-grid"] = plot_shapes(df, st, out_dir)
+    if st.name == "moving-goal":
+        from mhpsim.studies.figures import plot_goal_speed
+        figs["moving-goal-speed"] = plot_goal_speed(df, st, out_dir)
+    if st.name == "robust-noise":
+        from mhpsim.studies.figures import plot_robust_noise
+        figs["robust-noise-panels"] = plot_robust_noise(df, st, out_dir)
+    return figs
+
+
 def _write(out: Path, done, quick: bool, t0: float) -> Path:
     from mhpsim.fileio import atomic_output
+    from mhpsim.studies import runner
     sections, figs, tables = [], {}, {}
+    # the figures are drawn by the studies' worker processes where a pool is still up (reproduce),
+    # while this process grades the claims; the same files either way
+    pool = next(iter(runner._POOL.values()), None)
+    jobs = [pool.submit(study_figures, df, st, out / st.name) for st, df in done] if pool else []
     for st, df in done:
-        png, _svg = plot_study(df, st, out / st.name)
-        figs[st.name] = png
-        if st.name == "shapes":
-            from mhpsim.studies.figures import plot_shapes
-            figs["shapes-grid"] = plot_shapes(df, st, out / st.name)
-        if st.name == "moving-goal":
-            from mhpsim.studies.figures import plot_goal_speed
-            figs["moving-goal-speed"] = plot_goal_speed(df, st, out / st.name)
-        if st.name == "robust-noise":
-            from mhpsim.studies.figures import plot_robust_noise
-            figs["robust-noise-panels"] = plot_robust_noise(df, st, out / st.name)
+        if not pool:
+            figs.update(study_figures(df, st, out / st.name))
         sections.append((st, df, summary_table(df)))
         tables[st.name] = df
     claims = grade_tables(tables, quick, analysis_facts(quick))
+    for j in jobs:
+        figs.update(j.result())
     md = markdown(sections, claims, figs, quick, QUICK_TRIALS, time.perf_counter() - t0)
     for name, text in (("report.md", md), ("report.html", page(md, out)), ("claims.json", _claims_json(claims))):
         with atomic_output(out / name) as tmp:
