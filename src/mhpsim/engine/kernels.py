@@ -791,6 +791,17 @@ def sensor_masks(noise, key_s, n, masks):
 
 
 @njit(cache=True, inline="always")
+def nonzero_list(a, n, out):
+    """The indices j < n with a[j] != 0, in increasing order, into out[:count]; returns count
+    (without a branch, as :func:`stream_hits`)."""
+    count = 0
+    for j in range(n):
+        out[count] = j
+        count += a[np.uint64(j)] != 0
+    return count
+
+
+@njit(cache=True, inline="always")
 def _held_values(key_s, n, j, e):
     """The random values of the faulty sensors e of module j (held, burst): element n + 1 + j."""
     return int(mix(key_s + np.uint64(n + 1 + j) * _GOLDEN) >> _U11) & e
@@ -805,12 +816,7 @@ def surface_sensor_noise(noise, sense, work, key_s, cls_idx, n_exc):
     S = noise.surf_mod.shape[0]
     masks, hits = work.dense_pm, work.hit_list
     sensor_masks(noise, key_s, S, masks)
-    n_hit = 0
-    for j in range(S):
-        u = np.uint64(j)
-        hits[n_hit] = j
-        n_hit += masks[u] != 0
-    for i in range(n_hit):
+    for i in range(nonzero_list(masks, S, hits)):
         j = hits[i]
         m = noise.surf_mod[j]
         e = masks[j]
@@ -1152,6 +1158,22 @@ def _boolean_control(sense, geom, ctl, noise, g, key_s, key_a, work, thrust, rec
 
 
 @njit(cache=True, inline="always")
+def _exception_pumps(ctl, sense, work, i, high):
+    """Exception i this step: (its module m, its pump mask, its class's pump mask) under the lines
+    ``high`` (lines << 2 nf); :func:`_float_pumps` and :func:`_census_pumps` correct the class sums
+    by the difference, face by face (:func:`_face_delta`)."""
+    m = work.exc_list[i]
+    return m, ctl.pump_table[work.mod_idx[m] | high], ctl.pump_table[work.cls_idx[sense.mod_class[m]] | high]
+
+
+@njit(cache=True, inline="always")
+def _face_delta(ctl, f, nm, tm):
+    """+1, 0 or -1: face f's pump in the mask nm against the mask tm."""
+    bit = ctl.face_bit[f]
+    return ((nm >> bit) & 1) - ((tm >> bit) & 1)
+
+
+@njit(cache=True, inline="always")
 def _float_pumps(sense, ctl, noise, work, code, lines, key_a, from_table, n_exc, thrust):
     """Pump wrench (into thrust) and count without sensor noise: the class sums (the table or
     ``work.memo_sum``), a correction per exception (a blocked face) and per replaced pump, face by
@@ -1172,15 +1194,12 @@ def _float_pumps(sense, ctl, noise, work, code, lines, key_a, from_table, n_exc,
         work.memo[1], work.memo[2], work.memo[3] = code, lines, count
     t0 = t1 = t2 = t3 = t4 = t5 = 0.0
     for i in range(n_exc):
-        m = work.exc_list[i]
-        nm = ctl.pump_table[work.mod_idx[m] | high]
-        tm = ctl.pump_table[work.cls_idx[sense.mod_class[m]] | high]
+        m, nm, tm = _exception_pumps(ctl, sense, work, i, high)
         if nm == tm:
             continue                        # pumps as its class's: nothing to correct
         for t in range(ctl.mod_face_ptr[m], ctl.mod_face_ptr[m + 1]):
             f = ctl.mod_faces[t]
-            bit = ctl.face_bit[f]
-            c = ((nm >> bit) & 1) - ((tm >> bit) & 1)
+            c = _face_delta(ctl, f, nm, tm)
             count += c
             t0, t1, t2, t3, t4, t5 = _add_face(t0, t1, t2, t3, t4, t5, ctl.per_face, f, float(c))
     pa = noise.pa
@@ -1229,15 +1248,12 @@ def _census_pumps(sense, ctl, noise, work, code, lines, key_a, dense, n_exc, thr
             for j in range(4):
                 census[i, j] = cm[i, j]
         for i in range(n_exc):
-            m = work.exc_list[i]
-            nm = ctl.pump_table[work.mod_idx[m] | high]
-            tm = ctl.pump_table[work.cls_idx[sense.mod_class[m]] | high]
+            m, nm, tm = _exception_pumps(ctl, sense, work, i, high)
             if nm == tm:
                 continue                    # pumps as its class's: nothing to correct
             for t in range(ctl.mod_face_ptr[m], ctl.mod_face_ptr[m + 1]):
                 f = ctl.mod_faces[t]
-                bit = ctl.face_bit[f]
-                census_face(census, ctl, f, ((nm >> bit) & 1) - ((tm >> bit) & 1))
+                census_face(census, ctl, f, _face_delta(ctl, f, nm, tm))
     pa = noise.pa
     if pa > 0.0 and not dense:              # (dense: in census_dense)
         burst = noise.model == BURST
@@ -1292,11 +1308,7 @@ def _burst_sensors(noise, sense, work, key_s, cls_idx, n_exc):
     bits = work.burst_end.shape[0]
     masks, hits = work.dense_pm, work.hit_list
     sensor_masks(noise, key_s, N, masks)
-    n_hit = 0
-    for j in range(N):
-        hits[n_hit] = j
-        n_hit += masks[np.uint64(j)] != 0
-    for h in range(n_hit):
+    for h in range(nonzero_list(masks, N, hits)):
         j = hits[h]                                     # the sensors e of the module at j are hit
         e = masks[j]
         v = _held_values(key_s, N, j, e)
