@@ -10,7 +10,8 @@ integration).  Usage::
 
 Cases (10x10x10 robot, c_d 20, D 85.5 cm unless said):
   box noise-free 3d-2sp / 3d-0sp; box noise P=0.1 (sensor + actuation); box sensor P=0.5;
-  box minus one corner module; a random tree-like polycube of 1,000 modules; the example
+  box minus one corner module; a random tree-like polycube of 1,000 modules; the shapes study's
+  random-1000-s10 in its setting under every 3D controller of that study; the example
   shapes next to a box of similar size; one call of mhpsim.run with 1 trial of 600 steps
   (fixed cost, warm process); building 64^3 and 100^3 boxes; and the oracle on a 3x3x3 box.
 """
@@ -103,6 +104,13 @@ def main(argv=None):
     case("10^3 minus corner noise-free 3d-0sp", corner, c0, P())
     case("tree polycube 1000 noise-free 3d-0sp", tree, c0, P(distance=8 * 2 * tree.bounding_radius, duration=600.0), T // 5)
     case("tree polycube 1000 noise-free 3d-5sp", tree, c5, P(distance=8 * 2 * tree.bounding_radius, duration=600.0), T // 5)
+    # the shapes study's largest shape in its setting (D = 8 body lengths, T scaled), every 3D controller
+    from mhpsim.studies.catalog import shape_distance_duration
+    big = mhpsim.shape("random-1000-s10")
+    d_big, t_big = shape_distance_duration(big)
+    for name in ("3d-0sp", "3d-2sp", "3d-5sp", "3d-nonconvex", "centralized"):
+        case(f"random-1000-s10 (shapes study) {name}", big, mhpsim.controller(name), P(distance=d_big, duration=t_big),
+             max(2, T // 10))
     for f in sorted((ROOT / "examples" / "shapes").glob("*")):
         r = mhpsim.shape(f)
         ctl = mhpsim.controller("3d-0sp" if r.dim == 3 else "2d-0sp")

@@ -144,6 +144,51 @@ class BooleanController:
         out.setflags(write=False)
         return out
 
+    @cached_property
+    def line_memory(self):
+        """For a controller whose every state bit copies a line (``m' = b``), whose lines read no
+        state and which has no quorum line: the line each state bit copies (a tuple of line
+        indices).  Its state is then the same in every module, the lines of the last step, and the
+        engine runs it as a reactive controller whose pumps also read those lines
+        (:attr:`memory_tables`).  None otherwise."""
+        if not self.has_state or self.has_quorum:
+            return None
+        src = []
+        for n in self.state_names:
+            e = self.equations[f"{n}'"].expr
+            if e[0] != "var" or e[1] not in self.line_names:
+                return None
+            src.append(self.line_names.index(e[1]))
+        states = set(self.state_names)
+        if any(nm in states for ln in self.line_names for nm, _ in names_in(self.equations[ln].expr)):
+            return None
+        return tuple(src)
+
+    @cached_property
+    def memory_tables(self):
+        """(line_table (2^(2nf),), pump_table (2^(2nf + M + S),)) uint8 of a :attr:`line_memory`
+        controller: the lines over (c, d) and the pumps over (c, d, lines, state), state bit j at
+        bit 2nf + M + j."""
+        if self.line_memory is None:
+            raise MhpsimError(f"controller {self.name}: its state is not a copy of its lines")
+        nf, M = self.n_faces, self.num_lines
+        n = 2 * nf
+        env = self._input_env(n)
+        lt = np.zeros(2**n, dtype=np.uint8)
+        for k, ln in enumerate(self.line_names):
+            lt |= evaluate_array(self.equations[ln].expr, env, (2**n,)).astype(np.uint8) << k
+        n = 2 * nf + M + self.num_state
+        env = self._input_env(n)
+        idx = np.arange(2**n, dtype=np.int64)
+        for j, nm in enumerate(self.state_names):
+            env[nm] = (idx >> (2 * nf + M + j)) & 1 == 1
+        pt = np.zeros(2**n, dtype=np.uint8)
+        for i in range(nf):
+            pt |= evaluate_array(self.equations[f"p{i + 1}"].expr, env, (2**n,)).astype(np.uint8) << i
+        for a in (lt, pt):
+            a.setflags(write=False)
+        return lt, pt
+
     # ---------------------------------------------------------------- module programs
     def word_bits(self) -> dict:
         """Position of every name in the module word (c, d, state, lines)."""

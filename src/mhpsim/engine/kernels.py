@@ -228,8 +228,8 @@ def drag_wrench(drag, v0, v1, v2, w0, w1, w2):
     twin itself) is the rectangle of the same grid facing the other way (a box's opposite
     sides): there u.n is exactly the negative, so its positive part is the rest of the
     grid and its sums are the whole grid's minus this one's, negated.  Non-box robots' small
-    rectangles come as single faces instead (``drag.faces`` (Fs, 3): r_a, p, q, grouped by
-    direction at ``drag.face_ptr`` (7,)), summed without a branch.  Scalars only: nothing is
+    rectangles come as columns of faces instead (``drag.faces`` (C, 12), grouped by direction at
+    ``drag.face_ptr`` (7,); :func:`mhpsim.engine.plan.drag_columns`), summed without a branch.  Scalars only: nothing is
     allocated.
     """
     rects, pre = drag.rects, drag.pre
@@ -354,7 +354,9 @@ def drag_wrench(drag, v0, v1, v2, w0, w1, w2):
             t20, t02 = t02, t20
         m0, s1x, s1y, s1z, xx, yy, zz, xy, xz, yz = _moments(
             a, pa, qa, ra, t00, t10, t01, t20, t02, t11, m0, s1x, s1y, s1z, xx, yy, zz, xy, xz, yz)
-    # the faces of small rectangles (non-box robots), one direction at a time, without branches
+    # the faces of small rectangles (non-box robots), by column (the faces on one line along the
+    # normal, where u.n is the same), one direction at a time, without branches: each sum is u.n+
+    # times the column's weights (plan.drag_columns)
     fp, fc = drag.face_ptr, drag.faces
     for d in range(6):
         if fp[d + 1] == fp[d]:
@@ -367,20 +369,18 @@ def drag_wrench(drag, v0, v1, v2, w0, w1, w2):
         C = -sg * _pick(qa, w0, w1, w2)
         t00 = t10 = t01 = t20 = t02 = t11 = r0 = r1 = r2 = r00 = 0.0
         for i in range(fp[d], fp[d + 1]):
-            ra, pp, qq = fc[i, 0], fc[i, 1], fc[i, 2]
-            un = A + B * qq + C * pp
+            un = A + B * fc[i, 1] + C * fc[i, 0]
             un = un if un > 0.0 else 0.0
-            up, uq, ur = un * pp, un * qq, un * ra
-            t00 += un
-            t10 += up
-            t01 += uq
-            t20 += up * pp
-            t02 += uq * qq
-            t11 += up * qq
-            r0 += ur
-            r1 += ur * pp
-            r2 += ur * qq
-            r00 += ur * ra
+            t00 += un * fc[i, 2]
+            t10 += un * fc[i, 3]
+            t01 += un * fc[i, 4]
+            t20 += un * fc[i, 5]
+            t02 += un * fc[i, 6]
+            t11 += un * fc[i, 7]
+            r0 += un * fc[i, 8]
+            r1 += un * fc[i, 9]
+            r2 += un * fc[i, 10]
+            r00 += un * fc[i, 11]
         m0, s1x, s1y, s1z, xx, yy, zz, xy, xz, yz = _moments_of(
             a, pa, qa, t00, t10, t01, t20, t02, t11, r0, r00, r1, r2, m0, s1x, s1y, s1z, xx, yy, zz, xy, xz, yz)
     dc = drag.dcoef
@@ -682,6 +682,46 @@ def _add_face(t0, t1, t2, t3, t4, t5, per_face, f, c):
 
 
 # ---------------------------------------------------------------- Boolean controllers
+@njit(cache=True, inline="always")
+def _lattice_goal(geom, g, gl):
+    """gl (3,) = the body-frame goal g (3,) in lattice units."""
+    for j in range(3):
+        gl[j] = g[j] / geom.module_size + geom.com_lattice[j]
+
+
+@njit(cache=True, inline="always")
+def _verdict(sense, geom, work, o, m, f, gl, nb, forward, gax, glx, gly):
+    """CLEAR or BLOCKED: the sight line of occludable face o (module m, face f) to the lattice goal
+    gl (3,), whose coordinates along the face's axis and its two lateral axes are gax, glx, gly.
+    The direction table first; undecided: the cell that blocked this face last time (a slab test),
+    else the traversal (which remembers the cell it finds in ``work.occ_witness``)."""
+    geo = sense.occ_geo
+    z = gax - geo[o, 0] if forward else geo[o, 0] - gax
+    vis = sight_table(sense.occ_bins, sense.occ_depth, nb, o, z, glx - geo[o, 1], gly - geo[o, 2])
+    if vis == UNDECIDED:
+        wc = work.occ_witness[o]
+        if not (wc >= 0 and segment_meets_cell(geom, sense.cells[m], f, gl, wc)):
+            wc = sight_blocked(geom, sense.cells[m], f, gl)
+            work.occ_witness[o] = wc
+        vis = BLOCKED if wc >= 0 else CLEAR
+    return vis
+
+
+@njit(cache=True, inline="always")
+def sight_verdict(sense, geom, work, o, gl, nb):
+    """:func:`_verdict` of occludable face o, its axes from its face."""
+    f = sense.occ_face[o]
+    ax = f >> 1
+    return _verdict(sense, geom, work, o, sense.occ_mod[o], f, gl, nb, f & 1 == 1, gl[ax], gl[(ax + 1) % 3],
+                    gl[(ax + 2) % 3])
+
+
+@njit(cache=True, inline="always")
+def _table_bins(sense):
+    """The direction tables' bins per axis (0: no tables)."""
+    return int(math.sqrt(sense.occ_depth.shape[1]) + 0.5)
+
+
 @njit(cache=True, _nrt=False)
 def occlusion_exceptions(sense, geom, g, cls_idx, work, n_exc, code):
     """Clear the goal bit of every occludable face whose sight line is blocked.
@@ -698,10 +738,8 @@ def occlusion_exceptions(sense, geom, g, cls_idx, work, n_exc, code):
         return n_exc
     nf = sense.nf
     gl = work.gl
-    for j in range(3):
-        gl[j] = g[j] / geom.module_size + geom.com_lattice[j]
-    nb = int(math.sqrt(sense.occ_depth.shape[1]) + 0.5)
-    geo = sense.occ_geo
+    _lattice_goal(geom, g, gl)
+    nb = _table_bins(sense)
     cand, cptr = work.occ_cand, work.occ_cand_ptr
     if code < 0 or work.memo[4] != code:
         n = 0
@@ -722,26 +760,82 @@ def occlusion_exceptions(sense, geom, g, cls_idx, work, n_exc, code):
         for c in range(cptr[f], cptr[f + 1]):
             o = cand[c]
             m = sense.occ_mod[o]
-            k = sense.mod_class[m]
-            mi = work.mod_idx[m]
-            cur = mi if mi >= 0 else cls_idx[k]
-            # the direction table first; undecided: the cell that blocked this face last time
-            # (a slab test), else the traversal
-            z = gax - geo[o, 0] if forward else geo[o, 0] - gax
-            vis = sight_table(sense.occ_bins, sense.occ_depth, nb, o, z, glx - geo[o, 1], gly - geo[o, 2])
-            if vis == UNDECIDED:
-                wc = work.occ_witness[o]
-                if not (wc >= 0 and segment_meets_cell(geom, sense.cells[m], f, gl, wc)):
-                    wc = sight_blocked(geom, sense.cells[m], f, gl)
-                    work.occ_witness[o] = wc
-                vis = BLOCKED if wc >= 0 else CLEAR
-            if vis == BLOCKED:
+            if _verdict(sense, geom, work, o, m, f, gl, nb, forward, gax, glx, gly) == BLOCKED:
+                k = sense.mod_class[m]
+                mi = work.mod_idx[m]
                 if mi < 0:
                     work.exc_list[n_exc] = m
                     n_exc += 1
                     work.exc_count[k] += 1
-                work.mod_idx[m] = cur & ~bit
+                    mi = cls_idx[k]
+                work.mod_idx[m] = mi & ~bit
     return n_exc
+
+
+@njit(cache=True, inline="always")
+def driving_classes(sense, ctl, work, code):
+    """The classes whose inputs drive a line (into ``work.drv_cls``, listed once per rank code);
+    returns their number."""
+    drv = work.drv_cls
+    if work.memo[5] != code:
+        n = 0
+        for k in range(sense.cls_code.shape[0]):
+            if ctl.line_table[work.cls_idx[k]] != 0:
+                drv[n] = k
+                n += 1
+        work.memo[5], work.memo[6] = code, n
+    return work.memo[6]
+
+
+@njit(cache=True, _nrt=False)
+def gated_lines(sense, geom, ctl, work, g, code):
+    """The lines of a line-gated controller (``ctl.lines_gated``) for the body-frame goal g (3,),
+    sight lines included, without listing the blocked faces.
+
+    Blocking a sight line can only remove a line, so the lines lie between those driven by
+    modules no sight line can block (the classes' free modules) and those some class drives
+    with every sight line clear (both a function of the rank code, memo[9..11]).  Each line
+    in between is settled module by module (their readings with their own blocked faces) until
+    a module drives it, or no module does.  The same lines as the full evaluation."""
+    cls_idx = work.cls_idx
+    n = driving_classes(sense, ctl, work, code)
+    drv = work.drv_cls
+    if work.memo[9] != code:
+        upper = sure = 0
+        for i in range(n):
+            k = drv[i]
+            if sense.cls_count[k] > 0:
+                lt = ctl.line_table[cls_idx[k]]
+                upper |= lt
+                if sense.cls_free[k] > 0:
+                    sure |= lt
+        work.memo[9], work.memo[10], work.memo[11] = code, upper, sure
+    lines = work.memo[11]
+    todo = work.memo[10] & ~lines
+    if todo == 0:
+        return lines
+    nf = sense.nf
+    gl = work.gl
+    _lattice_goal(geom, g, gl)
+    nb = _table_bins(sense)
+    for i in range(n):
+        k = drv[i]
+        ck = cls_idx[k]
+        if not ctl.line_table[ck] & todo:
+            continue
+        for j in range(sense.cls_occ_ptr[k], sense.cls_occ_ptr[k + 1]):
+            m = sense.cls_occ_mod[j]
+            idx = ck
+            for t in range(sense.mod_occ_ptr[m], sense.mod_occ_ptr[m + 1]):
+                o = sense.mod_occ[t]
+                bit = 1 << (nf + sense.occ_face[o])
+                if idx & bit and sight_verdict(sense, geom, work, o, gl, nb) == BLOCKED:
+                    idx &= ~bit
+            lines |= ctl.line_table[idx]
+            todo &= ~lines
+            if todo == 0:
+                return lines
+    return lines
 
 
 @njit(cache=True, inline="always")
@@ -1060,6 +1154,15 @@ def burst_hit(noise, work, f, u):
     return work.pump_end[f] > kk
 
 
+@njit(cache=True, inline="always")
+def line_copies(mem_src, lines):
+    """The next state word of a controller whose state bits copy lines: bit j = line mem_src[j]."""
+    w = 0
+    for j in range(mem_src.shape[0]):
+        w |= ((lines >> mem_src[j]) & 1) << j
+    return w
+
+
 @njit(cache=True, _nrt=False, inline="always")
 def _boolean_control(sense, geom, ctl, noise, g, key_s, key_a, work, thrust, recording, rec_pumps, rec_d):
     """Pump wrench (into ``thrust``) of a Boolean controller for one trial-step.
@@ -1072,7 +1175,9 @@ def _boolean_control(sense, geom, ctl, noise, g, key_s, key_a, work, thrust, rec
     the class sums plus a correction per exception and per replaced pump.  With
     ``recording``, each actuated face's pump state and goal reading go to
     ``rec_pumps``/``rec_d`` (F,).  A box without sensor noise (no exception possible)
-    reads lines and class sums straight from the table.
+    reads lines and class sums straight from the table.  A controller whose state bits copy its
+    lines (``ctl.mem_src``) reads the last step's lines as its state (``work.mem[0]``) and keeps
+    this step's for the next.
     """
     nf = sense.nf
     code = plane_ranks(sense, g, work.ranks)
@@ -1092,10 +1197,18 @@ def _boolean_control(sense, geom, ctl, noise, g, key_s, key_a, work, thrust, rec
             else:
                 class_inputs(sense, work.ranks, cls_idx)
             work.memo[0] = code
-        n_exc = occlusion_exceptions(sense, geom, g, cls_idx, work, 0, code)
+        # noise-free, pumps that read no goal bit, monotone lines: sight lines only as far as
+        # the lines need them (a recording, which writes every face's reading, lists them all)
+        gated = ctl.lines_gated and noise.ps == 0.0 and not recording
+        if gated:
+            n_exc = 0
+        else:
+            n_exc = occlusion_exceptions(sense, geom, g, cls_idx, work, 0, code)
         lines = 0
         int_noisy = False
-        if noise.ps > 0.0 and noise.model == BURST and not dense:
+        if gated:
+            lines = gated_lines(sense, geom, ctl, work, g, code)
+        elif noise.ps > 0.0 and noise.model == BURST and not dense:
             n_exc = _burst_sensors(noise, sense, work, key_s, cls_idx, n_exc)
         elif noise.ps > 0.0:
             if noise.int_class >= 0:
@@ -1107,21 +1220,14 @@ def _boolean_control(sense, geom, ctl, noise, g, key_s, key_a, work, thrust, rec
                     n_exc = _dense_exceptions(noise, sense, work, cls_idx, n_exc)
             else:
                 n_exc = surface_sensor_noise(noise, sense, work, key_s, cls_idx, n_exc)
-        if dense:
+        if dense or gated:
             pass                            # every surface module's lines are in already
         elif n_exc == 0 and not int_noisy and ctl.has_table:
             lines = ctl.tab_lines[code]
         else:
             # only classes whose inputs drive a line can add to the OR: listed once per rank code
             drv = work.drv_cls
-            if work.memo[5] != code:
-                n = 0
-                for k in range(K):
-                    if ctl.line_table[cls_idx[k]] != 0:
-                        drv[n] = k
-                        n += 1
-                work.memo[5], work.memo[6] = code, n
-            for i in range(work.memo[6]):
+            for i in range(driving_classes(sense, ctl, work, code)):
                 k = drv[i]
                 live = sense.cls_count[k] - work.exc_count[k]
                 if int_noisy and k == noise.int_class:
@@ -1130,11 +1236,15 @@ def _boolean_control(sense, geom, ctl, noise, g, key_s, key_a, work, thrust, rec
                     lines |= ctl.line_table[cls_idx[k]]
             for i in range(n_exc):
                 lines |= ctl.line_table[work.mod_idx[work.exc_list[i]]]
-    high = lines << (2 * nf)
+    # the pumps read the lines and (a controller whose state copies its lines) the last step's lines
+    plines = lines | (work.mem[0] << ctl.n_lines) if ctl.mem_src.shape[0] > 0 else lines
+    high = plines << (2 * nf)
     if noise.ps > 0.0:
-        count = _census_pumps(sense, ctl, noise, work, code, lines, key_a, dense, n_exc, thrust)
+        count = _census_pumps(sense, ctl, noise, work, code, plines, key_a, dense, n_exc, thrust)
     else:
-        count = _float_pumps(sense, ctl, noise, work, code, lines, key_a, from_table, n_exc, thrust)
+        count = _float_pumps(sense, ctl, noise, work, code, plines, key_a, from_table, n_exc, thrust)
+    if ctl.mem_src.shape[0] > 0:
+        work.mem[0] = line_copies(ctl.mem_src, lines)
     if recording:
         pa = noise.pa
         for f in range(ctl.face_mod.shape[0]):
@@ -1154,6 +1264,7 @@ def _boolean_control(sense, geom, ctl, noise, g, key_s, key_a, work, thrust, rec
         m = work.exc_list[i]
         work.mod_idx[m] = -1
         work.exc_count[sense.mod_class[m]] = 0
+
     return count, lines
 
 
@@ -1850,6 +1961,7 @@ def _start_trial(motion, body, work, seed, trials, q0, b, out):
     _goal_start(motion, body, work, seed, trials[b])
     out.goals_reached[b] = 0
     work.qs_n[0] = 0
+    work.mem[0] = work.mem[1]
     for o in range(work.occ_witness.shape[0]):
         work.occ_witness[o] = -1
     for j in range(3):
@@ -1971,6 +2083,7 @@ def sample_boolean_control(sense, geom, ctl, noise, work, g, seed, trials, step,
     rd = np.zeros(F, np.bool_)
     for b in range(trials.shape[0]):
         work.occ_witness[:] = -1
+        work.mem[0] = work.mem[1]                   # (a state copied from the lines: its initial value)
         if noise.model == BURST:                    # a fresh trial at this step: no burst yet
             _burst_reset(work)
             work.burst_k[0] = step
@@ -1982,16 +2095,27 @@ def sample_boolean_control(sense, geom, ctl, noise, work, g, seed, trials, step,
 
 
 @njit(cache=True)
-def boolean_at(sense, geom, ctl, noise, work, goals, wrench_out, count_out, lines_out, pumps_out, d_out):
+def boolean_at(sense, geom, ctl, noise, work, goals, max_steps, wrench_out, count_out, lines_out, pumps_out, d_out,
+               settle_out):
     """Noise-free :func:`boolean_control` at body-frame goals (B, 3): wrench (B, 6), count (B,),
-    lines (B,), pumps (B, F), goal readings (B, F)."""
+    lines (B,), pumps (B, F), goal readings (B, F).  A controller whose state copies its lines
+    repeats the step with the goal held, from its initial state, until the state repeats
+    (``settle_out[b]``: the steps that took, -1 if not within ``max_steps``); the outputs are those
+    of the settled step (a reactive controller: the first step, settle 0)."""
     key = np.uint64(0)
     for b in range(goals.shape[0]):
         work.occ_witness[:] = -1                # each goal on its own (no history)
-        c, ln = boolean_control(sense, geom, ctl, noise, goals[b], key, key, work, wrench_out[b], True,
-                                pumps_out[b], d_out[b])
-        count_out[b] = c
-        lines_out[b] = ln
+        work.mem[0] = work.mem[1]
+        settle_out[b] = -1
+        for it in range(max(max_steps, 1)):
+            before = work.mem[0]
+            c, ln = boolean_control(sense, geom, ctl, noise, goals[b], key, key, work, wrench_out[b], True,
+                                    pumps_out[b], d_out[b])
+            count_out[b] = c
+            lines_out[b] = ln
+            if work.mem[0] == before:
+                settle_out[b] = it
+                break
 
 
 @njit(cache=True)

@@ -50,15 +50,16 @@ turn per step; waypoints (W, 3) cm."""
 
 Drag = namedtuple("Drag", "rects pre faces face_ptr dcoef")
 Drag.__doc__ = """Outer faces as rectangles: rects (R, 12) (column 8: 1 / spacing, 11: twin), pre (R, 2, 4, nmax + 1);
-and (non-box robots) the faces of small rectangles one by one: faces (Fs, 3) (r_a, p, q) grouped by direction
-0..5, face_ptr (7,) the groups' starts; dcoef = -rho c_d A / 2."""
+and (non-box robots) the faces of small rectangles by column: faces (C, 12) (:func:`drag_columns`) grouped by
+direction 0..5, face_ptr (7,) the groups' starts; dcoef = -rho c_d A / 2."""
 
 Geometry = namedtuple("Geometry", "is_box grid com_lattice module_size lo hi outer_cells")
 Geometry.__doc__ = """grid (a1, a2, a3) bool occupancy; com_lattice (3,); lo, hi (3,) bounding box
 (body frame, cm); outer_cells (N_out, 3) int cells with an outer face."""
 
 Sense = namedtuple("Sense", "nf planes n_planes rank_stride cls_code cls_plane cls_count mod_class occ_mod "
-                            "occ_face cells occ_bins occ_depth occ_geo occ_ptr")
+                            "occ_face cells occ_bins occ_depth occ_geo occ_ptr mod_occ_ptr mod_occ cls_occ_ptr "
+                            "cls_occ_mod cls_free")
 Sense.__doc__ = """planes (nf, P) sorted offsets per direction (padded with +inf); n_planes (nf,);
 rank_stride (nf,) mixed-radix strides; cls_code (K,) contact codes; cls_plane (K, nf) plane
 index of each class face (2^30 where joined); cls_count (K,); mod_class (N,); occ_mod, occ_face
@@ -66,17 +67,24 @@ index of each class face (2^30 where joined); cls_count (K,); mod_class (N,); oc
 in which each occludable face might be blocked, occ_depth (O, B^2) float32 (B bins per axis, visibility.BIN_CHOICES) the depth beyond which
 it surely is (:mod:`mhpsim.engine.visibility`); occ_geo (O, 3) each face's plane coordinate along its
 axis a and its centre on axes (a + 1) % 3, (a + 2) % 3 (lattice units); occ_ptr (nf + 1,) where each
-direction's faces start (they come grouped by direction)."""
+direction's faces start (they come grouped by direction); mod_occ_ptr (N + 1,), mod_occ (O,) (CSR: each
+module's occludable faces); cls_occ_ptr (K + 1,), cls_occ_mod (the modules with an occludable face, by
+class); cls_free (K,) each class's modules without one (their readings are always the class's)."""
 
 BooleanTables = namedtuple("BooleanTables", "nf line_table pump_table cls_nface cls_wrench per_face face_mod "
                                             "face_bit mod_face_ptr mod_faces face_cell cls_csum dir_force dir_torque "
-                                            "cell_size has_table tab_cls_idx tab_lines tab_wrench tab_count")
+                                            "cell_size lines_gated n_lines mem_src has_table tab_cls_idx tab_lines tab_wrench tab_count")
 BooleanTables.__doc__ = """line_table (2^(2nf),), pump_table (2^(2nf+M),) uint8; cls_nface (K, nf);
 cls_wrench (K, nf, 6); per_face (F, 6); face_mod, face_bit (F,); mod_face_ptr (N + 1,), mod_faces (F,)
 (CSR: each module's actuated faces); the pump census (sensor noise, :func:`pump_census`): face_cell (F, 3)
 int64 each face's module cell (relative to the robot's lowest corner), cls_csum (K, nf, 3) int64 those
 cells summed per class and direction, dir_force (nf, 3) and dir_torque (nf, 3) a pump's force in each
 direction and the torque of that force at the face of cell 0, cell_size the module size;
+lines_gated: the pumps read no goal bit (only contact bits and lines) and clearing a goal bit never
+turns a line on (:func:`lines_monotone`), so blocked sight lines matter only through the lines;
+n_lines M; mem_src (S,) for a controller whose state bits copy its lines (``line_memory``): the line
+each state bit copies (the state word, the same in every module, is ``Work.mem[0]``; pump_table then
+reads it at bits 2nf + M ..), (0,) otherwise;
 tab_cls_idx (R, K), tab_lines (R,), tab_wrench (R, 2^M, 6), tab_count (R, 2^M) when has_table (else empty)."""
 
 StateTables = namedtuple("StateTables", "nf n_state n_lines sup_ptr sup_pos tab_ptr tab init quorum drive_mask "
@@ -133,20 +141,23 @@ noise); pa_half_bits: :func:`uniform_threshold` of pa / 2 (a replaced pump is on
 Work = namedtuple("Work", "ranks cls_idx cls_pmask exc_list mod_idx exc_count gl R g rel thrust x v w q rec_pumps "
                            "rec_d pump_on prev qs_cache qs_n qs_ws qs_wm occ_witness goal_w goal_u goal_i goal_key "
                            "burst_end burst_val burst_act burst_on burst_n burst_k pump_end pump_val memo memo_sum occ_cand "
-                           "occ_cand_ptr drv_cls hit_list census census_memo dense_idx dense_pm held_masks held_key")
+                           "occ_cand_ptr drv_cls hit_list census census_memo dense_idx dense_pm held_masks held_key mem")
 Work.__doc__ = """Scratch of one thread: per-class and per-module buffers, the body state and recording rows;
-memo (9,): the rank code that cls_idx holds, the (code, lines) whose class pump sum memo_sum (6,) and
+memo (12,): the rank code that cls_idx holds, the (code, lines) whose class pump sum memo_sum (6,) and
 count (memo[3]) hold, the code of the occludable faces listed in occ_cand (O,) (those whose class
 reads the goal, per direction from occ_cand_ptr (7,)), and the code and number (memo[5], memo[6]) of
-the classes listed in drv_cls (K,) (those whose inputs drive a line); -1: none (each depends on the
-code alone); hit_list (max(N, F),): the modules or faces a noise draw hit this step; census (nf, 4)
+the classes listed in drv_cls (K,) (those whose inputs drive a line), and the code (memo[9]) whose
+line bounds memo[10] (the lines some class drives, sight lines ignored) and memo[11] (those driven by
+a module no sight line can block) hold (:func:`mhpsim.engine.kernels.gated_lines`); -1: none (each
+depends on the code alone); hit_list (max(N, F),): the modules or faces a noise draw hit this step; census (nf, 4)
 int64 the pump census (per direction: active pumps, their cells' sum), census_memo (nf, 4) the class
 part of it for the (code, lines) in memo[7], memo[8]; dense_idx, dense_pm (N,): each surface module's
 inputs and pump mask this step (``Noise.dense``); held_masks (N,) the held model's masks and values
 of the trial whose sensor key is held_key[0] (held_key (2,) uint64; [1] = 1 once drawn; the draws are
 once per trial).; burst_end (bits, N), burst_val (N,), burst_act, burst_on (N,), burst_n (1,): the burst model's
 state per sensor, by place in surf_mod (every module), and its list of modules in a burst (the
-exception path); burst_k (1,) the step; pump_end, pump_val (F,) the pumps' bursts"""
+exception path); burst_k (1,) the step; pump_end, pump_val (F,) the pumps' bursts; mem (2,): the state word
+of a controller whose state copies its lines (``BooleanTables.mem_src``) and its initial value"""
 Out = namedtuple("Out", "done_step reached final_dist pump_count final_g status goals_reached goal_steps")
 Out.__doc__ = """Per trial (B,): done_step, reached, final_dist, pump_count, final_g (B, 3) body frame,
 status; goals_reached (B,) and goal_steps (B, W) the waypoints touched by face 1 and when (W = 0
@@ -194,6 +205,31 @@ def _per_robot(build):
 
 #: rectangles of at most this many faces (non-box robots) are summed face by face
 SMALL_RECT = 8
+
+
+def drag_columns(single) -> tuple[np.ndarray, np.ndarray]:
+    """The faces of small rectangles as columns: per direction (``single[d]``: (r_a, p, q) of each
+    face), the faces with the same (p, q) (on one line along the normal, where u.n is the same)
+    joined into one row of (p, q, w0, w0 p, w0 q, w0 p^2, w0 q^2, w0 p q, w1, w1 p, w1 q, w2), with
+    w0 the number of faces, w1 the sum of their r_a and w2 of r_a^2: the drag kernel's sums over
+    the column are u.n+ times these.  Returns (columns (C, 12), face_ptr (7,))."""
+    out, ptr = [], [0]
+    for g in single:
+        g = np.array(g, dtype=float).reshape(-1, 3)
+        n = 0
+        if len(g):
+            key, inv = np.unique(g[:, 1:], axis=0, return_inverse=True)
+            inv = inv.reshape(-1)
+            w0 = np.bincount(inv, minlength=len(key)).astype(float)
+            w1 = np.bincount(inv, weights=g[:, 0], minlength=len(key))
+            w2 = np.bincount(inv, weights=g[:, 0] ** 2, minlength=len(key))
+            p, q = key[:, 0], key[:, 1]
+            out.append(np.stack([p, q, w0, w0 * p, w0 * q, w0 * p * p, w0 * q * q, w0 * p * q, w1, w1 * p, w1 * q,
+                                 w2], axis=1))
+            n = len(key)
+        ptr.append(ptr[-1] + n)
+    cols = np.concatenate(out) if out else np.zeros((0, 12))
+    return _c(cols), _c(np.array(ptr), np.int64)
 
 
 @_per_robot
@@ -246,10 +282,9 @@ def drag_rectangles(robot: Robot) -> Drag:
                 del first[key]
             elif j is None:
                 first[key] = i
-    face_ptr = np.cumsum([0] + [len(g) for g in single]).astype(np.int64)
-    faces = np.array([f for g in single for f in g], dtype=float).reshape(-1, 3)
+    faces, face_ptr = drag_columns(single)
     if not rows:
-        return Drag(np.zeros((0, 12)), np.zeros((0, 2, 4, 1)), _c(faces), _c(face_ptr), 0.0)
+        return Drag(np.zeros((0, 12)), np.zeros((0, 2, 4, 1)), faces, face_ptr, 0.0)
     nmax = max(max(len(pv), len(qv)) for pv, qv in coords)
     pre = np.zeros((len(rows), 2, 4, nmax + 1))
     for i, (pv, qv) in enumerate(coords):
@@ -257,7 +292,7 @@ def drag_rectangles(robot: Robot) -> Drag:
             for m in range(4):
                 pre[i, j, m, 1:len(vals) + 1] = np.cumsum(vals**m)
                 pre[i, j, m, len(vals) + 1:] = pre[i, j, m, len(vals)]
-    return Drag(_c(np.array(rows, dtype=float)), _c(pre), _c(faces), _c(face_ptr), 0.0)
+    return Drag(_c(np.array(rows, dtype=float)), _c(pre), faces, face_ptr, 0.0)
 
 
 def _rectangles(grid: np.ndarray):
@@ -346,10 +381,21 @@ def sense_tables(robot: Robot) -> Sense:
     rows = np.arange(len(occ_m))
     occ_geo = np.stack([oc[rows, ax] + (FACE_SIGN[occ_f] > 0), oc[rows, (ax + 1) % 3] + 0.5,
                         oc[rows, (ax + 2) % 3] + 0.5], axis=1).reshape(-1, 3)
+    K = len(uniq)
+    by_mod = np.argsort(occ_m, kind="stable")
+    mod_occ_ptr = np.concatenate([[0], np.cumsum(np.bincount(occ_m, minlength=N))])
+    has_occ = np.zeros(N, np.bool_)
+    has_occ[occ_m] = True
+    occ_mods = np.nonzero(has_occ)[0]
+    occ_mods = occ_mods[np.argsort(mod_class[occ_mods], kind="stable")]
+    cls_occ_ptr = np.concatenate([[0], np.cumsum(np.bincount(mod_class[occ_mods], minlength=K))])
+    cls_free = np.bincount(mod_class[~has_occ], minlength=K)
     return Sense(nf, _c(plane_arr), _c(n_planes), _c(stride), _c(uniq[:, 0], np.int64), _c(uniq[:, 1:], np.int64),
-                 _c(np.bincount(mod_class, minlength=len(uniq)), np.int64), _c(mod_class, np.int64),
+                 _c(np.bincount(mod_class, minlength=K), np.int64), _c(mod_class, np.int64),
                  _c(occ_m, np.int64), _c(occ_f, np.int64), _c(cells, np.int64),
-                 *visibility_tables(cells, occ_m, occ_f), _c(occ_geo), _c(occ_ptr, np.int64))
+                 *visibility_tables(cells, occ_m, occ_f), _c(occ_geo), _c(occ_ptr, np.int64),
+                 _c(mod_occ_ptr, np.int64), _c(by_mod, np.int64), _c(cls_occ_ptr, np.int64), _c(occ_mods, np.int64),
+                 _c(cls_free, np.int64))
 
 
 def faces_of(robot: Robot):
@@ -358,9 +404,10 @@ def faces_of(robot: Robot):
     return _c(robot.ext_module[act], np.int64), _c(robot.ext_face[act], np.int64)
 
 
-def new_work(robot: Robot, sense: Sense, burst_bits: int = 0) -> Work:
+def new_work(robot: Robot, sense: Sense, burst_bits: int = 0, mem_init: int = 0) -> Work:
     """Scratch of one thread; ``burst_bits`` > 0 (the burst noise model: sensor bits per module)
-    adds the per-sensor and per-pump burst state."""
+    adds the per-sensor and per-pump burst state; ``mem_init``: the initial state word of a
+    controller whose state copies its lines (:func:`memory_init`)."""
     K, N = len(sense.cls_code), robot.n_modules
     F = int(robot.ext_active.sum())
     nb, fb = (N, F) if burst_bits else (0, 0)
@@ -374,10 +421,11 @@ def new_work(robot: Robot, sense: Sense, burst_bits: int = 0) -> Work:
                 np.zeros((max(burst_bits, 1), nb), np.int64), np.zeros(nb, np.int64), np.zeros(nb, np.int64),
                 np.zeros(nb, np.bool_), np.zeros(1, np.int64), np.zeros(1, np.int64), np.zeros(F if burst_bits else 0,
                                                                                              np.int64),
-                np.zeros(F if burst_bits else 0, np.int64), np.full(9, -1, np.int64), np.zeros(6),
+                np.zeros(F if burst_bits else 0, np.int64), np.full(12, -1, np.int64), np.zeros(6),
                 np.zeros(len(sense.occ_mod), np.int64), np.zeros(7, np.int64), np.zeros(K, np.int64),
                 np.zeros(max(N, F), np.int64), np.zeros((sense.nf, 4), np.int64), np.zeros((sense.nf, 4), np.int64),
-                np.zeros(N, np.int64), np.zeros(N, np.int64), np.zeros(N, np.int64), np.zeros(2, np.uint64))
+                np.zeros(N, np.int64), np.zeros(N, np.int64), np.zeros(N, np.int64), np.zeros(2, np.uint64),
+                np.array([mem_init, mem_init], np.int64))
 
 
 # ---------------------------------------------------------------- controller structures
@@ -425,19 +473,62 @@ def pump_census(robot: Robot, per_face: np.ndarray, sense: Sense, face_mod: np.n
     return face_cell, _c(cls_csum), _c(dir_force), _c(dir_torque), s
 
 
+def lines_monotone(line_table: np.ndarray, nf: int) -> bool:
+    """Whether clearing a goal bit d never turns a line on (line_table (2^(2nf),)): then a blocked
+    sight line can only remove lines, and the engine settles them without listing every blocked
+    face (:func:`mhpsim.engine.kernels.gated_lines`)."""
+    lt = np.asarray(line_table).astype(np.int64)
+    i = np.arange(len(lt))
+    for f in range(nf):
+        bit = 1 << (nf + f)
+        on = i[(i & bit) != 0]
+        if np.any(lt[on & ~bit] & ~lt[on]):
+            return False
+    return True
+
+
+def pumps_read_goal(pump_table: np.ndarray, nf: int) -> bool:
+    """Whether some pump reads a goal bit d (pump_table (2^(2nf + H),))."""
+    idx = np.arange(len(pump_table))
+    d_mask = ((1 << nf) - 1) << nf
+    return not np.array_equal(pump_table, pump_table[idx & ~d_mask])
+
+
+#: most bits (2nf + M + S) of the pump table of a controller whose state copies its lines; above it
+#: the controller runs on the stateful kernel
+MAX_MEMORY_BITS = 22
+
+
+def line_memory_of(ctl):
+    """The controller's ``line_memory`` (the line each state bit copies) where the Boolean kernel
+    runs it (its pump table fits ``MAX_MEMORY_BITS``), else None (the stateful kernel)."""
+    mem = getattr(ctl, "line_memory", None)
+    if mem is None or 4 * ctl.dim + ctl.num_lines + ctl.num_state > MAX_MEMORY_BITS:
+        return None
+    return mem
+
+
+def memory_init(ctl) -> int:
+    """The initial state word of a controller (0 without state)."""
+    return sum(int(v) << j for j, v in enumerate(getattr(ctl, "state_init", ())))
+
+
 def boolean_tables(robot: Robot, ctl, per_face: np.ndarray, sense: Sense) -> BooleanTables:
     from mhpsim.engine import kernels
     K = len(sense.cls_code)
     cls_nface, cls_wrench, per_face, face_mod, face_bit, ptr, order = boolean_geometry(robot, per_face, sense)
     M = ctl.num_lines
-    line_table = _c(ctl.line_table, np.uint8)
-    pump_table = _c(ctl.pump_table, np.uint8)
+    mem = line_memory_of(ctl)
+    line_table, pump_table = ctl.memory_tables if mem else (ctl.line_table, ctl.pump_table)
+    line_table, pump_table = _c(line_table, np.uint8), _c(pump_table, np.uint8)
+    mem_src = _c(mem or (), np.int64)
     R = int(np.prod(sense.n_planes + 1))
     empty = (np.zeros((0, K), np.int64), np.zeros(0, np.int64), np.zeros((0, 1 << M, 6)), np.zeros((0, 1 << M), np.int64))
     census = pump_census(robot, per_face, sense, face_mod, face_bit)
     base = BooleanTables(robot.n_faces, line_table, pump_table, cls_nface, cls_wrench, per_face, face_mod, face_bit,
-                         ptr, order, *census, False, *empty)
-    if R * K > MAX_TABLE or R * (1 << M) * 7 > MAX_TABLE:
+                         ptr, order, *census, lines_monotone(line_table, robot.n_faces) and
+                         not pumps_read_goal(pump_table, robot.n_faces), M, mem_src, False, *empty)
+    if R * K > MAX_TABLE or R * (1 << M) * 7 > MAX_TABLE or mem:
         return base
     tabs = (np.zeros((R, K), np.int64), np.zeros(R, np.int64), np.zeros((R, 1 << M, 6)), np.zeros((R, 1 << M), np.int64))
     kernels.fill_table(sense, base, new_work(robot, sense), *tabs)
@@ -778,7 +869,7 @@ class Plan(Physics):
         super().__init__(robot, params)
         self.controller = controller
         per_face = self.per_face
-        if self.kind == "boolean" and not controller.reactive:
+        if self.kind == "boolean" and not controller.reactive and line_memory_of(controller) is None:
             self.kind = "stateful"
         self.noise = noise_tables(robot, controller, params, self.sense, every_module=self.kind == "stateful")
         if self.kind == "boolean":
@@ -806,7 +897,7 @@ class Plan(Physics):
 
     def new_works(self) -> tuple:
         """The scratch of one thread (the kernel's ``work`` and, with state, ``sw`` arguments)."""
-        w = new_work(self.robot, self.sense, self.burst_bits)
+        w = new_work(self.robot, self.sense, self.burst_bits, memory_init(self.controller))
         return (w, new_state_work(self.robot, self.sense, self.controller)) if self.kind == "stateful" else (w,)
 
     def new_rec(self, B: int, stride: int) -> Rec:

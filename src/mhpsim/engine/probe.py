@@ -12,7 +12,7 @@ from collections import namedtuple
 import numpy as np
 
 from mhpsim.engine import kernels
-from mhpsim.engine.plan import Plan, new_work
+from mhpsim.engine.plan import Plan, memory_init, new_work
 from mhpsim.errors import MhpsimError
 from mhpsim.model.params import Params
 
@@ -48,7 +48,7 @@ class Prober:
         if goals.ndim != 2 or goals.shape[1] != 3 or not np.all(np.isfinite(goals)):
             raise MhpsimError(f"goals must be finite body-frame positions of shape (B, 3), got shape {goals.shape}")
         plan, controller = self.plan, self.controller
-        work = new_work(self.robot, plan.sense)             # fresh scratch per call: calls are independent
+        work = new_work(self.robot, plan.sense, 0, memory_init(controller))   # fresh scratch: calls are independent
         B, F, M = len(goals), plan.n_faces, controller.num_lines
         wrench, count = np.zeros((B, 6)), np.zeros(B, np.int64)
         pumps, d = np.zeros((B, F), bool), np.zeros((B, F), bool)
@@ -59,22 +59,27 @@ class Prober:
             stateful.stateful_at(plan.sense, plan.geometry, plan.control, plan.noise, work,
                                  new_state_work(self.robot, plan.sense, controller), goals,
                                  STATE_SETTLE_STEPS, wrench, count, lines, pumps, d, settle)
-            if (settle < 0).any():
-                g = goals[int(np.argmax(settle < 0))]
-                raise MhpsimError(f"the state of controller {controller.name} does not settle within "
-                                  f"{STATE_SETTLE_STEPS} steps with the goal held at {g.round(3).tolist()}: it has no "
-                                  "steady control there to analyse")
+            _settled(controller, goals, settle)
             line_bits = (lines[:, None] >> np.arange(M)) & 1 == 1
         elif plan.kind == "boolean":
-            lines = np.zeros(B, np.int64)
-            kernels.boolean_at(plan.sense, plan.geometry, plan.control, plan.noise, work, goals, wrench, count, lines,
-                               pumps, d)
+            lines, settle = np.zeros(B, np.int64), np.zeros(B, np.int64)
+            kernels.boolean_at(plan.sense, plan.geometry, plan.control, plan.noise, work, goals, STATE_SETTLE_STEPS,
+                               wrench, count, lines, pumps, d, settle)
+            _settled(controller, goals, settle)
             line_bits = (lines[:, None] >> np.arange(M)) & 1 == 1
         else:
             kernels.central_at(plan.sense, plan.geometry, plan.control, work, goals, self.params.dt, wrench, count,
                                pumps, d)
             line_bits = np.zeros((B, 0), bool)
         return Control(wrench, count, line_bits, pumps, d)
+
+
+def _settled(controller, goals, settle) -> None:
+    if (settle < 0).any():
+        g = goals[int(np.argmax(settle < 0))]
+        raise MhpsimError(f"the state of controller {controller.name} does not settle within "
+                          f"{STATE_SETTLE_STEPS} steps with the goal held at {g.round(3).tolist()}: it has no "
+                          "steady control there to analyse")
 
 
 def goal_distance(robot, goals) -> np.ndarray:

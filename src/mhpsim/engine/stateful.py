@@ -158,9 +158,10 @@ def stateful_control(sense, geom, prog, noise, g, key_s, key_a, work, sw, thrust
     sh_s, sh_l = 2 * nf, 2 * nf + S
     code = plane_ranks(sense, g, work.ranks)
     cls_idx = work.cls_idx
-    class_inputs(sense, work.ranks, cls_idx)
-    work.memo[0] = -1                   # cls_idx is this kernel's now (kernels.boolean_control's memo)
-    n_exc = occlusion_exceptions(sense, geom, g, cls_idx, work, 0, -1)
+    if work.memo[0] != code:            # the class inputs are a function of the rank code
+        class_inputs(sense, work.ranks, cls_idx)
+        work.memo[0] = code
+    n_exc = occlusion_exceptions(sense, geom, g, cls_idx, work, 0, code)
     if noise.ps > 0.0:
         if noise.model == BURST:
             n_exc = _burst_sensors(noise, sense, work, key_s, cls_idx, n_exc)
