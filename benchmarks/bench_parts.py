@@ -5,6 +5,8 @@ sight-line verdicts of the direction tables per step (docs/performance.md).
   a static goal and with a goal moving at 0.5 v_inf (linear) -- the chases rotate more, and a
   rotating robot's drag costs more; CPU time per ``kernels.drag_wrench`` call, median of
   ``--repeats`` passes over all twists, one thread;
+* drag of the 1,000-module random polycube of bench_engine.py (seed 7) on the twists of 2
+  recorded 3D-0SP trials (its outer faces in rectangles and columns, docs/model.md §9);
 * sight lines: the 1,000-module random polycube of bench_engine.py (seed 7) under 3D-0SP,
   the body-frame goals of 2 recorded trials: per step, the occludable faces whose class
   reads the goal, and how many of them the tables decide clear / blocked and how many the
@@ -104,6 +106,20 @@ def main(argv=None):
     c0 = mhpsim.controller("3d-0sp")
     p = mhpsim.Params(distance=8 * 2 * tree.bounding_radius, duration=600.0)
     ro = mhpsim.rollout(tree, c0, p, trials=2, stride=1)
+    # the tree's drag: its small rectangles summed by column, on its recorded twists
+    tw = np.ascontiguousarray(np.concatenate([_body_frame(ro, ro.vel[ro.valid]), ro.omega[ro.valid]], axis=1))
+    drag = plan_for(tree, c0, p).drag
+    _drag_pass(drag, tw[:10])
+    cpu = []
+    for _ in range(a.repeats):
+        c = time.process_time()
+        _drag_pass(drag, tw)
+        cpu.append((time.process_time() - c) / len(tw))
+    ns = statistics.median(cpu) * 1e9
+    res["drag tree 1000 3d-0sp"] = {"ns_per_call": ns, "calls": len(tw), "rectangles": len(drag.rects),
+                                    "columns": len(drag.faces)}
+    rows.append(f"drag, 1,000-module tree, 3D-0SP            {ns:6.0f} ns per evaluation ({len(tw):,} twists; "
+                f"{len(drag.rects)} rectangles, {len(drag.faces)} columns of small ones)")
     gs = _body_frame(ro, ro.goal[ro.valid] - ro.pos[ro.valid])
     plan = plan_for(tree, c0, p)
     (work,) = plan.new_works()
