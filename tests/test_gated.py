@@ -140,3 +140,16 @@ def test_line_memory_reads_the_last_steps_lines_from_its_initial_state():
         ons.append((c > 0, ln))
     assert [o for o, _ in ons] == [True, False, False, True, True]   # m1: 1 (initial), 0, 0, 1, 1
     assert [ln for _, ln in ons] == [0, 0, 1, 1, 0]
+
+
+def test_a_line_memory_too_large_for_one_table_runs_on_the_stateful_kernel():
+    # 8 lines and 8 state bits copying them: 2nf + M + S = 28 bits, above plan.MAX_MEMORY_BITS
+    lines = [f"b{k} = d{k % 6 + 1}" for k in range(1, 9)]
+    state = "state: " + " ".join(f"m{k}" for k in range(1, 9))
+    copies = [f"m{k}' = b{k}" for k in range(1, 9)]
+    pumps = ["p1 = m1 ~c1", "p2 = m8 ~c2", "p3 = 0", "p4 = 0", "p5 = 0", "p6 = 0"]
+    ctl = parse_controller("\n".join(["name: wide", "dim: 3", state, *copies, *lines, *pumps]) + "\n")
+    assert ctl.line_memory == tuple(range(8))
+    assert 4 * 3 + 8 + 8 > plan_mod.MAX_MEMORY_BITS
+    assert plan_mod.line_memory_of(ctl) is None
+    assert Plan(CUP, ctl, Params(distance=20.0)).kind == "stateful"
