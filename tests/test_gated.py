@@ -153,3 +153,15 @@ def test_a_line_memory_too_large_for_one_table_runs_on_the_stateful_kernel():
     assert 4 * 3 + 8 + 8 > plan_mod.MAX_MEMORY_BITS
     assert plan_mod.line_memory_of(ctl) is None
     assert Plan(CUP, ctl, Params(distance=20.0)).kind == "stateful"
+
+
+@pytest.mark.parametrize("name", ["3d-5sp", "3d-nonconvex"])
+def test_recorded_and_unrecorded_runs_agree_on_a_tree(name):
+    """A recording takes the general path (every face's reading); the trials must not change."""
+    ctl = controllers.get(name)
+    p = Params(distance=3.0 * TREE.bounding_radius, duration=150.0)
+    a = trials_mod.run_trials(TREE, ctl, p, trials=6, seed=4)
+    out, rec = trials_mod.rollout(TREE, ctl, p, trials=6, seed=4, stride=7)
+    for x, y in zip(a, out):
+        for k in ("success", "reached", "time", "contact_faces", "pump_seconds"):
+            assert x[k] == y[k], (k, x["trial"], x[k], y[k])
