@@ -1264,7 +1264,6 @@ def _boolean_control(sense, geom, ctl, noise, g, key_s, key_a, work, thrust, rec
         m = work.exc_list[i]
         work.mod_idx[m] = -1
         work.exc_count[sense.mod_class[m]] = 0
-
     return count, lines
 
 
