@@ -165,3 +165,23 @@ def test_recorded_and_unrecorded_runs_agree_on_a_tree(name):
     for x, y in zip(a, out):
         for k in ("success", "reached", "time", "contact_faces", "pump_seconds"):
             assert x[k] == y[k], (k, x["trial"], x[k], y[k])
+
+
+def _z(a, b):
+    se = np.sqrt(a.var() / len(a) + b.var() / len(b))
+    return 0.0 if se == 0 else abs(a.mean() - b.mean()) / se
+
+
+def test_line_memory_with_noise_agrees_with_the_oracle_statistically():
+    """3D-nonconvex under sensor and actuation noise on the Boolean kernel (its own draws) against
+    the oracle's module-by-module evaluation with state: whole trials, two independent samples."""
+    ctl = controllers.get("3d-nonconvex")
+    p = Params(distance=8.0, duration=53.0, sensor_noise=0.3, actuation_noise=0.2)   # about half in time
+    n = 60
+    a = trials_mod.run_trials(CUP, ctl, p, trials=n, seed=5)
+    b = trials_mod.run_trials(CUP, ctl, p, trials=n, seed=5, path="oracle")
+    sa = np.array([x["success"] for x in a], float)
+    sb = np.array([x["success"] for x in b], float)
+    assert 0.1 < sb.mean() < 0.95, sb.mean()
+    assert _z(sa, sb) < 4.0
+    assert _z(np.array([x["pump_seconds"] for x in a]), np.array([x["pump_seconds"] for x in b])) < 4.0
