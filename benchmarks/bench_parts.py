@@ -81,6 +81,22 @@ def _body_frame(ro, world):
     return np.ascontiguousarray(np.einsum("nji,nj->ni", R, world))
 
 
+def _twists(ro):
+    """(n, 6) body-frame (v, w) of every recorded step."""
+    return np.ascontiguousarray(np.concatenate([_body_frame(ro, ro.vel[ro.valid]), ro.omega[ro.valid]], axis=1))
+
+
+def _drag_ns(drag, tw, repeats):
+    """Median CPU ns per drag evaluation over the twists (one pass each repeat, after a warm-up)."""
+    _drag_pass(drag, tw[:10])
+    cpu = []
+    for _ in range(repeats):
+        c = time.process_time()
+        _drag_pass(drag, tw)
+        cpu.append((time.process_time() - c) / len(tw))
+    return statistics.median(cpu) * 1e9
+
+
 def main(argv=None):
     a = arguments(__doc__, argv, repeats=7)
     load0 = os.getloadavg()
@@ -89,16 +105,9 @@ def main(argv=None):
     for label, motion in (("static goal", "static"), ("linear 0.5 v_inf", f"linear:{0.5 * 20 ** -0.5!r}")):
         p = mhpsim.Params(goal_motion=motion)
         ro = mhpsim.rollout(box, ctl, p, trials=20, stride=1)
-        tw = np.ascontiguousarray(np.concatenate([_body_frame(ro, ro.vel[ro.valid]), ro.omega[ro.valid]], axis=1))
-        drag = plan_for(box, ctl, p).drag
-        _drag_pass(drag, tw[:10])
-        cpu = []
-        for _ in range(a.repeats):
-            c = time.process_time()
-            _drag_pass(drag, tw)
-            cpu.append((time.process_time() - c) / len(tw))
+        tw = _twists(ro)
+        ns = _drag_ns(plan_for(box, ctl, p).drag, tw, a.repeats)
         rot = float((np.linalg.norm(tw[:, 3:], axis=1) > 1e-3).mean())
-        ns = statistics.median(cpu) * 1e9
         res[f"drag 10^3 box 3d-2sp {label}"] = {"ns_per_call": ns, "calls": len(tw), "rotating_fraction": rot}
         rows.append(f"drag, 10^3 box, 3D-2SP, {label:18s} {ns:6.0f} ns per evaluation ({len(tw):,} twists, "
                     f"rotating {100 * rot:.0f}%)")
@@ -107,15 +116,9 @@ def main(argv=None):
     p = mhpsim.Params(distance=8 * 2 * tree.bounding_radius, duration=600.0)
     ro = mhpsim.rollout(tree, c0, p, trials=2, stride=1)
     # the tree's drag: its small rectangles summed by column, on its recorded twists
-    tw = np.ascontiguousarray(np.concatenate([_body_frame(ro, ro.vel[ro.valid]), ro.omega[ro.valid]], axis=1))
+    tw = _twists(ro)
     drag = plan_for(tree, c0, p).drag
-    _drag_pass(drag, tw[:10])
-    cpu = []
-    for _ in range(a.repeats):
-        c = time.process_time()
-        _drag_pass(drag, tw)
-        cpu.append((time.process_time() - c) / len(tw))
-    ns = statistics.median(cpu) * 1e9
+    ns = _drag_ns(drag, tw, a.repeats)
     res["drag tree 1000 3d-0sp"] = {"ns_per_call": ns, "calls": len(tw), "rectangles": len(drag.rects),
                                     "columns": len(drag.faces)}
     rows.append(f"drag, 1,000-module tree, 3D-0SP            {ns:6.0f} ns per evaluation ({len(tw):,} twists; "

@@ -122,27 +122,29 @@ class BooleanController:
             raise MhpsimError(f"controller {self.name} has state or quorum lines: it has no {what} over (c, d, b) "
                               "(see program())")
 
-    @cached_property
-    def line_table(self) -> np.ndarray:
-        self._reactive_only("line table")
-        n = self.n_cd_bits
-        env = self._input_env(n)
-        out = np.zeros(2**n, dtype=np.uint8)
-        for k, ln in enumerate(self.line_names):
-            out |= evaluate_array(self.equations[ln].expr, env, (2**n,)).astype(np.uint8) << k
+    def _bit_table(self, targets, n_bits: int, state: bool = False) -> np.ndarray:
+        """(2^n_bits,) uint8: bit j = equation targets[j] over the inputs (c, d, lines and, with
+        ``state``, the state bits at 2nf + M + j)."""
+        env = self._input_env(n_bits)
+        if state:
+            idx = np.arange(2**n_bits, dtype=np.int64)
+            for j, nm in enumerate(self.state_names):
+                env[nm] = (idx >> (self.n_cd_bits + self.num_lines + j)) & 1 == 1
+        out = np.zeros(2**n_bits, dtype=np.uint8)
+        for j, t in enumerate(targets):
+            out |= evaluate_array(self.equations[t].expr, env, (2**n_bits,)).astype(np.uint8) << j
         out.setflags(write=False)
         return out
 
     @cached_property
+    def line_table(self) -> np.ndarray:
+        self._reactive_only("line table")
+        return self._bit_table(self.line_names, self.n_cd_bits)
+
+    @cached_property
     def pump_table(self) -> np.ndarray:
         self._reactive_only("pump table")
-        n = self.n_cd_bits + self.num_lines
-        env = self._input_env(n)
-        out = np.zeros(2**n, dtype=np.uint8)
-        for i in range(self.n_faces):
-            out |= evaluate_array(self.equations[f"p{i + 1}"].expr, env, (2**n,)).astype(np.uint8) << i
-        out.setflags(write=False)
-        return out
+        return self._bit_table([f"p{i + 1}" for i in range(self.n_faces)], self.n_cd_bits + self.num_lines)
 
     @cached_property
     def line_memory(self):
@@ -171,23 +173,9 @@ class BooleanController:
         bit 2nf + M + j."""
         if self.line_memory is None:
             raise MhpsimError(f"controller {self.name}: its state is not a copy of its lines")
-        nf, M = self.n_faces, self.num_lines
-        n = 2 * nf
-        env = self._input_env(n)
-        lt = np.zeros(2**n, dtype=np.uint8)
-        for k, ln in enumerate(self.line_names):
-            lt |= evaluate_array(self.equations[ln].expr, env, (2**n,)).astype(np.uint8) << k
-        n = 2 * nf + M + self.num_state
-        env = self._input_env(n)
-        idx = np.arange(2**n, dtype=np.int64)
-        for j, nm in enumerate(self.state_names):
-            env[nm] = (idx >> (2 * nf + M + j)) & 1 == 1
-        pt = np.zeros(2**n, dtype=np.uint8)
-        for i in range(nf):
-            pt |= evaluate_array(self.equations[f"p{i + 1}"].expr, env, (2**n,)).astype(np.uint8) << i
-        for a in (lt, pt):
-            a.setflags(write=False)
-        return lt, pt
+        pumps = [f"p{i + 1}" for i in range(self.n_faces)]
+        return (self._bit_table(self.line_names, self.n_cd_bits),
+                self._bit_table(pumps, self.n_cd_bits + self.num_lines + self.num_state, state=True))
 
     # ---------------------------------------------------------------- module programs
     def word_bits(self) -> dict:
