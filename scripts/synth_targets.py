@@ -5,7 +5,10 @@ D = 85.5 cm, T = 1200 s, and its distance study: 2, 8 and 32 body lengths with T
 --resolution also the resolution study's boxes (n^3 modules of 10/n cm, n = 2 ... 64,
 c_d = 20, D = 85.5 cm).
 
-    python scripts/synth_targets.py [--resolution] TRIALS CTL [CTL ...]
+    python scripts/synth_targets.py [--resolution] [--seed S] TRIALS CTL [CTL ...]
+
+``--seed S`` (default 0, the synthesis's own seed) reruns the grid on other trials: a held-out
+check of a controller chosen on seed 0.
 
 Prints one row per controller: the worst setting and its success, the successes at the
 low-drag end and at the three distances, and the 95th percentile of the completion time
@@ -23,6 +26,11 @@ from mhpsim.controllers import synthesis as sy
 def main(argv):
     resolution = "--resolution" in argv
     argv = [a for a in argv if a != "--resolution"]
+    seed = 0
+    if "--seed" in argv:
+        i = argv.index("--seed")
+        seed = int(argv[i + 1])
+        argv = argv[:i] + argv[i + 2:]
     trials, names = int(argv[0]), argv[1:]
     robot = mhpsim.box([10, 10, 10])
     for name in names:
@@ -31,7 +39,7 @@ def main(argv):
         res, t95 = {}, None
         for st in sy.grid(3, "target"):
             df = mhpsim.run(robot, ctl, mhpsim.Params(drag=st["drag"], distance=st["distance"],
-                                                      duration=st["duration"]), trials=trials, seed=0)
+                                                      duration=st["duration"]), trials=trials, seed=seed)
             res[st["label"]] = float(df.success.mean())
             if st["label"] == "drag 1.2^26" and df.success.any():
                 t95 = float(np.percentile(df.time[df.success], 95))
@@ -45,7 +53,7 @@ def main(argv):
         if resolution:
             out = []
             for n in (2, 4, 8, 16, 32, 64):
-                df = mhpsim.run(mhpsim.box([n, n, n], module_size=10.0 / n), ctl, mhpsim.Params(), trials=trials, seed=0)
+                df = mhpsim.run(mhpsim.box([n, n, n], module_size=10.0 / n), ctl, mhpsim.Params(), trials=trials, seed=seed)
                 out.append(f"{n}:{df.success.mean():.2f}")
             print("   resolution " + " ".join(out), flush=True)
 

@@ -24,11 +24,13 @@ def test_rule_wrenches_equal_a_sum_over_the_robots_faces(size):
     r = box(list(size))
     full = tuple(size) + (1,) * (3 - dim)
     for f in sy.faces(dim):
-        for rule in sy.rules(dim, f):
+        for rule in sy.rules(dim, f, diagonal=True):
             if rule is None:
                 continue
             sel = r.ext_face == f
-            if rule != "all":
+            if isinstance(rule, tuple):             # two rows at a corner: face f and face k or face l outside
+                sel &= np.isin(r.ext_module, r.ext_module[np.isin(r.ext_face, rule)])
+            elif rule != "all":
                 sel &= np.isin(r.ext_module, r.ext_module[r.ext_face == rule])
             want = np.r_[-r.ext_normal[sel].sum(axis=0), np.cross(r.ext_centre[sel], -r.ext_normal[sel]).sum(axis=0)]
             w = sy.rule_wrench(dim, f, rule)
@@ -36,20 +38,40 @@ def test_rule_wrenches_equal_a_sum_over_the_robots_faces(size):
             assert np.allclose(got, want), (f, rule, got, want)
 
 
-def test_motion_classes_hold_for_every_size_checked_numerically():
-    real = sy.realisations(3)
+@pytest.mark.parametrize("diagonal", [False, True])
+def test_motion_classes_hold_for_every_size_checked_numerically(diagonal):
+    """Each realisation (the vectorised classification) is the polynomial classifier's
+    motion_of, and its wrench has that motion's components and signs at other sizes."""
+    real = sy.realisations(3, diagonal)
+    assert any(m[0] == "rotate2" for m in real) == diagonal
     for m, rz in real.items():
         w = [dict() for _ in range(6)]
         for f, rule in enumerate(rz.rules):
             w = [sy._add(w[j], sy.rule_wrench(3, f, rule)[j]) for j in range(6)]
+        assert sy.motion_of(3, w, diagonal) == m
         for size in [(2, 2, 2), (3, 10, 64), (17, 5, 2)]:
             vec = np.array([sy.evaluate(w[j], size) for j in range(6)])
             nz = np.nonzero(np.abs(vec) > 1e-9)[0]
             if m[0] == "idle":
                 assert len(nz) == 0
+            elif m[0] == "rotate2":
+                assert list(nz) == [3 + m[1], 3 + m[3]], (m, size, vec)
+                assert (np.sign(vec[3 + m[1]]), np.sign(vec[3 + m[3]])) == (m[2], m[4])
             else:
                 j = m[1] + (0 if m[0] == "translate" else 3)
                 assert list(nz) == [j] and np.sign(vec[j]) == m[2], (m, size, vec)
+
+
+def test_realisation_counts_cover_every_rule_assignment():
+    """Every assignment of a rule to each face is counted once, in its motion class or not at all
+    (4^4 in 2D, 6^6 and 10^6 in 3D); the diagonal space keeps the pure motions' best rules."""
+    for dim, diagonal, total in ((2, False, 4 ** 4), (3, False, 6 ** 6), (3, True, 10 ** 6)):
+        real = sy.realisations(dim, diagonal)
+        assert 0 < sum(r.count for r in real.values()) < total
+    pure, wide = sy.realisations(3), sy.realisations(3, True)
+    assert all(wide[m].rules == pure[m].rules for m in pure if m[0] == "rotate")
+    # the strongest two-axis turn: both couples at 171 (two rows per face less their corner) on 10^3
+    assert {r.strength for m, r in wide.items() if m[0] == "rotate2"} == {171.0}
 
 
 @pytest.mark.parametrize("name", ["2d-1sp", "3d-2sp"])
@@ -68,6 +90,44 @@ def test_far_field_successors_are_ones_the_sampled_analysis_finds(name):
         q = sy.successor(dim, p, m)
         want = ids[q] if isinstance(q, tuple) else name_of[q]
         assert want in g.state(ids[p]).successors, (p, m, q, g.state(ids[p]).successors)
+
+
+def test_two_axis_turn_successors_against_the_sampled_analysis():
+    """docs/synthesis.md "Diagonal turns": 3D-5SP's corner states turn about two axes at once.
+    Every far-field successor the model predicts for 3D-5SP's states is one the independent
+    sampled analysis finds, and at the eight corners the two sets are equal; a pure
+    rotation's successor set is the one successor of the pure model."""
+    ctl = mhpsim.controller("3d-5sp")
+    beh = sy.behaviour(ctl, 3)
+    assert sum(m[0] == "rotate2" for m in beh.values()) == 12
+    g = sensing_graph(ctl, box([4, 5, 6]), Params(), samples=80, seed=2)
+    ids = {p: i + 1 for i, p in enumerate(patterns(3))}
+    name_of = {sy.GOAL: "contact-face-1", sy.WRONG: "contact-other-face", sy.STUCK: "stays"}
+    for p, m in beh.items():
+        model = {ids[q] if isinstance(q, tuple) else name_of[q] for q in sy.successors(3, p, m)}
+        seen = set(g.state(ids[p]).successors)
+        assert model <= seen, (p, m, model, seen)
+        if all(p):
+            assert model == seen, (p, m, model, seen)
+    for p in sy.states(3):
+        for k in range(3):
+            for s in (1, -1):
+                assert sy.successors(3, p, ("rotate", k, s)) == {sy.successor(3, p, ("rotate", k, s))}
+    # a goal that may lie on the turning axis can spin there; one in a band leaves it to either side
+    assert sy.successors(3, (0, 1, 1), ("rotate2", 1, 1, 2, 1)) == {sy.STUCK}
+    assert sy.successors(3, (0, 1, -1), ("rotate2", 1, 1, 2, 1)) == {(1, 1, -1)}
+    # at a corner the goal enters whichever band it reaches first: both are successors
+    assert sy.successors(3, (1, 1, -1), ("rotate2", 1, 1, 2, 1)) == {(1, 0, -1), (1, 1, 0)}
+    lam_of = {p: p for p in sy.states(3)}
+    assert sy.check(3, beh, lam_of) == (True, 5)           # 3D-5SP is valid in the widened model
+    # 3D-5SP is symmetric under the square's 8 symmetries but for the state behind it (it must pick a
+    # side): the two-axis turns map consistently (axial vectors, determinant and axis order)
+    for perm, flips in sy.symmetries(3):
+        for p, m in beh.items():
+            q = [0] * 3
+            for j in range(3):
+                q[perm[j]] = p[j] * flips[j]
+            assert p == (1, 0, 0) or beh[tuple(q)] == sy._map_motion(m, perm, flips, 3), (perm, flips, p, m)
 
 
 def test_2d_search_is_exhaustive_and_rediscovers_2d_1sp():
@@ -114,11 +174,23 @@ def test_synthesize_command_writes_resumes_and_refuses_bad_input(tmp_path, capsy
     stamps = [p.stat().st_mtime_ns for p in js]
     assert main(["synthesize", "--dim", "2", "--lines", "1", "--trials", "2", "--out", str(out)]) == 0
     assert [p.stat().st_mtime_ns for p in js] == stamps                    # a rerun keeps finished results
+    # held-out confirmation of the best ranked classes: seed 1, stored with each class, the best named
+    assert main(["synthesize", "--dim", "2", "--lines", "1", "--trials", "2", "--confirm-trials", "3",
+                 "--out", str(out)]) == 0
+    summ = json.loads((out / "summary.json").read_text())
+    assert summ["best_confirmed"] in summ["confirmed"] and len(summ["confirmed"]) == 2
+    rec = json.loads((out / "candidates" / f"{summ['best_confirmed']}.json").read_text())
+    assert rec["confirmed"]["seed"] == 1 and rec["confirmed"]["trials"] == 3
+    assert set(rec["confirmed"]["settings"]) >= {st["label"] for st in sy.screening_settings(2, "quick")}
     capsys.readouterr()
     for argv, words in [(["--dim", "2", "--lines", "3"], "supported maximum"),
                         (["--dim", "2", "--lines", "1", "--budget", "0"], "--budget"),
                         (["--dim", "2", "--lines", "1", "--objective", "fast"], "--objective"),
                         (["--dim", "4", "--lines", "1"], "--dim"),
+                        (["--dim", "2", "--lines", "1", "--diagonal"], "--diagonal"),
+                        (["--dim", "3", "--lines", "1", "--max-path", "0"], "--max-path"),
+                        (["--dim", "2", "--lines", "1", "--max-path", "12"], "--max-path"),
+                        (["--dim", "2", "--lines", "1", "--confirm-trials", "-1"], "--confirm-trials"),
                         (["--dim", "2", "--lines", "1", "--out", str(tmp_path / "no" / "such")], "does not exist")]:
         if "--out" not in argv:
             argv = argv + ["--out", str(tmp_path / "x")]
@@ -170,10 +242,13 @@ def test_the_sat_form_finds_exactly_the_enumerated_controllers():
 def test_3d_synth_is_registered_and_passes_the_checks_of_every_synthesized_controller():
     ctl = mhpsim.controller("3d-synth")
     assert ctl.dim == 3 and ctl.num_lines <= 3
-    c = sy.Candidate(3, ((1, 2, 4, 5), (3, 5), (2, 5)), {}, {}, 0, 0)       # its lines, 0-based faces
+    c = sy.Candidate(3, ((1, 4), (2, 5), (3, 5)), {}, {}, 0, 0)       # its lines {2,5}, {3,6}, {4,6}, 0-based faces
     lam_of = sy._patterns_of(c)
-    motions = {lam_of[p]: m for p, m in sy.behaviour(ctl, 3).items()}
-    assert sy.check(3, motions, lam_of)[0] and sy.corrects_overshoot(3, motions, lam_of)
+    motions = {}
+    for p, m in sy.behaviour(ctl, 3).items():
+        assert motions.setdefault(lam_of[p], m) == m                       # one motion per line pattern
+    assert sum(m[0] == "rotate2" for m in motions.values()) == 2         # two of its eight patterns turn about two axes
+    assert sy.check(3, motions, lam_of) == (True, 6) and sy.corrects_overshoot(3, motions, lam_of)
     v = sy.verify(ctl, 3, samples=30)
     assert v["passed"], v
     cands, _ = sy.search(2, 1)                          # and the synthesized 2D ones pass them too
@@ -219,6 +294,25 @@ def test_the_reversal_condition_theorems_and_both_searches_agree():
     assert not any(sy.same_behaviour_up_to_symmetry(sy.behaviour_of(c), b1, 2) for c in sat)
     lam = {p: (0,) for p in sy.states(2)}                     # a controller that never turns fails it
     assert not sy.corrects_overshoot(2, {(0,): ("translate", 0, -1)}, lam)
+
+
+def test_the_diagonal_space_theorems_and_its_superset_of_the_pure_space():
+    """docs/synthesis.md "Diagonal turns": every controller of the pure space is in the widened
+    one (the pure motions' successors are unchanged); with the overshoot condition no 3D
+    controller with two lines exists even with two-axis turns, and with three lines none has a
+    far-field path of at most 4 state changes and exactly 29 classes have 5."""
+    pytest.importorskip("pysat")
+    pure, c1 = sy.sat_search(3, 2, limit=100_000, by_class=True)
+    wide, c2 = sy.sat_search(3, 2, limit=100_000, by_class=True, diagonal=True)
+    assert c1 and c2 and {sy.canonical(c) for c in pure} < {sy.canonical(c) for c in wide}
+    assert sy.sat_search(3, 2, reversal=True, diagonal=True) == ([], True)
+    assert sy.sat_search(3, 3, reversal=True, diagonal=True, max_path=4, by_class=True) == ([], True)
+    five, complete = sy.sat_search(3, 3, reversal=True, diagonal=True, max_path=5, by_class=True)
+    assert complete and len(five) == 29 and max(c.longest_path for c in five) == 5
+    for c in five:
+        assert sy.check(3, c.motions, sy._patterns_of(c)) == (True, c.longest_path)
+        assert sy.corrects_overshoot(3, c.motions, sy._patterns_of(c))
+    assert sy.class_key(five[0]) != sy.class_key(sy.Candidate(**{**five[0].__dict__, "diagonal": False}))
 
 
 def test_the_target_grid_is_the_papers_drag_and_distance_studies():
@@ -292,7 +386,13 @@ def test_a_screened_search_orders_by_its_screen_and_resumes(tmp_path, monkeypatc
 
 def test_3d_synth_on_the_target_grid_as_documented():
     """docs/synthesis.md and docs/controllers.md "3D-synth": 100 trials per setting of the
-    target grid, flawless but at the highest drag (90%, the time limit)."""
+    target grid, flawless but at the highest drag (94%, the time limit); its predecessor of the
+    pure-turn space 90% there."""
     r = sy.rank(mhpsim.controller("3d-synth"), 3, 100, "target")
     lost = {k: v["success"] for k, v in r["settings"].items() if v["success"] < 1}
-    assert lost == {"drag 1.2^26": 0.9}
+    assert lost == {"drag 1.2^26": 0.94}
+    from pathlib import Path
+    prev = Path(__file__).parents[1] / "docs" / "synthesis" / "synth-3d-3l-3128.ctl"
+    old = sy.rank(mhpsim.controller(str(prev)), 3, 100, "target",
+                  settings=[st for st in sy.grid(3, "target") if st["label"] == "drag 1.2^26"])
+    assert old["worst_success"] == 0.9

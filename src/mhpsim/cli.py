@@ -314,6 +314,16 @@ def build_parser() -> argparse.ArgumentParser:
     syn.add_argument("--reversal", action="store_true",
                      help="also require the overshoot condition: the four near-target states turn straight back "
                           "to the target (docs/synthesis.md)")
+    syn.add_argument("--diagonal", action="store_true",
+                     help="3D: widen the space by rules pumping two rows at a corner and by two-axis turns "
+                          "(docs/synthesis.md \"Diagonal turns\"; the SAT form)")
+    syn.add_argument("--max-path", type=_int(1, hi=27), default=None, metavar="K",
+                     help="only controllers whose longest far-field path to the goal has at most K state changes "
+                          "(the SAT form)")
+    syn.add_argument("--confirm-trials", type=_int(0, hi=100_000), default=0, metavar="N",
+                     help="rerun the ranked classes within two standard errors of the best (at most 50) on held-out "
+                          "trials (seed 1, N per setting) where they lost a trial and at the grid's extremes, and name "
+                          "the best by that (default 0: off)")
     syn.add_argument("--screen-trials", type=_int(1, hi=10_000), default=20, metavar="N",
                      help="trials per screening setting when there are too many classes to verify all (default 20)")
     syn.add_argument("--workers", type=_int(1, hi=256), default=None, metavar="N",
@@ -504,7 +514,8 @@ def _cmd_synthesize(a) -> int:
         raise MhpsimError(f"argument --full-grid: conflicts with --grid {a.grid}")
     s = run_synthesis(a.dim, a.lines, a.out, a.objective, a.budget, a.trials, "full" if a.full_grid else (a.grid or "quick"),
                       log=log, workers=a.workers or os.cpu_count() or 1, reversal=a.reversal,
-                      screen_trials=a.screen_trials)
+                      screen_trials=a.screen_trials, diagonal=a.diagonal, max_path=a.max_path,
+                      confirm_trials=a.confirm_trials)
     c = s["counts"]
     if c["method"] == "sat":
         print(f"{a.dim}D, {a.lines} line(s), SAT: {c['valid_motion_level_found']:,} valid controllers (ordered lines) "
@@ -524,6 +535,9 @@ def _cmd_synthesize(a) -> int:
     print(f"rediscovered: {', '.join(s['rediscovered']) or 'none of the registered controllers'}")
     if s["best"]:
         print(f"best by {a.objective}: {s['best']}; Pareto front: {', '.join(s['pareto'])}")
+    if s["best_confirmed"]:
+        print(f"best on held-out trials ({a.confirm_trials} per setting, seed 1): {s['best_confirmed']}, worst case "
+              f"{s['confirmed'][s['best_confirmed']]:.3f}")
     print(f"results in {a.out} ({s['seconds']} s)")
     return 0
 

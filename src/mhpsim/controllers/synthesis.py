@@ -58,9 +58,13 @@ def sign(face: int) -> int:
     return -1 if face % 2 == 0 else 1       # face 1 (index 0) looks along -X1
 
 
-def rules(dim: int, face: int) -> list:
-    """The pump rules of one face: None (off), 'all', or the adjacent face index k (edge k)."""
-    return [None, "all"] + [k for k in faces(dim) if axis(k) != axis(face)]
+def rules(dim: int, face: int, diagonal: bool = False) -> list:
+    """The pump rules of one face: None (off), 'all', or the adjacent face index k (edge k);
+    with ``diagonal`` (3D) also the pairs (k, l) of adjacent faces on different axes (edges k
+    and l: the two rows meeting at a corner, ``~c_i (~c_k | ~c_l)``)."""
+    edges = [k for k in faces(dim) if axis(k) != axis(face)]
+    pairs = [(k, l) for k, l in itertools.combinations(edges, 2) if axis(k) != axis(l)] if diagonal and dim == 3 else []
+    return [None, "all"] + edges + pairs
 
 
 # ------------------------------------------------------------------ wrenches as polynomials
@@ -83,6 +87,18 @@ def rule_wrench(dim: int, face: int, rule) -> list[dict]:
     if rule == "all":
         # every module of the face: area = product of the other sizes; torque 0 by symmetry
         out[a][_mono(*(f"A{j + 1}" for j in others))] = -2 * s
+        return out
+    if isinstance(rule, tuple):
+        # two rows meeting at a corner: row k (length A_c) + row l (length A_b) - the corner module, so
+        # the force is -s (A_c + B_b) and each row's torque loses the corner's: B_b B_c about c and b
+        k, l = rule
+        b, c = axis(k), axis(l)
+        out[a][_mono(f"A{c + 1}")] = -2 * s
+        out[a][_mono(f"B{b + 1}")] = -2 * s
+        for kk, bb, cc in ((k, b, c), (l, c, b)):
+            eps = 1 if (bb, a) in ((0, 1), (1, 2), (2, 0)) else -1
+            mono = _mono(f"B{bb + 1}", f"B{cc + 1}")
+            out[3 + cc][mono] = out[3 + cc].get(mono, 0) - s * sign(kk) * eps
         return out
     k = rule
     b, sk = axis(k), sign(k)
@@ -116,23 +132,33 @@ def _sign_of(p: dict):
     return int(signs.pop()) if len(signs) == 1 else None
 
 
-def motion_of(dim: int, wrench: list[dict]):
+def motion_of(dim: int, wrench: list[dict], diagonal: bool = False):
     """The motion class of a wrench for every box size: ('idle',), ('translate', axis, sign),
-    ('rotate', axis, sign), or None (mixed, off-axis or size-dependent)."""
+    ('rotate', axis, sign), or None (mixed, off-axis or size-dependent).  With ``diagonal``
+    (3D) also ('rotate2', k1, s1, k2, s2), k1 < k2: no force and a torque with exactly two
+    components, each of one sign for every size (their ratio may depend on the size)."""
     fs = [_sign_of(wrench[j]) for j in range(3)]
     ts = [_sign_of(wrench[3 + j]) for j in range(3)]
     if None in fs or None in ts:
         return None
+    return _motion_from_signs(dim, fs, ts, diagonal)
+
+
+def _motion_from_signs(dim: int, fs, ts, diagonal: bool):
+    """The motion class of a wrench whose force and torque components have the signs fs, ts
+    (each -1, 0 or +1), or None."""
     nf = [j for j in range(3) if fs[j]]
     nt = [j for j in range(3) if ts[j]]
     if not nf and not nt:
         return ("idle",)
     if len(nf) == 1 and not nt:
-        return ("translate", nf[0], fs[nf[0]])
+        return ("translate", nf[0], int(fs[nf[0]]))
     if len(nt) == 1 and not nf:
         if dim == 2 and nt[0] != 2:
             return None
-        return ("rotate", nt[0], ts[nt[0]])
+        return ("rotate", nt[0], int(ts[nt[0]]))
+    if diagonal and dim == 3 and len(nt) == 2 and not nf:
+        return ("rotate2", nt[0], int(ts[nt[0]]), nt[1], int(ts[nt[1]]))
     return None
 
 
@@ -157,30 +183,47 @@ class Realisation:
     count: int = 1           # how many rule assignments give this motion
 
 
-def realisations(dim: int) -> dict:
-    """motion class -> Realisation: every assignment of a rule to each face, classified."""
-    per_face = [rules(dim, f) for f in faces(dim)]
+def realisations(dim: int, diagonal: bool = False) -> dict:
+    """motion class -> Realisation: every assignment of a rule to each face, classified
+    (with ``diagonal``, the two-row rules and the two-axis rotations too; a two-axis turn's
+    strength is the smaller of its two torque components on the 10^3 box, so the most
+    balanced strong turn is chosen).  The strongest realisation, then the fewest pumps, then
+    the first in the order of ``itertools.product`` over the faces' rules.  Vectorised: the
+    wrench polynomials as integer coefficient arrays over their monomials."""
+    per_face = [rules(dim, f, diagonal) for f in faces(dim)]
+    polys = [[rule_wrench(dim, f, r) for r in per_face[f]] for f in faces(dim)]
+    monos = sorted({m for fl in polys for w in fl for comp in w for m in comp})
     ref = (10,) * dim + (1,) * (3 - dim)
-    table = {f: [rule_wrench(dim, f, r) for r in per_face[f]] for f in faces(dim)}
+    value = np.array([evaluate({m: 2}, ref) for m in monos])        # each monomial's value at the reference size
+    coef = [np.array([[[w[j].get(m, 0) for m in monos] for j in range(6)] for w in fl], np.int64) for fl in polys]
+    pumps_of = [np.array([_row_count(dim, f, r, ref) for r in per_face[f]]) for f in faces(dim)]
+    shape = tuple(len(r) for r in per_face)
+    n = int(np.prod(shape))
     out: dict = {}
-    for choice in itertools.product(*[range(len(r)) for r in per_face]):
-        w = [dict() for _ in range(6)]
-        for f, c in enumerate(choice):
-            w = [_add(w[j], table[f][c][j]) for j in range(6)]
-        m = motion_of(dim, w)
-        if m is None:
-            continue
-        rs = tuple(per_face[f][c] for f, c in enumerate(choice))
-        vec = np.array([evaluate(w[j], ref) for j in range(6)])
-        strength = float(np.abs(vec).max())
-        pumps = sum(_row_count(dim, f, r, ref) for f, r in enumerate(rs))
-        best = out.get(m)
-        if best is None:
-            out[m] = Realisation(rs, strength, pumps, 1)
-        else:
-            best.count += 1
-            if (strength, -pumps) > (best.strength, -best.pumps):
-                best.rules, best.strength, best.pumps = rs, strength, pumps
+    chunk = 1 << 16
+    for lo in range(0, n, chunk):
+        idx = np.arange(lo, min(n, lo + chunk))
+        choice = np.stack(np.unravel_index(idx, shape), axis=1)               # (N, faces), product order
+        C = sum(coef[f][choice[:, f]] for f in range(len(shape)))               # (N, 6, monomials)
+        pos, neg = (C > 0).any(-1), (C < 0).any(-1)
+        sg = pos.astype(np.int64) - neg.astype(np.int64)                        # (N, 6): sign where one sign
+        ok = ~(pos & neg).any(1)
+        vec = (C * value).sum(-1) / 2.0                                         # (N, 6) at the reference size
+        pumps = sum(pumps_of[f][choice[:, f]] for f in range(len(shape)))
+        for i in np.nonzero(ok)[0]:
+            m = _motion_from_signs(dim, sg[i, :3].tolist(), sg[i, 3:].tolist(), diagonal)
+            if m is None:
+                continue
+            v = vec[i]
+            strength = float(np.abs(v).max()) if m[0] != "rotate2" else float(min(abs(v[3 + m[1]]), abs(v[3 + m[3]])))
+            p = int(pumps[i])
+            best = out.get(m)
+            if best is None:
+                out[m] = Realisation(tuple(per_face[f][c] for f, c in enumerate(choice[i])), strength, p, 1)
+            else:
+                best.count += 1
+                if (strength, -p) > (best.strength, -best.pumps):
+                    best.rules, best.strength, best.pumps = tuple(per_face[f][c] for f, c in enumerate(choice[i])), strength, p
     return out
 
 
@@ -190,6 +233,8 @@ def _row_count(dim, face, rule, size) -> int:
     a = axis(face)
     if rule == "all":
         return int(np.prod([size[j] for j in range(dim) if j != a]))
+    if isinstance(rule, tuple):
+        return _row_count(dim, face, rule[0], size) + _row_count(dim, face, rule[1], size) - 1
     b = axis(rule)
     return int(np.prod([size[j] for j in range(dim) if j not in (a, b)]))
 
@@ -239,21 +284,79 @@ def successor(dim: int, p: tuple, motion):
     return tuple(q)
 
 
+def _turn_signs(om, p, j):
+    """The possible signs of component j of the goal's apparent velocity -om x g, g in state p
+    (om a sign vector, magnitudes unknown): a set of -1, 0, +1."""
+    a, b = (j + 1) % 3, (j + 2) % 3
+    terms = {t for t in (-om[a] * p[b], om[b] * p[a]) if t}
+    return terms or {0}
+
+
+def successors(dim: int, p: tuple, motion) -> set:
+    """Every next state (or GOAL/WRONG/STUCK) the goal in state p can reach under a motion, far
+    from the robot: {:func:`successor`} for the pure motions; for a two-axis rotation
+    ('rotate2', docs/synthesis.md "Diagonal turns") the goal turns by -w about an axis w whose
+    two components have known signs and an unknown ratio.  Then a goal in a band (p_j = 0)
+    whose velocity component j is not zero leaves it at once (to either side where that sign is
+    unknown), one band at a time in any order; else the next event is the goal entering the
+    band of any component moving towards zero (which one first depends on the ratio); a goal
+    that can lie on the axis (p's signs those of +-w) can spin there: STUCK."""
+    if motion[0] != "rotate2":
+        return {successor(dim, p, motion)}
+    _, k1, s1, k2, s2 = motion
+    om = [0, 0, 0]
+    om[k1], om[k2] = s1, s2
+    if any(tuple(p) == tuple(sg * x for x in om) for sg in (1, -1)):
+        return {STUCK}
+    out = set()
+    for j in range(3):
+        if p[j] == 0:
+            for sg in _turn_signs(om, p, j) - {0}:
+                q = list(p); q[j] = sg
+                out.add(tuple(q))
+    if out:
+        return out
+    for j in range(3):
+        if p[j] and -p[j] in _turn_signs(om, p, j):
+            q = list(p); q[j] = 0
+            out.add(tuple(q))
+    return out or {STUCK}
+
+
 def check(dim: int, motions: dict, lam_of: dict):
     """(valid, longest path) of a motion-level controller: ``motions`` maps a line pattern to
-    a motion, ``lam_of`` a state to its line pattern."""
+    a motion, ``lam_of`` a state to its line pattern.  Valid: from every state every path of
+    :func:`successors` ends with face 1 touching the goal (no cycle, no failure)."""
     sts = states(dim)
-    nxt = {p: successor(dim, p, motions[lam_of[p]]) for p in sts}
+    nxt = {p: successors(dim, p, motions[lam_of[p]]) for p in sts}
+    depth: dict = {}
+
+    def walk(p, path):
+        if p in depth:
+            return depth[p]
+        if p in path:
+            return None                        # a cycle
+        path.add(p)
+        best = 0
+        for q in nxt[p]:
+            if not isinstance(q, tuple):
+                if q != GOAL:
+                    return None
+                n = 1
+            else:
+                n = walk(q, path)
+                if n is None:
+                    return None
+                n += 1
+            best = max(best, n)
+        path.discard(p)
+        depth[p] = best
+        return best
+
     longest = 0
     for p in sts:
-        seen, q, n = set(), p, 0
-        while isinstance(q, tuple):
-            if q in seen:
-                return False, None
-            seen.add(q)
-            q = nxt[q]
-            n += 1
-        if q != GOAL:
+        n = walk(p, set())
+        if n is None:
             return False, None
         longest = max(longest, n)
     return True, longest
@@ -271,6 +374,7 @@ class Candidate:
     name: str = ""
     verified: dict = field(default_factory=dict)
     n_variants: int = 1          # controllers (ordered lines) in its symmetry class, where known
+    diagonal: bool = False       # found in the space with two-row rules and two-axis turns
 
     def to_ctl(self, name: str, title: str = "") -> str:
         """The controller in the .ctl language."""
@@ -299,9 +403,8 @@ def line_gated_ctl(dim: int, lines, pump_rules: dict, name: str, title: str, com
                 continue
             lit = [("" if bit else "~") + f"b{j + 1}" for j, bit in enumerate(lam)]
             lit.append(f"~c{f + 1}")
-            if r != "all":
-                lit.append(f"~c{r + 1}")
-            terms.append(" ".join(lit))
+            for k in (r if isinstance(r, tuple) else (() if r == "all" else (r,))) or (None,):
+                terms.append(" ".join(lit + ([] if k is None else [f"~c{k + 1}"])))
         out.append(f"p{f + 1} = " + (" | ".join(terms) if terms else f"c{f + 1} ~c{f + 1}"))
     return "\n".join(out) + "\n"
 
@@ -309,6 +412,8 @@ def line_gated_ctl(dim: int, lines, pump_rules: dict, name: str, title: str, com
 def _motion_text(m) -> str:
     if m[0] == "idle":
         return "idle"
+    if m[0] == "rotate2":
+        return f"rotate {'+' if m[2] > 0 else '-'}X{m[1] + 1} {'+' if m[4] > 0 else '-'}X{m[3] + 1}"
     return f"{m[0]} {'+' if m[2] > 0 else '-'}X{m[1] + 1}"
 
 
@@ -405,6 +510,10 @@ def _map_motion(m, perm, flips, dim):
     for j in range(3):
         P[full_perm[j], j] = full_flips[j]
     det = round(np.linalg.det(P))
+    if m[0] == "rotate2":
+        (a, sa), (b, sb) = sorted(((full_perm[m[1]], m[2] * full_flips[m[1]] * det),
+                                   (full_perm[m[3]], m[4] * full_flips[m[3]] * det)))
+        return ("rotate2", a, sa, b, sb)
     k = m[1]
     return ("rotate", full_perm[k], m[2] * full_flips[k] * det)
 
@@ -525,9 +634,9 @@ def screening_settings(dim: int, which: str = "quick") -> list[dict]:
     return [drags[0], drags[-1], dists[0], dists[-1]]
 
 
-def rank(ctl, dim: int, trials: int, which: str = "quick", settings: list | None = None) -> dict:
+def rank(ctl, dim: int, trials: int, which: str = "quick", settings: list | None = None, seed: int = 0) -> dict:
     """Success, median time and pump-seconds on every setting of the grid (or of
-    ``settings``), fixed seed 0, one thread."""
+    ``settings``), fixed seed (0: the ranking's; the confirmation uses 1), one thread."""
     import mhpsim
     from mhpsim.model.params import Params
     from mhpsim.model.robot import box
@@ -536,7 +645,7 @@ def rank(ctl, dim: int, trials: int, which: str = "quick", settings: list | None
         n = st["n"]
         r = box([n] * dim, module_size=10.0 / n)
         T = st.get("duration") or max(1200.0, round(1200.0 * st["distance"] / 85.5 * (st["drag"] / 20.0) ** 0.5, 1))
-        df = mhpsim.run(r, ctl, Params(drag=st["drag"], distance=st["distance"], duration=T), trials=trials, seed=0,
+        df = mhpsim.run(r, ctl, Params(drag=st["drag"], distance=st["distance"], duration=T), trials=trials, seed=seed,
                         threads=1)
         ok = df[df.success]
         rows[st["label"]] = {"success": float(df.success.mean()),
@@ -589,6 +698,8 @@ def _classify_numeric(dim, w):
         return ("translate", f[0], int(np.sign(w[f[0]])))
     if len(t) == 1 and not f:
         return ("rotate", t[0], int(np.sign(w[3 + t[0]])))
+    if dim == 3 and len(t) == 2 and not f:
+        return ("rotate2", t[0], int(np.sign(w[3 + t[0]])), t[1], int(np.sign(w[3 + t[1]])))
     return None
 
 
@@ -616,9 +727,27 @@ OBJECTIVES = ("worst-success", "median-time", "pump-seconds")
 SCREEN_ABOVE = 256
 
 
+#: at most this many ranked classes are confirmed on held-out trials (``confirm_trials``)
+CONFIRM_MAX = 50
+
+
+def confirm_candidates(ranked: list, trials: int) -> list:
+    """The ranked records (best first) worth confirming: every one whose worst-case success is
+    within two binomial standard errors of the best one's (p the best's, clipped to
+    [1/trials, 1 - 1/trials]), at most :data:`CONFIRM_MAX`.  On ``trials`` trials per setting
+    classes that close cannot be told apart, so the held-out trials decide among them."""
+    if not ranked:
+        return []
+    best = max(r["ranking"]["worst_success"] for r in ranked)
+    p = min(max(best, 1.0 / trials), 1.0 - 1.0 / trials)
+    margin = 2.0 * (p * (1.0 - p) / trials) ** 0.5
+    return [r for r in ranked if r["ranking"]["worst_success"] >= best - margin - 1e-12][:CONFIRM_MAX]
+
+
 def run_synthesis(dim: int, n_lines: int, out, objective: str = "worst-success", budget: float = 600.0,
                   trials: int = 20, grid_name: str = "quick", log=None, workers: int = 1, reversal: bool = False,
-                  screen_trials: int = 20) -> dict:
+                  screen_trials: int = 20, diagonal: bool = False, max_path: int | None = None,
+                  confirm_trials: int = 0) -> dict:
     """``mhpsim synthesize``: search, verify each symmetry class's representative, rank the
     verified ones by simulation until the budget (seconds) is spent, and write into
     ``out``: ``candidates/NAME.ctl`` and ``NAME.json`` per class (a rerun resumes: finished
@@ -627,7 +756,14 @@ def run_synthesis(dim: int, n_lines: int, out, objective: str = "worst-success",
     With more than :data:`SCREEN_ABOVE` classes every class is first simulated on the
     grid's extremes (``screen_trials`` trials each; ``screen.csv``, resumable), and classes
     are verified and ranked best-screened first.  ``workers`` processes work side by side
-    (the results do not depend on it: fixed seeds, one thread per trial batch)."""
+    (the results do not depend on it: fixed seeds, one thread per trial batch).  ``diagonal``
+    (3D) widens the space by the two-row rules and two-axis turns and ``max_path`` bounds the
+    longest far-field path (docs/synthesis.md "Diagonal turns"); either uses the SAT form.
+    ``confirm_trials`` > 0: the ranked classes within two standard errors of the best
+    (:func:`confirm_candidates`) are rerun on held-out trials (seed 1, that many per setting) at
+    every setting where their ranking lost a trial and at the grid's extremes, so that the best
+    is not just the luckiest of many on seed 0 (the winner's curse); ``summary["best_confirmed"]``
+    is the best by that held-out worst case (ties: the ranking's order)."""
     import json
     import time
     from pathlib import Path
@@ -638,12 +774,18 @@ def run_synthesis(dim: int, n_lines: int, out, objective: str = "worst-success",
         raise MhpsimError(f"--objective must be one of {', '.join(OBJECTIVES)}, got {objective!r}")
     if not (isinstance(budget, (int, float)) and budget > 0 and np.isfinite(budget)):
         raise MhpsimError(f"--budget must be a positive number of seconds, got {budget!r}")
+    if diagonal and dim != 3:
+        raise MhpsimError(f"--diagonal needs --dim 3 (two-axis turns), got --dim {dim}")
+    if max_path is not None and (isinstance(max_path, bool) or not isinstance(max_path, (int, np.integer))
+                                 or not 1 <= max_path <= len(states(dim)) + 1):
+        raise MhpsimError(f"--max-path must be 1..{len(states(dim)) + 1} in {dim}D, got {max_path!r}")
     grid(dim, grid_name)                                   # refuses an unknown grid before any work
     log = log or (lambda msg: None)
     t0 = time.time()
-    if dim == 3 and n_lines == 3:
+    if (dim == 3 and n_lines == 3) or diagonal or max_path is not None:
         # beyond enumeration: the SAT form, one representative per symmetry class, within a quarter of the budget
-        cands, complete = sat_search(dim, n_lines, limit=50_000, budget=budget / 4, reversal=reversal, by_class=True)
+        cands, complete = sat_search(dim, n_lines, limit=50_000, budget=budget / 4, reversal=reversal, by_class=True,
+                                     diagonal=diagonal, max_path=max_path)
         found = sum(c.n_variants for c in cands)
         counts = {"line_sets": None, "motion_level": None,
                   "valid_motion_level": found // 6 if complete else None,
@@ -659,6 +801,8 @@ def run_synthesis(dim: int, n_lines: int, out, objective: str = "worst-success",
         counts["method"] = "enumeration"
         groups = sorted(classes(cands), key=lambda g: canonical(g[0]))
     counts["reversal"] = reversal
+    counts["diagonal"] = diagonal
+    counts["max_path"] = max_path
     log(f"{counts['valid_motion_level'] or counts.get('valid_motion_level_found')} valid motion-level controllers "
         f"in {len(groups)} symmetry classes ({time.time() - t0:.1f} s)")
     out = Path(out)
@@ -719,6 +863,12 @@ def run_synthesis(dim: int, n_lines: int, out, objective: str = "worst-success",
            "median-time": lambda r: (r["ranking"]["median_time"] or 1e99, -r["ranking"]["worst_success"]),
            "pump-seconds": lambda r: (r["ranking"]["pump_seconds"], -r["ranking"]["worst_success"])}[objective]
     ranked.sort(key=key)
+    best_confirmed = None
+    if confirm_trials:
+        chosen = confirm_candidates(ranked, trials)
+        _confirm(chosen, folder, dim, grid_name, confirm_trials, workers, log)
+        if chosen:
+            best_confirmed = max(chosen, key=lambda r: r["confirmed"]["worst_success"])["name"]
     pareto = [r for r in ranked if not any(_dominates(o, r) for o in ranked)]
     bound = None
     if screened is not None and screen_trials <= trials:
@@ -740,6 +890,9 @@ def run_synthesis(dim: int, n_lines: int, out, objective: str = "worst-success",
                "refuted": [r["name"] for r in rows if r["verified"]["passed"] is False],
                "rediscovered": sorted({n for r in rows if r["verified"]["passed"] for n in r["same_as"]}),
                "best": ranked[0]["name"] if ranked else None, "pareto": [r["name"] for r in pareto],
+               "confirm_trials": confirm_trials, "best_confirmed": best_confirmed,
+               "confirmed": {r["name"]: r["confirmed"]["worst_success"] for r in ranked
+                             if r.get("confirmed") and r["confirmed"]["trials"] == confirm_trials},
                "seconds": round(time.time() - t0, 1)}
     with atomic_output(out / "summary.json") as tmp:
         tmp.write_text(json.dumps(summary, indent=1))
@@ -769,7 +922,7 @@ SCREEN_COLUMNS = ("name", "key", "worst", "mean", "median_time")
 def class_key(c: Candidate) -> str:
     """A short digest of a class's canonical form (the same for every member of the class)."""
     import hashlib
-    return hashlib.sha256(repr(canonical(c)).encode()).hexdigest()[:16]
+    return hashlib.sha256((repr(canonical(c)) + ("|diagonal" if c.diagonal else "")).encode()).hexdigest()[:16]
 
 
 def _screen(texts, names, keys, dim, grid_name, trials, path, deadline, workers, log) -> dict:
@@ -839,6 +992,41 @@ def _read_record(path):
         return rec
     except (OSError, ValueError, KeyError, TypeError):
         return None
+
+
+def _confirm(records, folder, dim, grid_name, trials, workers, log) -> None:
+    """Rerun each record's lost settings and the grid's extremes on seed 1 (``trials`` per
+    setting) into ``record["confirmed"]``, stored in its JSON (kept on a rerun with as many trials)."""
+    import json
+    from mhpsim.fileio import atomic_output
+    extremes = {st["label"] for st in screening_settings(dim, grid_name)}
+    todo = []
+    for rec in records:
+        c = rec.get("confirmed")
+        if c is not None and c["trials"] == trials:
+            continue
+        labels = sorted(extremes | {k for k, v in rec["ranking"]["settings"].items() if v["success"] < 1})
+        todo.append((rec, ((folder / f"{rec['name']}.ctl").read_text(), dim, grid_name, trials, labels)))
+    jobs = [j for _, j in todo]
+    if workers > 1 and len(jobs) > 1:
+        from concurrent.futures import ProcessPoolExecutor
+        with ProcessPoolExecutor(max_workers=workers) as pool:
+            results = list(pool.map(_confirm_one, jobs))
+    else:
+        results = [_confirm_one(j) for j in jobs]
+    for (rec, _), res in zip(todo, results):
+        rec["confirmed"] = {"seed": 1, "trials": trials, "settings": res["settings"],
+                            "worst_success": res["worst_success"]}
+        with atomic_output(folder / f"{rec['name']}.json") as tmp:
+            tmp.write_text(json.dumps(rec, indent=1))
+        log(f"{rec['name']}: confirmed worst success {res['worst_success']:.3f} ({trials} trials, seed 1)")
+
+
+def _confirm_one(job) -> dict:
+    from mhpsim.controllers import from_text
+    text, dim, grid_name, trials, labels = job
+    sel = [st for st in grid(dim, grid_name) if st["label"] in labels]
+    return rank(from_text(text), dim, trials, grid_name, settings=sel, seed=1)
 
 
 def _verify_and_rank(job):
@@ -928,11 +1116,12 @@ def corrects_overshoot(dim: int, motions: dict, lam_of: dict) -> bool:
     either side and about either axis, is turned back (the far-field rules say nothing
     about inertia; without this the robot overshoots at low drag and goes round again)."""
     target = (-1,) + (0,) * (dim - 1)
-    return all(successor(dim, p, motions[lam_of[p]]) == target for p in near_target_states(dim))
+    return all(successors(dim, p, motions[lam_of[p]]) == {target} for p in near_target_states(dim))
 
 
 def sat_search(dim: int, n_lines: int, limit: int = 10_000, budget: float | None = None,
-               reversal: bool = False, by_class: bool = False):
+               reversal: bool = False, by_class: bool = False, diagonal: bool = False,
+               max_path: int | None = None):
     """The motion-level search as one SAT problem (python-sat), for line counts the
     enumeration cannot reach.  Variables: x[j][f] (line j reads face f), the line states
     of every state (ORs of x), the state's line pattern, one motion per pattern
@@ -945,6 +1134,9 @@ def sat_search(dim: int, n_lines: int, limit: int = 10_000, budget: float | None
     (:func:`corrects_overshoot`).  With ``by_class`` each solution's whole symmetry class
     (:func:`variants`) is blocked at once, so one representative per class is returned
     (its ``n_variants`` the class's size): the same classes, found many times faster.
+    With ``diagonal`` (3D) the two-axis rotations are motions too, each (state, motion) with
+    every one of its far-field successors (:func:`successors`); ``max_path`` bounds the
+    longest far-field path (the number of state changes to the goal, target included).
 
     Returns (candidates, complete): ``complete`` is True when the solver proved there are
     no more (the list is then every valid controller, with ordered lines)."""
@@ -955,7 +1147,7 @@ def sat_search(dim: int, n_lines: int, limit: int = 10_000, budget: float | None
         from pysat.solvers import Solver
     except ImportError:
         raise MhpsimError("the SAT search needs python-sat (pip install python-sat)") from None
-    real = realisations(dim)
+    real = realisations(dim, diagonal)
     motions = sorted(real, key=str)
     sts = states(dim)
     nf, M, R = 2 * dim, n_lines, len(sts)
@@ -988,22 +1180,25 @@ def sat_search(dim: int, n_lines: int, limit: int = 10_000, budget: float | None
         cls.append([-E(target, p), Mv(p, want)])
     for s, st in enumerate(sts):
         for k, m in enumerate(motions):
-            t = successor(dim, st, m)
-            for p in range(len(pats)):
-                pre = [-E(s, p), -Mv(p, k)]
-                if t in (WRONG, STUCK):
-                    cls.append(pre)
-                elif isinstance(t, tuple):
-                    ti = sts.index(t)
-                    cls.append(pre + [Rk(s, 1)])
-                    for i in range(1, R + 1):
-                        cls.append(pre + [-Rk(ti, i)] + ([Rk(s, i + 1)] if i < R else []))
+            for t in successors(dim, st, m):
+                for p in range(len(pats)):
+                    pre = [-E(s, p), -Mv(p, k)]
+                    if t in (WRONG, STUCK):
+                        cls.append(pre)
+                    elif isinstance(t, tuple):
+                        ti = sts.index(t)
+                        cls.append(pre + [Rk(s, 1)])
+                        for i in range(1, R + 1):
+                            cls.append(pre + [-Rk(ti, i)] + ([Rk(s, i + 1)] if i < R else []))
+    if max_path is not None:
+        # rank(s) >= the longest path from s minus 1 (the target has rank 0 and a path of 1)
+        cls += [[-Rk(s, max_path)] for s in range(R) if max_path <= R]
     if reversal:
         tgt = (-1,) + (0,) * (dim - 1)
         for st in near_target_states(dim):
             s = sts.index(st)
             for k, m in enumerate(motions):
-                if successor(dim, st, m) != tgt:
+                if successors(dim, st, m) != {tgt}:
                     cls += [[-E(s, p), -Mv(p, k)] for p in range(len(pats))]
     for j in range(M):
         cls.append([X(j, f) for f in range(nf)])
@@ -1030,10 +1225,11 @@ def sat_search(dim: int, n_lines: int, limit: int = 10_000, budget: float | None
                 ms[pats[p]] = motions[k]
             lam_of = {st: tuple(int(bool(seeing(st) & set(x))) for x in S) for st in sts}
             ok, longest = check(dim, ms, lam_of)
-            if not ok or (reversal and not corrects_overshoot(dim, ms, lam_of)):
+            if (not ok or (reversal and not corrects_overshoot(dim, ms, lam_of))
+                    or (max_path is not None and longest > max_path)):
                 raise MhpsimError("internal: a SAT solution fails the direct check")   # the encoding is wrong
             out.append(Candidate(dim, S, ms, {lam: real[m].rules for lam, m in ms.items()}, longest,
-                                 int(np.prod([real[m].count for m in ms.values()]))))
+                                 int(np.prod([real[m].count for m in ms.values()])), diagonal=diagonal))
             cand = out[-1]
             found = variants(cand) if by_class else {(S, tuple(sorted(ms.items())))}
             cand.n_variants = len(found)
