@@ -396,3 +396,20 @@ def test_3d_synth_on_the_target_grid_as_documented():
     old = sy.rank(mhpsim.controller(str(prev)), 3, 100, "target",
                   settings=[st for st in sy.grid(3, "target") if st["label"] == "drag 1.2^26"])
     assert old["worst_success"] == 0.9
+
+
+def test_class_representatives_do_not_depend_on_string_hashing():
+    """sat_search(by_class=True) returns each class's canonical member: the solver's order
+    follows the clauses', which followed set iteration and so PYTHONHASHSEED (a rerun of
+    `mhpsim synthesize` wrote symmetric images of the same classes before)."""
+    pytest.importorskip("pysat")
+    import os
+    import subprocess
+    import sys
+    code = ("from mhpsim.controllers import synthesis as sy, hashlib; "
+            "c, _ = sy.sat_search(3, 3, reversal=True, diagonal=True, max_path=6, by_class=True); "
+            "print(len(c), hashlib.sha256(''.join(sorted(x.to_ctl('x') for x in c)).encode()).hexdigest())")
+    code = code.replace("synthesis as sy, hashlib", "synthesis as sy; import hashlib")
+    outs = {subprocess.run([sys.executable, "-c", code], env={**os.environ, "PYTHONHASHSEED": str(h)},
+                           capture_output=True, text=True, check=True).stdout for h in (1, 2)}
+    assert len(outs) == 1 and outs.pop().startswith("1150 ")

@@ -922,7 +922,9 @@ SCREEN_COLUMNS = ("name", "key", "worst", "mean", "median_time")
 def class_key(c: Candidate) -> str:
     """A short digest of a class's canonical form (the same for every member of the class)."""
     import hashlib
-    return hashlib.sha256((repr(canonical(c)) + ("|diagonal" if c.diagonal else "")).encode()).hexdigest()[:16]
+    # "|canonical": records made before representatives were the canonical members are not reused
+    return hashlib.sha256((repr(canonical(c)) + ("|diagonal" if c.diagonal else "") + "|canonical").encode()
+                          ).hexdigest()[:16]
 
 
 def _screen(texts, names, keys, dim, grid_name, trials, path, deadline, workers, log) -> dict:
@@ -1232,6 +1234,13 @@ def sat_search(dim: int, n_lines: int, limit: int = 10_000, budget: float | None
                                  int(np.prod([real[m].count for m in ms.values()])), diagonal=diagonal))
             cand = out[-1]
             found = variants(cand) if by_class else {(S, tuple(sorted(ms.items())))}
+            if by_class:
+                # the class's canonical member, not whichever the solver met first (its order follows
+                # the clauses', which follows set iteration and so the process's string hashing)
+                S_c, ms_c = min(found)
+                ms_c = dict(ms_c)
+                cand = out[-1] = Candidate(dim, S_c, ms_c, {lam: real[m].rules for lam, m in ms_c.items()}, longest,
+                                           cand.pump_level_count, diagonal=diagonal)
             cand.n_variants = len(found)
             for lines_v, ms_v in found:
                 block = [-X(j, f) if f in lines_v[j] else X(j, f) for j in range(M) for f in range(nf)]
