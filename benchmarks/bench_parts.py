@@ -33,15 +33,16 @@ from numba import njit
 
 import mhpsim
 from mhpsim.engine import kernels
+from mhpsim.engine.plan import new_drag_memo
 from mhpsim.engine.trials import plan_for
 from mhpsim.model.rotation import matrix
 
 
 @njit(cache=False)
-def _drag_pass(drag, tw):
+def _drag_pass(drag, memo, tw):
     s = 0.0
     for i in range(tw.shape[0]):
-        d = kernels.drag_wrench(drag, tw[i, 0], tw[i, 1], tw[i, 2], tw[i, 3], tw[i, 4], tw[i, 5])
+        d = kernels.drag_wrench(drag, memo, tw[i, 0], tw[i, 1], tw[i, 2], tw[i, 3], tw[i, 4], tw[i, 5])
         s += d[0] + d[4]
     return s
 
@@ -88,11 +89,12 @@ def _twists(ro):
 
 def _drag_ns(drag, tw, repeats):
     """Median CPU ns per drag evaluation over the twists (one pass each repeat, after a warm-up)."""
-    _drag_pass(drag, tw[:10])
+    memo = new_drag_memo(drag)
+    _drag_pass(drag, memo, tw[:10])
     cpu = []
     for _ in range(repeats):
         c = time.process_time()
-        _drag_pass(drag, tw)
+        _drag_pass(drag, memo, tw)
         cpu.append((time.process_time() - c) / len(tw))
     return statistics.median(cpu) * 1e9
 
@@ -120,9 +122,9 @@ def main(argv=None):
     drag = plan_for(tree, c0, p).drag
     ns = _drag_ns(drag, tw, a.repeats)
     res["drag tree 1000 3d-0sp"] = {"ns_per_call": ns, "calls": len(tw), "rectangles": len(drag.rects),
-                                    "columns": len(drag.faces)}
+                                    "columns": drag.col_w.shape[0]}
     rows.append(f"drag, 1,000-module tree, 3D-0SP            {ns:6.0f} ns per evaluation ({len(tw):,} twists; "
-                f"{len(drag.rects)} rectangles, {len(drag.faces)} columns of small ones)")
+                f"{len(drag.rects)} rectangles, {drag.col_w.shape[0]} columns of small ones)")
     gs = _body_frame(ro, ro.goal[ro.valid] - ro.pos[ro.valid])
     plan = plan_for(tree, c0, p)
     (work,) = plan.new_works()

@@ -13,7 +13,7 @@ import pytest
 
 from mhpsim import controllers
 from mhpsim.engine import kernels
-from mhpsim.engine.plan import Plan
+from mhpsim.engine.plan import Plan, new_drag_memo
 from mhpsim.model.params import Params
 from mhpsim.model.robot import box, parse_shape_text
 from mhpsim.physics.dynamics import State, step
@@ -47,11 +47,12 @@ class Stepper:
         p = Params(drag=drag, dt=dt, distance=robot.bounding_radius + 5.0, duration=max(dt, 1.0), substeps=1)
         self.plan = Plan(robot, controllers.get("3d-0sp" if robot.dim == 3 else "2d-0sp"), p)
         self.R = np.zeros((3, 3))
+        self.memo = new_drag_memo(self.plan.drag)
 
     def run(self, x, v, q, w, thrust, steps):
         for _ in range(steps):
             self.R[:] = quat_to_matrix(q)
-            kernels.integrate(self.plan.body, self.plan.drag, thrust, x, v, q, w, self.R)
+            kernels.integrate(self.plan.body, self.plan.drag, self.memo, thrust, x, v, q, w, self.R)
 
 
 ASYM = box((5, 3, 2))                               # three distinct principal moments
@@ -100,7 +101,7 @@ def test_drag_only_dissipates():
     g = np.random.default_rng(0)
     for _ in range(500):
         vb, wb = g.normal(size=3) * 3, g.normal(size=3) * 3
-        out = np.array(kernels.drag_wrench(st.plan.drag, *vb, *wb))
+        out = np.array(kernels.drag_wrench(st.plan.drag, st.memo, *vb, *wb))
         assert out[:3] @ vb + out[3:] @ wb <= 1e-12
 
 

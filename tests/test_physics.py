@@ -211,3 +211,43 @@ print("ok")
 """
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert out.returncode == 0 and out.stdout.strip() == "ok", out.stderr[-2000:]
+
+
+def _column_drag_case():
+    from mhpsim.model.polycube import random_polycube
+    r = random_polycube(300, 11)
+    rng = np.random.default_rng(5)
+    # a slowly turning twist (the case the scratch spares work on), jumps, pure rotations, zero
+    base = rng.normal(size=(1, 6)) * [1, 1, 1, 0.2, 0.2, 0.2]
+    walk = base + np.cumsum(rng.normal(size=(400, 6)) * 1e-3, axis=0)
+    jumps = rng.normal(size=(200, 6)) * [1, 1, 1, 0.3, 0.3, 0.3]
+    rot_only = np.concatenate([np.zeros((50, 3)), rng.normal(size=(50, 3))], axis=1)
+    tw = np.concatenate([walk, jumps, rot_only, np.zeros((1, 6)), walk[::-1]])
+    return r, tw
+
+
+def test_column_drag_of_a_random_polycube_equals_the_faces():
+    # the non-box robots' columns (kept sets of columns with u.n > 0, integer moment sums) against the
+    # face-by-face oracle, on twists that walk slowly (the kept set reused), jump and spin
+    r, tw = _column_drag_case()
+    a, b = drag_wrench(r, 20.0, tw[:, :3], tw[:, 3:]), drag_wrench_reference(r, 20.0, tw[:, :3], tw[:, 3:])
+    scale = np.abs(b).max(axis=1, keepdims=True) + 1e-300
+    assert np.all(np.abs(a - b) <= 1e-10 * scale)
+
+
+def test_column_drag_is_a_function_of_the_twist_alone():
+    # the drag kernel's scratch changes no result: each twist gives the same bits after any history
+    # (fresh scratch, after the walk, after the walk backwards), so trials cannot depend on it
+    from mhpsim.engine import kernels
+    from mhpsim.engine.plan import drag_rectangles, new_drag_memo
+    r, tw = _column_drag_case()
+    drag = drag_rectangles(r)._replace(dcoef=-0.5)
+    warm = new_drag_memo(drag)
+    for i in range(len(tw)):
+        kept = kernels.drag_wrench(drag, warm, *tw[i])
+        fresh = kernels.drag_wrench(drag, new_drag_memo(drag), *tw[i])
+        assert kept == fresh, i
+    # and the kept sums are the sums over the columns inside, whatever the order they came in
+    for d in range(6):
+        lo, hi = drag.col_ptr[d], drag.col_ptr[d + 1]
+        assert np.array_equal(warm.isum[d], drag.col_w[lo:hi][warm.inside[lo:hi]].sum(axis=0))

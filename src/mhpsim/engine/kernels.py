@@ -211,9 +211,82 @@ def _grid_sums(A, B, C, F0, F1, F2, F3, G0, G1, G2, G3):
             A * F0 * G2 + B * F0 * G3 + C * F1 * G2)
 
 
+@njit(cache=True, inline="always")
+def _binomial(n, k):
+    return 1.0 if k == 0 or k == n else (float(n) if k == 1 or k == n - 1 else 0.0)
+
+
+@njit(cache=True, inline="always")
+def _shifted(isum, d, base, a, b, dx, dy):
+    """sum w (X - dx)^a (Y - dy)^b from the integer sums isum[d, base + .] of w X^i Y^j (a + b <= 3)."""
+    t = 0.0
+    for i in range(a + 1):
+        for j in range(b + 1):
+            n = i + j
+            k = base + n * (n + 1) // 2 + (n - i)
+            t += _binomial(a, i) * _binomial(b, j) * (-dx) ** (a - i) * (-dy) ** (b - j) * float(isum[d, k])
+    return t
+
+
+@njit(cache=True, inline="always")
+def _column_moments(drag, memo, d, A, B, C, cp, cq):
+    """The moments (19,) about the centre of mass, in the order of plan.COLUMN_MOMENTS, of the columns of
+    direction d where u.n = A + B q + C p > 0: memo.mom[d], brought up to date.
+
+    Which columns have u.n > 0 is found again only when it may have changed: u.n moves by at most
+    |dA| + |dB| max|q| + |dC| max|p| from the (A, B, C) at which it was last found, and memo.ref[d, 3] is the
+    least |u.n| there (less a margin far above rounding).  Columns that changed side add or remove their
+    integer moments (exact, so the sums depend only on the set, not on the order of changes); the moments
+    about the centre of mass follow from them by the binomial shift x = h (X - dx).  So the result is a
+    function of (A, B, C) alone."""
+    ref, lim = memo.ref[d], drag.col_lim[d]
+    scale = abs(A) + abs(B) * lim[1] + abs(C) * lim[0]
+    moved = abs(A - ref[0]) + abs(B - ref[1]) * lim[1] + abs(C - ref[2]) * lim[0]
+    if not (moved + 1e-9 * scale < ref[3]):
+        changed = False
+        least = np.inf
+        w = drag.col_w
+        isum, inside = memo.isum, memo.inside
+        for i in range(drag.col_ptr[d], drag.col_ptr[d + 1]):
+            un = A + B * cq[i] + C * cp[i]
+            now = un > 0.0
+            if now != inside[i]:
+                inside[i] = now
+                changed = True
+                if now:
+                    for j in range(w.shape[1]):
+                        isum[d, j] += w[i, j]
+                else:
+                    for j in range(w.shape[1]):
+                        isum[d, j] -= w[i, j]
+            least = min(least, abs(un))
+        ref[0], ref[1], ref[2] = A, B, C
+        ref[3] = least - 1e-9 * scale
+        if changed:
+            h, dx, dy, dz = drag.col_shift[d, 0], drag.col_shift[d, 1], drag.col_shift[d, 2], drag.col_shift[d, 3]
+            mom = memo.mom
+            k = 0
+            for kind in range(3):
+                for n in range(4 - kind):
+                    for aa in range(n, -1, -1):
+                        bb = n - aa
+                        s0 = _shifted(isum, d, 0, aa, bb, dx, dy)
+                        if kind == 0:
+                            val = s0
+                        elif kind == 1:
+                            val = _shifted(isum, d, 10, aa, bb, dx, dy) - dz * s0
+                        else:
+                            val = (_shifted(isum, d, 16, aa, bb, dx, dy) - 2.0 * dz * _shifted(isum, d, 10, aa, bb, dx, dy)
+                                   + dz * dz * s0)
+                        mom[d, k] = h ** (n + kind) * val
+                        k += 1
+    return memo.mom[d]
+
+
 @njit(cache=True, _nrt=False)
-def drag_wrench(drag, v0, v1, v2, w0, w1, w2):
-    """Body-frame drag wrench (f1, f2, f3, t1, t2, t3) for body-frame v, w.
+def drag_wrench(drag, memo, v0, v1, v2, w0, w1, w2):
+    """Body-frame drag wrench (f1, f2, f3, t1, t2, t3) for body-frame v, w; ``memo`` the thread's scratch
+    (:func:`mhpsim.engine.plan.new_drag_memo`; it changes no result).
 
     F_f = -1/2 rho c_d A (u_f . n_f)+ u_f at every outer face f (docs/model.md "Drag"),
     summed as moments: with a_f = -1/2 rho c_d A max(u_f . n_f, 0), S0 = sum a_f,
@@ -228,9 +301,9 @@ def drag_wrench(drag, v0, v1, v2, w0, w1, w2):
     twin itself) is the rectangle of the same grid facing the other way (a box's opposite
     sides): there u.n is exactly the negative, so its positive part is the rest of the
     grid and its sums are the whole grid's minus this one's, negated.  Non-box robots' small
-    rectangles come as columns of faces instead (``drag.faces`` (C, 12), grouped by direction at
-    ``drag.face_ptr`` (7,); :func:`mhpsim.engine.plan.drag_columns`), summed without a branch.  Scalars only: nothing is
-    allocated.
+    rectangles come as columns of faces instead (:func:`mhpsim.engine.plan.drag_columns`), whose
+    moments are linear in the twist for a given set of columns with u.n > 0 (:func:`_column_moments`).
+    Nothing is allocated.
     """
     rects, pre = drag.rects, drag.pre
     m0 = 0.0
@@ -355,11 +428,11 @@ def drag_wrench(drag, v0, v1, v2, w0, w1, w2):
         m0, s1x, s1y, s1z, xx, yy, zz, xy, xz, yz = _moments(
             a, pa, qa, ra, t00, t10, t01, t20, t02, t11, m0, s1x, s1y, s1z, xx, yy, zz, xy, xz, yz)
     # the faces of small rectangles (non-box robots), by column (the faces on one line along the
-    # normal, where u.n is the same), one direction at a time, without branches: each sum is u.n+
-    # times the column's weights (plan.drag_columns)
-    fp, fc = drag.face_ptr, drag.faces
+    # normal, where u.n is the same), one direction at a time: every moment is linear in (A, B, C) with
+    # the moments of the columns where u.n > 0 (_column_moments)
+    cp, cq, cptr = drag.col_pq[0], drag.col_pq[1], drag.col_ptr
     for d in range(6):
-        if fp[d + 1] == fp[d]:
+        if cptr[d + 1] == cptr[d]:
             continue
         a = d >> 1
         pa, qa = (a + 1) % 3, (a + 2) % 3
@@ -367,22 +440,20 @@ def drag_wrench(drag, v0, v1, v2, w0, w1, w2):
         A = sg * _pick(a, v0, v1, v2)
         B = sg * _pick(pa, w0, w1, w2)
         C = -sg * _pick(qa, w0, w1, w2)
-        t00 = t10 = t01 = t20 = t02 = t11 = r0 = r1 = r2 = r00 = 0.0
-        for i in range(fp[d], fp[d + 1]):
-            un = A + B * fc[i, 1] + C * fc[i, 0]
-            un = un if un > 0.0 else 0.0
-            t00 += un * fc[i, 2]
-            t10 += un * fc[i, 3]
-            t01 += un * fc[i, 4]
-            t20 += un * fc[i, 5]
-            t02 += un * fc[i, 6]
-            t11 += un * fc[i, 7]
-            r0 += un * fc[i, 8]
-            r1 += un * fc[i, 9]
-            r2 += un * fc[i, 10]
-            r00 += un * fc[i, 11]
+        F = _column_moments(drag, memo, d, A, B, C, cp, cq)
         m0, s1x, s1y, s1z, xx, yy, zz, xy, xz, yz = _moments_of(
-            a, pa, qa, t00, t10, t01, t20, t02, t11, r0, r00, r1, r2, m0, s1x, s1y, s1z, xx, yy, zz, xy, xz, yz)
+            a, pa, qa,
+            A * F[0] + B * F[2] + C * F[1],             # t00 = sum u.n+ w0
+            A * F[1] + B * F[4] + C * F[3],             # t10 = sum u.n+ w0 p
+            A * F[2] + B * F[5] + C * F[4],             # t01 = sum u.n+ w0 q
+            A * F[3] + B * F[7] + C * F[6],             # t20
+            A * F[5] + B * F[9] + C * F[8],             # t02
+            A * F[4] + B * F[8] + C * F[7],             # t11
+            A * F[10] + B * F[12] + C * F[11],          # r0 = sum u.n+ r_a
+            A * F[16] + B * F[18] + C * F[17],          # r00 = sum u.n+ r_a^2
+            A * F[11] + B * F[14] + C * F[13],          # r1 = sum u.n+ r_a p
+            A * F[12] + B * F[15] + C * F[14],          # r2 = sum u.n+ r_a q
+            m0, s1x, s1y, s1z, xx, yy, zz, xy, xz, yz)
     dc = drag.dcoef
     s0 = dc * m0
     s1x, s1y, s1z = dc * s1x, dc * s1y, dc * s1z
@@ -418,7 +489,7 @@ def apply_t(R, v, out):
 
 
 @njit(cache=True, _nrt=False)
-def integrate(body, drag, thrust, x, v, q, w, R):
+def integrate(body, drag, memo, thrust, x, v, q, w, R):
     """One control period with the pump wrench ``thrust`` (6,) held fixed.
 
     ``body.nsub`` sub-steps of length h: drag from the current twist, then
@@ -434,7 +505,7 @@ def integrate(body, drag, thrust, x, v, q, w, R):
         vb1 = R[0, 1] * v[0] + R[1, 1] * v[1] + R[2, 1] * v[2]
         vb2 = R[0, 2] * v[0] + R[1, 2] * v[1] + R[2, 2] * v[2]
         w0, w1, w2 = w[0], w[1], w[2]
-        d0, d1, d2, d3, d4, d5 = drag_wrench(drag, vb0, vb1, vb2, w0, w1, w2)
+        d0, d1, d2, d3, d4, d5 = drag_wrench(drag, memo, vb0, vb1, vb2, w0, w1, w2)
         f0, f1, f2 = thrust[0] + d0, thrust[1] + d1, thrust[2] + d2
         t0, t1, t2 = thrust[3] + d3, thrust[4] + d4, thrust[5] + d5
         if body.dim == 2:
@@ -1580,8 +1651,8 @@ def _free(dim, i):
 
 
 @njit(cache=True, inline="always")
-def _residual(drag, W, x, dim, n, out):
-    d = drag_wrench(drag, x[0], x[1], x[2], x[3], x[4], x[5])
+def _residual(drag, memo, W, x, dim, n, out):
+    d = drag_wrench(drag, memo, x[0], x[1], x[2], x[3], x[4], x[5])
     for i in range(n):
         c = _free(dim, i)
         out[i] = d[c] + W[c]
@@ -1647,7 +1718,7 @@ def _solve_least_squares(J, f, n, dx, A, b, piv):
 
 
 @njit(cache=True)
-def terminal_twist(drag, axis_res, dim, W, twist, ws, wm):
+def terminal_twist(drag, memo, axis_res, dim, W, twist, ws, wm):
     """Body-frame twist (v, w) (6,) at which drag balances the wrench W (6,): damped
     Newton from the axis-by-axis solution (central-difference Jacobian, backtracking).
     Returns False if it did not converge.  2D: only v1, v2, w3 are free.
@@ -1668,7 +1739,7 @@ def terminal_twist(drag, axis_res, dim, W, twist, ws, wm):
         c = _free(dim, i)
         w_c = W[c]
         x[c] = math.copysign(math.sqrt(abs(w_c) / axis_res[c]), w_c) if w_c != 0 else 0.0
-    _residual(drag, W, x, dim, n, f)
+    _residual(drag, memo, W, x, dim, n, f)
     for _ in range(200):
         err = 0.0
         for i in range(n):
@@ -1684,9 +1755,9 @@ def terminal_twist(drag, axis_res, dim, W, twist, ws, wm):
         for k in range(n):
             c = _free(dim, k)
             x[c] += h
-            _residual(drag, W, x, dim, n, fp)
+            _residual(drag, memo, W, x, dim, n, fp)
             x[c] -= 2 * h
-            _residual(drag, W, x, dim, n, fm)
+            _residual(drag, memo, W, x, dim, n, fm)
             x[c] += h
             for i in range(n):
                 J[i, k] = (fp[i] - fm[i]) / (2 * h)
@@ -1697,7 +1768,7 @@ def terminal_twist(drag, axis_res, dim, W, twist, ws, wm):
                 xt[j] = x[j]
             for i in range(n):
                 xt[_free(dim, i)] = x[_free(dim, i)] + step * dx[i]
-            _residual(drag, W, xt, dim, n, ft)
+            _residual(drag, memo, W, xt, dim, n, ft)
             et = 0.0
             for i in range(n):
                 et = max(et, abs(ft[i]))
@@ -1712,7 +1783,7 @@ def terminal_twist(drag, axis_res, dim, W, twist, ws, wm):
 
 
 @njit(cache=True)
-def quasi_static_step(body, drag, axis_res, thrust, x, v, q, w, R, cache, cache_n, ws, wm):
+def quasi_static_step(body, drag, memo, axis_res, thrust, x, v, q, w, R, cache, cache_n, ws, wm):
     """One control period at the terminal twist of ``thrust``: x += dt R v_b; q = normalise(q (1, dt w / 2)).
     ``cache`` (C, 12): wrenches already solved and their twists (``cache_n`` (1,) entries used)."""
     C = cache.shape[0]
@@ -1729,7 +1800,7 @@ def quasi_static_step(body, drag, axis_res, thrust, x, v, q, w, R, cache, cache_
     if found < 0:
         found = cache_n[0] % C
         tw = ws[56:62]
-        if not terminal_twist(drag, axis_res, body.dim, thrust, tw, ws, wm):
+        if not terminal_twist(drag, memo, axis_res, body.dim, thrust, tw, ws, wm):
             return False
         for j in range(6):
             cache[found, j] = thrust[j]
@@ -1976,12 +2047,12 @@ def _start_trial(motion, body, work, seed, trials, q0, b, out):
 def _advance(body, drag, axis_res, thrust, work, out, b, k):
     """One control period of motion (dynamics, or quasi-static); False if the trial stops."""
     if body.quasi_static:
-        if not quasi_static_step(body, drag, axis_res, thrust, work.x, work.v, work.q, work.w, work.R,
+        if not quasi_static_step(body, drag, work.drag_memo, axis_res, thrust, work.x, work.v, work.q, work.w, work.R,
                                  work.qs_cache, work.qs_n, work.qs_ws, work.qs_wm):
             out.status[b] = NO_TWIST
             return False
     else:
-        integrate(body, drag, thrust, work.x, work.v, work.q, work.w, work.R)
+        integrate(body, drag, work.drag_memo, thrust, work.x, work.v, work.q, work.w, work.R)
     return not _non_finite(out, b, k, work.x)
 
 

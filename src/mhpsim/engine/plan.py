@@ -48,10 +48,17 @@ Motion.__doc__ = """How the goal moves (:mod:`mhpsim.model.goal`): kind (0 stati
 radius cm, omega rad/s, e1, e2 (3,) the circle's plane axes; cos_turn, sin_turn: the random walk's
 turn per step; waypoints (W, 3) cm."""
 
-Drag = namedtuple("Drag", "rects pre faces face_ptr dcoef")
+Drag = namedtuple("Drag", "rects pre col_pq col_w col_ptr col_lim col_shift dcoef")
 Drag.__doc__ = """Outer faces as rectangles: rects (R, 12) (column 8: 1 / spacing, 11: twin), pre (R, 2, 4, nmax + 1);
-and (non-box robots) the faces of small rectangles by column: faces (C, 12) (:func:`drag_columns`) grouped by
-direction 0..5, face_ptr (7,) the groups' starts; dcoef = -rho c_d A / 2."""
+and (non-box robots) the faces of small rectangles by column (:func:`drag_columns`), grouped by direction
+0..5 from col_ptr (7,): col_pq (2, C) their p and q, col_w (C, 19) int64 their integer moments, col_lim (6, 2),
+col_shift (6, 4); dcoef = -rho c_d A / 2."""
+DragMemo = namedtuple("DragMemo", "inside isum mom ref")
+DragMemo.__doc__ = """Scratch of the drag kernel (one per thread, :func:`new_drag_memo`): inside (C,) whether column i
+has u.n > 0, isum (6, 19) int64 the sums of col_w over those columns per direction, mom (6, 19) the moments
+about the centre of mass they give (in the order of :data:`COLUMN_MOMENTS`), ref (6, 4) the (A, B, C) of u.n = A + B q + C p at which ``inside`` was
+found and a bound below which the sign of no column's u.n can have changed since (-1: none).  The drag is a
+function of the twist alone: the scratch only spares the work of finding where u.n > 0 again."""
 
 Geometry = namedtuple("Geometry", "is_box grid com_lattice module_size lo hi outer_cells")
 Geometry.__doc__ = """grid (a1, a2, a3) bool occupancy; com_lattice (3,); lo, hi (3,) bounding box
@@ -141,7 +148,7 @@ noise); pa_half_bits: :func:`uniform_threshold` of pa / 2 (a replaced pump is on
 Work = namedtuple("Work", "ranks cls_idx cls_pmask exc_list mod_idx exc_count gl R g rel thrust x v w q rec_pumps "
                            "rec_d pump_on prev qs_cache qs_n qs_ws qs_wm occ_witness goal_w goal_u goal_i goal_key "
                            "burst_end burst_val burst_act burst_on burst_n burst_k pump_end pump_val memo memo_sum occ_cand "
-                           "occ_cand_ptr drv_cls hit_list census census_memo dense_idx dense_pm held_masks held_key mem")
+                           "occ_cand_ptr drv_cls hit_list census census_memo dense_idx dense_pm held_masks held_key mem drag_memo")
 Work.__doc__ = """Scratch of one thread: per-class and per-module buffers, the body state and recording rows;
 memo (12,): the rank code that cls_idx holds, the (code, lines) whose class pump sum memo_sum (6,) and
 count (memo[3]) hold, the code of the occludable faces listed in occ_cand (O,) (those whose class
@@ -157,7 +164,8 @@ of the trial whose sensor key is held_key[0] (held_key (2,) uint64; [1] = 1 once
 once per trial).; burst_end (bits, N), burst_val (N,), burst_act, burst_on (N,), burst_n (1,): the burst model's
 state per sensor, by place in surf_mod (every module), and its list of modules in a burst (the
 exception path); burst_k (1,) the step; pump_end, pump_val (F,) the pumps' bursts; mem (2,): the state word
-of a controller whose state copies its lines (``BooleanTables.mem_src``) and its initial value"""
+of a controller whose state copies its lines (``BooleanTables.mem_src``) and its initial value; drag_memo the drag
+kernel's scratch (:class:`DragMemo`)"""
 Out = namedtuple("Out", "done_step reached final_dist pump_count final_g status goals_reached goal_steps")
 Out.__doc__ = """Per trial (B,): done_step, reached, final_dist, pump_count, final_g (B, 3) body frame,
 status; goals_reached (B,) and goal_steps (B, W) the waypoints touched by face 1 and when (W = 0
@@ -207,29 +215,65 @@ def _per_robot(build):
 SMALL_RECT = 8
 
 
-def drag_columns(single) -> tuple[np.ndarray, np.ndarray]:
-    """The faces of small rectangles as columns: per direction (``single[d]``: (r_a, p, q) of each
-    face), the faces with the same (p, q) (on one line along the normal, where u.n is the same)
-    joined into one row of (p, q, w0, w0 p, w0 q, w0 p^2, w0 q^2, w0 p q, w1, w1 p, w1 q, w2), with
-    w0 the number of faces, w1 the sum of their r_a and w2 of r_a^2: the drag kernel's sums over
-    the column are u.n+ times these.  Returns (columns (C, 12), face_ptr (7,))."""
-    out, ptr = [], [0]
-    for g in single:
-        g = np.array(g, dtype=float).reshape(-1, 3)
+#: the integer moment sums of a drag column (:func:`drag_columns`): (kind, a, b) of sum w X^a Y^b, kind 0:
+#: w = the column's faces, 1: w = the sum of their Z, 2: w = the sum of their Z^2 (moments of degree 3, 2, 1)
+COLUMN_MOMENTS = tuple((k, a, n - a) for k, top in ((0, 3), (1, 2), (2, 1)) for n in range(top + 1) for a in range(n, -1, -1))
+
+
+def drag_columns(single, com, s) -> tuple:
+    """The faces of small rectangles as columns, for the drag kernel's moment sums.
+
+    ``single[d]`` (direction d = 2 axis + (sign > 0)): integer (Z, X, Y) of each face, doubled
+    lattice coordinates of its centre along the normal and the two lateral axes (a + 1) % 3, (a + 2) % 3
+    (so integers: 2 x lattice + 1, the normal one +-1 more).  The faces with the same (X, Y) lie on
+    one line along the normal, where u.n is the same: one column.  With integer origins o near the
+    centre of mass (doubled, ``2 com``) and h = s / 2, the body-frame coordinates are
+    p = h (X - dx), q = h (Y - dy), r = h (Z - dz) (dx = 2 com - o).  Returns (col_pq (2, C): each
+    column's p and q; col_w (C, 19) int64: its integer moments (:data:`COLUMN_MOMENTS`, of X - o,
+    Y - o); col_ptr (7,): the directions' starts; col_lim (6, 2): max |p|, max |q| per direction;
+    col_shift (6, 4): (h, dx, dy, dz) per direction).  The kernel keeps sums of col_w over the
+    columns where u.n > 0 (exact, in integers) and turns them into moments about the centre of mass
+    (:func:`mhpsim.engine.kernels.drag_wrench`)."""
+    pq, ws, ptr = [], [], [0]
+    lim, shift = np.zeros((6, 2)), np.zeros((6, 4))
+    biggest = 0
+    for d, g in enumerate(single):
+        g = np.array(g, dtype=np.int64).reshape(-1, 3)
+        a = d >> 1
+        axes = (a, (a + 1) % 3, (a + 2) % 3)
+        o = [int(round(2.0 * com[x])) for x in axes]
+        dz, dx, dy = (2.0 * com[x] - oo for x, oo in zip(axes, o))
+        shift[d] = 0.5 * s, dx, dy, dz
         n = 0
         if len(g):
+            g = g - np.array(o, np.int64)
             key, inv = np.unique(g[:, 1:], axis=0, return_inverse=True)
             inv = inv.reshape(-1)
-            w0 = np.bincount(inv, minlength=len(key)).astype(float)
-            w1 = np.bincount(inv, weights=g[:, 0], minlength=len(key))
-            w2 = np.bincount(inv, weights=g[:, 0] ** 2, minlength=len(key))
-            p, q = key[:, 0], key[:, 1]
-            out.append(np.stack([p, q, w0, w0 * p, w0 * q, w0 * p * p, w0 * q * q, w0 * p * q, w1, w1 * p, w1 * q,
-                                 w2], axis=1))
+            X, Y = key[:, 0], key[:, 1]
+            Z = g[:, 0]
+            kinds = [np.bincount(inv, weights=None, minlength=len(key)).astype(np.int64),
+                     np.zeros(len(key), np.int64), np.zeros(len(key), np.int64)]
+            np.add.at(kinds[1], inv, Z)
+            np.add.at(kinds[2], inv, Z * Z)
+            w = np.stack([kinds[k] * X**i * Y**j for k, i, j in COLUMN_MOMENTS], axis=1)
+            biggest = max(biggest, int(np.abs(w).sum(axis=0).max()))
+            p, q = 0.5 * s * (X - dx), 0.5 * s * (Y - dy)
+            pq.append(np.stack([p, q]))
+            ws.append(w)
+            lim[d] = np.abs(p).max(), np.abs(q).max()
             n = len(key)
         ptr.append(ptr[-1] + n)
-    cols = np.concatenate(out) if out else np.zeros((0, 12))
-    return _c(cols), _c(np.array(ptr), np.int64)
+    if biggest >= 2**62:
+        raise MhpsimError(f"robot too large for the drag's integer moment sums (a sum reaches {biggest})")
+    col_pq = np.concatenate(pq, axis=1) if pq else np.zeros((2, 0))
+    col_w = np.concatenate(ws) if ws else np.zeros((0, len(COLUMN_MOMENTS)), np.int64)
+    return _c(col_pq), _c(col_w, np.int64), _c(np.array(ptr), np.int64), lim, shift
+
+
+def new_drag_memo(drag) -> "DragMemo":
+    """Empty scratch of the drag kernel's column sums (one per thread; no column inside u.n > 0)."""
+    C, M = drag.col_w.shape
+    return DragMemo(np.zeros(C, np.bool_), np.zeros((6, M), np.int64), np.zeros((6, M)), np.full((6, 4), -1.0))
 
 
 @_per_robot
@@ -259,17 +303,20 @@ def drag_rectangles(robot: Robot) -> Drag:
                 qv = (np.arange(q_lo + j0, q_lo + j0 + n_q) + 0.5 - com[qa]) * s
                 ra = (plane + 0.5 - com[a]) * s + 0.5 * s * sign
                 rows.append([a, float(sign), ra, pa, qa, pv[0], qv[0], s, 1.0 / s, n_p, n_q, -1.0])
-                coords.append((pv, qv))
+                coords.append((pv, qv, (int(2 * plane + 1 + sign), int(p_lo + i0), int(q_lo + j0))))
     # non-box robots: rectangles of a few faces are cheaper summed face by face (no search)
     single = [[] for _ in range(6)]
     if not robot.is_box:
         keep = []
-        for r, (pv, qv) in zip(rows, coords):
+        for r, (pv, qv, lattice) in zip(rows, coords):
             if r[9] * r[10] <= SMALL_RECT:
                 d = 2 * int(r[0]) + (1 if r[1] > 0 else 0)
-                single[d].extend((r[2], p, q) for p in pv for q in qv)
+                # doubled lattice coordinates of the faces' centres (drag_columns)
+                Z2, P0, Q0 = lattice
+                single[d].extend((Z2, 2 * (P0 + i) + 1, 2 * (Q0 + j) + 1)
+                                 for i in range(len(pv)) for j in range(len(qv)))
             else:
-                keep.append((r, (pv, qv)))
+                keep.append((r, (pv, qv, lattice)))
         rows, coords = [r for r, _ in keep], [c for _, c in keep]
     # twins: a rectangle (of more than one face) and the one of the same grid facing the other way
     first = {}
@@ -282,17 +329,17 @@ def drag_rectangles(robot: Robot) -> Drag:
                 del first[key]
             elif j is None:
                 first[key] = i
-    faces, face_ptr = drag_columns(single)
+    cols = drag_columns(single, com, s)
     if not rows:
-        return Drag(np.zeros((0, 12)), np.zeros((0, 2, 4, 1)), faces, face_ptr, 0.0)
-    nmax = max(max(len(pv), len(qv)) for pv, qv in coords)
+        return Drag(np.zeros((0, 12)), np.zeros((0, 2, 4, 1)), *cols, 0.0)
+    nmax = max(max(len(pv), len(qv)) for pv, qv, _ in coords)
     pre = np.zeros((len(rows), 2, 4, nmax + 1))
-    for i, (pv, qv) in enumerate(coords):
+    for i, (pv, qv, _) in enumerate(coords):
         for j, vals in enumerate((pv, qv)):
             for m in range(4):
                 pre[i, j, m, 1:len(vals) + 1] = np.cumsum(vals**m)
                 pre[i, j, m, len(vals) + 1:] = pre[i, j, m, len(vals)]
-    return Drag(_c(np.array(rows, dtype=float)), _c(pre), faces, face_ptr, 0.0)
+    return Drag(_c(np.array(rows, dtype=float)), _c(pre), *cols, 0.0)
 
 
 def _rectangles(grid: np.ndarray):
@@ -425,7 +472,7 @@ def new_work(robot: Robot, sense: Sense, burst_bits: int = 0, mem_init: int = 0)
                 np.zeros(len(sense.occ_mod), np.int64), np.zeros(7, np.int64), np.zeros(K, np.int64),
                 np.zeros(max(N, F), np.int64), np.zeros((sense.nf, 4), np.int64), np.zeros((sense.nf, 4), np.int64),
                 np.zeros(N, np.int64), np.zeros(N, np.int64), np.zeros(N, np.int64), np.zeros(2, np.uint64),
-                np.array([mem_init, mem_init], np.int64))
+                np.array([mem_init, mem_init], np.int64), new_drag_memo(drag_rectangles(robot)))
 
 
 # ---------------------------------------------------------------- controller structures

@@ -42,11 +42,12 @@ def drag_wrench(robot: Robot, drag: float, v: np.ndarray, omega: np.ndarray) -> 
     """(B, 6) body-frame drag force and torque by the engine's closed form (one definition:
     :func:`mhpsim.engine.kernels.drag_wrench` on the robot's face rectangles)."""
     from mhpsim.engine import kernels
-    from mhpsim.engine.plan import drag_rectangles
+    from mhpsim.engine.plan import drag_rectangles, new_drag_memo
     tables = drag_rectangles(robot)._replace(dcoef=float(-0.5 * RHO * drag * robot.face_area))
+    memo = new_drag_memo(tables)
     v = np.atleast_2d(np.asarray(v, float))
     omega = np.atleast_2d(np.asarray(omega, float))
     out = np.zeros((len(v), 6))
     for b in range(len(v)):
-        out[b] = kernels.drag_wrench(tables, *(float(c) for c in v[b]), *(float(c) for c in omega[b]))
+        out[b] = kernels.drag_wrench(tables, memo, *(float(c) for c in v[b]), *(float(c) for c in omega[b]))
     return out
