@@ -211,21 +211,35 @@ def _grid_sums(A, B, C, F0, F1, F2, F3, G0, G1, G2, G3):
             A * F0 * G2 + B * F0 * G3 + C * F1 * G2)
 
 
-@njit(cache=True, inline="always")
-def _binomial(n, k):
-    return 1.0 if k == 0 or k == n else (float(n) if k == 1 or k == n - 1 else 0.0)
+#: binomial coefficients C(n, k), n, k <= 3
+_BINOMIAL = np.array([[1.0, 0.0, 0.0, 0.0], [1.0, 1.0, 0.0, 0.0], [1.0, 2.0, 1.0, 0.0], [1.0, 3.0, 3.0, 1.0]])
 
 
 @njit(cache=True, inline="always")
-def _shifted(isum, d, base, a, b, dx, dy):
-    """sum w (X - dx)^a (Y - dy)^b from the integer sums isum[d, base + .] of w X^i Y^j (a + b <= 3)."""
-    t = 0.0
-    for i in range(a + 1):
-        for j in range(b + 1):
-            n = i + j
-            k = base + n * (n + 1) // 2 + (n - i)
-            t += _binomial(a, i) * _binomial(b, j) * (-dx) ** (a - i) * (-dy) ** (b - j) * float(isum[d, k])
-    return t
+def _shift(isum, d, base, top, ex, ey, S, T):
+    """S[a, b] (a + b <= top) = sum w (X + ex)^a (Y + ey)^b from the integer sums isum[d, base + .] of
+    w X^i Y^j (in the order of plan.COLUMN_MOMENTS): the binomial shift along X, then along Y (T: scratch)."""
+    k = base
+    for n in range(top + 1):
+        for i in range(n, -1, -1):
+            S[i, n - i] = float(isum[d, k])
+            k += 1
+    for j in range(top + 1):
+        for a in range(top - j + 1):
+            t = 0.0
+            e = 1.0
+            for i in range(a, -1, -1):          # C(a, i) ex^(a - i) S[i, j]
+                t += _BINOMIAL[a, i] * e * S[i, j]
+                e *= ex
+            T[a, j] = t
+    for a in range(top + 1):
+        for b in range(top - a + 1):
+            t = 0.0
+            e = 1.0
+            for j in range(b, -1, -1):
+                t += _BINOMIAL[b, j] * e * T[a, j]
+                e *= ey
+            S[a, b] = t
 
 
 @njit(cache=True, inline="always")
@@ -264,21 +278,24 @@ def _column_moments(drag, memo, d, A, B, C, cp, cq):
         ref[3] = least - 1e-9 * scale
         if changed:
             h, dx, dy, dz = drag.col_shift[d, 0], drag.col_shift[d, 1], drag.col_shift[d, 2], drag.col_shift[d, 3]
+            S0, S1, S2, T = memo.tmp[0], memo.tmp[1], memo.tmp[2], memo.tmp[3]
+            _shift(isum, d, 0, 3, -dx, -dy, S0, T)         # faces
+            _shift(isum, d, 10, 2, -dx, -dy, S1, T)        # their Z
+            _shift(isum, d, 16, 1, -dx, -dy, S2, T)        # their Z^2
             mom = memo.mom
             k = 0
             for kind in range(3):
                 for n in range(4 - kind):
+                    hn = h ** (n + kind)
                     for aa in range(n, -1, -1):
                         bb = n - aa
-                        s0 = _shifted(isum, d, 0, aa, bb, dx, dy)
-                        if kind == 0:
-                            val = s0
-                        elif kind == 1:
-                            val = _shifted(isum, d, 10, aa, bb, dx, dy) - dz * s0
-                        else:
-                            val = (_shifted(isum, d, 16, aa, bb, dx, dy) - 2.0 * dz * _shifted(isum, d, 10, aa, bb, dx, dy)
-                                   + dz * dz * s0)
-                        mom[d, k] = h ** (n + kind) * val
+                        if kind == 0:           # sum n p^a q^b
+                            val = S0[aa, bb]
+                        elif kind == 1:         # sum (sum r) p^a q^b, r = h (Z - dz)
+                            val = S1[aa, bb] - dz * S0[aa, bb]
+                        else:                   # sum (sum r^2) p^a q^b
+                            val = S2[aa, bb] - 2.0 * dz * S1[aa, bb] + dz * dz * S0[aa, bb]
+                        mom[d, k] = hn * val
                         k += 1
     return memo.mom[d]
 

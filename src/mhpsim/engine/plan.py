@@ -53,11 +53,12 @@ Drag.__doc__ = """Outer faces as rectangles: rects (R, 12) (column 8: 1 / spacin
 and (non-box robots) the faces of small rectangles by column (:func:`drag_columns`), grouped by direction
 0..5 from col_ptr (7,): col_pq (2, C) their p and q, col_w (C, 19) int64 their integer moments, col_lim (6, 2),
 col_shift (6, 4); dcoef = -rho c_d A / 2."""
-DragMemo = namedtuple("DragMemo", "inside isum mom ref")
+DragMemo = namedtuple("DragMemo", "inside isum mom ref tmp")
 DragMemo.__doc__ = """Scratch of the drag kernel (one per thread, :func:`new_drag_memo`): inside (C,) whether column i
 has u.n > 0, isum (6, 19) int64 the sums of col_w over those columns per direction, mom (6, 19) the moments
 about the centre of mass they give (in the order of :data:`COLUMN_MOMENTS`), ref (6, 4) the (A, B, C) of u.n = A + B q + C p at which ``inside`` was
-found and a bound below which the sign of no column's u.n can have changed since (-1: none).  The drag is a
+found and a bound below which the sign of no column's u.n can have changed since (-1: none); tmp (4, 4, 4)
+scratch of the binomial shift.  The drag is a
 function of the twist alone: the scratch only spares the work of finding where u.n > 0 again."""
 
 Geometry = namedtuple("Geometry", "is_box grid com_lattice module_size lo hi outer_cells")
@@ -273,7 +274,8 @@ def drag_columns(single, com, s) -> tuple:
 def new_drag_memo(drag) -> "DragMemo":
     """Empty scratch of the drag kernel's column sums (one per thread; no column inside u.n > 0)."""
     C, M = drag.col_w.shape
-    return DragMemo(np.zeros(C, np.bool_), np.zeros((6, M), np.int64), np.zeros((6, M)), np.full((6, 4), -1.0))
+    return DragMemo(np.zeros(C, np.bool_), np.zeros((6, M), np.int64), np.zeros((6, M)), np.full((6, 4), -1.0),
+                    np.zeros((4, 4, 4)))
 
 
 @_per_robot
