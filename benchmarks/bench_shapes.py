@@ -3,14 +3,15 @@
 Each (shape, controller) runs ``--trials`` trials (seed 3) after one warm-up trial, on one thread,
 at the shapes study's distance and time limit for that shape (``catalog.shape_setting``); the
 figure is the median over ``--repeats`` runs of CPU time / trial-steps (a trial's steps: its
-completion time or time limit over dt).  The digest of each run's outcomes (success, reached,
+completion time or time limit over dt).  ``box:AxBxC`` is a box in the paper's setting (the drag
+study's default: D = 85.5 cm, T = 1200 s).  The digest of each run's outcomes (success, reached,
 time, pump-seconds, final distance) is printed beside it, so that two checkouts can be compared
 for identical trials as well as for speed (run the same command with ``PYTHONPATH`` set to the
 other checkout's ``src``).
 
 Usage::
 
-    python benchmarks/bench_shapes.py [--shapes random-1000-s10,hollow-box] [--controllers 3d-0sp,3d-5sp]
+    python benchmarks/bench_shapes.py [--shapes random-1000-s10,hollow-box,box:10x10x10] [--controllers 3d-0sp,3d-5sp]
                                       [--trials 4] [--repeats 3] [--json out.json]
 """
 from __future__ import annotations
@@ -47,9 +48,13 @@ def main(argv=None):
     load0 = os.getloadavg()
     rows, res = [], {}
     for name in a.shapes.split(","):
-        st = catalog.shape_setting(name)
-        robot = load(name)
-        p = mhpsim.Params(distance=st["distance"], duration=st["duration"])
+        if name.startswith("box:"):             # a box in the paper's setting (D 85.5 cm, T 1200 s)
+            robot = mhpsim.box(tuple(int(k) for k in name[4:].split("x")))
+            p = mhpsim.Params()
+        else:
+            st = catalog.shape_setting(name)
+            robot = load(name)
+            p = mhpsim.Params(distance=st["distance"], duration=st["duration"])
         for c in a.controllers.split(","):
             ctl = mhpsim.controller(c)
             mhpsim.run(robot, ctl, p, trials=1, seed=0, threads=1)

@@ -242,10 +242,58 @@ def _shift(isum, d, base, top, ex, ey, S, T):
             S[a, b] = t
 
 
+@njit(cache=True, _nrt=False)
+def _refind_columns(drag, memo, d, A, B, C, scale):
+    """:func:`_column_moments`' rare part (its own compiled function: it runs only when a column may have
+    changed side): which columns of direction d have u.n > 0, their integer sums and moments."""
+    cp, cq = drag.col_pq[0], drag.col_pq[1]
+    ref = memo.ref[d]
+    changed = False
+    least = np.inf
+    w = drag.col_w
+    isum, inside = memo.isum, memo.inside
+    for i in range(drag.col_ptr[d], drag.col_ptr[d + 1]):
+        un = A + B * cq[i] + C * cp[i]
+        now = un > 0.0
+        if now != inside[i]:
+            inside[i] = now
+            changed = True
+            if now:
+                for j in range(w.shape[1]):
+                    isum[d, j] += w[i, j]
+            else:
+                for j in range(w.shape[1]):
+                    isum[d, j] -= w[i, j]
+        least = min(least, abs(un))
+    ref[0], ref[1], ref[2] = A, B, C
+    ref[3] = least - 1e-9 * scale
+    if changed:
+        h, dx, dy, dz = drag.col_shift[d, 0], drag.col_shift[d, 1], drag.col_shift[d, 2], drag.col_shift[d, 3]
+        S0, S1, S2, T = memo.tmp[0], memo.tmp[1], memo.tmp[2], memo.tmp[3]
+        _shift(isum, d, 0, 3, -dx, -dy, S0, T)         # faces
+        _shift(isum, d, 10, 2, -dx, -dy, S1, T)        # their Z
+        _shift(isum, d, 16, 1, -dx, -dy, S2, T)        # their Z^2
+        mom = memo.mom
+        k = 0
+        for kind in range(3):
+            for n in range(4 - kind):
+                hn = h ** (n + kind)
+                for aa in range(n, -1, -1):
+                    bb = n - aa
+                    if kind == 0:           # sum n p^a q^b
+                        val = S0[aa, bb]
+                    elif kind == 1:         # sum (sum r) p^a q^b, r = h (Z - dz)
+                        val = S1[aa, bb] - dz * S0[aa, bb]
+                    else:                   # sum (sum r^2) p^a q^b
+                        val = S2[aa, bb] - 2.0 * dz * S1[aa, bb] + dz * dz * S0[aa, bb]
+                    mom[d, k] = hn * val
+                    k += 1
+
+
 @njit(cache=True, inline="always")
-def _column_moments(drag, memo, d, A, B, C, cp, cq):
-    """The moments (19,) about the centre of mass, in the order of plan.COLUMN_MOMENTS, of the columns of
-    direction d where u.n = A + B q + C p > 0: memo.mom[d], brought up to date.
+def _column_moments(drag, memo, d, A, B, C):
+    """Brings memo.mom[d] up to date: the moments (19,) about the centre of mass, in the order of
+    plan.COLUMN_MOMENTS, of the columns of direction d where u.n = A + B q + C p > 0.
 
     Which columns have u.n > 0 is found again only when it may have changed: u.n moves by at most
     |dA| + |dB| max|q| + |dC| max|p| from the (A, B, C) at which it was last found, and memo.ref[d, 3] is the
@@ -257,47 +305,7 @@ def _column_moments(drag, memo, d, A, B, C, cp, cq):
     scale = abs(A) + abs(B) * lim[1] + abs(C) * lim[0]
     moved = abs(A - ref[0]) + abs(B - ref[1]) * lim[1] + abs(C - ref[2]) * lim[0]
     if not (moved + 1e-9 * scale < ref[3]):
-        changed = False
-        least = np.inf
-        w = drag.col_w
-        isum, inside = memo.isum, memo.inside
-        for i in range(drag.col_ptr[d], drag.col_ptr[d + 1]):
-            un = A + B * cq[i] + C * cp[i]
-            now = un > 0.0
-            if now != inside[i]:
-                inside[i] = now
-                changed = True
-                if now:
-                    for j in range(w.shape[1]):
-                        isum[d, j] += w[i, j]
-                else:
-                    for j in range(w.shape[1]):
-                        isum[d, j] -= w[i, j]
-            least = min(least, abs(un))
-        ref[0], ref[1], ref[2] = A, B, C
-        ref[3] = least - 1e-9 * scale
-        if changed:
-            h, dx, dy, dz = drag.col_shift[d, 0], drag.col_shift[d, 1], drag.col_shift[d, 2], drag.col_shift[d, 3]
-            S0, S1, S2, T = memo.tmp[0], memo.tmp[1], memo.tmp[2], memo.tmp[3]
-            _shift(isum, d, 0, 3, -dx, -dy, S0, T)         # faces
-            _shift(isum, d, 10, 2, -dx, -dy, S1, T)        # their Z
-            _shift(isum, d, 16, 1, -dx, -dy, S2, T)        # their Z^2
-            mom = memo.mom
-            k = 0
-            for kind in range(3):
-                for n in range(4 - kind):
-                    hn = h ** (n + kind)
-                    for aa in range(n, -1, -1):
-                        bb = n - aa
-                        if kind == 0:           # sum n p^a q^b
-                            val = S0[aa, bb]
-                        elif kind == 1:         # sum (sum r) p^a q^b, r = h (Z - dz)
-                            val = S1[aa, bb] - dz * S0[aa, bb]
-                        else:                   # sum (sum r^2) p^a q^b
-                            val = S2[aa, bb] - 2.0 * dz * S1[aa, bb] + dz * dz * S0[aa, bb]
-                        mom[d, k] = hn * val
-                        k += 1
-    return memo.mom[d]
+        _refind_columns(drag, memo, d, A, B, C, scale)
 
 
 @njit(cache=True, _nrt=False)
@@ -447,7 +455,7 @@ def drag_wrench(drag, memo, v0, v1, v2, w0, w1, w2):
     # the faces of small rectangles (non-box robots), by column (the faces on one line along the
     # normal, where u.n is the same), one direction at a time: every moment is linear in (A, B, C) with
     # the moments of the columns where u.n > 0 (_column_moments)
-    cp, cq, cptr = drag.col_pq[0], drag.col_pq[1], drag.col_ptr
+    cptr = drag.col_ptr
     for d in range(6):
         if cptr[d + 1] == cptr[d]:
             continue
@@ -457,7 +465,8 @@ def drag_wrench(drag, memo, v0, v1, v2, w0, w1, w2):
         A = sg * _pick(a, v0, v1, v2)
         B = sg * _pick(pa, w0, w1, w2)
         C = -sg * _pick(qa, w0, w1, w2)
-        F = _column_moments(drag, memo, d, A, B, C, cp, cq)
+        _column_moments(drag, memo, d, A, B, C)
+        F = memo.mom[d]
         m0, s1x, s1y, s1z, xx, yy, zz, xy, xz, yz = _moments_of(
             a, pa, qa,
             A * F[0] + B * F[2] + C * F[1],             # t00 = sum u.n+ w0
