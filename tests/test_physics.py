@@ -248,6 +248,8 @@ def test_column_drag_is_a_function_of_the_twist_alone():
         fresh = kernels.drag_wrench(drag, new_drag_memo(drag), *tw[i])
         assert kept == fresh, i
     # and the kept sums are the sums over the columns inside, whatever the order they came in
+    inside = warm[kernels._M_IN:] != 0.0
     for d in range(6):
         lo, hi = drag.col_ptr[d], drag.col_ptr[d + 1]
-        assert np.array_equal(warm.isum[d], drag.col_w[lo:hi][warm.inside[lo:hi]].sum(axis=0))
+        kept = warm[kernels._M_ISUM + 19 * d:kernels._M_ISUM + 19 * d + 19]
+        assert np.array_equal(kept, drag.col_w[lo:hi][inside[lo:hi]].sum(axis=0).astype(float))

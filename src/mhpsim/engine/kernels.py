@@ -215,97 +215,100 @@ def _grid_sums(A, B, C, F0, F1, F2, F3, G0, G1, G2, G3):
 _BINOMIAL = np.array([[1.0, 0.0, 0.0, 0.0], [1.0, 1.0, 0.0, 0.0], [1.0, 2.0, 1.0, 0.0], [1.0, 3.0, 3.0, 1.0]])
 
 
+#: the drag scratch's layout (plan.new_drag_memo: one float array, so that it passes as one argument):
+#: per direction d, the integer sums (exact in floating point below 2^53) at _M_ISUM + 19 d, the moments at
+#: _M_MOM + 19 d, (A, B, C, bound) at _M_REF + 4 d; the shift's scratch at _M_TMP (4 x 16); 1.0 where a
+#: column has u.n > 0 at _M_IN + i
+_M_ISUM, _M_MOM, _M_REF, _M_TMP, _M_IN = 0, 114, 228, 252, 316
+
+
 @njit(cache=True, inline="always")
-def _shift(isum, d, base, top, ex, ey, S, T):
-    """S[a, b] (a + b <= top) = sum w (X + ex)^a (Y + ey)^b from the integer sums isum[d, base + .] of
+def _shift(buf, base, top, ex, ey, S, T):
+    """buf[S + 4 a + b] (a + b <= top) = sum w (X + ex)^a (Y + ey)^b from the integer sums buf[base + .] of
     w X^i Y^j (in the order of plan.COLUMN_MOMENTS): the binomial shift along X, then along Y (T: scratch)."""
     k = base
     for n in range(top + 1):
         for i in range(n, -1, -1):
-            S[i, n - i] = float(isum[d, k])
+            buf[S + 4 * i + n - i] = buf[k]
             k += 1
     for j in range(top + 1):
         for a in range(top - j + 1):
             t = 0.0
             e = 1.0
             for i in range(a, -1, -1):          # C(a, i) ex^(a - i) S[i, j]
-                t += _BINOMIAL[a, i] * e * S[i, j]
+                t += _BINOMIAL[a, i] * e * buf[S + 4 * i + j]
                 e *= ex
-            T[a, j] = t
+            buf[T + 4 * a + j] = t
     for a in range(top + 1):
         for b in range(top - a + 1):
             t = 0.0
             e = 1.0
             for j in range(b, -1, -1):
-                t += _BINOMIAL[b, j] * e * T[a, j]
+                t += _BINOMIAL[b, j] * e * buf[T + 4 * a + j]
                 e *= ey
-            S[a, b] = t
+            buf[S + 4 * a + b] = t
 
 
 @njit(cache=True, _nrt=False)
-def _refind_columns(drag, memo, d, A, B, C, scale):
+def _refind_columns(drag, buf, d, A, B, C, scale):
     """:func:`_column_moments`' rare part (its own compiled function: it runs only when a column may have
     changed side): which columns of direction d have u.n > 0, their integer sums and moments."""
     cp, cq = drag.col_pq[0], drag.col_pq[1]
-    ref = memo.ref[d]
     changed = False
     least = np.inf
     w = drag.col_w
-    isum, inside = memo.isum, memo.inside
+    si = _M_ISUM + 19 * d
     for i in range(drag.col_ptr[d], drag.col_ptr[d + 1]):
         un = A + B * cq[i] + C * cp[i]
         now = un > 0.0
-        if now != inside[i]:
-            inside[i] = now
+        if now != (buf[_M_IN + i] != 0.0):
+            buf[_M_IN + i] = 1.0 if now else 0.0
             changed = True
-            if now:
-                for j in range(w.shape[1]):
-                    isum[d, j] += w[i, j]
-            else:
-                for j in range(w.shape[1]):
-                    isum[d, j] -= w[i, j]
+            sg = 1.0 if now else -1.0
+            for j in range(w.shape[1]):
+                buf[si + j] += sg * float(w[i, j])
         least = min(least, abs(un))
-    ref[0], ref[1], ref[2] = A, B, C
-    ref[3] = least - 1e-9 * scale
+    r = _M_REF + 4 * d
+    buf[r], buf[r + 1], buf[r + 2] = A, B, C
+    buf[r + 3] = least - 1e-9 * scale
     if changed:
         h, dx, dy, dz = drag.col_shift[d, 0], drag.col_shift[d, 1], drag.col_shift[d, 2], drag.col_shift[d, 3]
-        S0, S1, S2, T = memo.tmp[0], memo.tmp[1], memo.tmp[2], memo.tmp[3]
-        _shift(isum, d, 0, 3, -dx, -dy, S0, T)         # faces
-        _shift(isum, d, 10, 2, -dx, -dy, S1, T)        # their Z
-        _shift(isum, d, 16, 1, -dx, -dy, S2, T)        # their Z^2
-        mom = memo.mom
-        k = 0
+        S0, S1, S2, T = _M_TMP, _M_TMP + 16, _M_TMP + 32, _M_TMP + 48
+        _shift(buf, si, 3, -dx, -dy, S0, T)             # faces
+        _shift(buf, si + 10, 2, -dx, -dy, S1, T)        # their Z
+        _shift(buf, si + 16, 1, -dx, -dy, S2, T)        # their Z^2
+        k = _M_MOM + 19 * d
         for kind in range(3):
             for n in range(4 - kind):
                 hn = h ** (n + kind)
                 for aa in range(n, -1, -1):
-                    bb = n - aa
+                    ij = 4 * aa + n - aa
                     if kind == 0:           # sum n p^a q^b
-                        val = S0[aa, bb]
+                        val = buf[S0 + ij]
                     elif kind == 1:         # sum (sum r) p^a q^b, r = h (Z - dz)
-                        val = S1[aa, bb] - dz * S0[aa, bb]
+                        val = buf[S1 + ij] - dz * buf[S0 + ij]
                     else:                   # sum (sum r^2) p^a q^b
-                        val = S2[aa, bb] - 2.0 * dz * S1[aa, bb] + dz * dz * S0[aa, bb]
-                    mom[d, k] = hn * val
+                        val = buf[S2 + ij] - 2.0 * dz * buf[S1 + ij] + dz * dz * buf[S0 + ij]
+                    buf[k] = hn * val
                     k += 1
 
 
 @njit(cache=True, inline="always")
-def _column_moments(drag, memo, d, A, B, C):
-    """Brings memo.mom[d] up to date: the moments (19,) about the centre of mass, in the order of
-    plan.COLUMN_MOMENTS, of the columns of direction d where u.n = A + B q + C p > 0.
+def _column_moments(drag, buf, d, A, B, C):
+    """Brings the moments of direction d (buf[_M_MOM + 19 d:][:19]) up to date: the moments about the
+    centre of mass, in the order of plan.COLUMN_MOMENTS, of the columns where u.n = A + B q + C p > 0.
 
     Which columns have u.n > 0 is found again only when it may have changed: u.n moves by at most
-    |dA| + |dB| max|q| + |dC| max|p| from the (A, B, C) at which it was last found, and memo.ref[d, 3] is the
-    least |u.n| there (less a margin far above rounding).  Columns that changed side add or remove their
-    integer moments (exact, so the sums depend only on the set, not on the order of changes); the moments
-    about the centre of mass follow from them by the binomial shift x = h (X - dx).  So the result is a
-    function of (A, B, C) alone."""
-    ref, lim = memo.ref[d], drag.col_lim[d]
+    |dA| + |dB| max|q| + |dC| max|p| from the (A, B, C) at which it was last found, and the bound kept with
+    them is the least |u.n| there (less a margin far above rounding).  Columns that changed side add or
+    remove their integer moments (exact, so the sums depend only on the set, not on the order of
+    changes); the moments about the centre of mass follow from them by the binomial shift
+    x = h (X - dx).  So the result is a function of (A, B, C) alone."""
+    r, lim = _M_REF + 4 * d, drag.col_lim[d]
     scale = abs(A) + abs(B) * lim[1] + abs(C) * lim[0]
-    moved = abs(A - ref[0]) + abs(B - ref[1]) * lim[1] + abs(C - ref[2]) * lim[0]
-    if not (moved + 1e-9 * scale < ref[3]):
-        _refind_columns(drag, memo, d, A, B, C, scale)
+    moved = abs(A - buf[r]) + abs(B - buf[r + 1]) * lim[1] + abs(C - buf[r + 2]) * lim[0]
+    if not (moved + 1e-9 * scale < buf[r + 3]):
+        _refind_columns(drag, buf, d, A, B, C, scale)
 
 
 @njit(cache=True, _nrt=False)
@@ -466,7 +469,7 @@ def drag_wrench(drag, memo, v0, v1, v2, w0, w1, w2):
         B = sg * _pick(pa, w0, w1, w2)
         C = -sg * _pick(qa, w0, w1, w2)
         _column_moments(drag, memo, d, A, B, C)
-        F = memo.mom[d]
+        F = memo[_M_MOM + 19 * d:_M_MOM + 19 * d + 19]
         m0, s1x, s1y, s1z, xx, yy, zz, xy, xz, yz = _moments_of(
             a, pa, qa,
             A * F[0] + B * F[2] + C * F[1],             # t00 = sum u.n+ w0

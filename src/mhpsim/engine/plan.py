@@ -53,14 +53,6 @@ Drag.__doc__ = """Outer faces as rectangles: rects (R, 12) (column 8: 1 / spacin
 and (non-box robots) the faces of small rectangles by column (:func:`drag_columns`), grouped by direction
 0..5 from col_ptr (7,): col_pq (2, C) their p and q, col_w (C, 19) int64 their integer moments, col_lim (6, 2),
 col_shift (6, 4); dcoef = -rho c_d A / 2."""
-DragMemo = namedtuple("DragMemo", "inside isum mom ref tmp")
-DragMemo.__doc__ = """Scratch of the drag kernel (one per thread, :func:`new_drag_memo`): inside (C,) whether column i
-has u.n > 0, isum (6, 19) int64 the sums of col_w over those columns per direction, mom (6, 19) the moments
-about the centre of mass they give (in the order of :data:`COLUMN_MOMENTS`), ref (6, 4) the (A, B, C) of u.n = A + B q + C p at which ``inside`` was
-found and a bound below which the sign of no column's u.n can have changed since (-1: none); tmp (4, 4, 4)
-scratch of the binomial shift.  The drag is a
-function of the twist alone: the scratch only spares the work of finding where u.n > 0 again."""
-
 Geometry = namedtuple("Geometry", "is_box grid com_lattice module_size lo hi outer_cells")
 Geometry.__doc__ = """grid (a1, a2, a3) bool occupancy; com_lattice (3,); lo, hi (3,) bounding box
 (body frame, cm); outer_cells (N_out, 3) int cells with an outer face."""
@@ -166,7 +158,7 @@ once per trial).; burst_end (bits, N), burst_val (N,), burst_act, burst_on (N,),
 state per sensor, by place in surf_mod (every module), and its list of modules in a burst (the
 exception path); burst_k (1,) the step; pump_end, pump_val (F,) the pumps' bursts; mem (2,): the state word
 of a controller whose state copies its lines (``BooleanTables.mem_src``) and its initial value; drag_memo the drag
-kernel's scratch (:class:`DragMemo`)"""
+kernel's scratch (:func:`new_drag_memo`)"""
 Out = namedtuple("Out", "done_step reached final_dist pump_count final_g status goals_reached goal_steps")
 Out.__doc__ = """Per trial (B,): done_step, reached, final_dist, pump_count, final_g (B, 3) body frame,
 status; goals_reached (B,) and goal_steps (B, W) the waypoints touched by face 1 and when (W = 0
@@ -264,18 +256,24 @@ def drag_columns(single, com, s) -> tuple:
             lim[d] = np.abs(p).max(), np.abs(q).max()
             n = len(key)
         ptr.append(ptr[-1] + n)
-    if biggest >= 2**62:
+    if biggest >= 2**53:            # kept in floating point, exact below 2^53
         raise MhpsimError(f"robot too large for the drag's integer moment sums (a sum reaches {biggest})")
     col_pq = np.concatenate(pq, axis=1) if pq else np.zeros((2, 0))
     col_w = np.concatenate(ws) if ws else np.zeros((0, len(COLUMN_MOMENTS)), np.int64)
     return _c(col_pq), _c(col_w, np.int64), _c(np.array(ptr), np.int64), lim, shift
 
 
-def new_drag_memo(drag) -> "DragMemo":
-    """Empty scratch of the drag kernel's column sums (one per thread; no column inside u.n > 0)."""
-    C, M = drag.col_w.shape
-    return DragMemo(np.zeros(C, np.bool_), np.zeros((6, M), np.int64), np.zeros((6, M)), np.full((6, 4), -1.0),
-                    np.zeros((4, 4, 4)))
+def new_drag_memo(drag) -> np.ndarray:
+    """Empty scratch of the drag kernel's column sums (one per thread; no column inside u.n > 0): one
+    float array, laid out as :data:`mhpsim.engine.kernels._M_ISUM` and the rest say (per direction the
+    integer sums of the columns with u.n > 0, their moments about the centre of mass, the (A, B, C) of
+    u.n = A + B q + C p at which they were found and a bound below which no column's u.n can have changed
+    sign since, -1: none; the binomial shift's scratch; 1.0 for each column inside).  The drag is a
+    function of the twist alone: the scratch only spares the work of finding where u.n > 0 again."""
+    from mhpsim.engine import kernels as k
+    buf = np.zeros(k._M_IN + drag.col_w.shape[0])
+    buf[k._M_REF + 3:k._M_TMP:4] = -1.0
+    return buf
 
 
 @_per_robot
