@@ -30,6 +30,7 @@ from _report import finish  # noqa: E402
 import numpy as np
 
 import mhpsim
+from mhpsim.errors import MhpsimError
 from mhpsim.model.library import load
 from mhpsim.studies import catalog
 
@@ -45,18 +46,23 @@ def main(argv=None):
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--json")
     a = ap.parse_args(argv)
+    if a.trials < 1 or a.repeats < 1:
+        ap.error(f"--trials and --repeats must be >= 1, got {a.trials} and {a.repeats}")
     load0 = os.getloadavg()
     rows, res = [], {}
     for name in a.shapes.split(","):
-        if name.startswith("box:"):             # a box in the paper's setting (D 85.5 cm, T 1200 s)
-            robot = mhpsim.box(tuple(int(k) for k in name[4:].split("x")))
-            p = mhpsim.Params()
-        else:
-            st = catalog.shape_setting(name)
-            robot = load(name)
-            p = mhpsim.Params(distance=st["distance"], duration=st["duration"])
-        for c in a.controllers.split(","):
-            ctl = mhpsim.controller(c)
+        try:
+            if name.startswith("box:"):         # a box in the paper's setting (D 85.5 cm, T 1200 s)
+                robot = mhpsim.box(tuple(int(k) for k in name[4:].split("x")))
+                p = mhpsim.Params()
+            else:
+                st = catalog.shape_setting(name)
+                robot = load(name)
+                p = mhpsim.Params(distance=st["distance"], duration=st["duration"])
+            ctls = [mhpsim.controller(c) for c in a.controllers.split(",")]
+        except (ValueError, MhpsimError) as e:
+            ap.error(f"--shapes/--controllers: {name!r}: {e}")
+        for c, ctl in zip(a.controllers.split(","), ctls):
             mhpsim.run(robot, ctl, p, trials=1, seed=0, threads=1)
             per, digest = [], None
             for _ in range(a.repeats):

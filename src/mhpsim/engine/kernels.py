@@ -216,10 +216,15 @@ _BINOMIAL = np.array([[1.0, 0.0, 0.0, 0.0], [1.0, 1.0, 0.0, 0.0], [1.0, 2.0, 1.0
 
 
 #: the drag scratch's layout (plan.new_drag_memo: one float array, so that it passes as one argument):
-#: per direction d, the integer sums (exact in floating point below 2^53) at _M_ISUM + 19 d, the moments at
-#: _M_MOM + 19 d, (A, B, C, bound) at _M_REF + 4 d; the shift's scratch at _M_TMP (4 x 16); 1.0 where a
-#: column has u.n > 0 at _M_IN + i
-_M_ISUM, _M_MOM, _M_REF, _M_TMP, _M_IN = 0, 114, 228, 252, 316
+#: per direction d, the _NM integer sums (exact in floating point below 2^53) at _M_ISUM + _NM d, the moments
+#: at _M_MOM + _NM d, (A, B, C, bound) at _M_REF + 4 d; the shift's scratch at _M_TMP (4 x 16); 1.0 where a
+#: column has u.n > 0 at _M_IN + i.  _NM = len(plan.COLUMN_MOMENTS) (checked there)
+_NM = 19
+_M_ISUM = 0
+_M_MOM = _M_ISUM + 6 * _NM
+_M_REF = _M_MOM + 6 * _NM
+_M_TMP = _M_REF + 6 * 4
+_M_IN = _M_TMP + 4 * 16
 
 
 @njit(cache=True, inline="always")
@@ -257,7 +262,7 @@ def _refind_columns(drag, buf, d, A, B, C, scale):
     changed = False
     least = np.inf
     w = drag.col_w
-    si = _M_ISUM + 19 * d
+    si = _M_ISUM + _NM * d
     for i in range(drag.col_ptr[d], drag.col_ptr[d + 1]):
         un = A + B * cq[i] + C * cp[i]
         now = un > 0.0
@@ -277,7 +282,7 @@ def _refind_columns(drag, buf, d, A, B, C, scale):
         _shift(buf, si, 3, -dx, -dy, S0, T)             # faces
         _shift(buf, si + 10, 2, -dx, -dy, S1, T)        # their Z
         _shift(buf, si + 16, 1, -dx, -dy, S2, T)        # their Z^2
-        k = _M_MOM + 19 * d
+        k = _M_MOM + _NM * d
         for kind in range(3):
             for n in range(4 - kind):
                 hn = h ** (n + kind)
@@ -295,7 +300,7 @@ def _refind_columns(drag, buf, d, A, B, C, scale):
 
 @njit(cache=True, inline="always")
 def _column_moments(drag, buf, d, A, B, C):
-    """Brings the moments of direction d (buf[_M_MOM + 19 d:][:19]) up to date: the moments about the
+    """Brings the moments of direction d (buf[_M_MOM + _NM d:][:_NM]) up to date: the moments about the
     centre of mass, in the order of plan.COLUMN_MOMENTS, of the columns where u.n = A + B q + C p > 0.
 
     Which columns have u.n > 0 is found again only when it may have changed: u.n moves by at most
@@ -469,7 +474,7 @@ def drag_wrench(drag, memo, v0, v1, v2, w0, w1, w2):
         B = sg * _pick(pa, w0, w1, w2)
         C = -sg * _pick(qa, w0, w1, w2)
         _column_moments(drag, memo, d, A, B, C)
-        F = memo[_M_MOM + 19 * d:_M_MOM + 19 * d + 19]
+        F = memo[_M_MOM + _NM * d:_M_MOM + _NM * (d + 1)]
         m0, s1x, s1y, s1z, xx, yy, zz, xy, xz, yz = _moments_of(
             a, pa, qa,
             A * F[0] + B * F[2] + C * F[1],             # t00 = sum u.n+ w0

@@ -265,12 +265,13 @@ def drag_columns(single, com, s) -> tuple:
 
 def new_drag_memo(drag) -> np.ndarray:
     """Empty scratch of the drag kernel's column sums (one per thread; no column inside u.n > 0): one
-    float array, laid out as :data:`mhpsim.engine.kernels._M_ISUM` and the rest say (per direction the
-    integer sums of the columns with u.n > 0, their moments about the centre of mass, the (A, B, C) of
-    u.n = A + B q + C p at which they were found and a bound below which no column's u.n can have changed
-    sign since, -1: none; the binomial shift's scratch; 1.0 for each column inside).  The drag is a
-    function of the twist alone: the scratch only spares the work of finding where u.n > 0 again."""
+    float array in the layout of :mod:`mhpsim.engine.kernels` (``_M_ISUM`` ... ``_M_IN``): per direction
+    the integer sums of the columns with u.n > 0, their moments about the centre of mass, the (A, B, C)
+    of u.n = A + B q + C p at which they were found and a bound below which no column's u.n can have
+    changed sign since (-1: none); the binomial shift's scratch; 1.0 for each column inside.  The drag
+    is a function of the twist alone: the scratch only spares the work of finding where u.n > 0 again."""
     from mhpsim.engine import kernels as k
+    assert k._NM == len(COLUMN_MOMENTS)
     buf = np.zeros(k._M_IN + drag.col_w.shape[0])
     buf[k._M_REF + 3:k._M_TMP:4] = -1.0
     return buf
