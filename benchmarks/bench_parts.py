@@ -65,7 +65,7 @@ def _verdicts(sense, geom, work, gs, out):
             cell = sense.cells[m]
             ax = f >> 1
             z = gl[ax] - (cell[ax] + 1) if f & 1 else cell[ax] - gl[ax]
-            v = kernels.sight_table(sense.occ_bins, sense.occ_depth, nb, o, z, gl[(ax + 1) % 3] - (cell[(ax + 1) % 3] + 0.5),
+            v = kernels.sight_table(sense, nb, o, z, gl[(ax + 1) % 3] - (cell[(ax + 1) % 3] + 0.5),
                                     gl[(ax + 2) % 3] - (cell[(ax + 2) % 3] + 0.5))
             if v == kernels.CLEAR:
                 out[1] += 1

@@ -29,8 +29,7 @@ def _verdicts(sense, geom, gls, nb, out):
             z = gl[ax] - (cell[ax] + 1) if f & 1 else cell[ax] - gl[ax]
             if not z > 0.0:
                 continue
-            v = kernels.sight_table(sense.occ_bins, sense.occ_depth, nb, o, z,
-                                    gl[(ax + 1) % 3] - (cell[(ax + 1) % 3] + 0.5), gl[(ax + 2) % 3] - (cell[(ax + 2) % 3] + 0.5))
+            v = kernels.sight_table(sense, nb, o, z, gl[(ax + 1) % 3] - (cell[(ax + 1) % 3] + 0.5), gl[(ax + 2) % 3] - (cell[(ax + 2) % 3] + 0.5))
             out[v, 1 if kernels.sight_blocked(geom, cell, f, gl) >= 0 else 0] += 1
 
 
@@ -67,18 +66,40 @@ def test_a_box_has_no_tables_and_a_huge_shape_traces_every_face(monkeypatch):
     assert sense_tables(library.load("box-6")).occ_bins.shape[0] == 0
     robot = random_polycube(60, seed=4)
     faces = (np.array([0, 1]), np.array([0, 1]))
-    marks, depth = visibility.visibility_tables(robot.cells, *faces)
-    assert marks.shape == (2, 64) and depth.shape == (2, 64 ** 2)            # the finest bins that fit
-    assert depth.dtype == np.float32 and marks.nbytes + depth.nbytes == visibility.table_bytes(2, 64) <= 2 * 17_000
+    marks, sure, far, depth = visibility.visibility_tables(robot.cells, *faces)
+    size = marks.nbytes + sure.nbytes + far.nbytes + depth.nbytes
+    assert marks.shape == sure.shape == (2, 64) and depth.shape == (2, 64 ** 2)   # the finest bins that fit
+    assert depth.dtype == np.float32 and size == visibility.table_bytes(2, 64) <= 2 * 17_500
     monkeypatch.setattr(visibility, "MAX_TABLE_BYTES", visibility.table_bytes(2, 64) - 1)
-    marks, depth = visibility.visibility_tables(robot.cells, *faces)         # 64 bins do not fit: 32
-    assert marks.shape == (2, 16) and depth.shape == (2, 32 ** 2) and marks.nbytes + depth.nbytes <= 2 * 4300
+    marks, sure, far, depth = visibility.visibility_tables(robot.cells, *faces)   # 64 bins do not fit: 32
+    size = marks.nbytes + sure.nbytes + far.nbytes + depth.nbytes
+    assert marks.shape == (2, 16) and depth.shape == (2, 32 ** 2) and size <= 2 * 4400
     monkeypatch.undo()
     for limit, value in (("MAX_PAIRS", 10), ("MAX_TABLE_BYTES", 8000)):
         monkeypatch.setattr(visibility, limit, value)
-        marks, depth = visibility.visibility_tables(robot.cells, *faces)
-        assert marks.shape == (2, 0) and depth.shape == (2, 0), limit      # nothing allocated
+        marks, sure, far, depth = visibility.visibility_tables(robot.cells, *faces)
+        assert marks.shape == sure.shape == (2, 0) and depth.shape == (2, 0), limit      # nothing allocated
         monkeypatch.undo()
+
+
+@pytest.mark.parametrize("name", ["cup", "random-300-s7"])
+def test_sure_bits_and_far_depth_summarise_the_depths(name):
+    """The sure bits are the bins with a finite depth, and beyond a face's far depth every one of
+    them is blocked by the kernels' own comparison (depth + 1e-9 in float64); the far depth is the
+    least such value (no goal is called blocked that its bin's depth would leave undecided)."""
+    robot = (random_polycube(300, seed=7) if name.startswith("random") else library.load(name))
+    s = sense_tables(robot)
+    nb = int(round(np.sqrt(s.occ_depth.shape[1])))
+    k = np.arange(nb * nb)
+    bits = (s.occ_sure[:, k >> 6] >> (k & 63).astype(np.uint64)) & np.uint64(1)
+    finite = np.isfinite(s.occ_depth)
+    np.testing.assert_array_equal(bits == 1, finite)
+    assert not (finite & ((s.occ_bins[:, k >> 6] >> (k & 63).astype(np.uint64)) & np.uint64(1) == 0)).any()
+    thr = np.where(finite, s.occ_depth.astype(np.float64) + 1e-9, -np.inf)
+    has = finite.any(axis=1)
+    assert has.sum() > 0.2 * len(has)
+    np.testing.assert_array_equal(s.occ_far[has], thr[has].max(axis=1))
+    assert (s.occ_far[~has] == 0).all()
 
 
 @pytest.mark.parametrize("name,ctl_name", [("cup", "3d-5sp"), ("random-120-s3", "3d-0sp"), ("comb", "3d-2sp")])
@@ -92,7 +113,8 @@ def test_trials_identical_without_the_tables(name, ctl_name):
     with_tables = Plan(robot, ctl, p)
     blind = Plan(robot, ctl, p)
     O = len(blind.sense.occ_mod)
-    blind.sense = blind.sense._replace(occ_bins=np.zeros((O, 0), np.uint64), occ_depth=np.zeros((O, 0), np.float32))
+    blind.sense = blind.sense._replace(occ_bins=np.zeros((O, 0), np.uint64), occ_sure=np.zeros((O, 0), np.uint64),
+                                       occ_depth=np.zeros((O, 0), np.float32))
     a, _ = with_tables.run(5, idx, q0, threads=1)
     b, _ = blind.run(5, idx, q0, threads=1)
     for field in ("done_step", "reached", "final_dist", "pump_count", "final_g", "status"):

@@ -677,28 +677,39 @@ def sight_blocked(geom, cell, face, gl):
 
 
 @njit(cache=True, inline="always")
-def sight_table(bins, depth, nb, o, z, rx, ry):
+def sight_table(sense, nb, o, z, rx, ry):
     """Whether occludable face o sees the goal by its direction table alone
     (:mod:`mhpsim.engine.visibility`): the goal at depth z along the face's normal and lateral
     offsets rx, ry from the face's centre (lattice units, axes (a + 1) % 3 and (a + 2) % 3).
     CLEAR: no cell can block any ray in that direction; BLOCKED: the goal lies beyond a cell that
-    every ray of the bin meets; UNDECIDED: the traversal decides.  ``nb``: the tables' bins per
-    axis (from their shape, not a constant of :mod:`mhpsim.engine.visibility`: compiled code is
-    cached per file)."""
+    every ray of the bin meets (beyond the face's far depth: the bin's sure bit; nearer: the bin's
+    own depth); UNDECIDED: the traversal decides.  ``nb``: the tables' bins per axis (from their
+    shape, not a constant of :mod:`mhpsim.engine.visibility`: compiled code is cached per file)."""
     if nb == 0 or not z > 0.0:               # no tables (too large a robot), or behind
         return UNDECIDED
-    k = _vis_bin(ry / (abs(ry) + z), nb) * nb + _vis_bin(rx / (abs(rx) + z), nb)
-    if (bins[o, k >> 6] >> np.uint64(k & 63)) & np.uint64(1) == 0:
+    k = _dir_bin(rx, ry, z, nb)
+    w, bit = k >> 6, np.uint64(k & 63)
+    if (sense.occ_bins[o, w] >> bit) & np.uint64(1) == 0:
         return CLEAR
-    if z > depth[o, k] + 1e-9:
+    if z > sense.occ_far[o]:
+        return BLOCKED if (sense.occ_sure[o, w] >> bit) & np.uint64(1) else UNDECIDED
+    if z > sense.occ_depth[o, k] + 1e-9:
         return BLOCKED
     return UNDECIDED
 
 
 @njit(cache=True, inline="always")
-def _vis_bin(s, nb):
-    b = int((s + 1.0) * (0.5 * nb)) if s > -1.0 else 0
-    return min(max(b, 0), nb - 1)
+def _dir_bin(rx, ry, z, nb):
+    """The table bin (by * nb + bx) of the direction (rx, ry, z), z > 0: each lateral ratio
+    squashed to s = r / (|r| + z) in (-1, 1) and cut into nb equal bins (the tables' binning,
+    :mod:`mhpsim.engine.visibility`).  Branch-free, so that a loop of it compiles to vector code;
+    not-a-number gives bin 0."""
+    half, top = 0.5 * nb, nb - 0.5
+    fx = (rx / (abs(rx) + z) + 1.0) * half
+    fy = (ry / (abs(ry) + z) + 1.0) * half
+    fx = min(fx if fx >= 0.0 else 0.0, top)
+    fy = min(fy if fy >= 0.0 else 0.0, top)
+    return np.int64(fy) * nb + np.int64(fx)
 
 
 @njit(cache=True, _nrt=False)
@@ -795,30 +806,36 @@ def _lattice_goal(geom, g, gl):
 
 
 @njit(cache=True, inline="always")
-def _verdict(sense, geom, work, o, m, f, gl, nb, forward, gax, glx, gly):
-    """CLEAR or BLOCKED: the sight line of occludable face o (module m, face f) to the lattice goal
-    gl (3,), whose coordinates along the face's axis and its two lateral axes are gax, glx, gly.
-    The direction table first; undecided: the cell that blocked this face last time (a slab test),
-    else the traversal (which remembers the cell it finds in ``work.occ_witness``)."""
+def _face_table(sense, o, nb, forward, gax, glx, gly):
+    """:func:`sight_table` of occludable face o for the lattice goal whose coordinates along the
+    face's axis and its two lateral axes are gax, glx, gly."""
     geo = sense.occ_geo
     z = gax - geo[o, 0] if forward else geo[o, 0] - gax
-    vis = sight_table(sense.occ_bins, sense.occ_depth, nb, o, z, glx - geo[o, 1], gly - geo[o, 2])
-    if vis == UNDECIDED:
-        wc = work.occ_witness[o]
-        if not (wc >= 0 and segment_meets_cell(geom, sense.cells[m], f, gl, wc)):
-            wc = sight_blocked(geom, sense.cells[m], f, gl)
-            work.occ_witness[o] = wc
-        vis = BLOCKED if wc >= 0 else CLEAR
-    return vis
+    return sight_table(sense, nb, o, z, glx - geo[o, 1], gly - geo[o, 2])
+
+
+@njit(cache=True, inline="always")
+def _traced(sense, geom, work, o, m, f, gl):
+    """CLEAR or BLOCKED by the sight line itself of occludable face o (module m, face f) to the
+    lattice goal gl (3,): the cell that blocked this face last time (a slab test), else the
+    traversal (which remembers the cell it finds in ``work.occ_witness``)."""
+    wc = work.occ_witness[o]
+    if not (wc >= 0 and segment_meets_cell(geom, sense.cells[m], f, gl, wc)):
+        wc = sight_blocked(geom, sense.cells[m], f, gl)
+        work.occ_witness[o] = wc
+    return BLOCKED if wc >= 0 else CLEAR
 
 
 @njit(cache=True, inline="always")
 def sight_verdict(sense, geom, work, o, gl, nb):
-    """:func:`_verdict` of occludable face o, its axes from its face."""
+    """CLEAR or BLOCKED: the sight line of occludable face o to the lattice goal gl (3,), by the
+    direction table first, by :func:`_traced` where it is undecided."""
     f = sense.occ_face[o]
     ax = f >> 1
-    return _verdict(sense, geom, work, o, sense.occ_mod[o], f, gl, nb, f & 1 == 1, gl[ax], gl[(ax + 1) % 3],
-                    gl[(ax + 2) % 3])
+    vis = _face_table(sense, o, nb, f & 1 == 1, gl[ax], gl[(ax + 1) % 3], gl[(ax + 2) % 3])
+    if vis == UNDECIDED:
+        vis = _traced(sense, geom, work, o, sense.occ_mod[o], f, gl)
+    return vis
 
 
 @njit(cache=True, inline="always")
@@ -827,7 +844,7 @@ def _table_bins(sense):
     return int(math.sqrt(sense.occ_depth.shape[1]) + 0.5)
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, error_model="numpy")
 def occlusion_exceptions(sense, geom, g, cls_idx, work, n_exc, code):
     """Clear the goal bit of every occludable face whose sight line is blocked.
 
@@ -835,8 +852,16 @@ def occlusion_exceptions(sense, geom, g, cls_idx, work, n_exc, code):
     ``work.mod_idx[m]`` holds its own input index, ``work.exc_list`` lists it and
     ``work.exc_count`` counts it in its class.  Returns the new number of exceptions.
     Only the faces whose class reads the goal can be blocked: their list
-    (``work.occ_cand``, per direction from ``work.occ_cand_ptr``) is a function of the
-    rank code, kept while ``code`` (>= 0; -1: rebuild) stays the same.
+    (``work.occ_cand``, per direction from ``work.occ_cand_ptr``, with their geometry in
+    ``work.occ_cgeo``) is a function of the rank code, kept while ``code`` (>= 0; -1: rebuild)
+    stays the same.
+
+    Per direction, three passes: every candidate's table bin (branch-free, so that it compiles
+    to vector code: ``error_model="numpy"`` drops the division's zero check, and no division
+    here can be by zero: z > 0 where the bin is used), then the list of those whose bin is
+    marked (branch-free), then those in candidate order: the far depth or the bin's depth,
+    the traversal where the table is undecided, and the exceptions.  The same verdicts, in the
+    same order, as :func:`sight_verdict` face by face.
     """
     nocc = sense.occ_mod.shape[0]
     if nocc == 0:
@@ -845,7 +870,7 @@ def occlusion_exceptions(sense, geom, g, cls_idx, work, n_exc, code):
     gl = work.gl
     _lattice_goal(geom, g, gl)
     nb = _table_bins(sense)
-    cand, cptr = work.occ_cand, work.occ_cand_ptr
+    cand, cptr, cgeo = work.occ_cand, work.occ_cand_ptr, work.occ_cgeo
     if code < 0 or work.memo[4] != code:
         n = 0
         for f in range(nf):
@@ -854,25 +879,62 @@ def occlusion_exceptions(sense, geom, g, cls_idx, work, n_exc, code):
             for o in range(sense.occ_ptr[f], sense.occ_ptr[f + 1]):
                 if cls_idx[sense.mod_class[sense.occ_mod[o]]] & bit:
                     cand[n] = o
+                    cgeo[0, n], cgeo[1, n], cgeo[2, n] = sense.occ_geo[o, 0], sense.occ_geo[o, 1], sense.occ_geo[o, 2]
                     n += 1
         cptr[nf] = n
         work.memo[4] = code
+    one = np.uint64(1)
     for f in range(nf):                     # the occludable faces come grouped by direction
         ax = f >> 1
-        forward = f & 1 == 1
+        sg = 1.0 if f & 1 else -1.0
         gax, glx, gly = gl[ax], gl[(ax + 1) % 3], gl[(ax + 2) % 3]
         bit = 1 << (nf + f)
-        for c in range(cptr[f], cptr[f + 1]):
-            o = cand[c]
+        c0, c1 = cptr[f], cptr[f + 1]
+        # 1. depth z and table bin of each candidate (z = -1: behind the plane, or not finite: traced)
+        pz, px, py = cgeo[0, c0:c1], cgeo[1, c0:c1], cgeo[2, c0:c1]
+        zs, ks = work.occ_z[c0:c1], work.occ_bin[c0:c1]
+        for i in range(c1 - c0):
+            z = sg * (gax - pz[i])
+            rx, ry = glx - px[i], gly - py[i]
+            ok = z > 0.0 and abs(rx) + abs(ry) + z < np.inf
+            zs[i] = z if ok else -1.0
+            ks[i] = _dir_bin(rx, ry, z if ok else 1.0, nb)
+        # 2. those a cell might block (the bin's mark), or that the table cannot judge
+        look = work.occ_look
+        nl = 0
+        if nb == 0:
+            for i in range(c1 - c0):
+                look[i] = i
+            nl = c1 - c0
+        else:
+            for i in range(c1 - c0):
+                k = ks[i]
+                look[nl] = i
+                nl += ((sense.occ_bins[cand[c0 + i], k >> 6] >> np.uint64(k & 63)) & one) | (zs[i] < 0.0)
+        # 3. in candidate order: surely blocked, else traced; the blocked faces' modules become exceptions
+        for j in range(nl):
+            i = look[j]
+            o = cand[c0 + i]
+            z, k = zs[i], ks[i]
+            if nb == 0 or not z > 0.0:
+                vis = UNDECIDED
+            elif z > sense.occ_far[o]:
+                vis = BLOCKED if (sense.occ_sure[o, k >> 6] >> np.uint64(k & 63)) & one else UNDECIDED
+            elif z > sense.occ_depth[o, k] + 1e-9:
+                vis = BLOCKED
+            else:
+                vis = UNDECIDED
             m = sense.occ_mod[o]
-            if _verdict(sense, geom, work, o, m, f, gl, nb, forward, gax, glx, gly) == BLOCKED:
-                k = sense.mod_class[m]
+            if vis == UNDECIDED:
+                vis = _traced(sense, geom, work, o, m, f, gl)
+            if vis == BLOCKED:
+                cl = sense.mod_class[m]
                 mi = work.mod_idx[m]
                 if mi < 0:
                     work.exc_list[n_exc] = m
                     n_exc += 1
-                    work.exc_count[k] += 1
-                    mi = cls_idx[k]
+                    work.exc_count[cl] += 1
+                    mi = cls_idx[cl]
                 work.mod_idx[m] = mi & ~bit
     return n_exc
 
@@ -892,6 +954,11 @@ def driving_classes(sense, ctl, work, code):
     return work.memo[6]
 
 
+#: a module that drives a line becomes its hint for the next step (:func:`gated_lines`) when more than
+#: this many modules were looked at before it (a hint where the search is short costs more than it saves)
+WITNESS_AFTER = 2
+
+
 @njit(cache=True, _nrt=False)
 def gated_lines(sense, geom, ctl, work, g, code):
     """The lines of a line-gated controller (``ctl.lines_gated``) for the body-frame goal g (3,),
@@ -901,7 +968,9 @@ def gated_lines(sense, geom, ctl, work, g, code):
     modules no sight line can block (the classes' free modules) and those some class drives
     with every sight line clear (both a function of the rank code, memo[9..11]).  Each line
     in between is settled module by module (their readings with their own blocked faces) until
-    a module drives it, or no module does.  The same lines as the full evaluation."""
+    a module drives it, or no module does: first the module that drove it last time, if finding it
+    took more than ``WITNESS_AFTER`` modules (``work.line_wit``, a hint: the lines are an OR, so
+    whichever module settles a line, the lines are the same), then the classes in order.  The same lines as the full evaluation."""
     cls_idx = work.cls_idx
     n = driving_classes(sense, ctl, work, code)
     drv = work.drv_cls
@@ -919,28 +988,59 @@ def gated_lines(sense, geom, ctl, work, g, code):
     todo = work.memo[10] & ~lines
     if todo == 0:
         return lines
-    nf = sense.nf
     gl = work.gl
     _lattice_goal(geom, g, gl)
     nb = _table_bins(sense)
-    for i in range(n):
-        k = drv[i]
-        ck = cls_idx[k]
-        if not ctl.line_table[ck] & todo:
-            continue
-        for j in range(sense.cls_occ_ptr[k], sense.cls_occ_ptr[k + 1]):
-            m = sense.cls_occ_mod[j]
-            idx = ck
-            for t in range(sense.mod_occ_ptr[m], sense.mod_occ_ptr[m + 1]):
-                o = sense.mod_occ[t]
-                bit = 1 << (nf + sense.occ_face[o])
-                if idx & bit and sight_verdict(sense, geom, work, o, gl, nb) == BLOCKED:
-                    idx &= ~bit
-            lines |= ctl.line_table[idx]
-            todo &= ~lines
-            if todo == 0:
-                return lines
+    wit = work.line_wit
+    b = 0                                   # the next line whose hint to try
+    i = j = jend = sk = 0                   # the scan: class drv[i - 1] (input index sk), its modules j .. jend
+    looked = 0
+    while todo:                             # one evaluation site (inlined once): hints first, then the scan
+        m, hint = -1, -1
+        while b < ctl.n_lines and m < 0:
+            h = wit[b]
+            if h >= 0 and (todo >> b) & 1:
+                ck = cls_idx[sense.mod_class[h]]
+                if (ctl.line_table[ck] >> b) & 1:
+                    m, hint = h, b
+                else:
+                    wit[b] = -1
+            b += 1
+        if m < 0:
+            while j >= jend:
+                if i >= n:
+                    return lines
+                k = drv[i]
+                i += 1
+                if ctl.line_table[cls_idx[k]] & todo:
+                    sk, j, jend = cls_idx[k], sense.cls_occ_ptr[k], sense.cls_occ_ptr[k + 1]
+            m, ck = sense.cls_occ_mod[j], sk
+            j += 1
+            looked += 1
+        got = ctl.line_table[_sighted_idx(sense, geom, work, m, ck, gl, nb)]
+        new = got & todo
+        if hint >= 0:
+            if not (got >> hint) & 1:
+                wit[hint] = -1              # it no longer drives the line: no hint until one does
+        elif new:
+            for t in range(ctl.n_lines):
+                if (new >> t) & 1:          # a hint only where the search was long
+                    wit[t] = m if looked > WITNESS_AFTER else -1
+        lines |= got
+        todo &= ~lines
     return lines
+
+
+@njit(cache=True, inline="always")
+def _sighted_idx(sense, geom, work, m, idx, gl, nb):
+    """Module m's input index: its class's ``idx`` with the goal bits of its blocked faces cleared."""
+    nf = sense.nf
+    for t in range(sense.mod_occ_ptr[m], sense.mod_occ_ptr[m + 1]):
+        o = sense.mod_occ[t]
+        bit = 1 << (nf + sense.occ_face[o])
+        if idx & bit and sight_verdict(sense, geom, work, o, gl, nb) == BLOCKED:
+            idx &= ~bit
+    return idx
 
 
 @njit(cache=True, inline="always")

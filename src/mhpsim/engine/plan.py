@@ -29,6 +29,7 @@ from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
+from mhpsim.controllers.boolean import MAX_LINES
 from mhpsim.engine.visibility import visibility_tables
 from mhpsim.errors import MhpsimError
 from mhpsim.model.robot import FACE_AXIS, FACE_SIGN, RHO, Robot
@@ -58,14 +59,16 @@ Geometry.__doc__ = """grid (a1, a2, a3) bool occupancy; com_lattice (3,); lo, hi
 (body frame, cm); outer_cells (N_out, 3) int cells with an outer face."""
 
 Sense = namedtuple("Sense", "nf planes n_planes rank_stride cls_code cls_plane cls_count mod_class occ_mod "
-                            "occ_face cells occ_bins occ_depth occ_geo occ_ptr mod_occ_ptr mod_occ cls_occ_ptr "
+                            "occ_face cells occ_bins occ_sure occ_far occ_depth occ_geo occ_ptr mod_occ_ptr mod_occ cls_occ_ptr "
                             "cls_occ_mod cls_free")
 Sense.__doc__ = """planes (nf, P) sorted offsets per direction (padded with +inf); n_planes (nf,);
 rank_stride (nf,) mixed-radix strides; cls_code (K,) contact codes; cls_plane (K, nf) plane
 index of each class face (2^30 where joined); cls_count (K,); mod_class (N,); occ_mod, occ_face
 (O,) the occludable faces; cells (N, 3); occ_bins (O, visibility.words(B)) uint64: the directions
-in which each occludable face might be blocked, occ_depth (O, B^2) float32 (B bins per axis, visibility.BIN_CHOICES) the depth beyond which
-it surely is (:mod:`mhpsim.engine.visibility`); occ_geo (O, 3) each face's plane coordinate along its
+in which each occludable face might be blocked, occ_sure (O, words(B)) uint64 those in which it surely is
+beyond some depth, occ_far (O,) a depth beyond which it is in every sure one, occ_depth (O, B^2) float32
+(B bins per axis, visibility.BIN_CHOICES) the depth beyond which it surely is, per bin
+(:mod:`mhpsim.engine.visibility`); occ_geo (O, 3) each face's plane coordinate along its
 axis a and its centre on axes (a + 1) % 3, (a + 2) % 3 (lattice units); occ_ptr (nf + 1,) where each
 direction's faces start (they come grouped by direction); mod_occ_ptr (N + 1,), mod_occ (O,) (CSR: each
 module's occludable faces); cls_occ_ptr (K + 1,), cls_occ_mod (the modules with an occludable face, by
@@ -139,13 +142,15 @@ dense_cell (3, S) int64 their cells (as BooleanTables.face_cell; one row per axi
 noise); pa_half_bits: :func:`uniform_threshold` of pa / 2 (a replaced pump is on iff u >= pa / 2)."""
 
 Work = namedtuple("Work", "ranks cls_idx cls_pmask exc_list mod_idx exc_count gl R g rel thrust x v w q rec_pumps "
-                           "rec_d pump_on prev qs_cache qs_n qs_ws qs_wm occ_witness goal_w goal_u goal_i goal_key "
+                           "rec_d pump_on prev qs_cache qs_n qs_ws qs_wm occ_witness occ_cgeo occ_z occ_bin occ_look goal_w goal_u goal_i goal_key "
                            "burst_end burst_val burst_act burst_on burst_n burst_k pump_end pump_val memo memo_sum occ_cand "
-                           "occ_cand_ptr drv_cls hit_list census census_memo dense_idx dense_pm held_masks held_key mem drag_memo")
+                           "occ_cand_ptr drv_cls hit_list census census_memo dense_idx dense_pm held_masks held_key mem drag_memo line_wit")
 Work.__doc__ = """Scratch of one thread: per-class and per-module buffers, the body state and recording rows;
 memo (12,): the rank code that cls_idx holds, the (code, lines) whose class pump sum memo_sum (6,) and
 count (memo[3]) hold, the code of the occludable faces listed in occ_cand (O,) (those whose class
-reads the goal, per direction from occ_cand_ptr (7,)), and the code and number (memo[5], memo[6]) of
+reads the goal, per direction from occ_cand_ptr (7,); occ_cgeo (3, O) their ``Sense.occ_geo`` by place in occ_cand;
+occ_z, occ_bin (O,) their depths and table bins this step, occ_look (O,) those to look at:
+:func:`mhpsim.engine.kernels.occlusion_exceptions`), and the code and number (memo[5], memo[6]) of
 the classes listed in drv_cls (K,) (those whose inputs drive a line), and the code (memo[9]) whose
 line bounds memo[10] (the lines some class drives, sight lines ignored) and memo[11] (those driven by
 a module no sight line can block) hold (:func:`mhpsim.engine.kernels.gated_lines`); -1: none (each
@@ -158,7 +163,8 @@ once per trial).; burst_end (bits, N), burst_val (N,), burst_act, burst_on (N,),
 state per sensor, by place in surf_mod (every module), and its list of modules in a burst (the
 exception path); burst_k (1,) the step; pump_end, pump_val (F,) the pumps' bursts; mem (2,): the state word
 of a controller whose state copies its lines (``BooleanTables.mem_src``) and its initial value; drag_memo the drag
-kernel's scratch (:func:`new_drag_memo`)"""
+kernel's scratch (:func:`new_drag_memo`); line_wit (MAX_LINES,) per line the module that drove it when
+:func:`mhpsim.engine.kernels.gated_lines` last settled it (-1: none yet; a hint that changes no result)"""
 Out = namedtuple("Out", "done_step reached final_dist pump_count final_g status goals_reached goal_steps")
 Out.__doc__ = """Per trial (B,): done_step, reached, final_dist, pump_count, final_g (B, 3) body frame,
 status; goals_reached (B,) and goal_steps (B, W) the waypoints touched by face 1 and when (W = 0
@@ -464,7 +470,8 @@ def new_work(robot: Robot, sense: Sense, burst_bits: int = 0, mem_init: int = 0)
                 np.zeros(N, np.int64), np.full(N, -1, np.int64), np.zeros(K, np.int64), z3[0], np.zeros((3, 3)),
                 z3[1], z3[2], np.zeros(6), z3[3], z3[4], z3[5], np.zeros(4), np.zeros(F, np.bool_), np.zeros(F, np.bool_),
                 np.zeros(F, np.int64), np.zeros(6), np.zeros((64, 12)), np.zeros(1, np.int64), np.zeros(64),
-                np.zeros((12, 6)), np.full(len(sense.occ_mod), -1, np.int64), np.zeros(3), np.zeros(3),
+                np.zeros((12, 6)), np.full(len(sense.occ_mod), -1, np.int64), np.zeros((3, len(sense.occ_mod))), np.zeros(len(sense.occ_mod)),
+                np.zeros(len(sense.occ_mod), np.int64), np.zeros(len(sense.occ_mod), np.int64), np.zeros(3), np.zeros(3),
                 np.zeros(1, np.int64), np.zeros(1, np.uint64),
                 np.zeros((max(burst_bits, 1), nb), np.int64), np.zeros(nb, np.int64), np.zeros(nb, np.int64),
                 np.zeros(nb, np.bool_), np.zeros(1, np.int64), np.zeros(1, np.int64), np.zeros(F if burst_bits else 0,
@@ -473,7 +480,8 @@ def new_work(robot: Robot, sense: Sense, burst_bits: int = 0, mem_init: int = 0)
                 np.zeros(len(sense.occ_mod), np.int64), np.zeros(7, np.int64), np.zeros(K, np.int64),
                 np.zeros(max(N, F), np.int64), np.zeros((sense.nf, 4), np.int64), np.zeros((sense.nf, 4), np.int64),
                 np.zeros(N, np.int64), np.zeros(N, np.int64), np.zeros(N, np.int64), np.zeros(2, np.uint64),
-                np.array([mem_init, mem_init], np.int64), new_drag_memo(drag_rectangles(robot)))
+                np.array([mem_init, mem_init], np.int64), new_drag_memo(drag_rectangles(robot)),
+                np.full(MAX_LINES, -1, np.int64))
 
 
 # ---------------------------------------------------------------- controller structures

@@ -19,10 +19,16 @@ The marking is conservative, so the readings are exactly those of the traversal:
   one of its four corner rays enters a cell that all four meet (the cube shrunk by 1e-9;
   the directions that meet a cube form a convex set, so every ray of the bin meets it);
   a goal deeper than that (plus 1e-9) is blocked, whatever cell the traversal would find
-  first.  Bins at the table's border (unbounded ratios) never are.
+  first.  Bins at the table's border (unbounded ratios) never are;
+* the bins with such a depth are also marked *sure* in a second bit table, and each face has a
+  *far* depth, the largest of its finite depths (plus the same 1e-9): a goal deeper than that is
+  blocked in every sure bin, so the engine reads one bit where it would read the bin's depth.
+  The depths (B^2 floats a face, too large to stay in the cache for a robot of a thousand
+  faces) are then read only for goals within the face's far depth, which with the goal many
+  body lengths away is rare.  The readings are the same either way.
 
-The table costs one pass over the cells per occludable face and 16.9 KB (B = 64) or
-4.2 KB (B = 32); above
+The table costs one pass over the cells per occludable face and 17.4 KB (B = 64) or
+4.4 KB (B = 32); above
 ``MAX_PAIRS`` face-cell pairs or ``MAX_TABLE_BYTES`` (a robot of many thousand modules) the
 robot has no tables and every face is traced, as without them (same readings, no saving).
 """
@@ -32,8 +38,8 @@ import numpy as np
 from numba import njit
 
 #: bins per axis of each face's table, finest first: a robot gets the finest whose tables fit in
-#: ``MAX_TABLE_BYTES`` (64 bins: 16.9 KB a face, so up to about 3,900 occludable faces; 32 bins:
-#: 4.2 KB, about 15,900 faces).  Finer bins leave fewer directions undecided (traced).
+#: ``MAX_TABLE_BYTES`` (64 bins: 17.4 KB a face, so up to about 3,850 occludable faces; 32 bins:
+#: 4.4 KB, about 15,250 faces).  Finer bins leave fewer directions undecided (traced).
 BIN_CHOICES = (64, 32)
 
 
@@ -43,8 +49,9 @@ def words(bins: int) -> int:
 
 
 def table_bytes(faces: int, bins: int) -> int:
-    """Bytes of the tables of ``faces`` faces at ``bins`` bins per axis (marks and float32 depths)."""
-    return faces * (8 * words(bins) + 4 * bins * bins)
+    """Bytes of the tables of ``faces`` faces at ``bins`` bins per axis (marks, sure marks, float32
+    depths and the far depth)."""
+    return faces * (16 * words(bins) + 4 * bins * bins + 8)
 
 
 #: most face-cell pairs examined (about a second on one core) ...
@@ -153,18 +160,28 @@ def _tables(cells, occ_mod, occ_face, nb, words, marks, depth):
 
 
 def visibility_tables(cells: np.ndarray, occ_mod: np.ndarray, occ_face: np.ndarray):
-    """(marks (O, words(B)) uint64, depth (O, B^2) float32), B the finest of ``BIN_CHOICES``
-    that fits in ``MAX_TABLE_BYTES`` (the kernels read B from ``depth.shape``): bit by * B + bx
-    of face o set where a ray in that bin might be blocked; depth[o, k]: a goal deeper than this
-    along the face's normal is surely blocked in bin k (+inf: never sure).  Both (O, 0) (no
-    tables: every sight line traced) above ``MAX_PAIRS`` face-cell pairs or when no choice fits."""
+    """(marks (O, words(B)) uint64, sure (O, words(B)) uint64, far (O,) float64, depth (O, B^2)
+    float32), B the finest of ``BIN_CHOICES`` that fits in ``MAX_TABLE_BYTES`` (the kernels read B
+    from ``depth.shape``): bit by * B + bx of face o set in ``marks`` where a ray in that bin might be
+    blocked; depth[o, k]: a goal deeper than this along the face's normal is surely blocked in bin k
+    (+inf: never sure); ``sure`` marks the bins with a finite depth and far[o] is the largest
+    depth[o, k] + 1e-9 over them (0 without any: a goal deeper than far[o] is blocked in every sure
+    bin, computed as the kernels compare, in float64).  Marks, sure and depth are (O, 0) (no tables:
+    every sight line traced) above ``MAX_PAIRS`` face-cell pairs or when no choice fits."""
     O = len(occ_mod)
     fits = [b for b in BIN_CHOICES if table_bytes(O, b) <= MAX_TABLE_BYTES]
     if O == 0 or O * len(cells) > MAX_PAIRS or not fits:
-        return np.zeros((O, 0), np.uint64), np.zeros((O, 0), np.float32)
+        none = np.zeros((O, 0), np.uint64)
+        return none, none.copy(), np.zeros(O), np.zeros((O, 0), np.float32)
     B = fits[0]
     marks = np.zeros((O, words(B)), np.uint64)
     depth = np.full((O, B * B), np.inf, np.float32)
     _tables(np.ascontiguousarray(cells, np.int64), np.ascontiguousarray(occ_mod, np.int64),
             np.ascontiguousarray(occ_face, np.int64), B, words(B), marks, depth)
-    return marks, depth
+    finite = np.isfinite(depth)
+    bits = np.zeros((O, 64 * words(B)), np.bool_)
+    bits[:, :B * B] = finite
+    sure = np.ascontiguousarray(np.packbits(bits, axis=1, bitorder="little").view("<u8").astype(np.uint64))
+    thresholds = np.where(finite, depth.astype(np.float64) + _EPS, 0.0)
+    far = thresholds.max(axis=1) if B else np.zeros(O)
+    return marks, sure, np.ascontiguousarray(far), depth

@@ -218,7 +218,7 @@ def plot_shapes(df, study, out_dir, stem: str = "fig-shapes-grid") -> Path:
             hh = ax.get_position().height / len(part)
             tax = fig.add_axes((0.02, y0, 0.07, hh), projection="3d" if dim == 3 else None)
             try:
-                shape_picture(resolve(lab), tax)
+                shape_picture(resolve(lab), tax, raster=True)
             except Exception:           # a label that is not a shape name: no thumbnail
                 tax.set_axis_off()
         top -= h + 0.6 / fig.get_figheight()

@@ -153,18 +153,31 @@ def snapshot(robot: Robot, pos, quat, goal, pumps=None, d=None, title: str = "",
     return ax
 
 
-def shape_picture(robot: Robot, ax, title: str = "") -> None:
-    """A shape alone (thumbnails, ``mhpsim shapes render``): every outer face shaded by its
-    direction, the view fitted to the shape, no goal."""
+#: the 3D view of :func:`shape_picture` (Matplotlib's default elevation and azimuth, degrees)
+SHAPE_VIEW = (30.0, -60.0)
+
+
+def shape_picture(robot: Robot, ax, title: str = "", raster: bool = False) -> None:
+    """A shape alone (thumbnails, ``mhpsim shapes render``): every outer face that faces the
+    viewer (``SHAPE_VIEW``; the others are hidden behind them on a closed surface and are not
+    drawn) shaded by its direction, the view fitted to the shape, no goal.  ``raster``: the
+    axes go into vector files as an image (thumbnails of large shapes)."""
     act = np.arange(len(robot.ext_face))
     corners = _face_corners(robot, act)
     shade = np.array(["#9fb6d6", "#6f8fbf", "#c9d6e8", "#8ea6cc", "#e3eaf4", "#5a7bb0"])
     colours = shade[robot.ext_face]
     lo, hi = corners.reshape(-1, 3).min(axis=0), corners.reshape(-1, 3).max(axis=0)
     mid, half = 0.5 * (lo + hi), 0.5 * float((hi - lo).max())
+    if raster:
+        ax.set_rasterized(True)
     if robot.dim == 3:
         from mpl_toolkits.mplot3d.art3d import Poly3DCollection
-        ax.add_collection3d(Poly3DCollection(corners, facecolors=colours, edgecolor="#4a4a4a", linewidth=0.2))
+        elev, azim = np.radians(SHAPE_VIEW)
+        eye = np.array([np.cos(elev) * np.cos(azim), np.cos(elev) * np.sin(azim), np.sin(elev)])
+        front = robot.ext_normal @ eye > 0
+        ax.view_init(elev=SHAPE_VIEW[0], azim=SHAPE_VIEW[1])
+        ax.add_collection3d(Poly3DCollection(corners[front], facecolors=colours[front], edgecolor="#4a4a4a",
+                                             linewidth=0.2))
         for k, setter in enumerate((ax.set_xlim, ax.set_ylim, ax.set_zlim)):
             setter(mid[k] - half, mid[k] + half)
         ax.set_box_aspect((1, 1, 1))
