@@ -1491,22 +1491,25 @@ def _face_delta(ctl, f, nm, tm):
 @njit(cache=True, inline="always")
 def _float_pumps(sense, ctl, noise, work, code, lines, key_a, from_table, n_exc, thrust):
     """Pump wrench (into thrust) and count without sensor noise: the class sums (the table or
-    ``work.memo_sum``), a correction per exception (a blocked face) and per replaced pump, face by
+    ``work.memo_sum``, cached by (rank code, lines): a function of them alone), a correction per exception (a blocked face) and per replaced pump, face by
     face in floating point (the oracle's order of the same terms)."""
     high = lines << (2 * ctl.nf)
     if ctl.has_table:
         for j in range(6):
             thrust[j] = ctl.tab_wrench[code, lines, j]
         count = ctl.tab_count[code, lines]
-    elif work.memo[1] == code and work.memo[2] == lines:        # the class sums of the last step
-        for j in range(6):
-            thrust[j] = work.memo_sum[j]
-        count = work.memo[3]
-    else:
-        count = class_pumps(ctl, work.cls_idx, lines, work.cls_pmask, thrust)
-        for j in range(6):
-            work.memo_sum[j] = thrust[j]
-        work.memo[1], work.memo[2], work.memo[3] = code, lines, count
+    else:                                   # the class sums, kept per (code, lines) in a small cache
+        slot = lines & (work.pump_key.shape[0] - 1)
+        key = work.pump_key[slot]
+        if key[0] == code and key[1] == lines:
+            for j in range(6):
+                thrust[j] = work.memo_sum[slot, j]
+            count = key[2]
+        else:
+            count = class_pumps(ctl, work.cls_idx, lines, work.cls_pmask, thrust)
+            for j in range(6):
+                work.memo_sum[slot, j] = thrust[j]
+            key[0], key[1], key[2] = code, lines, count
     t0 = t1 = t2 = t3 = t4 = t5 = 0.0
     for i in range(n_exc):
         m, nm, tm = _exception_pumps(ctl, sense, work, i, high)

@@ -37,6 +37,9 @@ from mhpsim.physics.actuation import face_wrenches
 from mhpsim.physics.dynamics import auto_substeps
 from mhpsim.physics.sensing import face_offsets
 
+#: slots of the cache of class pump sums by (rank code, lines) (``Work.pump_key``; a power of two)
+PUMP_SLOTS = 64
+
 #: Largest table the noise-free class evaluation is tabulated into (entries).
 MAX_TABLE = 1 << 18
 
@@ -143,11 +146,12 @@ noise); pa_half_bits: :func:`uniform_threshold` of pa / 2 (a replaced pump is on
 
 Work = namedtuple("Work", "ranks cls_idx cls_pmask exc_list mod_idx exc_count gl R g rel thrust x v w q rec_pumps "
                            "rec_d pump_on prev qs_cache qs_n qs_ws qs_wm occ_witness occ_cgeo occ_z occ_bin occ_look goal_w goal_u goal_i goal_key "
-                           "burst_end burst_val burst_act burst_on burst_n burst_k pump_end pump_val memo memo_sum occ_cand "
+                           "burst_end burst_val burst_act burst_on burst_n burst_k pump_end pump_val memo memo_sum pump_key occ_cand "
                            "occ_cand_ptr drv_cls hit_list census census_memo dense_idx dense_pm held_masks held_key mem drag_memo line_wit")
 Work.__doc__ = """Scratch of one thread: per-class and per-module buffers, the body state and recording rows;
-memo (12,): the rank code that cls_idx holds, the (code, lines) whose class pump sum memo_sum (6,) and
-count (memo[3]) hold, the code of the occludable faces listed in occ_cand (O,) (those whose class
+memo (12,): the rank code that cls_idx holds (memo[1..3] unused), a cache of class pump sums: slot
+lines % PUMP_SLOTS holds in pump_key (PUMP_SLOTS, 3) the (code, lines) whose class pump sum memo_sum
+(PUMP_SLOTS, 6) holds and its count (-1: empty), the code of the occludable faces listed in occ_cand (O,) (those whose class
 reads the goal, per direction from occ_cand_ptr (7,); occ_cgeo (3, O) their ``Sense.occ_geo`` by place in occ_cand;
 occ_z, occ_bin (O,) their depths and table bins this step, occ_look (O,) those to look at:
 :func:`mhpsim.engine.kernels.occlusion_exceptions`), and the code and number (memo[5], memo[6]) of
@@ -476,8 +480,8 @@ def new_work(robot: Robot, sense: Sense, burst_bits: int = 0, mem_init: int = 0)
                 np.zeros((max(burst_bits, 1), nb), np.int64), np.zeros(nb, np.int64), np.zeros(nb, np.int64),
                 np.zeros(nb, np.bool_), np.zeros(1, np.int64), np.zeros(1, np.int64), np.zeros(F if burst_bits else 0,
                                                                                              np.int64),
-                np.zeros(F if burst_bits else 0, np.int64), np.full(12, -1, np.int64), np.zeros(6),
-                np.zeros(len(sense.occ_mod), np.int64), np.zeros(7, np.int64), np.zeros(K, np.int64),
+                np.zeros(F if burst_bits else 0, np.int64), np.full(12, -1, np.int64), np.zeros((PUMP_SLOTS, 6)),
+                np.full((PUMP_SLOTS, 3), -1, np.int64), np.zeros(len(sense.occ_mod), np.int64), np.zeros(7, np.int64), np.zeros(K, np.int64),
                 np.zeros(max(N, F), np.int64), np.zeros((sense.nf, 4), np.int64), np.zeros((sense.nf, 4), np.int64),
                 np.zeros(N, np.int64), np.zeros(N, np.int64), np.zeros(N, np.int64), np.zeros(2, np.uint64),
                 np.array([mem_init, mem_init], np.int64), new_drag_memo(drag_rectangles(robot)),
