@@ -159,3 +159,27 @@ def test_changed_controller_definition_is_refused_on_resume(tmp_path):
     (tmp_path / "r" / "manifest.json").write_text(json.dumps(manifest))
     with pytest.raises(MhpsimError, match="not a valid manifest"):
         run_study(st, tmp_path / "r", workers=1, quiet=True)
+
+
+def test_results_equal_the_concatenated_chunk_frames(tmp_path):
+    """load_results reads the chunks as one Arrow table: the same frame as concatenating each
+    chunk's own DataFrame (its former definition), also where a column is all missing in some
+    chunks (``contact_region`` of chunks where no trial reached the goal) and not in others: an
+    object column whose missing values are None (the concatenation mixed None and NaN)."""
+    import pyarrow.parquet as pq
+    from mhpsim.studies.runner import load_results
+    p = tmp_path / "mixed.toml"
+    p.write_text(TOML.replace("drag = [10.0, 20.0]", "duration = [5.0, 60.0]"))      # 5 s: nothing reached
+    study = load_toml(p)
+    df = run_study(study, tmp_path / "r", workers=1, quiet=True)
+    files = sorted((tmp_path / "r" / "chunks").glob("*.parquet"))
+    frames = [pq.read_table(f).to_pandas() for f in files]
+    assert any(f["contact_region"].isna().all() for f in frames) and any(f["contact_region"].notna().any() for f in frames)
+    ref = pd.concat(frames, ignore_index=True)
+    order = {c: i for i, c in enumerate(study.controllers)}
+    ref = ref.assign(_c=ref["controller"].map(order)).sort_values(["setting", "_c", "trial"], kind="stable")
+    ref = ref.drop(columns="_c").reset_index(drop=True)
+    ref["contact_region"] = ref["contact_region"].where(ref["contact_region"].notna(), None)   # NaN or None: None
+    got = load_results(tmp_path / "r")
+    pd.testing.assert_frame_equal(got, ref)
+    pd.testing.assert_frame_equal(got, df)

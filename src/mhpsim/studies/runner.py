@@ -686,7 +686,7 @@ def _run_dask(sd, todo, finished, scheduler, dask_local):
 
 def load_results(out):
     """All finished chunks of a run directory as one DataFrame, in a canonical order."""
-    import pandas as pd
+    import pyarrow as pa
     import pyarrow.parquet as pq
     out = Path(out)
     files = sorted((out / "chunks").glob("*.parquet"))
@@ -694,16 +694,30 @@ def load_results(out):
         files = [out / "results.parquet"]     # a finished run pruned to its combined table
     if not files:
         raise MhpsimError(f"{out} holds no results (no chunks/*.parquet)")
-    tables = []
-    for f in files:
+
+    def read(f):
         try:
             if not _chunk_ok(f):
                 raise ValueError("not a complete Parquet file")
-            tables.append(pq.read_table(f).to_pandas())
+            return pq.read_table(f)
         except Exception as e:        # pyarrow raises several types for damaged files
             raise MhpsimError(f"{f} is corrupt ({str(e).splitlines()[0][:80]}); run `mhpsim study run` "
                               "on the directory again to recompute it") from None
-    df = pd.concat(tables, ignore_index=True)
+    from concurrent.futures import ThreadPoolExecutor
+    with ThreadPoolExecutor(max_workers=4) as ex:     # a few ms of fixed cost per file: read in parallel
+        tables = list(ex.map(read, files))
+    # one Arrow table, then one conversion (a conversion per chunk cost most of the time); a column
+    # that is all missing in some chunk (Arrow type null) becomes an object column with None, as
+    # pandas.concat of the chunks' frames made it
+    nullable = {fld.name for t in tables for fld in t.schema if pa.types.is_null(fld.type)}
+    try:
+        df = pa.concat_tables(tables, promote_options="default").to_pandas()
+    except (pa.ArrowInvalid, pa.ArrowTypeError) as e:
+        raise MhpsimError(f"{out}: the chunks' columns do not agree ({str(e).splitlines()[0][:80]}); run "
+                          "`mhpsim study run` on a fresh directory") from None
+    for col in nullable:
+        if col in df.columns and df[col].dtype != object:
+            df[col] = df[col].astype(object).where(df[col].notna(), None)
     try:
         manifest = json.loads((out / "manifest.json").read_text())
         manifest["config"]["study"]["controllers"]
