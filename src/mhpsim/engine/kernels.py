@@ -1473,6 +1473,23 @@ def _boolean_control(sense, geom, ctl, noise, g, key_s, key_a, work, thrust, rec
 
 
 @njit(cache=True, inline="always")
+def _same_exceptions(work, n_exc, code, lines):
+    """Whether this step's exceptions (modules in list order and their input indices), rank code
+    and lines are the last call's (``work.exc_prev``, ``work.exc_key``): then their pump corrections
+    are the same sums of the same terms (``work.exc_sum``).  Stores this step's for the next call."""
+    prev, key = work.exc_prev, work.exc_key
+    same = key[0] == code and key[1] == lines and key[2] == n_exc
+    for i in range(n_exc):
+        m = work.exc_list[i]
+        mi = work.mod_idx[m]
+        if same and (prev[2 * i] != m or prev[2 * i + 1] != mi):
+            same = False
+        prev[2 * i], prev[2 * i + 1] = m, mi
+    key[0], key[1], key[2] = code, lines, n_exc
+    return same
+
+
+@njit(cache=True, inline="always")
 def _exception_pumps(ctl, sense, work, i, high):
     """Exception i this step: (its module m, its pump mask, its class's pump mask) under the lines
     ``high`` (lines << 2 nf); :func:`_float_pumps` and :func:`_census_pumps` correct the class sums
@@ -1511,15 +1528,24 @@ def _float_pumps(sense, ctl, noise, work, code, lines, key_a, from_table, n_exc,
                 work.memo_sum[slot, j] = thrust[j]
             key[0], key[1], key[2] = code, lines, count
     t0 = t1 = t2 = t3 = t4 = t5 = 0.0
-    for i in range(n_exc):
-        m, nm, tm = _exception_pumps(ctl, sense, work, i, high)
-        if nm == tm:
-            continue                        # pumps as its class's: nothing to correct
-        for t in range(ctl.mod_face_ptr[m], ctl.mod_face_ptr[m + 1]):
-            f = ctl.mod_faces[t]
-            c = _face_delta(ctl, f, nm, tm)
-            count += c
-            t0, t1, t2, t3, t4, t5 = _add_face(t0, t1, t2, t3, t4, t5, ctl.per_face, f, float(c))
+    if n_exc > 0 and _same_exceptions(work, n_exc, code, lines):
+        es = work.exc_sum                   # the corrections of the last step: the same terms
+        t0, t1, t2, t3, t4, t5 = es[0], es[1], es[2], es[3], es[4], es[5]
+        count += int(es[6])
+    elif n_exc > 0:
+        dc = 0
+        for i in range(n_exc):
+            m, nm, tm = _exception_pumps(ctl, sense, work, i, high)
+            if nm == tm:
+                continue                    # pumps as its class's: nothing to correct
+            for t in range(ctl.mod_face_ptr[m], ctl.mod_face_ptr[m + 1]):
+                f = ctl.mod_faces[t]
+                c = _face_delta(ctl, f, nm, tm)
+                dc += c
+                t0, t1, t2, t3, t4, t5 = _add_face(t0, t1, t2, t3, t4, t5, ctl.per_face, f, float(c))
+        count += dc
+        es = work.exc_sum
+        es[0], es[1], es[2], es[3], es[4], es[5], es[6] = t0, t1, t2, t3, t4, t5, float(dc)
     pa = noise.pa
     if pa > 0.0 and noise.model == BURST:
         for f in range(ctl.face_mod.shape[0]):
