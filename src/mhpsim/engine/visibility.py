@@ -102,7 +102,10 @@ def _entry_depth(tx, ty, x0, x1, y0, y1, z0, z1):
 
 
 @njit(cache=True)
-def _tables(cells, occ_mod, occ_face, nb, words, marks, depth):
+def _tables(cells, occ_mod, occ_face, nb, words, marks, depth, order, sure, far):
+    """Fill marks and depth; ``order`` (6, N): the cells by depth along each face direction
+    (nearest first), so that a bin whose depth is already no deeper than a cell's nearest point
+    skips that cell's corner rays (they cannot lower it: the same minimum, less work)."""
     O, N = occ_mod.shape[0], cells.shape[0]
     full = nb * nb
     one = np.uint64(1)
@@ -118,7 +121,8 @@ def _tables(cells, occ_mod, occ_face, nb, words, marks, depth):
         plane = cells[m, ax] + 1 if forward else cells[m, ax]
         px, py = cells[m, lx] + 0.5, cells[m, ly] + 0.5
         marked = 0
-        for j in range(N):
+        for jj in range(N):
+            j = order[f, jj]
             if forward:
                 z0 = float(cells[j, ax] - plane)
             else:
@@ -146,16 +150,26 @@ def _tables(cells, occ_mod, occ_face, nb, words, marks, depth):
                     # rays: the directions that meet a box are convex) meets the cube shrunk by eps
                     if bx == 0 or by == 0 or bx == nb - 1 or by == nb - 1:
                         continue                        # unbounded bins
+                    cur = depth[o, k]
+                    if max(z0, 0.0) >= cur:
+                        continue                        # every threshold of this cell is >= its depth
                     zmax = 0.0
-                    for cx in range(2):
-                        for cy in range(2):
-                            ze = _entry_depth(edge[bx + cx], edge[by + cy], x0 + _EPS, x0 + 1.0 - _EPS,
-                                              y0 + _EPS, y0 + 1.0 - _EPS, max(z0, 0.0) + _EPS, z0 + 1.0 - _EPS)
-                            zmax = max(zmax, ze)
+                    for c4 in range(4):
+                        ze = _entry_depth(edge[bx + (c4 & 1)], edge[by + (c4 >> 1)], x0 + _EPS, x0 + 1.0 - _EPS,
+                                          y0 + _EPS, y0 + 1.0 - _EPS, max(z0, 0.0) + _EPS, z0 + 1.0 - _EPS)
+                        zmax = max(zmax, ze)
+                        if zmax >= cur:
+                            break                       # cannot lower the depth (zmax only grows)
                     # stored as float32, rounded up (a larger threshold is still safe)
                     zs = np.float32(zmax * (1.0 + 1e-6) + 1e-6)
                     if zs < depth[o, k]:
                         depth[o, k] = zs
+        top = 0.0                                       # the sure bins and the far depth
+        for k in range(full):
+            if depth[o, k] < np.inf:
+                sure[o, k >> 6] |= one << np.uint64(k & 63)
+                top = max(top, np.float64(depth[o, k]) + _EPS)
+        far[o] = top
     return marked == full
 
 
@@ -176,12 +190,12 @@ def visibility_tables(cells: np.ndarray, occ_mod: np.ndarray, occ_face: np.ndarr
     B = fits[0]
     marks = np.zeros((O, words(B)), np.uint64)
     depth = np.full((O, B * B), np.inf, np.float32)
-    _tables(np.ascontiguousarray(cells, np.int64), np.ascontiguousarray(occ_mod, np.int64),
-            np.ascontiguousarray(occ_face, np.int64), B, words(B), marks, depth)
-    finite = np.isfinite(depth)
-    bits = np.zeros((O, 64 * words(B)), np.bool_)
-    bits[:, :B * B] = finite
-    sure = np.ascontiguousarray(np.packbits(bits, axis=1, bitorder="little").view("<u8").astype(np.uint64))
-    thresholds = np.where(finite, depth.astype(np.float64) + _EPS, 0.0)
-    far = thresholds.max(axis=1) if B else np.zeros(O)
-    return marks, sure, np.ascontiguousarray(far), depth
+    cells = np.ascontiguousarray(cells, np.int64)
+    order = np.empty((6, len(cells)), np.int64)
+    for f in range(6):
+        up = np.argsort(cells[:, f >> 1], kind="stable")
+        order[f] = up if f & 1 else up[::-1]
+    sure, far = np.zeros_like(marks), np.zeros(O)
+    _tables(cells, np.ascontiguousarray(occ_mod, np.int64), np.ascontiguousarray(occ_face, np.int64), B, words(B),
+            marks, depth, order, sure, far)
+    return marks, sure, far, depth
