@@ -687,12 +687,23 @@ def sight_table(sense, nb, o, z, rx, ry):
     shape, not a constant of :mod:`mhpsim.engine.visibility`: compiled code is cached per file)."""
     if nb == 0 or not z > 0.0:               # no tables (too large a robot), or behind
         return UNDECIDED
-    k = _dir_bin(rx, ry, z, nb)
-    w, bit = k >> 6, np.uint64(k & 63)
-    if (sense.occ_bins[o, w] >> bit) & np.uint64(1) == 0:
+    return _bin_verdict(sense, o, z, _dir_bin(rx, ry, z, nb))
+
+
+@njit(cache=True, inline="always")
+def _bin_verdict(sense, o, z, k):
+    """:func:`sight_table`'s verdict for face o, a goal at depth z > 0 in the face's bin k."""
+    if (sense.occ_bins[o, k >> 6] >> np.uint64(k & 63)) & np.uint64(1) == 0:
         return CLEAR
+    return _marked_verdict(sense, o, z, k)
+
+
+@njit(cache=True, inline="always")
+def _marked_verdict(sense, o, z, k):
+    """BLOCKED or UNDECIDED for face o, a goal at depth z > 0 in its bin k, a marked bin: beyond
+    the face's far depth the bin's sure bit decides, nearer the bin's own depth."""
     if z > sense.occ_far[o]:
-        return BLOCKED if (sense.occ_sure[o, w] >> bit) & np.uint64(1) else UNDECIDED
+        return BLOCKED if (sense.occ_sure[o, k >> 6] >> np.uint64(k & 63)) & np.uint64(1) else UNDECIDED
     if z > sense.occ_depth[o, k] + 1e-9:
         return BLOCKED
     return UNDECIDED
@@ -859,8 +870,8 @@ def occlusion_exceptions(sense, geom, g, cls_idx, work, n_exc, code):
     Per direction, three passes: every candidate's table bin (branch-free, so that it compiles
     to vector code: ``error_model="numpy"`` drops the division's zero check, and no division
     here can be by zero: z > 0 where the bin is used), then the list of those whose bin is
-    marked (branch-free), then those in candidate order: the far depth or the bin's depth,
-    the traversal where the table is undecided, and the exceptions.  The same verdicts, in the
+    marked (branch-free), then those in candidate order: the table's verdict for a marked bin
+    (:func:`_marked_verdict`), the traversal where it is undecided, and the exceptions.  The same verdicts, in the
     same order, as :func:`sight_verdict` face by face.
     """
     nocc = sense.occ_mod.shape[0]
@@ -915,15 +926,8 @@ def occlusion_exceptions(sense, geom, g, cls_idx, work, n_exc, code):
         for j in range(nl):
             i = look[j]
             o = cand[c0 + i]
-            z, k = zs[i], ks[i]
-            if nb == 0 or not z > 0.0:
-                vis = UNDECIDED
-            elif z > sense.occ_far[o]:
-                vis = BLOCKED if (sense.occ_sure[o, k >> 6] >> np.uint64(k & 63)) & one else UNDECIDED
-            elif z > sense.occ_depth[o, k] + 1e-9:
-                vis = BLOCKED
-            else:
-                vis = UNDECIDED
+            z = zs[i]
+            vis = UNDECIDED if nb == 0 or not z > 0.0 else _marked_verdict(sense, o, z, ks[i])
             m = sense.occ_mod[o]
             if vis == UNDECIDED:
                 vis = _traced(sense, geom, work, o, m, f, gl)
