@@ -551,12 +551,20 @@ def lines_monotone(line_table: np.ndarray, nf: int) -> bool:
     return True
 
 
-@functools.lru_cache(maxsize=64)
-def _lines_gated(line_bytes: bytes, pump_bytes: bytes, nf: int) -> bool:
-    """``BooleanTables.lines_gated`` of a controller's tables (as bytes: a study builds a plan per
-    robot and controller, and this depends on the controller alone)."""
-    line_table, pump_table = np.frombuffer(line_bytes, np.uint8), np.frombuffer(pump_bytes, np.uint8)
-    return lines_monotone(line_table, nf) and not pumps_read_goal(pump_table, nf)
+_GATED: dict = {}
+
+
+def _lines_gated(line_table: np.ndarray, pump_table: np.ndarray, nf: int) -> bool:
+    """``BooleanTables.lines_gated`` of a controller's tables, kept by a digest of them (a study
+    builds a plan per robot and controller, and this depends on the controller alone; the digest,
+    not the tables, is kept, so the cache holds a few bytes per controller)."""
+    import hashlib
+    h = hashlib.sha256(line_table.tobytes())
+    h.update(pump_table.tobytes())
+    key = (h.hexdigest(), nf)
+    if key not in _GATED:
+        _GATED[key] = lines_monotone(line_table, nf) and not pumps_read_goal(pump_table, nf)
+    return _GATED[key]
 
 
 def pumps_read_goal(pump_table: np.ndarray, nf: int) -> bool:
@@ -598,7 +606,7 @@ def boolean_tables(robot: Robot, ctl, per_face: np.ndarray, sense: Sense) -> Boo
     empty = (np.zeros((0, K), np.int64), np.zeros(0, np.int64), np.zeros((0, 1 << M, 6)), np.zeros((0, 1 << M), np.int64))
     census = pump_census(robot, per_face, sense, face_mod, face_bit)
     base = BooleanTables(robot.n_faces, line_table, pump_table, cls_nface, cls_wrench, per_face, face_mod, face_bit,
-                         ptr, order, *census, _lines_gated(line_table.tobytes(), pump_table.tobytes(), robot.n_faces),
+                         ptr, order, *census, _lines_gated(line_table, pump_table, robot.n_faces),
                          M, mem_src, False, *empty)
     if R * K > MAX_TABLE or R * (1 << M) * 7 > MAX_TABLE or mem:
         return base
