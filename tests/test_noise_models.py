@@ -159,10 +159,12 @@ def test_noise_model_parameters_are_checked():
     assert Params().as_dict()["noise_model"] == "replace"
 
 
-def test_stream_hits_give_the_uniform_comparisons_exactly():
-    """kernels.stream_hits (53-bit integer thresholds, branch-free) lists exactly the elements whose
-    uniform (rng.uniforms, the oracle's stream) is below p, or at or above p, also for p equal to a
-    drawn uniform and for p one ulp above a small one (where p * 2^53 is not an integer)."""
+def test_actuation_draws_give_the_uniform_comparisons_exactly():
+    """kernels.actuation_draws (53-bit integer thresholds, branch-free) and kernels.nonzero_list give
+    exactly the oracle's verdicts on its uniforms (rng.uniforms of the actuation stream): replaced iff
+    u < p, drawn on iff u >= p / 2, also for p equal to a drawn uniform and for p one ulp above a
+    small one (where p * 2^53 is not an integer)."""
+    from collections import namedtuple
     from mhpsim.engine.plan import uniform_threshold
     n = 20000
     key = rng.keys(3, np.array([5]), 17, rng.ACTUATION)[0]
@@ -170,13 +172,16 @@ def test_stream_hits_give_the_uniform_comparisons_exactly():
     small = u[u < 2.0 ** -10]
     assert len(small) > 0
     ps = [0.0, 1.0, 0.5, 0.25, 0.1, 1 / 3, 0.9, 5e-324, 1 - 2 ** -53, float(u[7]), float(small[0]),
-          float(np.nextafter(small[0], 1.0)), float(np.nextafter(small[0], 0.0)), float(np.nextafter(u[11], 1.0))]
-    out = np.zeros(n, np.int64)
+          float(np.nextafter(small[0], 1.0)), float(np.nextafter(small[0], 0.0)), float(np.nextafter(u[11], 1.0)),
+          2 * float(u[13])]
+    Thr = namedtuple("Thr", "pa_bits pa_half_bits")
+    act, out = np.zeros(n, np.int64), np.zeros(n, np.int64)
     for p in ps:
-        for below in (True, False):
-            c = kernels.stream_hits(key, n, uniform_threshold(p), below, out)
-            want = np.nonzero(u < p)[0] if below else np.nonzero(u >= p)[0]
-            assert c == len(want) and np.array_equal(out[:c], want), (p, below)
+        kernels.actuation_draws(Thr(uniform_threshold(p), uniform_threshold(p / 2)), key, n, act)
+        want = np.where(u < p, np.where(u >= p / 2, 2, 1), 0)
+        assert np.array_equal(act, want), p
+        c = kernels.nonzero_list(act, n, out)
+        assert np.array_equal(out[:c], np.nonzero(u < p)[0]), p
 
 
 @pytest.mark.parametrize("model,name,robot,ps,pa,contact", [

@@ -76,20 +76,6 @@ def uniform(key, e):
 
 
 @njit(cache=True, inline="always")
-def stream_hits(key, n, thr, below, out):
-    """The elements e < n of a stream with ``uniform(key, e) < p`` (``below``) or ``>= p`` (not
-    ``below``), in increasing order, into out[:count]; returns count.  ``thr`` is
-    :func:`mhpsim.engine.plan.uniform_threshold` of p: the same verdicts as comparing the uniform,
-    on its 53 bits.  Branch-free (the verdicts are unpredictable at the noise levels studied)."""
-    count = 0
-    for e in range(n):
-        bits = mix(key + np.uint64(e) * _GOLDEN) >> _U11
-        out[count] = e
-        count += 1 if (bits < thr) == below else 0
-    return count
-
-
-@njit(cache=True, inline="always")
 def draw(cdf, u):
     """Smallest i with u < cdf[i] (inverse CDF; the last entry is 1)."""
     lo, hi = 0, len(cdf) - 1
@@ -1094,9 +1080,34 @@ def sensor_masks(noise, key_s, n, masks):
 
 
 @njit(cache=True, inline="always")
+def actuation_draws(noise, key_a, n, act):
+    """The actuation-noise draws of the n actuated faces this step into act[:n]: 0 (face f's pump as
+    commanded), 1 (replaced, drawn off) or 2 (replaced, drawn on), from the top 53 bits of element f
+    of the actuation stream: ``uniform(key_a, f) < pa`` replaces the pump, and it is drawn on iff
+    ``uniform(key_a, f) >= pa / 2`` (the verdicts of :func:`pump_hit`; flip reads only whether
+    act[f] is nonzero).  One loop without a branch over contiguous faces: it vectorizes, and the
+    element's counter key_a + f golden is carried from face to face (an addition, no multiplication:
+    the multiplications of the mix are what this loop costs)."""
+    z = key_a
+    for f in range(np.uint64(n)):
+        b = mix(z) >> _U11
+        act[f] = np.int64(b < noise.pa_bits) * (1 + np.int64(b >= noise.pa_half_bits))
+        z += _GOLDEN
+
+
+@njit(cache=True, inline="always")
+def replaced_pump(noise, a, cur):
+    """Pump state after the actuation draw a (:func:`actuation_draws`) of a pump commanded cur: flip
+    negates a replaced pump, replace and held take its drawn state (a - 1)."""
+    if noise.model == FLIP:
+        return cur ^ np.int64(a != 0)
+    return cur + np.int64(a > 0) * (a - 1 - cur)
+
+
+@njit(cache=True, inline="always")
 def nonzero_list(a, n, out):
     """The indices j < n with a[j] != 0, in increasing order, into out[:count]; returns count
-    (without a branch, as :func:`stream_hits`)."""
+    (without a branch: the verdicts are unpredictable at the noise levels studied)."""
     count = 0
     for j in range(n):
         out[count] = j
@@ -1560,12 +1571,13 @@ def _float_pumps(sense, ctl, noise, work, code, lines, key_a, from_table, n_exc,
                 count += c
                 t0, t1, t2, t3, t4, t5 = _add_face(t0, t1, t2, t3, t4, t5, ctl.per_face, f, float(c))
     elif pa > 0.0:
-        hits = work.hit_list
-        for i in range(stream_hits(key_a, ctl.face_mod.shape[0], noise.pa_bits, True, hits)):
+        hits, act, F = work.hit_list, work.act_draw, ctl.face_mod.shape[0]
+        actuation_draws(noise, key_a, F, act)
+        for i in range(nonzero_list(act, F, hits)):
             f = hits[i]                                 # uniform(key_a, f) < pa: replaced
             idx = _module_idx(ctl, sense, work, code, ctl.face_mod[f], from_table)
             cur = (ctl.pump_table[idx | high] >> ctl.face_bit[f]) & 1
-            c = pump_hit(noise, uniform(key_a, f), cur) - cur
+            c = replaced_pump(noise, act[f], cur) - cur
             count += c
             t0, t1, t2, t3, t4, t5 = _add_face(t0, t1, t2, t3, t4, t5, ctl.per_face, f, float(c))
     thrust[0] += t0
@@ -1605,17 +1617,18 @@ def _census_pumps(sense, ctl, noise, work, code, lines, key_a, dense, n_exc, thr
     pa = noise.pa
     if pa > 0.0 and not dense:              # (dense: in census_dense)
         burst = noise.model == BURST
-        hits = work.hit_list
-        n_hit = ctl.face_mod.shape[0] if burst else stream_hits(key_a, ctl.face_mod.shape[0], noise.pa_bits, True, hits)
+        hits, act, F = work.hit_list, work.act_draw, ctl.face_mod.shape[0]
+        if not burst:
+            actuation_draws(noise, key_a, F, act)
+        n_hit = F if burst else nonzero_list(act, F, hits)
         for h in range(n_hit):
             f = h if burst else hits[h]
-            u = uniform(key_a, f)
-            if burst and not burst_hit(noise, work, f, u):
+            if burst and not burst_hit(noise, work, f, uniform(key_a, f)):
                 continue
             m = ctl.face_mod[f]
             idx = _module_idx(ctl, sense, work, code, m, False)
             cur = (ctl.pump_table[idx | high] >> ctl.face_bit[f]) & 1
-            new = work.pump_val[f] if burst else pump_hit(noise, u, cur)
+            new = work.pump_val[f] if burst else replaced_pump(noise, act[f], cur)
             census_face(census, ctl, f, new - cur)
     return census_wrench(ctl, census, thrust)
 

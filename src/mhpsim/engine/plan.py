@@ -147,7 +147,7 @@ noise); pa_half_bits: :func:`uniform_threshold` of pa / 2 (a replaced pump is on
 Work = namedtuple("Work", "ranks cls_idx cls_pmask exc_list mod_idx exc_count gl R g rel thrust x v w q rec_pumps "
                            "rec_d pump_on prev qs_cache qs_n qs_ws qs_wm occ_witness occ_cgeo occ_z occ_bin occ_look goal_w goal_u goal_i goal_key "
                            "burst_end burst_val burst_act burst_on burst_n burst_k pump_end pump_val memo memo_sum pump_key occ_cand "
-                           "occ_cand_ptr drv_cls hit_list census census_memo dense_idx dense_pm held_masks held_key mem drag_memo line_wit exc_prev exc_key exc_sum")
+                           "occ_cand_ptr drv_cls hit_list census census_memo dense_idx dense_pm held_masks held_key mem drag_memo line_wit exc_prev exc_key exc_sum act_draw")
 Work.__doc__ = """Scratch of one thread: per-class and per-module buffers, the body state and recording rows;
 memo (12,): the rank code that cls_idx holds (memo[1..3] unused), a cache of class pump sums: slot
 lines % PUMP_SLOTS holds in pump_key (PUMP_SLOTS, 3) the (code, lines) whose class pump sum memo_sum
@@ -171,7 +171,8 @@ kernel's scratch (:func:`new_drag_memo`); line_wit (MAX_LINES,) per line the mod
 :func:`mhpsim.engine.kernels.gated_lines` last settled it (-1: none yet; a hint that changes no result);
 exc_prev (2N,) the last step's exceptions (module, input index) in list order, exc_key (3,) its rank code,
 lines and number of exceptions, exc_sum (7,) their pump corrections (wrench, count): reused while the
-three agree (:func:`mhpsim.engine.kernels._same_exceptions`)"""
+three agree (:func:`mhpsim.engine.kernels._same_exceptions`); act_draw (F,) each actuated face's
+actuation-noise draw this step (:func:`mhpsim.engine.kernels.actuation_draws`; burst: its burst's state)"""
 Out = namedtuple("Out", "done_step reached final_dist pump_count final_g status goals_reached goal_steps")
 Out.__doc__ = """Per trial (B,): done_step, reached, final_dist, pump_count, final_g (B, 3) body frame,
 status; goals_reached (B,) and goal_steps (B, W) the waypoints touched by face 1 and when (W = 0
@@ -489,7 +490,7 @@ def new_work(robot: Robot, sense: Sense, burst_bits: int = 0, mem_init: int = 0)
                 np.zeros(N, np.int64), np.zeros(N, np.int64), np.zeros(N, np.int64), np.zeros(2, np.uint64),
                 np.array([mem_init, mem_init], np.int64), new_drag_memo(drag_rectangles(robot)),
                 np.full(MAX_LINES, -1, np.int64), np.zeros(2 * max(N, 1), np.int64), np.full(3, -1, np.int64),
-                np.zeros(7))
+                np.zeros(7), np.zeros(F, np.int64))
 
 
 # ---------------------------------------------------------------- controller structures
