@@ -85,6 +85,35 @@ def test_table_and_class_evaluation_agree(monkeypatch):
     trials_mod._PLANS.clear()
 
 
+@pytest.mark.parametrize("name,robot,kw", [("3d-2sp", box((4, 3, 3)), {}), ("3d-0sp", box((2, 3, 2)), {}),
+                                           ("2d-1sp", box((5, 3)), {}),
+                                           ("3d-5sp", box((3, 3, 3)), dict(goal_motion="circle:3:200"))],
+                         ids=lambda x: getattr(x, "name", x))
+def test_the_table_kernel_runs_the_same_trials_as_the_general_one(name, robot, kw):
+    """kernels.run_table (picked for a table-only plan with dynamics and no recording, so that such
+    a run compiles no noise, sight-line or recording code) gives every output of kernels.run_boolean
+    bit for bit; recorded, noisy, quasi-static and non-box plans get run_boolean."""
+    ctl = controllers.get(name)
+    p = Params(distance=robot.bounding_radius + 6.0, duration=150.0, **kw)
+    pl = Plan(robot, ctl, p)
+    assert pl.kernel_for(0) is kernels.run_table and pl.kernel_for(5) is kernels.run_boolean
+    idx = np.arange(9)
+    q0 = initial_quaternions(robot, 4, idx)
+    outs = []
+    for kern in (kernels.run_table, kernels.run_boolean):
+        out, rec = pl.new_out(len(idx)), pl.new_rec(len(idx), 0)
+        kern(pl.body, pl.motion, pl.drag, pl.axis_res, pl.geometry, pl.sense, pl.control, pl.noise,
+             *pl.new_works(), np.uint64(4), idx, q0, out, rec)
+        outs.append(out)
+    assert outs[0].done_step.min() > 0
+    for name_, a in outs[0]._asdict().items():
+        np.testing.assert_array_equal(a, getattr(outs[1], name_), err_msg=name_)
+    for other in (Params(distance=p.distance, sensor_noise=0.1), Params(distance=p.distance, actuation_noise=0.1),
+                  Params(distance=p.distance, quasi_static=True)):
+        assert Plan(robot, ctl, other).kernel_for(0) is kernels.run_boolean
+    assert Plan(CORNER, controllers.get("3d-2sp"), Params(distance=10.0)).kernel_for(0) is kernels.run_boolean
+
+
 def _z(a, b):
     se = np.sqrt(a.var() / len(a) + b.var() / len(b))
     return 0.0 if se == 0 else abs(a.mean() - b.mean()) / se

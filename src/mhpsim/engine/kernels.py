@@ -2294,6 +2294,29 @@ def run_boolean(body, motion, drag, axis_res, geom, sense, ctl, noise, work, see
 
 
 @njit(cache=True, nogil=True, _nrt=False)
+def run_table(body, motion, drag, axis_res, geom, sense, ctl, noise, work, seed, trials, q0, out, rec):
+    """:func:`run_boolean` for the commonest mode, where no module can read differently from its
+    class (a Boolean controller with a class table on a box robot, no noise), with dynamics (not
+    quasi-static) and no recording: each step's lines, wrench and pump count come straight from the
+    class table (:func:`table_control`), the same arithmetic as run_boolean's table path.  A kernel of
+    its own so that such a run compiles none of the noise, sight-line, recording and quasi-static
+    code (docs/performance.md "Compile time"); the same arguments as run_boolean (``noise`` and
+    ``rec`` unused).  :meth:`mhpsim.engine.plan.Plan.kernel_for` picks it."""
+    for b in range(trials.shape[0]):
+        _start_trial(motion, body, work, seed, trials, q0, b, out)
+        count = 0
+        for k in range(body.n_steps + 1):
+            if _contact_check(body, geom, motion, work, out, seed, trials[b], b, k):
+                break
+            n_on, lines = table_control(sense, ctl, work.g, work.ranks, work.thrust)
+            count += n_on
+            integrate(body, drag, work.drag_memo, work.thrust, work.x, work.v, work.q, work.w, work.R)
+            if _non_finite(out, b, k, work.x):
+                break
+        out.pump_count[b] = count
+
+
+@njit(cache=True, nogil=True, _nrt=False)
 def run_central(body, motion, drag, axis_res, geom, sense, cent, noise, work, seed, trials, q0, out, rec):
     """As :func:`run_boolean`, for the centralized controller (``cent``)."""
     g, thrust, prev = work.g, work.thrust, work.prev

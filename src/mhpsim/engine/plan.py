@@ -901,7 +901,7 @@ def _notice_compile(kernel) -> None:
     except AttributeError:          # another Numba version: say nothing rather than guess
         return
     if not os.path.exists(index):
-        print("mhpsim: compiling the engine on first use (about 20 s, once; cached afterwards)",
+        print("mhpsim: compiling the engine on first use (15 s to a minute, once per kind of run; cached afterwards)",
               file=sys.stderr, flush=True)
 
 
@@ -969,12 +969,26 @@ class Plan(Physics):
             if params.noise_model == "burst" else 0
 
     @property
-    def kernel(self):
+    def table_only(self) -> bool:
+        """Whether every module reads as its contact class at every step: a Boolean controller with
+        a class table on a robot without occludable faces (a box), without noise."""
+        return (self.kind == "boolean" and bool(self.control.has_table) and len(self.sense.occ_mod) == 0
+                and self.noise.ps == 0.0 and self.noise.pa == 0.0)
+
+    def kernel_for(self, stride: int = 0):
+        """The trial kernel of this plan for a run recorded every ``stride`` steps (0: none):
+        :func:`~mhpsim.engine.kernels.run_table` for a table-only plan with dynamics and no
+        recording (the smallest kernel to compile; the same trials as run_boolean's table path),
+        else run_boolean, run_central or :func:`~mhpsim.engine.stateful.run_stateful`."""
         from mhpsim.engine import kernels
         if self.kind == "stateful":
             from mhpsim.engine import stateful
             return stateful.run_stateful
-        return kernels.run_boolean if self.kind == "boolean" else kernels.run_central
+        if self.kind == "centralized":
+            return kernels.run_central
+        if stride <= 0 and self.table_only and not self.body.quasi_static:
+            return kernels.run_table
+        return kernels.run_boolean
 
     def new_works(self) -> tuple:
         """The scratch of one thread (the kernel's ``work`` and, with state, ``sw`` arguments)."""
@@ -999,7 +1013,7 @@ class Plan(Physics):
         out, rec = self.new_out(B), self.new_rec(B, stride)
         trials = np.array(trials, dtype=np.int64, order="C", copy=True)
         q0 = np.array(q0, dtype=float, order="C", copy=True)
-        kernel = self.kernel
+        kernel = self.kernel_for(stride)
         _notice_compile(kernel)
         args = (self.body, self.motion, self.drag, self.axis_res, self.geometry, self.sense, self.control, self.noise)
 
