@@ -1073,10 +1073,16 @@ def sensor_masks(noise, key_s, n, masks):
     """masks[j] (j < n) = the sensor mask of module j this step: the 64 bits of element j of the
     step's stream through the alias table of every mask (0: the module is not changed; its law in
     ``noise.alias_word``, :func:`mhpsim.engine.plan.alias_words`).  One mix and one table load an
-    element, no branch; unsigned indices (no wraparound test, which kept the loop from vectorizing)."""
-    for j in range(n):
-        u = np.uint64(j)
-        masks[u] = np.int64(alias_draw(noise.alias_word, noise.alias_bits, mix(key_s + u * _GOLDEN)))
+    element, no branch; unsigned indices (no wraparound test, which kept the loop from vectorizing).
+    Two loops: the mixes alone (the stream's counter carried from element to element: no
+    multiplication by the index; this loop vectorizes), then the table (its loads kept the mixes
+    from vectorizing when they shared a loop)."""
+    z = key_s
+    for j in range(np.uint64(n)):
+        masks[j] = np.int64(mix(z))
+        z += _GOLDEN
+    for j in range(np.uint64(n)):
+        masks[j] = np.int64(alias_draw(noise.alias_word, noise.alias_bits, np.uint64(masks[j])))
 
 
 @njit(cache=True, inline="always")
@@ -1258,8 +1264,9 @@ def census_classes(ctl, cls_idx, high, census):
 
 @njit(cache=True, inline="always")
 def census_dense(noise, ctl, work, high, key_a, census):
-    """The census of every surface module's pumps from its inputs ``work.dense_idx``, class by class
-    (a class's modules share their outer faces), each direction's sums in registers; with actuation
+    """The census of every surface module's pumps from its inputs ``work.dense_idx``: each module's
+    pump mask, then the actuated faces direction by direction (``Noise.dir_*``: one loop each, the
+    sums in registers; integers, so the order is free); with actuation
     noise (not burst) each face's pump is replaced there too (the draw of :func:`pump_hit`, on the
     53 bits of element f of the actuation stream: the same pumps as the exception path's)."""
     nf = ctl.nf
@@ -1267,10 +1274,7 @@ def census_dense(noise, ctl, work, high, key_a, census):
     for j in range(noise.surf_mod.shape[0]):
         u = np.uint64(j)
         pm[u] = ctl.pump_table[np.uint64(work.dense_idx[u] | high)]
-    for i in range(nf):
-        for j in range(4):
-            census[i, j] = 0
-    cx, cy, cz = noise.dense_cell[0], noise.dense_cell[1], noise.dense_cell[2]     # rows: vectorized
+    cx, cy, cz = noise.dir_cell[0], noise.dir_cell[1], noise.dir_cell[2]     # rows: vectorized
     act = work.hit_list
     if noise.pa > 0.0 and noise.model == BURST:
         # each pump's burst (burst_hit without a branch): a hit (u < pa) (re)starts it with the
@@ -1283,52 +1287,48 @@ def census_dense(noise, ctl, work, high, key_a, census):
             work.pump_end[u] += hit * (kk + noise.hold - work.pump_end[u])
             work.pump_val[u] += hit * (np.int64(b >= noise.pa_half_bits) - work.pump_val[u])
             act[u] = np.int64(work.pump_end[u] > kk) * (1 + work.pump_val[u])
-    for k in range(noise.dense_ptr.shape[0] - 1):
-        lo, hi = noise.dense_ptr[k], noise.dense_ptr[k + 1]
-        for i in range(nf):
-            if lo == hi or ctl.cls_nface[k, i] == 0:
-                continue
-            n = x = y = z = 0
-            if noise.pa > 0.0 and noise.model == BURST:
-                fr = noise.dense_face[i]
-                for jj in range(lo, hi):
-                    u = np.uint64(jj)
-                    c = (pm[u] >> i) & 1
-                    a = act[np.uint64(fr[u])]           # 0: as commanded, 1: off, 2: on (a burst)
-                    c += np.int64(a > 0) * (a - 1 - c)
-                    on = -c
-                    n += c
-                    x += cx[u] & on
-                    y += cy[u] & on
-                    z += cz[u] & on
-            elif noise.pa > 0.0:
-                fr = noise.dense_face[i]
-                flip = noise.model == FLIP
-                for jj in range(lo, hi):
-                    u = np.uint64(jj)
-                    c = (pm[u] >> i) & 1
-                    b = mix(key_a + np.uint64(fr[u]) * _GOLDEN) >> _U11
-                    hit = np.int64(b < noise.pa_bits)
-                    new = 1 - c if flip else np.int64(b >= noise.pa_half_bits)
-                    c += hit * (new - c)
-                    on = -c
-                    n += c
-                    x += cx[u] & on
-                    y += cy[u] & on
-                    z += cz[u] & on
-            else:
-                for jj in range(lo, hi):
-                    u = np.uint64(jj)       # unsigned: no wraparound test, so the loop vectorizes
-                    c = (pm[u] >> i) & 1
-                    on = -c                 # all ones or zero: a mask, no multiplication
-                    n += c
-                    x += cx[u] & on
-                    y += cy[u] & on
-                    z += cz[u] & on
-            census[i, 0] += n
-            census[i, 1] += x
-            census[i, 2] += y
-            census[i, 3] += z
+    pos, fr = noise.dir_pos, noise.dir_face
+    for i in range(nf):                 # direction by direction: one long loop each, which vectorizes
+        lo, hi = noise.dir_ptr[i], noise.dir_ptr[i + 1]
+        n = x = y = z = 0
+        if noise.pa > 0.0 and noise.model == BURST:
+            for t in range(lo, hi):
+                u = np.uint64(t)
+                c = (pm[np.uint64(pos[u])] >> i) & 1
+                a = act[np.uint64(fr[u])]           # 0: as commanded, 1: off, 2: on (a burst)
+                c += np.int64(a > 0) * (a - 1 - c)
+                on = -c
+                n += c
+                x += cx[u] & on
+                y += cy[u] & on
+                z += cz[u] & on
+        elif noise.pa > 0.0:
+            flip = noise.model == FLIP
+            for t in range(lo, hi):
+                u = np.uint64(t)
+                c = (pm[np.uint64(pos[u])] >> i) & 1
+                b = mix(key_a + noise.dir_step[u]) >> _U11        # element fr[u] of the stream
+                hit = np.int64(b < noise.pa_bits)
+                new = 1 - c if flip else np.int64(b >= noise.pa_half_bits)
+                c += hit * (new - c)
+                on = -c
+                n += c
+                x += cx[u] & on
+                y += cy[u] & on
+                z += cz[u] & on
+        else:
+            for t in range(lo, hi):
+                u = np.uint64(t)            # unsigned: no wraparound test, so the loop vectorizes
+                c = (pm[np.uint64(pos[u])] >> i) & 1
+                on = -c                     # all ones or zero: a mask, no multiplication
+                n += c
+                x += cx[u] & on
+                y += cy[u] & on
+                z += cz[u] & on
+        census[i, 0] = n
+        census[i, 1] = x
+        census[i, 2] = y
+        census[i, 3] = z
 
 
 @njit(cache=True, inline="always")

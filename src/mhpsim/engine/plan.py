@@ -30,6 +30,7 @@ from concurrent.futures import ThreadPoolExecutor
 import numpy as np
 
 from mhpsim.controllers.boolean import MAX_LINES
+from mhpsim.engine.rng import GOLDEN
 from mhpsim.engine.visibility import visibility_tables
 from mhpsim.errors import MhpsimError
 from mhpsim.model.robot import FACE_AXIS, FACE_SIGN, RHO, Robot
@@ -126,7 +127,8 @@ Central = namedtuple("Central", "dim a_pinv b_pinv per_face lam_length tau_t tau
 Central.__doc__ = """a_pinv, b_pinv (F, 3) pseudo-inverse allocation; per_face (F, 6); gains."""
 
 Noise = namedtuple("Noise", "model hold ps pa shift alias_bits alias_word surf_mod int_class int_cdf "
-                             "pa_bits pa_half_bits dense dense_pos dense_ptr dense_cell dense_face")
+                             "pa_bits pa_half_bits dense dense_pos dense_ptr dir_ptr dir_pos "
+                             "dir_cell dir_face dir_step")
 Noise.__doc__ = """model: 0 replace, 1 flip, 2 held, 3 burst (docs/model.md "Noise models");
 ps, pa: sensor and actuation noise; shift: nf (goal sensors) or 0 (contact too);
 hold: steps a burst lasts (burst model);
@@ -139,10 +141,14 @@ int_class: the interior modules' class (-1: none); int_cdf (2^M,) CDF of their l
 pa_bits: :func:`uniform_threshold` of pa; dense: every surface module's inputs and pumps are
 evaluated in turn, without exceptions (:func:`mhpsim.engine.kernels.dense_sensor_noise`; the census
 is exact, so the trials are the same either way; chosen for speed where a module is changed with
-probability >= DENSE_HIT_PROB); dense_pos (N,) each module's place in surf_mod (-1: interior),
-dense_cell (3, S) int64 their cells (as BooleanTables.face_cell; one row per axis), dense_face
-(nf, S) the actuated face of each module in each direction (-1: none; (nf, 0) without actuation
-noise); pa_half_bits: :func:`uniform_threshold` of pa / 2 (a replaced pump is on iff u >= pa / 2)."""
+probability >= DENSE_HIT_PROB); dense_pos (N,) each module's place in surf_mod (-1: interior);
+pa_half_bits: :func:`uniform_threshold` of pa / 2 (a replaced pump is on iff u >= pa / 2);
+the actuated faces by direction, for the dense census: direction i's at dir_ptr[i]:dir_ptr[i + 1]
+(dir_ptr (nf + 1,)), each with its module's place in surf_mod dir_pos (F,), that module's cell
+dir_cell (3, F) int64 (from the robot's least corner, as BooleanTables.face_cell; one row per
+axis), the face's index dir_face (F,) (its actuation stream
+element) and dir_step (F,) uint64 that index times the stream's golden increment (the element's
+offset from the step's key, :func:`mhpsim.engine.kernels.uniform`, without a multiplication a step)."""
 
 Work = namedtuple("Work", "ranks cls_idx cls_pmask exc_list mod_idx exc_count gl R g rel thrust x v w q rec_pumps "
                            "rec_d pump_on prev qs_cache qs_n qs_ws qs_wm occ_witness occ_cgeo occ_z occ_bin occ_look goal_w goal_u goal_i goal_key "
@@ -813,9 +819,9 @@ def uniform_threshold(p: float) -> np.uint64:
 DENSE_HIT_PROB = 0.1
 
 
-def _surface(robot: Robot, sense: Sense, surf: np.ndarray, faces: bool):
-    """(surf_mod (S,) grouped by class, then (dense_pos (N,), dense_ptr (K + 1,), dense_cell (3, S),
-    dense_face (nf, S), or (nf, 0) unless ``faces``) of :class:`Noise`)."""
+def _surface(robot: Robot, sense: Sense, surf: np.ndarray):
+    """(surf_mod (S,) grouped by class, then (dense_pos (N,), dense_ptr (K + 1,), dir_ptr, dir_pos,
+    dir_cell, dir_face, dir_step) of :class:`Noise`)."""
     surf = np.asarray(surf, np.int64)
     K = len(sense.cls_code)
     surf = surf[np.argsort(sense.mod_class[surf], kind="stable")]
@@ -825,12 +831,16 @@ def _surface(robot: Robot, sense: Sense, surf: np.ndarray, faces: bool):
     np.add.at(ptr, sense.mod_class[surf] + 1, 1)
     cells = np.asarray(robot.cells, np.int64)
     rel = cells - cells.min(axis=0) if len(cells) else cells
-    dense_face = np.full((robot.n_faces, len(surf) if faces else 0), -1, np.int64)
-    if faces:
-        face_mod, face_bit = faces_of(robot)
-        ok = pos[face_mod] >= 0
-        dense_face[face_bit[ok], pos[face_mod[ok]]] = np.nonzero(ok)[0]
-    return _c(surf), (_c(pos), _c(np.cumsum(ptr)), _c(rel[surf].T, np.int64), dense_face)
+    # the actuated faces by direction, then by their module's place (a module with an actuated face
+    # has an outer face, so it is in surf)
+    face_mod, face_bit = faces_of(robot)
+    order = np.lexsort((pos[face_mod], face_bit))
+    dir_ptr = np.zeros(robot.n_faces + 1, np.int64)
+    np.add.at(dir_ptr, face_bit + 1, 1)
+    with np.errstate(over="ignore"):
+        step = order.astype(np.uint64) * GOLDEN         # modulo 2^64, as in the kernels
+    return _c(surf), (_c(pos), _c(np.cumsum(ptr)), _c(np.cumsum(dir_ptr)), _c(pos[face_mod][order]),
+                      _c(rel[face_mod[order]].T, np.int64), _c(order, np.int64), _c(step, np.uint64))
 
 
 def noise_tables(robot: Robot, ctl, params, sense: Sense, every_module: bool = False) -> Noise:
@@ -844,7 +854,7 @@ def noise_tables(robot: Robot, ctl, params, sense: Sense, every_module: bool = F
     # burst: every module, interior ones too, keeps its own state (surf_mod: all of them)
     int_class = int(interior[0]) if len(interior) and not every_module and params.noise_model != "burst" else -1
     surf = np.nonzero(sense.mod_class != int_class)[0] if int_class >= 0 else np.arange(robot.n_modules)
-    surf, dense_tables = _surface(robot, sense, surf, ps > 0 and pa > 0)
+    surf, dense_tables = _surface(robot, sense, surf)
     if ps == 0 or not getattr(ctl, "uses_sensors", True) or getattr(ctl, "kind", "") != "boolean":
         # sensor noise off: the sampler's tables are empty (never read)
         return Noise(model, int(params.hold_steps), 0.0, pa, nf, 0, np.zeros(0, np.uint64),

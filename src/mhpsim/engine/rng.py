@@ -13,7 +13,8 @@ import numpy as np
 
 from mhpsim.errors import MhpsimError
 
-_GOLDEN = np.uint64(0x9E3779B97F4A7C15)
+#: the SplitMix64 increment: element e of a stream is the finaliser of key + (e + 1) GOLDEN
+GOLDEN = _GOLDEN = np.uint64(0x9E3779B97F4A7C15)
 _M1 = np.uint64(0xBF58476D1CE4E5B9)
 _M2 = np.uint64(0x94D049BB133111EB)
 _S30, _S27, _S31, _S11 = np.uint64(30), np.uint64(27), np.uint64(31), np.uint64(11)
