@@ -178,7 +178,8 @@ kernel's scratch (:func:`new_drag_memo`); line_wit (MAX_LINES,) per line the mod
 exc_prev (2N,) the last step's exceptions (module, input index) in list order, exc_key (3,) its rank code,
 lines and number of exceptions, exc_sum (7,) their pump corrections (wrench, count): reused while the
 three agree (:func:`mhpsim.engine.kernels._same_exceptions`); act_draw (F,) each actuated face's
-actuation-noise draw this step (:func:`mhpsim.engine.kernels.actuation_draws`; burst: its burst's state)"""
+actuation-noise draw this step where the pumps are not replaced inside the dense census
+(:func:`mhpsim.engine.kernels.actuation_draws`; not for burst)"""
 Out = namedtuple("Out", "done_step reached final_dist pump_count final_g status goals_reached goal_steps")
 Out.__doc__ = """Per trial (B,): done_step, reached, final_dist, pump_count, final_g (B, 3) body frame,
 status; goals_reached (B,) and goal_steps (B, W) the waypoints touched by face 1 and when (W = 0
