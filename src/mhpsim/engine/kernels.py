@@ -1153,7 +1153,8 @@ def dense_sensor_noise(noise, sense, ctl, work, key_s, cls_idx):
     """Sensor noise as :func:`surface_sensor_noise` (the same draws: the same readings), for every
     module of ``noise.surf_mod`` (S,) and without a branch on the draws: the masks (0: not hit)
     into ``work.dense_pm``, then each module's inputs into ``work.dense_idx`` (a blocked face as
-    ``work.mod_idx`` has it), class by class.  Returns the OR of their lines.  Used where most
+    ``work.mod_idx`` has it), class by class.  Returns the OR of their lines (not looked up any more once every line
+    is on: the same OR).  Used where most
     modules are hit (``noise.dense``): a branch on a coin flip costs more than the draws of the
     modules that are not hit."""
     S = noise.surf_mod.shape[0]
@@ -1196,7 +1197,8 @@ def dense_sensor_noise(noise, sense, ctl, work, key_s, cls_idx):
     else:
         sensor_masks(noise, key_s, S, masks)
     occluded = sense.occ_mod.shape[0] > 0
-    has_lines = ctl.pump_table.shape[0] > ctl.line_table.shape[0]         # M > 0
+    all_lines = (1 << ctl.n_lines) - 1
+    look = all_lines != 0               # the OR of the lines: nothing to add once every line is on
     lines = 0
     for k in range(noise.dense_ptr.shape[0] - 1):
         ck = cls_idx[k]
@@ -1213,8 +1215,9 @@ def dense_sensor_noise(noise, sense, ctl, work, key_s, cls_idx):
             else:
                 idx = cur ^ (e << shift)
             out[u] = idx
-            if has_lines:
+            if look:
                 lines |= ctl.line_table[np.uint64(idx)]
+        look = look and lines != all_lines
     return lines
 
 
