@@ -1359,11 +1359,10 @@ def census_wrench(ctl, census, thrust):
 
 @njit(cache=True, inline="always")
 def pump_hit(noise, u, cur):
-    """A pump's state after an actuation-noise hit (u < pa): flip negates the command,
-    replace and held draw the state (on iff u >= pa / 2)."""
-    if noise.model == FLIP:
-        return 1 - cur
-    return 1 if u >= 0.5 * noise.pa else 0
+    """A pump's state after an actuation-noise hit (u < pa), from its uniform u: the draw
+    1 + (u >= pa / 2) through :func:`replaced_pump` (flip negates the command, replace and
+    held take the drawn state)."""
+    return replaced_pump(noise, 1 + np.int64(u >= 0.5 * noise.pa), cur)
 
 
 @njit(cache=True, inline="always")
