@@ -508,7 +508,7 @@ def apply_t(R, v, out):
         out[j] = R[0, j] * v[0] + R[1, j] * v[1] + R[2, j] * v[2]
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, inline="always")
 def integrate(body, drag, memo, thrust, x, v, q, w, R):
     """One control period with the pump wrench ``thrust`` (6,) held fixed.
 
@@ -842,6 +842,30 @@ def _table_bins(sense):
 
 
 @njit(cache=True, _nrt=False, error_model="numpy")
+def candidate_bins(cgeo, cptr, gl, zs, ks, nb, nf):
+    """Pass 1 of :func:`occlusion_exceptions`, every direction: each candidate's depth z and table
+    bin (z = -1: behind the face's plane, or not finite: traced), branch-free, so that it compiles
+    to vector code (``error_model="numpy"`` drops the division's zero check; no division here can
+    be by zero: z > 0 where the bin is used).  A function of its own for that error model, given
+    only the arrays it reads: a call passes every word of every array in its arguments, and
+    occlusion_exceptions, when it was the function called, was passed the whole scratch
+    (docs/performance.md "Shapes")."""
+    for f in range(nf):
+        ax = f >> 1
+        sg = 1.0 if f & 1 else -1.0
+        gax, glx, gly = gl[ax], gl[(ax + 1) % 3], gl[(ax + 2) % 3]
+        c0, c1 = cptr[f], cptr[f + 1]
+        pz, px, py = cgeo[0, c0:c1], cgeo[1, c0:c1], cgeo[2, c0:c1]
+        z_f, k_f = zs[c0:c1], ks[c0:c1]
+        for i in range(c1 - c0):
+            z = sg * (gax - pz[i])
+            rx, ry = glx - px[i], gly - py[i]
+            ok = z > 0.0 and abs(rx) + abs(ry) + z < np.inf
+            z_f[i] = z if ok else -1.0
+            k_f[i] = _dir_bin(rx, ry, z if ok else 1.0, nb)
+
+
+@njit(cache=True, inline="always")
 def occlusion_exceptions(sense, geom, g, cls_idx, work, n_exc, code):
     """Clear the goal bit of every occludable face whose sight line is blocked.
 
@@ -853,10 +877,8 @@ def occlusion_exceptions(sense, geom, g, cls_idx, work, n_exc, code):
     ``work.occ_cgeo``) is a function of the rank code, kept while ``code`` (>= 0; -1: rebuild)
     stays the same.
 
-    Per direction, three passes: every candidate's table bin (branch-free, so that it compiles
-    to vector code: ``error_model="numpy"`` drops the division's zero check, and no division
-    here can be by zero: z > 0 where the bin is used), then the list of those whose bin is
-    marked (branch-free), then those in candidate order: the table's verdict for a marked bin
+    Three passes: every candidate's table bin (:func:`candidate_bins`, all directions), then per
+    direction the list of those whose bin is marked (branch-free), then those in candidate order: the table's verdict for a marked bin
     (:func:`_marked_verdict`), the traversal where it is undecided, and the exceptions.  The same verdicts, in the
     same order, as :func:`sight_verdict` face by face.
     """
@@ -881,21 +903,12 @@ def occlusion_exceptions(sense, geom, g, cls_idx, work, n_exc, code):
         cptr[nf] = n
         work.memo[4] = code
     one = np.uint64(1)
+    # 1. depth z and table bin of each candidate
+    candidate_bins(cgeo, cptr, gl, work.occ_z, work.occ_bin, nb, nf)
     for f in range(nf):                     # the occludable faces come grouped by direction
-        ax = f >> 1
-        sg = 1.0 if f & 1 else -1.0
-        gax, glx, gly = gl[ax], gl[(ax + 1) % 3], gl[(ax + 2) % 3]
         bit = 1 << (nf + f)
         c0, c1 = cptr[f], cptr[f + 1]
-        # 1. depth z and table bin of each candidate (z = -1: behind the plane, or not finite: traced)
-        pz, px, py = cgeo[0, c0:c1], cgeo[1, c0:c1], cgeo[2, c0:c1]
         zs, ks = work.occ_z[c0:c1], work.occ_bin[c0:c1]
-        for i in range(c1 - c0):
-            z = sg * (gax - pz[i])
-            rx, ry = glx - px[i], gly - py[i]
-            ok = z > 0.0 and abs(rx) + abs(ry) + z < np.inf
-            zs[i] = z if ok else -1.0
-            ks[i] = _dir_bin(rx, ry, z if ok else 1.0, nb)
         # 2. those a cell might block (the bin's mark), or that the table cannot judge
         look = work.occ_look
         nl = 0
