@@ -1186,14 +1186,17 @@ def dense_sensor_noise(noise, sense, ctl, work, key_s, cls_idx):
             e = masks[u]
             work.burst_val[u] = (work.burst_val[u] & ~e) | _held_values(key_s, S, j, e)
             act[u] = 0
-        for t in range(work.burst_end.shape[0]):         # one row per sensor bit: loops over j
+        # one row per sensor bit: loops over j, on int32 step numbers (twice the lanes of a vector;
+        # the int64 form also compiled to a masked store, slow on some CPUs)
+        k32, until = np.int32(kk), np.int32(kk + noise.hold)
+        for t in range(work.burst_end.shape[0]):
             row = work.burst_end[t]
             for j in range(S):
                 u = np.uint64(j)
                 end = row[u]
-                end += ((masks[u] >> t) & 1) * (kk + noise.hold - end)
+                end += np.int32((masks[u] >> t) & 1) * (until - end)
                 row[u] = end
-                act[u] |= np.int64(end > kk) << t
+                act[u] |= np.int64(end > k32) << t
         for j in range(S):
             u = np.uint64(j)
             masks[u] = act[u] | ((work.burst_val[u] & act[u]) << 32)
@@ -1295,14 +1298,18 @@ def census_dense(noise, ctl, work, high, key_a, census):
     if noise.pa > 0.0 and noise.model == BURST:
         # each pump's burst (burst_hit without a branch): a hit (u < pa) (re)starts it with the
         # state u >= pa / 2; act[f] = 0 (no burst) or 1 + the state it holds
+        # (int32 state, as the sensors' bursts in dense_sensor_noise)
         kk = work.burst_k[0]
+        k32, until = np.int32(kk), np.int32(kk + noise.hold)
         for f in range(ctl.face_mod.shape[0]):
             u = np.uint64(f)
             b = mix(key_a + u * _GOLDEN) >> _U11
-            hit = np.int64(b < noise.pa_bits)
-            work.pump_end[u] += hit * (kk + noise.hold - work.pump_end[u])
-            work.pump_val[u] += hit * (np.int64(b >= noise.pa_half_bits) - work.pump_val[u])
-            act[u] = np.int64(work.pump_end[u] > kk) * (1 + work.pump_val[u])
+            hit = np.int32(b < noise.pa_bits)
+            end, val = work.pump_end[u], work.pump_val[u]
+            end += hit * (until - end)
+            val += hit * (np.int32(b >= noise.pa_half_bits) - val)
+            work.pump_end[u], work.pump_val[u] = end, val
+            act[u] = np.int64(end > k32) * (1 + val)
     pos, fr = noise.dir_pos, noise.dir_face
     for i in range(nf):                 # direction by direction: one long loop each, which vectorizes
         lo, hi = noise.dir_ptr[i], noise.dir_ptr[i + 1]

@@ -169,9 +169,9 @@ int64 the pump census (per direction: active pumps, their cells' sum), census_me
 part of it for the (code, lines) in memo[7], memo[8]; dense_idx, dense_pm (N,): each surface module's
 inputs and pump mask this step (``Noise.dense``); held_masks (N,) the held model's masks and values
 of the trial whose sensor key is held_key[0] (held_key (2,) uint64; [1] = 1 once drawn; the draws are
-once per trial).; burst_end (bits, N), burst_val (N,), burst_act, burst_on (N,), burst_n (1,): the burst model's
+once per trial).; burst_end (bits, N) int32 (step numbers below 2 MAX_STEPS + 2 < 2^31: 8 to a vector), burst_val (N,), burst_act, burst_on (N,), burst_n (1,): the burst model's
 state per sensor, by place in surf_mod (every module), and its list of modules in a burst (the
-exception path); burst_k (1,) the step; pump_end, pump_val (F,) the pumps' bursts; mem (2,): the state word
+exception path); burst_k (1,) the step; pump_end, pump_val (F,) int32 the pumps' bursts (as burst_end); mem (2,): the state word
 of a controller whose state copies its lines (``BooleanTables.mem_src``) and its initial value; drag_memo the drag
 kernel's scratch (:func:`new_drag_memo`); line_wit (MAX_LINES,) per line the module that drove it when
 :func:`mhpsim.engine.kernels.gated_lines` last settled it (-1: none yet; a hint that changes no result);
@@ -488,10 +488,10 @@ def new_work(robot: Robot, sense: Sense, burst_bits: int = 0, mem_init: int = 0)
                 np.zeros((12, 6)), np.full(len(sense.occ_mod), -1, np.int64), np.zeros((3, len(sense.occ_mod))), np.zeros(len(sense.occ_mod)),
                 np.zeros(len(sense.occ_mod), np.int64), np.zeros(len(sense.occ_mod), np.int64), np.zeros(3), np.zeros(3),
                 np.zeros(1, np.int64), np.zeros(1, np.uint64),
-                np.zeros((max(burst_bits, 1), nb), np.int64), np.zeros(nb, np.int64), np.zeros(nb, np.int64),
+                np.zeros((max(burst_bits, 1), nb), np.int32), np.zeros(nb, np.int64), np.zeros(nb, np.int64),
                 np.zeros(nb, np.bool_), np.zeros(1, np.int64), np.zeros(1, np.int64), np.zeros(F if burst_bits else 0,
-                                                                                             np.int64),
-                np.zeros(F if burst_bits else 0, np.int64), np.full(12, -1, np.int64), np.zeros((PUMP_SLOTS, 6)),
+                                                                                             np.int32),
+                np.zeros(F if burst_bits else 0, np.int32), np.full(12, -1, np.int64), np.zeros((PUMP_SLOTS, 6)),
                 np.full((PUMP_SLOTS, 3), -1, np.int64), np.zeros(len(sense.occ_mod), np.int64), np.zeros(7, np.int64), np.zeros(K, np.int64),
                 np.zeros(max(N, F), np.int64), np.zeros((sense.nf, 4), np.int64), np.zeros((sense.nf, 4), np.int64),
                 np.zeros(N, np.int64), np.zeros(N, np.int64), np.zeros(N, np.int64), np.zeros(2, np.uint64),
