@@ -10,11 +10,24 @@ from pathlib import Path
 import mhpsim
 
 
+def cpu_model() -> str:
+    """The processor's name (Linux: /proc/cpuinfo's "model name"; elsewhere platform.processor())."""
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    import platform
+    return platform.processor() or "unknown processor"
+
+
 def finish(title: str, conditions: str, load0, rows: list[str], results: dict, json_path: str | None) -> None:
     """Print ``title`` with the version, cores, Python, ``conditions`` and the load average
     before (``load0``, from ``os.getloadavg()``) and now, then the rows; write JSON if asked."""
     load1 = os.getloadavg()
-    head = (f"mhpsim {mhpsim.__version__} {title}, {os.cpu_count()} cores, Python {sys.version.split()[0]}; "
+    head = (f"mhpsim {mhpsim.__version__} {title}, {os.cpu_count()} cores ({cpu_model()}), "
+            f"Python {sys.version.split()[0]}; "
             f"{conditions}; load average before {load0[0]:.2f} {load0[1]:.2f} {load0[2]:.2f}, "
             f"after {load1[0]:.2f} {load1[1]:.2f} {load1[2]:.2f}")
     print(head)

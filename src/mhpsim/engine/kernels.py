@@ -1782,11 +1782,13 @@ def fill_table(sense, ctl, work, tab_cls_idx, tab_lines, tab_wrench, tab_count):
 
 
 # ---------------------------------------------------------------- centralized controller
-@njit(cache=True, _nrt=False)
-def central_control(cent, g, prev, first, dt, key_a, pa, thrust, pump_on, model, hold, pump_end, pump_val, k):
+@njit(cache=True, inline="always")
+def central_control(cent, g, prev, first, dt, key_a, pa, pa_bits, pa_half_bits, thrust, pump_on, on_list, model,
+                    hold, pump_end, pump_val, k):
     """Centralized pumps for one trial-step (docs/controllers.md "Centralized"), then
-    actuation noise per pump; the wrench goes to ``thrust``, each pump's state to
-    ``pump_on`` (F,).  Returns the number of active pumps."""
+    actuation noise per pump (``pa``, with its thresholds ``pa_bits``, ``pa_half_bits``:
+    :func:`mhpsim.engine.plan.uniform_threshold`); the wrench goes to ``thrust``, each pump's
+    state to ``pump_on`` (F,) (``on_list`` (F,): scratch).  Returns the number of active pumps."""
     e0, e1, e2 = g[0], g[1], g[2]
     if cent.dim == 2:
         e2 = 0.0
@@ -1817,28 +1819,47 @@ def central_control(cent, g, prev, first, dt, key_a, pa, thrust, pump_on, model,
     tau_t, tau_r, Lam = cent.tau_t, cent.tau_r, cent.lam_length
     xt0, xt1, xt2 = e0 + tau_t * dt0, e1 + tau_t * dt1, e2 + tau_t * dt2
     xr0, xr1, xr2 = Lam * (r0 + tau_r * dr0), Lam * (r1 + tau_r * dr1), Lam * (r2 + tau_r * dr2)
-    count = 0
-    t0 = t1 = t2 = t3 = t4 = t5 = 0.0
-    half = 0.5 * pa
+    # three loops: the commands (branch-free, vectorized), the actuation noise (the draws of
+    # actuation_draws: element f of the stream, its top 53 bits against the thresholds of pa and
+    # pa / 2, which are uniform(key_a, f) < pa and >= pa / 2 exactly), then the wrench in face order
     Ap, Bp = cent.a_pinv, cent.b_pinv
-    for f in range(Ap.shape[0]):          # branch-free: off pumps add zeros
-        cmd = (xt0 * Ap[f, 0] + xt1 * Ap[f, 1] + xt2 * Ap[f, 2]
-               + xr0 * Bp[f, 0] + xr1 * Bp[f, 1] + xr2 * Bp[f, 2])
-        on = 1 if cmd > 0 else 0
-        if pa > 0.0:
-            u = uniform(key_a, f)
-            if model == BURST:
-                if u < pa:
-                    pump_end[f] = k + hold
-                    pump_val[f] = 1 if u >= half else 0
-                if pump_end[f] > k:
-                    on = pump_val[f]
+    F = Ap.shape[1]
+    a0, a1, a2, b0, b1, b2 = Ap[0], Ap[1], Ap[2], Bp[0], Bp[1], Bp[2]
+    for f in range(np.uint64(F)):
+        cmd = (xt0 * a0[f] + xt1 * a1[f] + xt2 * a2[f]
+               + xr0 * b0[f] + xr1 * b1[f] + xr2 * b2[f])
+        pump_on[f] = np.int64(cmd > 0)
+    if pa > 0.0 and model == BURST:
+        # a hit (re)starts the pump's burst holding the drawn state (int32 state, as census_dense)
+        k32, until = np.int32(k), np.int32(k + hold)
+        z = key_a
+        for f in range(np.uint64(F)):
+            b = mix(z) >> _U11
+            z += _GOLDEN
+            hit = np.int32(b < pa_bits)
+            end, val = pump_end[f], pump_val[f]
+            end += hit * (until - end)
+            val += hit * (np.int32(b >= pa_half_bits) - val)
+            pump_end[f], pump_val[f] = end, val
+            on = pump_on[f]
+            pump_on[f] = on + np.int64(end > k32) * (val - on)
+    elif pa > 0.0:
+        z = key_a
+        for f in range(np.uint64(F)):
+            b = mix(z) >> _U11
+            z += _GOLDEN
+            a = np.int64(b < pa_bits) * (1 + np.int64(b >= pa_half_bits))
+            on = pump_on[f]
+            if model == FLIP:
+                pump_on[f] = on ^ np.int64(a != 0)
             else:
-                new = (1 - on) if model == FLIP else (1 if u >= half else 0)
-                on = new if u < pa else on
-        pump_on[f] = on
-        count += on
-        t0, t1, t2, t3, t4, t5 = _add_face(t0, t1, t2, t3, t4, t5, cent.per_face, f, float(on))
+                pump_on[f] = on + np.int64(a > 0) * (a - 1 - on)
+    # the wrench: the active pumps' rows in face order (the other faces' terms are zeros, which
+    # change no sum that starts at +0), listed without a branch into on_list (F,)
+    count = nonzero_list(pump_on, F, on_list)
+    t0 = t1 = t2 = t3 = t4 = t5 = 0.0
+    for i in range(count):
+        t0, t1, t2, t3, t4, t5 = _add_face(t0, t1, t2, t3, t4, t5, cent.per_face, on_list[i], 1.0)
     thrust[0], thrust[1], thrust[2], thrust[3], thrust[4], thrust[5] = t0, t1, t2, t3, t4, t5
     return count
 
@@ -2356,7 +2377,8 @@ def run_central(body, motion, drag, axis_res, geom, sense, cent, noise, work, se
                 break
             if noise.pa > 0.0:
                 key_a = _noise_key(noise, seed, trials[b], k, ACTUATION, HELD_ACTUATION)
-            count += central_control(cent, g, prev, k == 0, body.dt, key_a, noise.pa, thrust, pump_on,
+            count += central_control(cent, g, prev, k == 0, body.dt, key_a, noise.pa, noise.pa_bits,
+                                     noise.pa_half_bits, thrust, pump_on, work.hit_list,
                                      noise.model, noise.hold, work.pump_end, work.pump_val, k)
             if rec.stride > 0 and k % rec.stride == 0:
                 j = k // rec.stride
@@ -2421,8 +2443,9 @@ def central_at(sense, geom, cent, work, goals, dt, wrench_out, count_out, pumps_
     on = np.zeros(F, np.int64)
     for b in range(goals.shape[0]):
         work.occ_witness[:] = -1
-        count_out[b] = central_control(cent, goals[b], prev, True, dt, np.uint64(0), 0.0, wrench_out[b], on,
-                                       REPLACE, 0, work.pump_end, work.pump_val, 0)
+        count_out[b] = central_control(cent, goals[b], prev, True, dt, np.uint64(0), 0.0, np.uint64(0),
+                                       np.uint64(0), wrench_out[b], on, work.hit_list, REPLACE, 0, work.pump_end,
+                                       work.pump_val, 0)
         for f in range(F):
             pumps_out[b, f] = on[f] == 1
         true_readings(sense, geom, cent.face_mod, cent.face_bit, goals[b], work, d_out[b])

@@ -124,7 +124,7 @@ cmemo (4,) and csum (6,): the class units' last pump sums (valid flag, rank code
 the wrench), reused while the code and lines repeat and no class state changed"""
 
 Central = namedtuple("Central", "dim a_pinv b_pinv per_face lam_length tau_t tau_r face_mod face_bit")
-Central.__doc__ = """a_pinv, b_pinv (F, 3) pseudo-inverse allocation; per_face (F, 6); gains."""
+Central.__doc__ = """a_pinv, b_pinv (3, F): the pseudo-inverse allocation (F, 3) transposed; per_face (F, 6); gains."""
 
 Noise = namedtuple("Noise", "model hold ps pa shift alias_bits alias_word surf_mod int_class int_cdf "
                              "pa_bits pa_half_bits dense dense_pos dense_ptr dir_ptr dir_pos "
@@ -719,7 +719,9 @@ def central_tables(robot: Robot, ctl, per_face: np.ndarray) -> Central:
     gk = ctl.gains
     L = float(robot.extent.max() * robot.module_size)
     face_mod, face_bit = faces_of(robot)
-    return Central(int(ctl.dim), _c(Ap, float), _c(Bp, float), _c(per_face), L * float(gk["lam"]),
+    # the allocation transposed: the kernel's loop over faces reads rows (vector loads)
+    return Central(int(ctl.dim), _c(np.asarray(Ap, float).T), _c(np.asarray(Bp, float).T), _c(per_face),
+                   L * float(gk["lam"]),
                    float(gk["tau_t"]), float(gk["tau_r"]), face_mod, face_bit)
 
 
