@@ -849,7 +849,7 @@ def candidate_bins(cgeo, cptr, gl, zs, ks, nb, nf):
     be by zero: z > 0 where the bin is used).  A function of its own for that error model, given
     only the arrays it reads: a call passes every word of every array in its arguments, and
     occlusion_exceptions, when it was the function called, was passed the whole scratch
-    (docs/performance.md "Shapes")."""
+    (docs/performance.md "Calls")."""
     for f in range(nf):
         ax = f >> 1
         sg = 1.0 if f & 1 else -1.0
@@ -1186,8 +1186,9 @@ def dense_sensor_noise(noise, sense, ctl, work, key_s, cls_idx):
             e = masks[u]
             work.burst_val[u] = (work.burst_val[u] & ~e) | _held_values(key_s, S, j, e)
             act[u] = 0
-        # one row per sensor bit: loops over j, on int32 step numbers (twice the lanes of a vector;
-        # the int64 form also compiled to a masked store, slow on some CPUs)
+        # one row per sensor bit: loops over j, on int32 step numbers; keep this form: the int64
+        # update, and an int32 one with every operation cast back to int32, compile to masked
+        # stores (vpmaskmov), slow on AMD processors (docs/performance.md "Calls")
         k32, until = np.int32(kk), np.int32(kk + noise.hold)
         for t in range(work.burst_end.shape[0]):
             row = work.burst_end[t]
