@@ -241,3 +241,25 @@ def test_check_controller_catches_a_corrupted_table():
     object.__setattr__(bad, "pump_table", table)
     with pytest.raises(mhpsim.ArgumentError, match="pump_table disagrees"):
         mhpsim.check_controller(bad)
+
+
+def test_the_compile_notice_is_printed_only_before_a_kernel_first_compiles(monkeypatch, tmp_path):
+    """plan._notice_compile: one line on a terminal when the kernel has no compiled overload and
+    no cache index on disk; nothing once it has one (the check runs on every call)."""
+    import io
+    import sys
+    import types
+
+    class Tty(io.StringIO):
+        def isatty(self):
+            return True
+
+    cache = types.SimpleNamespace(_cache_file=types.SimpleNamespace(_index_path=str(tmp_path / "none.nbi")))
+    fresh = types.SimpleNamespace(overloads={}, _cache=cache)
+    warm = types.SimpleNamespace(overloads={("sig",): object()}, _cache=cache)
+    out = Tty()
+    monkeypatch.setattr(sys, "stderr", out)
+    plan_mod._notice_compile(warm)
+    assert out.getvalue() == ""
+    plan_mod._notice_compile(fresh)
+    assert "compiling the engine" in out.getvalue()

@@ -907,7 +907,7 @@ def _notice_compile(kernel) -> None:
     """One line on a terminal's stderr when a kernel is about to be compiled (first use after
     an install: Numba then caches it on disk)."""
     import sys
-    if kernel.signatures or not sys.stderr.isatty():
+    if kernel.overloads or not sys.stderr.isatty():     # (``signatures`` hashes every type: 0.1 ms a call)
         return
     try:
         index = kernel._cache._cache_file._index_path
