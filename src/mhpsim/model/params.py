@@ -19,6 +19,7 @@ MAX_SUBSTEPS = 1000
 #: Largest drag coefficient accepted (docs/model.md "Limits").
 MAX_DRAG = 1e6
 MAX_STEPS = 10**9        # control steps per trial (duration / dt); keeps every step counter in int64
+# and the burst model's end steps (at most 2 MAX_STEPS + 2) in the engine's int32 arrays
 #: Noise models (docs/model.md "Noise models").
 NOISE_MODELS = ("replace", "flip", "held", "burst")
 
