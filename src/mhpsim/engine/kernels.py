@@ -570,26 +570,34 @@ def _box_dist(lo0, lo1, lo2, hi0, hi1, hi2, g):
     return math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, inline="always")
 def goal_distance_near(geom, g, radius):
     """Distance from the body-frame goal centre g (3,) to the occupied set if it is
-    <= radius, else +inf.  A box: its bounding box; other shapes: the cells near g."""
+    <= radius, else +inf.  A box: its bounding box; other shapes: the cells near g
+    (:func:`_near_cells`, called only when the bounding box is within reach)."""
     lo, hi = geom.lo, geom.hi
     d = _box_dist(lo[0], lo[1], lo[2], hi[0], hi[1], hi[2], g)
     if geom.is_box or d > radius:
         return d if d <= radius else np.inf
-    s = geom.module_size
+    return _near_cells(geom.grid, geom.com_lattice, geom.module_size, g, radius)
+
+
+@njit(cache=True, _nrt=False)
+def _near_cells(grid, com_lattice, s, g, radius):
+    """:func:`goal_distance_near` for a shape whose bounding box is within reach: the least distance
+    from g to the occupied cells of ``grid`` near it (their own boxes), if <= radius, else +inf.
+    Given only the arrays it reads (docs/performance.md "Calls")."""
     rl = radius / s
     best = np.inf
-    g0, g1, g2 = g[0] / s + geom.com_lattice[0], g[1] / s + geom.com_lattice[1], g[2] / s + geom.com_lattice[2]
-    e0, e1, e2 = geom.grid.shape
+    g0, g1, g2 = g[0] / s + com_lattice[0], g[1] / s + com_lattice[1], g[2] / s + com_lattice[2]
+    e0, e1, e2 = grid.shape
     for a in range(max(int(math.floor(g0 - rl)) - 1, 0), min(int(math.floor(g0 + rl)), e0 - 1) + 1):
         for b in range(max(int(math.floor(g1 - rl)) - 1, 0), min(int(math.floor(g1 + rl)), e1 - 1) + 1):
             for c in range(max(int(math.floor(g2 - rl)) - 1, 0), min(int(math.floor(g2 + rl)), e2 - 1) + 1):
-                if geom.grid[a, b, c]:
-                    l0 = (a - geom.com_lattice[0]) * s
-                    l1 = (b - geom.com_lattice[1]) * s
-                    l2 = (c - geom.com_lattice[2]) * s
+                if grid[a, b, c]:
+                    l0 = (a - com_lattice[0]) * s
+                    l1 = (b - com_lattice[1]) * s
+                    l2 = (c - com_lattice[2]) * s
                     dd = _box_dist(l0, l1, l2, l0 + s, l1 + s, l2 + s, g)
                     if dd < best:
                         best = dd
