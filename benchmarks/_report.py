@@ -36,9 +36,11 @@ def finish(title: str, conditions: str, load0, rows: list[str], results: dict, j
         Path(json_path).write_text(json.dumps({"header": head, "results": results}, indent=1))
 
 
-def arguments(doc: str, argv=None, repeats: int = 3, trials: int | None = None, quick: bool = False):
+def arguments(doc: str, argv=None, repeats: int = 3, trials: int | None = None, quick: bool = False,
+              cases: bool = False):
     """The options every benchmark takes: ``--repeats`` (default ``repeats``), ``--json FILE``, and
-    ``--trials N`` (when ``trials`` is given) or ``--quick`` (when ``quick``)."""
+    ``--trials N`` (when ``trials`` is given) or ``--quick`` (when ``quick``); with ``cases``, the
+    positional ``CASE ...``: substrings of the case labels to run (none: all)."""
     ap = argparse.ArgumentParser(description=doc.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=repeats)
     if trials is not None:
@@ -46,4 +48,9 @@ def arguments(doc: str, argv=None, repeats: int = 3, trials: int | None = None, 
     if quick:
         ap.add_argument("--quick", action="store_true", help="fewer trials (a smoke run)")
     ap.add_argument("--json", help="write the results to this JSON file")
-    return ap.parse_args(argv)
+    if cases:
+        ap.add_argument("cases", nargs="*", help="substrings of the case labels to run (default: all)")
+    a = ap.parse_args(argv)
+    if a.repeats < 1:
+        ap.error(f"--repeats must be >= 1, got {a.repeats}")
+    return a

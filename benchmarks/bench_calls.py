@@ -16,14 +16,13 @@ CASE: substrings of the case labels to run (default: all).
 """
 from __future__ import annotations
 
-import argparse
 import os
 import sys
 import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _report import finish  # noqa: E402
+from _report import arguments, finish  # noqa: E402
 from bench_noise import digest  # noqa: E402
 
 import numpy as np  # noqa: E402
@@ -73,13 +72,7 @@ def min_median(robot, ctl, params, trials: int, repeats: int):
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--repeats", type=int, default=9)
-    ap.add_argument("--json", default=None)
-    ap.add_argument("cases", nargs="*")
-    a = ap.parse_args(argv)
-    if a.repeats < 1:
-        ap.error(f"--repeats must be >= 1, got {a.repeats}")
+    a = arguments(__doc__, argv, repeats=9, cases=True)
     load0 = os.getloadavg()
     rows, res = [], {}
     for label, robot, ctl, params, trials in cases():

@@ -19,10 +19,8 @@ import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _report import finish  # noqa: E402
+from _report import arguments, finish  # noqa: E402
 from bench_engine import per_step  # noqa: E402
-
-import argparse  # noqa: E402
 
 import numpy as np  # noqa: E402
 
@@ -51,11 +49,7 @@ def digest(out) -> str:
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--repeats", type=int, default=3)
-    ap.add_argument("--json", default=None)
-    ap.add_argument("cases", nargs="*")
-    a = ap.parse_args(argv)
+    a = arguments(__doc__, argv, repeats=3, cases=True)
     load0 = os.getloadavg()
     box = mhpsim.box((10, 10, 10))
     rows, res = [], {}

@@ -1107,6 +1107,25 @@ def sensor_masks(noise, key_s, n, masks):
 
 
 @njit(cache=True, inline="always")
+def actuation_draw(b, pa_bits, pa_half_bits):
+    """The actuation-noise draw of one pump from the top 53 bits b of its stream element: 0 (as
+    commanded: ``u >= pa``), 1 (replaced, drawn off) or 2 (replaced, drawn on: ``u >= pa / 2``), with
+    the thresholds of :func:`mhpsim.engine.plan.uniform_threshold` (exactly the comparisons of u)."""
+    return np.int64(b < pa_bits) * (1 + np.int64(b >= pa_half_bits))
+
+
+@njit(cache=True, inline="always")
+def burst_update(end, val, b, pa_bits, pa_half_bits, until):
+    """A pump's burst state (end step, held state) after this step's draw b (as
+    :func:`actuation_draw`): a hit (re)starts the burst until ``until`` holding the drawn state.
+    Branch-free, on int32 (vector loops: docs/performance.md "Calls")."""
+    hit = np.int32(b < pa_bits)
+    end += hit * (until - end)
+    val += hit * (np.int32(b >= pa_half_bits) - val)
+    return end, val
+
+
+@njit(cache=True, inline="always")
 def actuation_draws(noise, key_a, n, act):
     """The actuation-noise draws of the n actuated faces this step into act[:n]: 0 (face f's pump as
     commanded), 1 (replaced, drawn off) or 2 (replaced, drawn on), from the top 53 bits of element f
@@ -1118,7 +1137,7 @@ def actuation_draws(noise, key_a, n, act):
     z = key_a
     for f in range(np.uint64(n)):
         b = mix(z) >> _U11
-        act[f] = np.int64(b < noise.pa_bits) * (1 + np.int64(b >= noise.pa_half_bits))
+        act[f] = actuation_draw(b, noise.pa_bits, noise.pa_half_bits)
         z += _GOLDEN
 
 
@@ -1126,7 +1145,13 @@ def actuation_draws(noise, key_a, n, act):
 def replaced_pump(noise, a, cur):
     """Pump state after the actuation draw a (:func:`actuation_draws`) of a pump commanded cur: flip
     negates a replaced pump, replace and held take its drawn state (a - 1)."""
-    if noise.model == FLIP:
+    return replaced_state(noise.model, a, cur)
+
+
+@njit(cache=True, inline="always")
+def replaced_state(model, a, cur):
+    """:func:`replaced_pump` for the noise model ``model``."""
+    if model == FLIP:
         return cur ^ np.int64(a != 0)
     return cur + np.int64(a > 0) * (a - 1 - cur)
 
@@ -1313,10 +1338,7 @@ def census_dense(noise, ctl, work, high, key_a, census):
         for f in range(ctl.face_mod.shape[0]):
             u = np.uint64(f)
             b = mix(key_a + u * _GOLDEN) >> _U11
-            hit = np.int32(b < noise.pa_bits)
-            end, val = work.pump_end[u], work.pump_val[u]
-            end += hit * (until - end)
-            val += hit * (np.int32(b >= noise.pa_half_bits) - val)
+            end, val = burst_update(work.pump_end[u], work.pump_val[u], b, noise.pa_bits, noise.pa_half_bits, until)
             work.pump_end[u], work.pump_val[u] = end, val
             act[u] = np.int64(end > k32) * (1 + val)
     pos, fr = noise.dir_pos, noise.dir_face
@@ -1845,10 +1867,7 @@ def central_control(cent, g, prev, first, dt, key_a, pa, pa_bits, pa_half_bits, 
         for f in range(np.uint64(F)):
             b = mix(z) >> _U11
             z += _GOLDEN
-            hit = np.int32(b < pa_bits)
-            end, val = pump_end[f], pump_val[f]
-            end += hit * (until - end)
-            val += hit * (np.int32(b >= pa_half_bits) - val)
+            end, val = burst_update(pump_end[f], pump_val[f], b, pa_bits, pa_half_bits, until)
             pump_end[f], pump_val[f] = end, val
             on = pump_on[f]
             pump_on[f] = on + np.int64(end > k32) * (val - on)
@@ -1857,12 +1876,7 @@ def central_control(cent, g, prev, first, dt, key_a, pa, pa_bits, pa_half_bits, 
         for f in range(np.uint64(F)):
             b = mix(z) >> _U11
             z += _GOLDEN
-            a = np.int64(b < pa_bits) * (1 + np.int64(b >= pa_half_bits))
-            on = pump_on[f]
-            if model == FLIP:
-                pump_on[f] = on ^ np.int64(a != 0)
-            else:
-                pump_on[f] = on + np.int64(a > 0) * (a - 1 - on)
+            pump_on[f] = replaced_state(model, actuation_draw(b, pa_bits, pa_half_bits), pump_on[f])
     # the wrench: the active pumps' rows in face order (the other faces' terms are zeros, which
     # change no sum that starts at +0), listed without a branch into on_list (F,)
     count = nonzero_list(pump_on, F, on_list)
