@@ -135,7 +135,7 @@ def test_grouped_noise_has_the_oracle_distribution(name, robot, ps, pa, contact)
         g[2] = 0.0
     count, lines, wrench = np.zeros(n, np.int64), np.zeros(n, np.int64), np.zeros((n, 6))
     kernels.sample_boolean_control(pl.sense, pl.geometry, pl.control, pl.noise, new_work(robot, pl.sense), g,
-                                   np.uint64(1), np.arange(n, dtype=np.int64), 0, count, lines, wrench)
+                                   np.uint64(1), np.arange(n, dtype=np.int64), 0, count, lines, wrench, False)
     trials = np.arange(n)
     G = np.broadcast_to(g, (n, 3)).copy()
     c, d = oracle.sense(robot, p, G, 2, trials, 0)

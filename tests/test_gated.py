@@ -53,7 +53,7 @@ def test_gated_lines_equal_the_oracles_lines_and_pumps(name, robot):
     for b in range(n):          # noise-free, not recorded, one goal after another
         work.mem[1] = 0         # (3D-nonconvex: its state as if the lines had been off; the oracle's s = 0)
         kernels.sample_boolean_control(pl.sense, pl.geometry, pl.control, pl.noise, work, goals[b], np.uint64(0),
-                                       np.zeros(1, np.int64), 0, count, lines, wrench)
+                                       np.zeros(1, np.int64), 0, count, lines, wrench, False)
         got_l[b], got_c[b], got_w[b] = lines[0], count[0], wrench[0]
     c, d = oracle.sense(robot, p, goals, 0, np.arange(n), 0)
     s = np.zeros(c.shape[:2] + (ctl.num_state,), bool) if ctl.num_state else None

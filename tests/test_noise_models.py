@@ -56,7 +56,7 @@ def test_one_step_distribution_matches_the_oracle(model, name, robot, ps, pa, co
     count, lines, wrench = np.zeros(n, np.int64), np.zeros(n, np.int64), np.zeros((n, 6))
     kernels.sample_boolean_control(pl.sense, pl.geometry, pl.control, pl.noise,
                                    new_work(robot, pl.sense, pl.burst_bits), g,
-                                   np.uint64(1), np.arange(n, dtype=np.int64), 3, count, lines, wrench)
+                                   np.uint64(1), np.arange(n, dtype=np.int64), 3, count, lines, wrench, False)
     trials = np.arange(n)
     c, d = oracle.sense(robot, p, np.broadcast_to(g, (n, 3)).copy(), 2, trials, 3)
     pumps, ref_lines, _ = oracle.boolean_act(robot, ctl, c, d)
@@ -81,7 +81,7 @@ def test_sensor_flip_at_p_is_replace_at_2p():
         count, lines, wrench = np.zeros(n, np.int64), np.zeros(n, np.int64), np.zeros((n, 6))
         kernels.sample_boolean_control(pl.sense, pl.geometry, pl.control, pl.noise, new_work(robot, pl.sense), g,
                                        np.uint64(7 if model == "flip" else 8), np.arange(n, dtype=np.int64), 0,
-                                       count, lines, wrench)
+                                       count, lines, wrench, False)
         out[model] = (count, lines)
     assert _z(out["flip"][0].astype(float), out["replace"][0].astype(float)) < 4.5
     for s in range(4):
@@ -109,7 +109,7 @@ def test_held_faults_stay_all_trial_and_flip_negates():
     for plan, cnt in ((pl, c1), (pl0, c0)):
         kernels.sample_boolean_control(plan.sense, plan.geometry, plan.control, plan.noise, new_work(r, plan.sense), g,
                                        np.uint64(1), np.arange(3, dtype=np.int64), 0, cnt, np.zeros(3, np.int64),
-                                       np.zeros((3, 6)))
+                                       np.zeros((3, 6)), False)
     assert (c1 == len(pl.per_face) - c0).all()
 
 

@@ -33,7 +33,10 @@ import math
 import numpy as np
 from numba import njit
 
+from mhpsim.engine import inline_copy
 from mhpsim.engine.rng import ACTUATION, GOAL, HELD_ACTUATION, HELD_SENSOR_GROUPED, SENSOR_GROUPED
+
+inline_copy.install()       # compile time only: Numba's inliner without its quadratic copy (that module)
 
 _GOLDEN = np.uint64(0x9E3779B97F4A7C15)
 _M1 = np.uint64(0xBF58476D1CE4E5B9)
@@ -745,7 +748,7 @@ def segment_meets_cell(geom, cell, face, gl, flat):
 def plane_ranks(sense, g, ranks):
     """ranks[i] = number of face planes of direction i that the goal is strictly in
     front of (the planes are sorted by offset); returns the mixed-radix rank code."""
-    code = 0
+    code = np.int64(0)
     for i in range(sense.nf):
         a = i >> 1
         gn = g[a] if i & 1 else -g[a]
@@ -1697,11 +1700,13 @@ def table_control(sense, ctl, g, ranks, thrust):
     return ctl.tab_count[code, lines], lines
 
 
-@njit(cache=True, _nrt=False)
-def boolean_control(sense, geom, ctl, noise, g, key_s, key_a, work, thrust, recording, rec_pumps, rec_d):
-    """:func:`_boolean_control` as a function of its own (the trial loop has its own inlined copy:
-    a call passes every array of the scratch, about 100 ns a step)."""
-    return _boolean_control(sense, geom, ctl, noise, g, key_s, key_a, work, thrust, recording, rec_pumps, rec_d)
+# :func:`_boolean_control` as a function of its own (the trial loop has its own inlined copy: a call
+# passes every array of the scratch, about 100 ns a step).  Compiled from the same Python function,
+# not as a wrapper that inlines it: Numba copies an inlined function's IR block by block with its
+# whole variable scope each time (quadratic in its size), about 16 s of this function's compile.
+# Callers pass ``recording`` as a run-time bool (never a literal), so that every caller shares one
+# compiled version (a literal True or False is a type of its own: a compile of its own).
+boolean_control = njit(cache=True, _nrt=False)(_boolean_control.py_func)
 
 
 @njit(cache=True)
@@ -2416,8 +2421,10 @@ def run_central(body, motion, drag, axis_res, geom, sense, cent, noise, work, se
 
 
 @njit(cache=True)
-def sample_boolean_control(sense, geom, ctl, noise, work, g, seed, trials, step, count_out, lines_out, thrust_out):
-    """:func:`boolean_control` for many trials at one step and one body-frame goal g (3,) (for tests)."""
+def sample_boolean_control(sense, geom, ctl, noise, work, g, seed, trials, step, count_out, lines_out, thrust_out,
+                           recording):
+    """:func:`boolean_control` for many trials at one step and one body-frame goal g (3,) (for tests).
+    ``recording``: pass it from Python (a run-time bool; see :data:`boolean_control`)."""
     F = ctl.face_mod.shape[0]
     rp = np.zeros(F, np.bool_)
     rd = np.zeros(F, np.bool_)
@@ -2429,19 +2436,20 @@ def sample_boolean_control(sense, geom, ctl, noise, work, g, seed, trials, step,
             work.burst_k[0] = step
         key_s = _noise_key(noise, seed, trials[b], step, SENSOR_GROUPED, HELD_SENSOR_GROUPED)
         key_a = _noise_key(noise, seed, trials[b], step, ACTUATION, HELD_ACTUATION)
-        c, ln = boolean_control(sense, geom, ctl, noise, g, key_s, key_a, work, thrust_out[b], False, rp, rd)
+        c, ln = boolean_control(sense, geom, ctl, noise, g, key_s, key_a, work, thrust_out[b], recording, rp, rd)
         count_out[b] = c
         lines_out[b] = ln
 
 
 @njit(cache=True)
 def boolean_at(sense, geom, ctl, noise, work, goals, max_steps, wrench_out, count_out, lines_out, pumps_out, d_out,
-               settle_out):
+               settle_out, recording):
     """Noise-free :func:`boolean_control` at body-frame goals (B, 3): wrench (B, 6), count (B,),
     lines (B,), pumps (B, F), goal readings (B, F).  A controller whose state copies its lines
     repeats the step with the goal held, from its initial state, until the state repeats
     (``settle_out[b]``: the steps that took, -1 if not within ``max_steps``); the outputs are those
-    of the settled step (a reactive controller: the first step, settle 0)."""
+    of the settled step (a reactive controller: the first step, settle 0).  ``recording``: True,
+    passed from Python (a run-time bool; see :data:`boolean_control`)."""
     key = np.uint64(0)
     for b in range(goals.shape[0]):
         work.occ_witness[:] = -1                # each goal on its own (no history)
@@ -2449,7 +2457,7 @@ def boolean_at(sense, geom, ctl, noise, work, goals, max_steps, wrench_out, coun
         settle_out[b] = -1
         for it in range(max(max_steps, 1)):
             before = work.mem[0]
-            c, ln = boolean_control(sense, geom, ctl, noise, goals[b], key, key, work, wrench_out[b], True,
+            c, ln = boolean_control(sense, geom, ctl, noise, goals[b], key, key, work, wrench_out[b], recording,
                                     pumps_out[b], d_out[b])
             count_out[b] = c
             lines_out[b] = ln
@@ -2486,7 +2494,7 @@ def goal_distances(geom, goals, out):
 def env_start(body, motion, geom, sense, work, out, seed, trials, q0, face_mod, face_bit, obs):
     """Start trial trials[0] from q0[0]; the contact check at t = 0; goal readings into obs (F,).
     Returns True if the trial is over already (it cannot be for a valid distance)."""
-    _start_trial(motion, body, work, seed, trials, q0, 0, out)
+    _start_trial(motion, body, work, seed, trials, q0, np.int64(0), out)   # (not a literal 0: a compile of its own)
     done = _contact_check(body, geom, motion, work, out, seed, trials[0], 0, 0)
     true_readings(sense, geom, face_mod, face_bit, work.g, work, obs)
     return done

@@ -58,13 +58,13 @@ class Prober:
             lines, settle = np.zeros(B, np.int64), np.zeros(B, np.int64)
             stateful.stateful_at(plan.sense, plan.geometry, plan.control, plan.noise, work,
                                  new_state_work(self.robot, plan.sense, controller), goals,
-                                 STATE_SETTLE_STEPS, wrench, count, lines, pumps, d, settle)
+                                 STATE_SETTLE_STEPS, wrench, count, lines, pumps, d, settle, True)
             _settled(controller, goals, settle)
             line_bits = (lines[:, None] >> np.arange(M)) & 1 == 1
         elif plan.kind == "boolean":
             lines, settle = np.zeros(B, np.int64), np.zeros(B, np.int64)
             kernels.boolean_at(plan.sense, plan.geometry, plan.control, plan.noise, work, goals, STATE_SETTLE_STEPS,
-                               wrench, count, lines, pumps, d, settle)
+                               wrench, count, lines, pumps, d, settle, True)
             _settled(controller, goals, settle)
             line_bits = (lines[:, None] >> np.arange(M)) & 1 == 1
         else:

@@ -313,10 +313,12 @@ def run_stateful(body, motion, drag, axis_res, geom, sense, prog, noise, work, s
 
 @njit(cache=True)
 def stateful_at(sense, geom, prog, noise, work, sw, goals, max_steps, wrench_out, count_out, lines_out, pumps_out,
-                d_out, settle_out):
+                d_out, settle_out, recording):
     """Noise-free steady control at fixed body-frame goals (B, 3): from the initial state, repeat the
     step with the goal held until no unit's state changes (``settle_out[b]``: the steps that took,
-    -1 if it did not settle within ``max_steps``); the outputs are those of the settled step."""
+    -1 if it did not settle within ``max_steps``); the outputs are those of the settled step.
+    ``recording``: True, passed from Python (a run-time bool: a literal True would be a type of its
+    own, so :func:`stateful_control` would be compiled a second time for it)."""
     thrust = work.thrust
     key = np.uint64(0)
     for b in range(goals.shape[0]):
@@ -326,7 +328,7 @@ def stateful_at(sense, geom, prog, noise, work, sw, goals, max_steps, wrench_out
             prev_c = sw.cst.copy()
             prev_m = sw.st.copy()
             prev_n = sw.nd[0]
-            n_on, lines = stateful_control(sense, geom, prog, noise, goals[b], key, key, work, sw, thrust, True,
+            n_on, lines = stateful_control(sense, geom, prog, noise, goals[b], key, key, work, sw, thrust, recording,
                                            work.rec_pumps, work.rec_d)
             same = prev_n == sw.nd[0]
             for k in range(prev_c.shape[0]):
