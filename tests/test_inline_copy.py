@@ -1,9 +1,10 @@
-"""engine.inline_copy: Numba's inliner with one copy of the scope per copied IR compiles mhpsim's
-kernels to the same machine code as Numba's own copy, and it is in use."""
+"""engine compile time: Numba's inliner with one copy of the scope per copied IR (engine.inline_copy)
+compiles mhpsim's kernels to the same machine code as Numba's own copy, and the control step is
+compiled once for all its callers."""
 import re
 
 import numpy as np
-from numba import njit
+from numba import njit, types
 
 from mhpsim import controllers
 from mhpsim.engine import inline_copy, kernels
@@ -62,3 +63,38 @@ def test_functions_outside_mhpsim_are_left_to_numba():
     n0 = inline_copy.shared_copies
     assert outer(3) == 4 + (-4)
     assert inline_copy.shared_copies == n0
+
+
+def test_the_control_step_is_compiled_once_for_all_its_callers():
+    """A literal argument is a type of its own: the probe, the tests' sampler and the Python-callable
+    step must reach ``boolean_control`` (and it ``gated_lines``) with the same types, so that it is
+    compiled once (about 28 s cold), not once per caller."""
+    from mhpsim.engine.plan import memory_init, new_work
+    from mhpsim.engine.probe import control_at
+
+    ctl = controllers.get("3d-0sp")
+    pl = Plan(CUP, ctl, Params(distance=20.0))
+    g = np.array([0.5, -30.0, 2.0])
+    control_at(CUP, ctl, g[None])                                           # kernels.boolean_at
+    work = new_work(CUP, pl.sense, 0, memory_init(ctl))
+    count, lines, wrench = np.zeros(1, np.int64), np.zeros(1, np.int64), np.zeros((1, 6))
+    kernels.sample_boolean_control(pl.sense, pl.geometry, pl.control, pl.noise, work, g, np.uint64(0),
+                                   np.zeros(1, np.int64), 0, count, lines, wrench, False)
+    rp, rd = np.zeros(pl.n_faces, bool), np.zeros(pl.n_faces, bool)
+    kernels.boolean_control_call(pl.sense, pl.geometry, pl.control, pl.noise, g, np.uint64(0), np.uint64(0),
+                                 work, np.zeros(6), False, rp, rd)
+    for kernel in (kernels.boolean_control, kernels.gated_lines):
+        sigs = set(_signatures(kernel))
+        assert len(sigs) <= 1 and not any(isinstance(t, types.Literal) for sig in sigs for t in sig), sigs
+    assert _signatures(kernels.boolean_control)
+
+
+def _signatures(kernel):
+    """The argument types a kernel is compiled for: in this process, and in its on-disk cache (a caller
+    that loaded its own compiled code from the cache never compiles the kernel it calls here)."""
+    sigs = list(kernel.overloads)
+    cache = getattr(kernel, "_cache", None)
+    cache_file = getattr(cache, "_cache_file", None)
+    if cache_file is not None:
+        sigs += [key[0] for key in cache_file._load_index()]
+    return sigs
