@@ -71,7 +71,7 @@ def _verdicts(sense, geom, work, gs, out):
                 out[1] += 1
             elif v == kernels.BLOCKED:
                 out[2] += 1
-            elif kernels.sight_blocked(geom, cell, f, gl) >= 0:
+            elif kernels.sight_blocked(geom.grid, cell, f, gl) >= 0:
                 out[3] += 1
             else:
                 out[4] += 1

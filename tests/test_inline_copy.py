@@ -36,7 +36,7 @@ def test_kernels_compile_to_the_same_code_with_numbas_own_copy():
     assert inline_copy.active()
     pl = Plan(CUP, controllers.get("3d-0sp"), Params(distance=20.0))
     cases = [(kernels.face1_touches, (pl.geometry, np.array([3.0, 1.0, 0.5]), 2.0)),
-             (kernels.sight_blocked, (pl.geometry, np.array([1, 1, 0]), 5, np.array([1.2, 1.4, 9.0])))]
+             (kernels.sight_blocked, (pl.geometry.grid, np.array([1, 1, 0]), 5, np.array([1.2, 1.4, 9.0])))]
     for fn, args in cases:
         n0 = inline_copy.shared_copies
         ours, out = _llvm(fn, *args)

@@ -30,7 +30,7 @@ def _verdicts(sense, geom, gls, nb, out):
             if not z > 0.0:
                 continue
             v = kernels.sight_table(sense, nb, o, z, gl[(ax + 1) % 3] - (cell[(ax + 1) % 3] + 0.5), gl[(ax + 2) % 3] - (cell[(ax + 2) % 3] + 0.5))
-            out[v, 1 if kernels.sight_blocked(geom, cell, f, gl) >= 0 else 0] += 1
+            out[v, 1 if kernels.sight_blocked(geom.grid, cell, f, gl) >= 0 else 0] += 1
 
 
 def _goals(cells, rng, n):

@@ -639,20 +639,21 @@ def _axis_start(c, n, gl):
 
 
 @njit(cache=True, _nrt=False)
-def sight_blocked(geom, cell, face, gl):
-    """The first occupied cell (flat index a e1 e2 + b e2 + c) that the segment from the
-    sensor of (cell (3,), face 0..5) to the goal gl (3,), lattice units, meets, or -1:
-    a voxel traversal (Amanatides & Woo 1987) from the cell the face opens onto."""
+def sight_blocked(grid, cell, face, gl):
+    """The first occupied cell (flat index a e1 e2 + b e2 + c) of the occupancy ``grid``
+    (``Geometry.grid``) that the segment from the sensor of (cell (3,), face 0..5) to the goal
+    gl (3,), lattice units, meets, or -1: a voxel traversal (Amanatides & Woo 1987) from the cell
+    the face opens onto.  Given the grid alone: a call passes every word of its arguments."""
     ax_f = face >> 1
     sgn = 1 if face & 1 else -1
     c0, s0, i0, t0 = _axis_start(cell[0], sgn if ax_f == 0 else 0, gl[0])
     c1, s1, i1, t1 = _axis_start(cell[1], sgn if ax_f == 1 else 0, gl[1])
     c2, s2, i2, t2 = _axis_start(cell[2], sgn if ax_f == 2 else 0, gl[2])
-    e0, e1, e2 = geom.grid.shape
+    e0, e1, e2 = grid.shape
     for _ in range(e0 + e1 + e2 + 3):
         if not (0 <= c0 < e0 and 0 <= c1 < e1 and 0 <= c2 < e2):
             return -1
-        if geom.grid[c0, c1, c2]:
+        if grid[c0, c1, c2]:
             return (c0 * e1 + c1) * e2 + c2
         # step along the axis whose boundary comes first (ties: the lowest axis)
         if t0 <= t1 and t0 <= t2:
@@ -720,12 +721,16 @@ def _dir_bin(rx, ry, z, nb):
     return np.int64(fy) * nb + np.int64(fx)
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, inline="always")
 def segment_meets_cell(geom, cell, face, gl, flat):
     """Whether the segment from the sensor of (cell, face) to gl (t in (0, 1]) meets the
-    closed cube of the cell with flat index ``flat`` (the slab test)."""
-    e1, e2 = geom.grid.shape[1], geom.grid.shape[2]
-    lo = (flat // (e1 * e2), (flat // e2) % e1, flat % e2)
+    closed cube of the cell with flat index ``flat`` >= 0 (the slab test).  Inlined (a call
+    passed every array of ``geom``), the cell's coordinates by unsigned division (two divisions
+    where the signed floor division and modulo took four, each with its sign correction:
+    about a tenth of a 1,000-module tree's step with 3D-0SP)."""
+    u, e1, e2 = np.uint64(flat), np.uint64(geom.grid.shape[1]), np.uint64(geom.grid.shape[2])
+    q = u // e2
+    lo = (np.int64(q // e1), np.int64(q % e1), np.int64(u - q * e2))
     ax_f = face >> 1
     sgn = 1 if face & 1 else -1
     enter, leave = -np.inf, np.inf
@@ -829,7 +834,7 @@ def _traced(sense, geom, work, o, m, f, gl):
     traversal (which remembers the cell it finds in ``work.occ_witness``)."""
     wc = work.occ_witness[o]
     if not (wc >= 0 and segment_meets_cell(geom, sense.cells[m], f, gl, wc)):
-        wc = sight_blocked(geom, sense.cells[m], f, gl)
+        wc = sight_blocked(geom.grid, sense.cells[m], f, gl)
         work.occ_witness[o] = wc
     return BLOCKED if wc >= 0 else CLEAR
 
