@@ -3,7 +3,9 @@
 The cases of docs/performance.md "Calls" (the A/B comparisons of 2026-12-22): the example shapes
 (D = 10 cm, T = 200 s, 200 trials) beside a 2x2x2 box, the 10^3 box (3D-2SP; the centralized
 controller without noise and with actuation noise P = 0.1 under the flip and burst models) and
-the 10^3 box minus one corner module (3D-2SP, 3D-0SP), in the paper's setting otherwise.  Each
+the 10^3 box minus one corner module (3D-2SP, 3D-0SP), in the paper's setting otherwise, and two
+large non-convex shapes (the engine benchmark's 1,000-module tree, 3D-0SP; the shapes study's
+random-1000-s10 in its setting, 3D-0SP and 3D-nonconvex).  Each
 case: one warm-up trial, then ``--repeats`` single-threaded runs of all its trials; the minimum and
 the median of CPU time / trial-steps (this shared machine's timings move by up to 10% from one
 process to the next for the same code, while min and median within a process agree to a percent
@@ -52,6 +54,17 @@ def cases():
     corner = mhpsim.shape([c for c in box10.cells.tolist() if c != [0, 0, 0]])
     out.append(("10^3 minus corner 3d-2sp", corner, mhpsim.controller("3d-2sp"), P(), 20))
     out.append(("10^3 minus corner 3d-0sp", corner, mhpsim.controller("3d-0sp"), P(), 20))
+    # large non-convex shapes (docs/performance.md "The last blocker's slab test"): the engine
+    # benchmark's tree and the shapes study's largest shape in their settings
+    from bench_engine import random_polycube
+    from mhpsim.studies.catalog import shape_distance_duration
+    tree = random_polycube(1000, 7)
+    out.append(("tree 1000 3d-0sp", tree, mhpsim.controller("3d-0sp"),
+                P(distance=8 * 2 * tree.bounding_radius, duration=600.0), 20))
+    big = mhpsim.shape("random-1000-s10")
+    d_big, t_big = shape_distance_duration(big)
+    for name in ("3d-0sp", "3d-nonconvex"):
+        out.append((f"random-1000-s10 {name}", big, mhpsim.controller(name), P(distance=d_big, duration=t_big), 10))
     return out
 
 
