@@ -98,3 +98,12 @@ def _signatures(kernel):
     if cache_file is not None:
         sigs += [key[0] for key in cache_file._load_index()]
     return sigs
+
+
+def test_the_switch_takes_0_or_1_and_says_so_otherwise(capsys):
+    assert inline_copy._wanted("") and inline_copy._wanted("1") and inline_copy._wanted(" On ")
+    assert not inline_copy._wanted("0") and not inline_copy._wanted("off") and not inline_copy._wanted("False")
+    assert capsys.readouterr().err == ""
+    assert inline_copy._wanted("maybe")
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "MHPSIM_NUMBA_INLINE_COPY" in err and "'maybe'" in err

@@ -16,13 +16,15 @@ the copied IR is the same IR, and the inliner then moves every block to the call
 renames every variable into it, as before.  So the compiled code is the same: the tests' trials are
 bit-identical with and without it (``tests/test_inline_copy.py`` compiles a kernel both ways).  It
 applies only to callees defined in the ``mhpsim`` package; where Numba's inliner is not as expected
-(another Numba version) it changes nothing.  ``MHPSIM_NUMBA_INLINE_COPY=0`` turns it off.
+(another Numba version) it changes nothing.  ``MHPSIM_NUMBA_INLINE_COPY=0`` turns it off
+(:func:`_wanted`).
 """
 from __future__ import annotations
 
 import contextlib
 import copy as _copy
 import os
+import sys
 import threading
 
 _STATE = threading.local()
@@ -62,12 +64,24 @@ def _from_mhpsim(callee_ir) -> bool:
     return modname == "mhpsim" or modname.startswith("mhpsim.")
 
 
+def _wanted(value: str) -> bool:
+    """``MHPSIM_NUMBA_INLINE_COPY``: 0/false/no/off switch the shared copy off; empty, 1/true/yes/on
+    leave it on; any other value leaves it on and says so on stderr (the compiled code is the same
+    either way: only the compile time differs)."""
+    v = value.strip().lower()
+    if v in ("0", "false", "no", "off"):
+        return False
+    if v not in ("", "1", "true", "yes", "on"):
+        print(f"mhpsim: MHPSIM_NUMBA_INLINE_COPY must be 0 or 1, got {value!r}; leaving it on", file=sys.stderr)
+    return True
+
+
 def install() -> bool:
     """Install the scope-sharing copy into Numba's inliner (once); returns whether it is active."""
     global _installed
     if _installed:
         return True
-    if os.environ.get("MHPSIM_NUMBA_INLINE_COPY", "1") == "0":
+    if not _wanted(os.environ.get("MHPSIM_NUMBA_INLINE_COPY", "")):
         return False
     try:
         from numba.core import inline_closurecall as ic
