@@ -45,7 +45,7 @@ class _ScopeSharingCopy:
     def __getattr__(self, name):
         return getattr(_copy, name)
 
-    def deepcopy(self, x, memo=None, _nil=[]):  # noqa: B006 (copy.deepcopy's signature)
+    def deepcopy(self, x, memo=None):
         global shared_copies
         scopes = getattr(_STATE, "scopes", None)
         if memo is None and scopes is not None and isinstance(x, self._block):
@@ -116,7 +116,7 @@ def active() -> bool:
 
 @contextlib.contextmanager
 def disabled():
-    """Numba's own copy inside the block (for the test that both give the same compiled code)."""
+    """Numba's own copy inside the ``with`` block (for the test that both give the same compiled code)."""
     global _enabled
     before, _enabled = _enabled, False
     try:
