@@ -18,8 +18,11 @@ CUP = parse_shape_text("XXX\nXXX\nXXX\n---\nXXX\nX.X\nXXX\n", name="cup")
 def _canonical(llvm: str) -> str:
     """LLVM IR text without what differs from one compile to the next of the same code: the
     dispatcher's serial number in the mangled names, the block labels (numbered by a counter that
-    runs across compiles; renumbered here by first appearance) and the spaces that align comments."""
+    runs across compiles; renumbered here by first appearance), the spaces that align comments, and
+    the lengths of byte strings (an error message holds a mangled name, whose serial number can grow by
+    a digit between two compiles)."""
     llvm = re.sub(r"B\d+v\d+", "B_v_", llvm)
+    llvm = re.sub(r"\[\d+ x i8\]", "[_ x i8]", llvm)
     labels: dict = {}
     llvm = re.sub(r"\bB\d+\b", lambda m: labels.setdefault(m.group(0), f"L{len(labels)}"), llvm)
     return re.sub(r" +", " ", llvm)

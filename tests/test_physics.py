@@ -226,13 +226,54 @@ def _column_drag_case():
     return r, tw
 
 
-def test_column_drag_of_a_random_polycube_equals_the_faces():
-    # the non-box robots' columns (kept sets of columns with u.n > 0, integer moment sums) against the
-    # face-by-face oracle, on twists that walk slowly (the kept set reused), jump and spin
+def _engine_drag(robot, drag, tw, direct):
+    """The engine's drag of each twist with the columns summed one by one (direct 1) or kept per direction (0)."""
+    from mhpsim.engine import kernels
+    from mhpsim.engine.plan import drag_rectangles, new_drag_memo
+    from mhpsim.model.robot import RHO
+    tables = drag_rectangles(robot)._replace(dcoef=float(-0.5 * RHO * drag * robot.face_area), col_direct=direct)
+    memo = new_drag_memo(tables)
+    return np.array([kernels.drag_wrench(tables, memo, *t) for t in tw.tolist()])
+
+
+@pytest.mark.parametrize("direct", [0, 1])
+@pytest.mark.parametrize("which", ["polycube", "plus"])
+def test_column_drag_equals_the_faces(which, direct):
+    # the non-box robots' columns, summed one by one (few columns) or as kept sets of columns with
+    # u.n > 0 (integer moment sums), against the face-by-face oracle, on twists that walk slowly (the
+    # kept set reused), jump and spin; both ways on a robot of many columns and one of few
     r, tw = _column_drag_case()
-    a, b = drag_wrench(r, 20.0, tw[:, :3], tw[:, 3:]), drag_wrench_reference(r, 20.0, tw[:, :3], tw[:, 3:])
+    if which == "plus":
+        r = parse_shape_text(".X.\nXXX\n.X.\n---\n...\n.X.\n...\n")
+    a, b = _engine_drag(r, 20.0, tw, direct), drag_wrench_reference(r, 20.0, tw[:, :3], tw[:, 3:])
     scale = np.abs(b).max(axis=1, keepdims=True) + 1e-300
     assert np.all(np.abs(a - b) <= 1e-10 * scale)
+
+
+def test_column_drag_mode_follows_the_column_count():
+    from mhpsim.engine.plan import DIRECT_COLUMNS, drag_rectangles
+    small = drag_rectangles(parse_shape_text(".X.\nXXX\n.X.\n---\n...\n.X.\n...\n"))
+    big = drag_rectangles(_column_drag_case()[0])
+    assert small.col_w.shape[0] <= DIRECT_COLUMNS < big.col_w.shape[0]
+    assert (small.col_direct, big.col_direct) == (1, 0)
+    assert drag_rectangles(box((4, 5, 6))).col_w.shape[0] == 0
+
+
+def test_a_2d_robots_faces_across_its_plane_never_refind_columns():
+    # u.n = 0 on every face across a 2D robot's plane: the kept set (empty) is reused, not searched again
+    from mhpsim.engine import kernels
+    from mhpsim.engine.plan import drag_rectangles, new_drag_memo
+    r = parse_shape_text("X.X\nXXX\n")
+    assert r.dim == 2
+    tables = drag_rectangles(r)._replace(dcoef=-0.5, col_direct=0)
+    memo = new_drag_memo(tables)
+    rng = np.random.default_rng(4)
+    for v0, v1, w2 in rng.normal(size=(50, 3)):
+        kernels.drag_wrench(tables, memo, v0, v1, 0.0, 0.0, 0.0, w2)
+    for d in (4, 5):        # the +-z directions: still the start's reference and bound
+        ref = memo[kernels._M_REF + 4 * d:kernels._M_REF + 4 * d + 4]
+        assert ref.tolist() == [0.0, 0.0, 0.0, -1.0]
+        assert tables.col_ptr[d + 1] > tables.col_ptr[d]
 
 
 def test_column_drag_is_a_function_of_the_twist_alone():
@@ -242,6 +283,7 @@ def test_column_drag_is_a_function_of_the_twist_alone():
     from mhpsim.engine.plan import drag_rectangles, new_drag_memo
     r, tw = _column_drag_case()
     drag = drag_rectangles(r)._replace(dcoef=-0.5)
+    assert drag.col_direct == 0                 # the kept sets
     warm = new_drag_memo(drag)
     for i in range(len(tw)):
         kept = kernels.drag_wrench(drag, warm, *tw[i])

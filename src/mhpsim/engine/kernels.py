@@ -301,7 +301,9 @@ def _column_moments(drag, buf, d, A, B, C):
     r, lim = _M_REF + 4 * d, drag.col_lim[d]
     scale = abs(A) + abs(B) * lim[1] + abs(C) * lim[0]
     moved = abs(A - buf[r]) + abs(B - buf[r + 1]) * lim[1] + abs(C - buf[r + 2]) * lim[0]
-    if not (moved + 1e-9 * scale < buf[r + 3]):
+    # moved == 0: the (A, B, C) at which the columns were found (or the empty start, u.n = 0 everywhere:
+    # a 2D robot's faces across its plane), so the same columns
+    if moved != 0.0 and not (moved + 1e-9 * scale < buf[r + 3]):
         _refind_columns(drag, buf, d, A, B, C, scale)
 
 
@@ -451,7 +453,8 @@ def drag_wrench(drag, memo, v0, v1, v2, w0, w1, w2):
             a, pa, qa, ra, t00, t10, t01, t20, t02, t11, m0, s1x, s1y, s1z, xx, yy, zz, xy, xz, yz)
     # the faces of small rectangles (non-box robots), by column (the faces on one line along the
     # normal, where u.n is the same), one direction at a time: every moment is linear in (A, B, C) with
-    # the moments of the columns where u.n > 0 (_column_moments)
+    # the moments of the columns where u.n > 0 -- summed column by column (few columns) or kept per
+    # direction (_column_moments)
     cptr = drag.col_ptr
     for d in range(6):
         if cptr[d + 1] == cptr[d]:
@@ -462,6 +465,26 @@ def drag_wrench(drag, memo, v0, v1, v2, w0, w1, w2):
         A = sg * _pick(a, v0, v1, v2)
         B = sg * _pick(pa, w0, w1, w2)
         C = -sg * _pick(qa, w0, w1, w2)
+        if drag.col_direct:
+            cp, cq, cm = drag.col_pq[0], drag.col_pq[1], drag.col_mom
+            t00 = t10 = t01 = t20 = t02 = t11 = r0 = r00 = r1 = r2 = 0.0
+            for i in range(cptr[d], cptr[d + 1]):
+                un = A + B * cq[i] + C * cp[i]
+                if un > 0.0:
+                    t00 += un * cm[0, i]
+                    t10 += un * cm[1, i]
+                    t01 += un * cm[2, i]
+                    t20 += un * cm[3, i]
+                    t02 += un * cm[4, i]
+                    t11 += un * cm[5, i]
+                    r0 += un * cm[6, i]
+                    r00 += un * cm[7, i]
+                    r1 += un * cm[8, i]
+                    r2 += un * cm[9, i]
+            m0, s1x, s1y, s1z, xx, yy, zz, xy, xz, yz = _moments_of(
+                a, pa, qa, t00, t10, t01, t20, t02, t11, r0, r00, r1, r2,
+                m0, s1x, s1y, s1z, xx, yy, zz, xy, xz, yz)
+            continue
         _column_moments(drag, memo, d, A, B, C)
         F = memo[_M_MOM + _NM * d:_M_MOM + _NM * (d + 1)]
         m0, s1x, s1y, s1z, xx, yy, zz, xy, xz, yz = _moments_of(

@@ -53,11 +53,13 @@ Motion.__doc__ = """How the goal moves (:mod:`mhpsim.model.goal`): kind (0 stati
 radius cm, omega rad/s, e1, e2 (3,) the circle's plane axes; cos_turn, sin_turn: the random walk's
 turn per step; waypoints (W, 3) cm."""
 
-Drag = namedtuple("Drag", "rects pre col_pq col_w col_ptr col_lim col_shift dcoef")
+Drag = namedtuple("Drag", "rects pre col_pq col_w col_ptr col_lim col_shift col_mom col_direct dcoef")
 Drag.__doc__ = """Outer faces as rectangles: rects (R, 12) (column 8: 1 / spacing, 11: twin), pre (R, 2, 4, nmax + 1);
 and (non-box robots) the faces of small rectangles by column (:func:`drag_columns`), grouped by direction
 0..5 from col_ptr (7,): col_pq (2, C) their p and q, col_w (C, 19) int64 their integer moments, col_lim (6, 2),
-col_shift (6, 4); dcoef = -rho c_d A / 2."""
+col_shift (6, 4), col_mom (10, C) their moments about the centre of mass, col_direct: 1 when the kernel sums
+the columns one by one at every evaluation (at most :data:`DIRECT_COLUMNS` of them), 0 when it keeps the
+sums of the columns with u.n > 0 per direction; dcoef = -rho c_d A / 2."""
 Geometry = namedtuple("Geometry", "is_box grid com_lattice module_size lo hi outer_cells")
 Geometry.__doc__ = """grid (a1, a2, a3) bool occupancy; com_lattice (3,); lo, hi (3,) bounding box
 (body frame, cm); outer_cells (N_out, 3) int cells with an outer face."""
@@ -229,6 +231,12 @@ def _per_robot(build):
 SMALL_RECT = 8
 
 
+#: robots with at most this many drag columns have them summed one by one at every drag evaluation
+#: (``Drag.col_direct``); more, and the kernel keeps the sums of the columns with u.n > 0 per direction
+#: (docs/performance.md "Drag of small robots, column by column": measured crossover)
+DIRECT_COLUMNS = 32
+
+
 #: the integer moment sums of a drag column (:func:`drag_columns`): (kind, a, b) of sum w X^a Y^b, kind 0:
 #: w = the column's faces, 1: w = the sum of their Z, 2: w = the sum of their Z^2 (moments of degree 3, 2, 1)
 COLUMN_MOMENTS = tuple((k, a, n - a) for k, top in ((0, 3), (1, 2), (2, 1)) for n in range(top + 1) for a in range(n, -1, -1))
@@ -245,10 +253,13 @@ def drag_columns(single, com, s) -> tuple:
     p = h (X - dx), q = h (Y - dy), r = h (Z - dz) (dx = 2 com - o).  Returns (col_pq (2, C): each
     column's p and q; col_w (C, 19) int64: its integer moments (:data:`COLUMN_MOMENTS`, of X - o,
     Y - o); col_ptr (7,): the directions' starts; col_lim (6, 2): max |p|, max |q| per direction;
-    col_shift (6, 4): (h, dx, dy, dz) per direction).  The kernel keeps sums of col_w over the
-    columns where u.n > 0 (exact, in integers) and turns them into moments about the centre of mass
+    col_shift (6, 4): (h, dx, dy, dz) per direction; col_mom (10, C): each column's moments about
+    the centre of mass, n, n p, n q, n p^2, n q^2, n p q, sum r, sum r^2, p sum r, q sum r (n its faces,
+    r their coordinates along the normal); col_direct: 1 when C <= DIRECT_COLUMNS).  For few columns the
+    kernel sums col_mom over the columns where u.n > 0 at every evaluation; for more it keeps sums of
+    col_w over them (exact, in integers) and turns them into moments about the centre of mass
     (:func:`mhpsim.engine.kernels.drag_wrench`)."""
-    pq, ws, ptr = [], [], [0]
+    pq, ws, ptr, mom = [], [], [0], []
     lim, shift = np.zeros((6, 2)), np.zeros((6, 4))
     biggest = 0
     for d, g in enumerate(single):
@@ -273,6 +284,10 @@ def drag_columns(single, com, s) -> tuple:
             biggest = max(biggest, int(np.abs(w).sum(axis=0).max()))
             p, q = 0.5 * s * (X - dx), 0.5 * s * (Y - dy)
             pq.append(np.stack([p, q]))
+            nf, sz, szz = (kk.astype(float) for kk in kinds)
+            sr = 0.5 * s * (sz - nf * dz)                                   # sum r = h sum (Z - dz)
+            srr = 0.25 * s * s * (szz - 2.0 * dz * sz + nf * dz * dz)       # sum r^2
+            mom.append(np.stack([nf, nf * p, nf * q, nf * p * p, nf * q * q, nf * p * q, sr, srr, p * sr, q * sr]))
             ws.append(w)
             lim[d] = np.abs(p).max(), np.abs(q).max()
             n = len(key)
@@ -281,7 +296,9 @@ def drag_columns(single, com, s) -> tuple:
         raise MhpsimError(f"robot too large for the drag's integer moment sums (a sum reaches {biggest})")
     col_pq = np.concatenate(pq, axis=1) if pq else np.zeros((2, 0))
     col_w = np.concatenate(ws) if ws else np.zeros((0, len(COLUMN_MOMENTS)), np.int64)
-    return _c(col_pq), _c(col_w, np.int64), _c(np.array(ptr), np.int64), lim, shift
+    col_mom = np.concatenate(mom, axis=1) if mom else np.zeros((10, 0))
+    direct = 1 if col_w.shape[0] <= DIRECT_COLUMNS else 0
+    return _c(col_pq), _c(col_w, np.int64), _c(np.array(ptr), np.int64), lim, shift, _c(col_mom), direct
 
 
 def new_drag_memo(drag) -> np.ndarray:
