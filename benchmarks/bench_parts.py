@@ -122,9 +122,9 @@ def main(argv=None):
     drag = plan_for(tree, c0, p).drag
     ns = _drag_ns(drag, tw, a.repeats)
     res["drag tree 1000 3d-0sp"] = {"ns_per_call": ns, "calls": len(tw), "rectangles": len(drag.rects),
-                                    "columns": drag.col_w.shape[0]}
+                                    "columns": drag.cols.shape[1]}
     rows.append(f"drag, 1,000-module tree, 3D-0SP            {ns:6.0f} ns per evaluation ({len(tw):,} twists; "
-                f"{len(drag.rects)} rectangles, {drag.col_w.shape[0]} columns of small ones)")
+                f"{len(drag.rects)} rectangles, {drag.cols.shape[1]} columns of small ones)")
     gs = _body_frame(ro, ro.goal[ro.valid] - ro.pos[ro.valid])
     plan = plan_for(tree, c0, p)
     (work,) = plan.new_works()

@@ -254,9 +254,9 @@ def test_column_drag_mode_follows_the_column_count():
     from mhpsim.engine.plan import DIRECT_COLUMNS, drag_rectangles
     small = drag_rectangles(parse_shape_text(".X.\nXXX\n.X.\n---\n...\n.X.\n...\n"))
     big = drag_rectangles(_column_drag_case()[0])
-    assert small.col_w.shape[0] <= DIRECT_COLUMNS < big.col_w.shape[0]
+    assert small.cols.shape[1] <= DIRECT_COLUMNS < big.cols.shape[1]
     assert (small.col_direct, big.col_direct) == (1, 0)
-    assert drag_rectangles(box((4, 5, 6))).col_w.shape[0] == 0
+    assert drag_rectangles(box((4, 5, 6))).cols.shape[1] == 0
 
 
 def test_a_2d_robots_faces_across_its_plane_never_refind_columns():
@@ -294,4 +294,6 @@ def test_column_drag_is_a_function_of_the_twist_alone():
     for d in range(6):
         lo, hi = drag.col_ptr[d], drag.col_ptr[d + 1]
         kept = warm[kernels._M_ISUM + 19 * d:kernels._M_ISUM + 19 * d + 19]
-        assert np.array_equal(kept, drag.col_w[lo:hi][inside[lo:hi]].sum(axis=0).astype(float))
+        w = drag.cols[kernels._C_W:kernels._C_MOM, lo:hi].T               # the columns' integer moments
+        assert np.array_equal(w, np.round(w))
+        assert np.array_equal(kept, w[inside[lo:hi]].sum(axis=0))

@@ -209,6 +209,10 @@ _BINOMIAL = np.array([[1.0, 0.0, 0.0, 0.0], [1.0, 1.0, 0.0, 0.0], [1.0, 2.0, 1.0
 #: at _M_MOM + _NM d, (A, B, C, bound) at _M_REF + 4 d; the shift's scratch at _M_TMP (4 x 16); 1.0 where a
 #: column has u.n > 0 at _M_IN + i.  _NM = len(plan.COLUMN_MOMENTS) (checked there)
 _NM = 19
+#: rows of plan.Drag.cols: p, q, then the _NM integer moments from _C_W, the ten moments about the centre of
+#: mass from _C_MOM (checked in plan.new_drag_memo)
+_C_W = 2
+_C_MOM = _C_W + _NM
 _M_ISUM = 0
 _M_MOM = _M_ISUM + 6 * _NM
 _M_REF = _M_MOM + 6 * _NM
@@ -247,10 +251,10 @@ def _shift(buf, base, top, ex, ey, S, T):
 def _refind_columns(drag, buf, d, A, B, C, scale):
     """:func:`_column_moments`' rare part (its own compiled function: it runs only when a column may have
     changed side): which columns of direction d have u.n > 0, their integer sums and moments."""
-    cp, cq = drag.col_pq[0], drag.col_pq[1]
+    cols = drag.cols
+    cp, cq = cols[0], cols[1]
     changed = False
     least = np.inf
-    w = drag.col_w
     si = _M_ISUM + _NM * d
     for i in range(drag.col_ptr[d], drag.col_ptr[d + 1]):
         un = A + B * cq[i] + C * cp[i]
@@ -259,14 +263,15 @@ def _refind_columns(drag, buf, d, A, B, C, scale):
             buf[_M_IN + i] = 1.0 if now else 0.0
             changed = True
             sg = 1.0 if now else -1.0
-            for j in range(w.shape[1]):
-                buf[si + j] += sg * float(w[i, j])
+            for j in range(_NM):
+                buf[si + j] += sg * cols[_C_W + j, i]
         least = min(least, abs(un))
     r = _M_REF + 4 * d
     buf[r], buf[r + 1], buf[r + 2] = A, B, C
     buf[r + 3] = least - 1e-9 * scale
     if changed:
-        h, dx, dy, dz = drag.col_shift[d, 0], drag.col_shift[d, 1], drag.col_shift[d, 2], drag.col_shift[d, 3]
+        geo = drag.col_geo
+        h, dx, dy, dz = geo[d, 2], geo[d, 3], geo[d, 4], geo[d, 5]
         S0, S1, S2, T = _M_TMP, _M_TMP + 16, _M_TMP + 32, _M_TMP + 48
         _shift(buf, si, 3, -dx, -dy, S0, T)             # faces
         _shift(buf, si + 10, 2, -dx, -dy, S1, T)        # their Z
@@ -298,7 +303,7 @@ def _column_moments(drag, buf, d, A, B, C):
     remove their integer moments (exact, so the sums depend only on the set, not on the order of
     changes); the moments about the centre of mass follow from them by the binomial shift
     x = h (X - dx).  So the result is a function of (A, B, C) alone."""
-    r, lim = _M_REF + 4 * d, drag.col_lim[d]
+    r, lim = _M_REF + 4 * d, drag.col_geo[d]           # lim[0], lim[1]: max |p|, max |q|
     scale = abs(A) + abs(B) * lim[1] + abs(C) * lim[0]
     moved = abs(A - buf[r]) + abs(B - buf[r + 1]) * lim[1] + abs(C - buf[r + 2]) * lim[0]
     # moved == 0: the (A, B, C) at which the columns were found (or the empty start, u.n = 0 everywhere:
@@ -466,21 +471,22 @@ def drag_wrench(drag, memo, v0, v1, v2, w0, w1, w2):
         B = sg * _pick(pa, w0, w1, w2)
         C = -sg * _pick(qa, w0, w1, w2)
         if drag.col_direct:
-            cp, cq, cm = drag.col_pq[0], drag.col_pq[1], drag.col_mom
+            cm = drag.cols
+            cp, cq, c = cm[0], cm[1], _C_MOM
             t00 = t10 = t01 = t20 = t02 = t11 = r0 = r00 = r1 = r2 = 0.0
             for i in range(cptr[d], cptr[d + 1]):
                 un = A + B * cq[i] + C * cp[i]
                 if un > 0.0:
-                    t00 += un * cm[0, i]
-                    t10 += un * cm[1, i]
-                    t01 += un * cm[2, i]
-                    t20 += un * cm[3, i]
-                    t02 += un * cm[4, i]
-                    t11 += un * cm[5, i]
-                    r0 += un * cm[6, i]
-                    r00 += un * cm[7, i]
-                    r1 += un * cm[8, i]
-                    r2 += un * cm[9, i]
+                    t00 += un * cm[c, i]
+                    t10 += un * cm[c + 1, i]
+                    t01 += un * cm[c + 2, i]
+                    t20 += un * cm[c + 3, i]
+                    t02 += un * cm[c + 4, i]
+                    t11 += un * cm[c + 5, i]
+                    r0 += un * cm[c + 6, i]
+                    r00 += un * cm[c + 7, i]
+                    r1 += un * cm[c + 8, i]
+                    r2 += un * cm[c + 9, i]
             m0, s1x, s1y, s1z, xx, yy, zz, xy, xz, yz = _moments_of(
                 a, pa, qa, t00, t10, t01, t20, t02, t11, r0, r00, r1, r2,
                 m0, s1x, s1y, s1z, xx, yy, zz, xy, xz, yz)

@@ -53,13 +53,15 @@ Motion.__doc__ = """How the goal moves (:mod:`mhpsim.model.goal`): kind (0 stati
 radius cm, omega rad/s, e1, e2 (3,) the circle's plane axes; cos_turn, sin_turn: the random walk's
 turn per step; waypoints (W, 3) cm."""
 
-Drag = namedtuple("Drag", "rects pre col_pq col_w col_ptr col_lim col_shift col_mom col_direct dcoef")
+Drag = namedtuple("Drag", "rects pre cols col_ptr col_geo col_direct dcoef")
 Drag.__doc__ = """Outer faces as rectangles: rects (R, 12) (column 8: 1 / spacing, 11: twin), pre (R, 2, 4, nmax + 1);
 and (non-box robots) the faces of small rectangles by column (:func:`drag_columns`), grouped by direction
-0..5 from col_ptr (7,): col_pq (2, C) their p and q, col_w (C, 19) int64 their integer moments, col_lim (6, 2),
-col_shift (6, 4), col_mom (10, C) their moments about the centre of mass, col_direct: 1 when the kernel sums
-the columns one by one at every evaluation (at most :data:`DIRECT_COLUMNS` of them), 0 when it keeps the
-sums of the columns with u.n > 0 per direction; dcoef = -rho c_d A / 2."""
+0..5 from col_ptr (7,): cols (31, C) per column its p and q (rows 0, 1), its 19 integer moments
+(rows 2..20, :data:`COLUMN_MOMENTS`, exact in floating point) and its ten moments about the centre of mass
+(rows 21..30); col_geo (6, 6) per direction max |p|, max |q| and the shift (h, dx, dy, dz); col_direct: 1 when
+the kernel sums the columns one by one at every evaluation (at most :data:`DIRECT_COLUMNS` of them), 0 when
+it keeps the sums of the columns with u.n > 0 per direction; dcoef = -rho c_d A / 2.  (Few arrays: a call
+passes every word of every array it is given, docs/performance.md "Calls".)"""
 Geometry = namedtuple("Geometry", "is_box grid com_lattice module_size lo hi outer_cells")
 Geometry.__doc__ = """grid (a1, a2, a3) bool occupancy; com_lattice (3,); lo, hi (3,) bounding box
 (body frame, cm); outer_cells (N_out, 3) int cells with an outer face."""
@@ -250,14 +252,14 @@ def drag_columns(single, com, s) -> tuple:
     (so integers: 2 x lattice + 1, the normal one +-1 more).  The faces with the same (X, Y) lie on
     one line along the normal, where u.n is the same: one column.  With integer origins o near the
     centre of mass (doubled, ``2 com``) and h = s / 2, the body-frame coordinates are
-    p = h (X - dx), q = h (Y - dy), r = h (Z - dz) (dx = 2 com - o).  Returns (col_pq (2, C): each
-    column's p and q; col_w (C, 19) int64: its integer moments (:data:`COLUMN_MOMENTS`, of X - o,
-    Y - o); col_ptr (7,): the directions' starts; col_lim (6, 2): max |p|, max |q| per direction;
-    col_shift (6, 4): (h, dx, dy, dz) per direction; col_mom (10, C): each column's moments about
-    the centre of mass, n, n p, n q, n p^2, n q^2, n p q, sum r, sum r^2, p sum r, q sum r (n its faces,
-    r their coordinates along the normal); col_direct: 1 when C <= DIRECT_COLUMNS).  For few columns the
-    kernel sums col_mom over the columns where u.n > 0 at every evaluation; for more it keeps sums of
-    col_w over them (exact, in integers) and turns them into moments about the centre of mass
+    p = h (X - dx), q = h (Y - dy), r = h (Z - dz) (dx = 2 com - o).  Returns (cols (31, C): each
+    column's p and q, its integer moments (:data:`COLUMN_MOMENTS`, of X - o, Y - o; exact in floating
+    point) and its moments about the centre of mass, n, n p, n q, n p^2, n q^2, n p q, sum r, sum r^2,
+    p sum r, q sum r (n its faces, r their coordinates along the normal); col_ptr (7,): the directions'
+    starts; col_geo (6, 6): max |p|, max |q|, h, dx, dy, dz per direction; col_direct: 1 when
+    C <= DIRECT_COLUMNS).  For few columns the kernel sums the moments about the centre of mass over
+    the columns where u.n > 0 at every evaluation; for more it keeps sums of the integer moments over
+    them (exact) and turns them into moments about the centre of mass
     (:func:`mhpsim.engine.kernels.drag_wrench`)."""
     pq, ws, ptr, mom = [], [], [0], []
     lim, shift = np.zeros((6, 2)), np.zeros((6, 4))
@@ -297,8 +299,9 @@ def drag_columns(single, com, s) -> tuple:
     col_pq = np.concatenate(pq, axis=1) if pq else np.zeros((2, 0))
     col_w = np.concatenate(ws) if ws else np.zeros((0, len(COLUMN_MOMENTS)), np.int64)
     col_mom = np.concatenate(mom, axis=1) if mom else np.zeros((10, 0))
+    cols = np.concatenate([col_pq, col_w.T.astype(float), col_mom])      # the rows of Drag.cols
     direct = 1 if col_w.shape[0] <= DIRECT_COLUMNS else 0
-    return _c(col_pq), _c(col_w, np.int64), _c(np.array(ptr), np.int64), lim, shift, _c(col_mom), direct
+    return _c(cols), _c(np.array(ptr), np.int64), _c(np.concatenate([lim, shift], axis=1)), direct
 
 
 def new_drag_memo(drag) -> np.ndarray:
@@ -309,8 +312,8 @@ def new_drag_memo(drag) -> np.ndarray:
     changed sign since (-1: none); the binomial shift's scratch; 1.0 for each column inside.  The drag
     is a function of the twist alone: the scratch only spares the work of finding where u.n > 0 again."""
     from mhpsim.engine import kernels as k
-    assert k._NM == len(COLUMN_MOMENTS)
-    buf = np.zeros(k._M_IN + drag.col_w.shape[0])
+    assert k._NM == len(COLUMN_MOMENTS) and k._C_MOM == k._C_W + k._NM and drag.cols.shape[0] == k._C_MOM + 10
+    buf = np.zeros(k._M_IN + drag.cols.shape[1])
     buf[k._M_REF + 3:k._M_TMP:4] = -1.0
     return buf
 
