@@ -11,15 +11,33 @@ import mhpsim
 
 
 def cpu_model() -> str:
-    """The processor's name (Linux: /proc/cpuinfo's "model name"; elsewhere platform.processor())."""
+    """The processor: its name, family and model (Linux: /proc/cpuinfo; elsewhere platform.processor())
+    and the CPU LLVM compiles the engine for (two machines of one name differ: "AMD EPYC" was a Zen 3
+    on 2026-12-22 and a Zen 5 on 2026-12-24, docs/performance.md)."""
+    fields = {}
     try:
         for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
+            key, _, value = line.partition(":")
+            key = key.strip()
+            if key in ("model name", "cpu family", "model") and key not in fields:
+                fields[key] = value.strip()
+            if not line.strip() and fields:
+                break
     except OSError:
         pass
-    import platform
-    return platform.processor() or "unknown processor"
+    if "model name" in fields:
+        name = fields["model name"]
+        if "cpu family" in fields and "model" in fields:
+            name += f", family {fields['cpu family']} model {fields['model']}"
+    else:
+        import platform
+        name = platform.processor() or "unknown processor"
+    try:
+        import llvmlite.binding as ll
+        name += f", LLVM target {ll.get_host_cpu_name()}"
+    except Exception:       # the name is a label only; no benchmark depends on it
+        pass
+    return name
 
 
 def finish(title: str, conditions: str, load0, rows: list[str], results: dict, json_path: str | None) -> None:
