@@ -472,21 +472,21 @@ def drag_wrench(drag, memo, v0, v1, v2, w0, w1, w2):
         C = -sg * _pick(qa, w0, w1, w2)
         if drag.col_direct:
             cm = drag.cols
-            cp, cq, c = cm[0], cm[1], _C_MOM
+            cp, cq, mo = cm[0], cm[1], _C_MOM          # mo: the row of the first moment about the centre of mass
             t00 = t10 = t01 = t20 = t02 = t11 = r0 = r00 = r1 = r2 = 0.0
             for i in range(cptr[d], cptr[d + 1]):
                 un = A + B * cq[i] + C * cp[i]
                 if un > 0.0:
-                    t00 += un * cm[c, i]
-                    t10 += un * cm[c + 1, i]
-                    t01 += un * cm[c + 2, i]
-                    t20 += un * cm[c + 3, i]
-                    t02 += un * cm[c + 4, i]
-                    t11 += un * cm[c + 5, i]
-                    r0 += un * cm[c + 6, i]
-                    r00 += un * cm[c + 7, i]
-                    r1 += un * cm[c + 8, i]
-                    r2 += un * cm[c + 9, i]
+                    t00 += un * cm[mo, i]
+                    t10 += un * cm[mo + 1, i]
+                    t01 += un * cm[mo + 2, i]
+                    t20 += un * cm[mo + 3, i]
+                    t02 += un * cm[mo + 4, i]
+                    t11 += un * cm[mo + 5, i]
+                    r0 += un * cm[mo + 6, i]
+                    r00 += un * cm[mo + 7, i]
+                    r1 += un * cm[mo + 8, i]
+                    r2 += un * cm[mo + 9, i]
             m0, s1x, s1y, s1z, xx, yy, zz, xy, xz, yz = _moments_of(
                 a, pa, qa, t00, t10, t01, t20, t02, t11, r0, r00, r1, r2,
                 m0, s1x, s1y, s1z, xx, yy, zz, xy, xz, yz)
