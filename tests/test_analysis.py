@@ -133,3 +133,42 @@ def test_theorem_1_random_boxes():
         faces = r.ext_face[r.ext_active]
         whole = np.stack([vis[:, faces == j].all(axis=1) for j in range(r.n_faces)], axis=1)
         assert whole.any(axis=1).all()
+
+
+def test_compiled_follower_steps_as_the_numpy_rk4_and_detects_the_same_events():
+    # the sensing graph follows each start with a compiled RK4 step (analysis.graph._rk4_into) that
+    # must give the bits of the NumPy step (_rk4) it replaced, and its event test (state left or
+    # goal touched) must agree with _pattern_of and the engine's goal distance
+    from mhpsim.analysis import graph
+    from mhpsim.engine.plan import geometry
+    from mhpsim.engine.probe import goal_distance
+    from numba import njit
+
+    rng = np.random.default_rng(11)
+    n = 2000
+    g, v, w = rng.normal(size=(n, 3)) * 5, rng.normal(size=(n, 3)), rng.normal(size=(n, 3)) * 0.3
+    dt = rng.uniform(1e-4, 2.0, n)
+    ref = graph._rk4(g, v, w, dt)
+
+    @njit
+    def steps(g, v, w, dt, out):
+        for i in range(g.shape[0]):
+            out[i, 0], out[i, 1], out[i, 2] = graph._rk4_into(g[i, 0], g[i, 1], g[i, 2], v[i, 0], v[i, 1], v[i, 2],
+                                                              w[i, 0], w[i, 1], w[i, 2], dt[i])
+    got = np.zeros((n, 3))
+    steps(g, v, w, dt, got)
+    assert np.array_equal(got, ref)
+
+    r = box((3, 4, 5))
+    geom, half = geometry(r), np.ascontiguousarray(r.half_extent, dtype=float)
+    pat = np.ascontiguousarray(graph._pattern_of(r, g[::-1]), dtype=np.int64)     # patterns of other points
+    radius = 0.5
+
+    @njit
+    def events(geom, half, pat, x, out):
+        for i in range(x.shape[0]):
+            out[i] = graph._event(geom, half, 3, pat, i, x[i], radius)
+    got_ev = np.zeros(n, np.bool_)
+    events(geom, half, pat, np.ascontiguousarray(g), got_ev)
+    want = np.any(graph._pattern_of(r, g) != pat, axis=1) | (goal_distance(r, g) <= radius)
+    assert np.array_equal(got_ev, want) and 0 < want.sum() < n

@@ -25,9 +25,14 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field
 
+import math
+
 import numpy as np
+from numba import njit
 
 from mhpsim.physics.contact import contact_faces
+from mhpsim.engine.kernels import goal_distance_far
+from mhpsim.engine.plan import geometry
 from mhpsim.engine.probe import goal_distance as distance
 from mhpsim.errors import MhpsimError
 from mhpsim.model.robot import Robot
@@ -164,12 +169,89 @@ def _rk4(g, v, w, dt):
     return g + dt[:, None] / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
 
 
+#: outcome codes of :func:`_follow_starts`
+_ALIVE, _STUCK, _HIT, _LEFT = 0, 1, 2, 3
+
+
+@njit(cache=True, inline="always")
+def _rk4_into(g0, g1, g2, v0, v1, v2, w0, w1, w2, dt):
+    """One RK4 step of dg/dt = -v - w x g from g with step dt: the arithmetic of :func:`_rk4`
+    element by element (the same operations in the same order, so the same bits)."""
+    h = 0.5 * dt
+    k10 = -v0 - (w1 * g2 - w2 * g1)
+    k11 = -v1 - (w2 * g0 - w0 * g2)
+    k12 = -v2 - (w0 * g1 - w1 * g0)
+    a0, a1, a2 = g0 + h * k10, g1 + h * k11, g2 + h * k12
+    k20 = -v0 - (w1 * a2 - w2 * a1)
+    k21 = -v1 - (w2 * a0 - w0 * a2)
+    k22 = -v2 - (w0 * a1 - w1 * a0)
+    a0, a1, a2 = g0 + h * k20, g1 + h * k21, g2 + h * k22
+    k30 = -v0 - (w1 * a2 - w2 * a1)
+    k31 = -v1 - (w2 * a0 - w0 * a2)
+    k32 = -v2 - (w0 * a1 - w1 * a0)
+    a0, a1, a2 = g0 + dt * k30, g1 + dt * k31, g2 + dt * k32
+    k40 = -v0 - (w1 * a2 - w2 * a1)
+    k41 = -v1 - (w2 * a0 - w0 * a2)
+    k42 = -v2 - (w0 * a1 - w1 * a0)
+    s = dt / 6.0
+    return (g0 + s * (((k10 + 2 * k20) + 2 * k30) + k40),
+            g1 + s * (((k11 + 2 * k21) + 2 * k31) + k41),
+            g2 + s * (((k12 + 2 * k22) + 2 * k32) + k42))
+
+
+@njit(cache=True, inline="always")
+def _event(geom, half, dim, pat, i, x, goal_radius):
+    """Whether the goal at x (3,) has left start i's state (its sign pattern ``pat[i]`` against the
+    slabs ``half``) or touches the robot (the engine's goal distance, as :func:`distance`)."""
+    for j in range(dim):
+        p = 1 if x[j] > half[j] else (-1 if x[j] < -half[j] else 0)
+        if p != pat[i, j]:
+            return True
+    return goal_distance_far(geom, x) <= goal_radius
+
+
+@njit(cache=True)
+def _follow_starts(geom, half, dim, g, v, w, cap, far, pat, vn, wn, delta, goal_radius, max_steps, code, gh):
+    """:func:`_follow`'s loop, start by start (each start's path is its own, so the order does not
+    matter): g, v, w (n, 3), cap, far, vn, wn (n,), pat (n, dim) int64.  Writes code (n,) (_STUCK, _HIT:
+    touching at gh[i], _LEFT: left its state at gh[i]) after at most ``max_steps`` steps each."""
+    x = np.zeros(3)
+    for i in range(g.shape[0]):
+        g0, g1, g2 = g[i, 0], g[i, 1], g[i, 2]
+        v0, v1, v2 = v[i, 0], v[i, 1], v[i, 2]
+        w0, w1, w2 = w[i, 0], w[i, 1], w[i, 2]
+        t = 0.0
+        code[i] = _STUCK
+        for _ in range(max_steps):
+            dt = delta / max(vn[i] + wn[i] * math.sqrt(g0 * g0 + g1 * g1 + g2 * g2), 1e-300)
+            n0, n1, n2 = _rk4_into(g0, g1, g2, v0, v1, v2, w0, w1, w2, dt)
+            t += dt
+            x[0], x[1], x[2] = n0, n1, n2
+            if _event(geom, half, dim, pat, i, x, goal_radius):
+                lo, hi = 0.0, dt
+                for _b in range(40):                     # bisect to the first event
+                    mid = 0.5 * (lo + hi)
+                    x[0], x[1], x[2] = _rk4_into(g0, g1, g2, v0, v1, v2, w0, w1, w2, mid)
+                    if _event(geom, half, dim, pat, i, x, goal_radius):
+                        hi = mid
+                    else:
+                        lo = mid
+                x[0], x[1], x[2] = _rk4_into(g0, g1, g2, v0, v1, v2, w0, w1, w2, hi)
+                gh[i, 0], gh[i, 1], gh[i, 2] = x[0], x[1], x[2]
+                code[i] = _HIT if goal_distance_far(geom, x) <= goal_radius else _LEFT
+                break
+            g0, g1, g2 = n0, n1, n2
+            if t > cap[i] or math.sqrt(n0 * n0 + n1 * n1 + n2 * n2) > 3 * far[i]:
+                break
+
+
 def _follow(robot: Robot, patterns_, starts, twists, goal_radius, resolution, max_steps=200000):
     """Outcome labels (next state's pattern, GOAL, WRONG or STUCK) of the starts of every state at once:
     ``patterns_`` (S,) 3-tuples, ``starts`` S arrays (n_s, 3), ``twists`` (S, 6).  Each start is
-    followed with its own state's twist, step length, time cap and escape radius, so its path is the
-    one of a state-by-state loop (the same arithmetic, element by element); all states advance
-    together, so the loop runs as long as the slowest state, not as long as all of them in turn."""
+    followed with its own state's twist, step length, time cap and escape radius by the compiled
+    :func:`_follow_starts` (RK4 steps of :func:`_rk4`'s arithmetic, the same bits as the NumPy loop
+    over all starts at once that it replaced, 8-17 times faster: docs/performance.md); the labels
+    are made here."""
     S = len(patterns_)
     outs = [np.empty(len(g), dtype=object) for g in starts]
     delta = resolution * float(robot.half_extent[: robot.dim].min())
@@ -201,43 +283,18 @@ def _follow(robot: Robot, patterns_, starts, twists, goal_radius, resolution, ma
     v, w = np.concatenate(v_all), np.concatenate(w_all)
     cap, far, pat = np.concatenate(cap_all), np.concatenate(far_all), np.concatenate(pat_all)
     vn_all, wn_all = np.concatenate(spd_v), np.concatenate(spd_w)
+    code, gh = np.zeros(len(g), np.int64), np.zeros((len(g), 3))
+    _follow_starts(geometry(robot), np.ascontiguousarray(robot.half_extent, dtype=float), robot.dim,
+                   np.ascontiguousarray(g), np.ascontiguousarray(v), np.ascontiguousarray(w), cap, far,
+                   np.ascontiguousarray(pat, dtype=np.int64), vn_all, wn_all, float(delta), float(goal_radius),
+                   max_steps, code, gh)
     out = np.empty(len(g), dtype=object)
-    t = np.zeros(len(g))
-    alive = np.arange(len(g))
-    for _ in range(max_steps):
-        if len(alive) == 0:
-            break
-        ga = g[alive]
-        dt = delta / np.maximum(vn_all[alive] + wn_all[alive] * np.linalg.norm(ga, axis=1), 1e-300)
-        va, wa, pa = v[alive], w[alive], pat[alive]
-        gn = _rk4(ga, va, wa, dt)
-        t[alive] += dt
-        left = np.any(_pattern_of(robot, gn) != pa, axis=1)
-        touch = distance(robot, gn) <= goal_radius
-        event = left | touch
-        if event.any():
-            idx = np.nonzero(event)[0]
-            lo_dt = np.zeros(len(idx))
-            hi_dt = dt[idx]
-            for _ in range(40):                               # bisect to the first event
-                mid_dt = 0.5 * (lo_dt + hi_dt)
-                gm = _rk4(ga[idx], va[idx], wa[idx], mid_dt)
-                ev = np.any(_pattern_of(robot, gm) != pa[idx], axis=1) | (distance(robot, gm) <= goal_radius)
-                hi_dt = np.where(ev, mid_dt, hi_dt)
-                lo_dt = np.where(ev, lo_dt, mid_dt)
-            gh = _rk4(ga[idx], va[idx], wa[idx], hi_dt)
-            hit = distance(robot, gh) <= goal_radius
-            newpat = _pattern_of(robot, gh)
-            for k, i in enumerate(alive[idx]):
-                if hit[k]:
-                    out[i] = GOAL if 1 in contact_faces(robot, gh[k]) else WRONG
-                else:
-                    out[i] = tuple(int(x) for x in newpat[k])
-        g[alive] = gn
-        stuck = (~event) & ((t[alive] > cap[alive]) | (np.linalg.norm(gn, axis=1) > 3 * far[alive]))
-        out[alive[stuck]] = STUCK
-        alive = alive[~event & ~stuck]
-    out[alive] = STUCK
+    out[code == _STUCK] = STUCK
+    for i in np.nonzero(code != _STUCK)[0]:
+        if code[i] == _HIT:
+            out[i] = GOAL if 1 in contact_faces(robot, gh[i]) else WRONG
+        else:
+            out[i] = tuple(int(x) for x in _pattern_of(robot, gh[i:i + 1])[0])
     for (s, k), o in zip(owner, out):
         outs[s][k] = o
     return outs
