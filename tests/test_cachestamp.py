@@ -55,3 +55,12 @@ def test_the_stateful_kernel_cache_stamp_includes_kernels_py():
     loc = stateful.run_stateful._cache._impl._locator
     st = os.stat(kernels.__file__)
     assert ("kernels.py", st.st_mtime, st.st_size) in loc.get_source_stamp()
+
+
+def test_the_sensing_graph_follower_cache_stamp_includes_kernels_py():
+    # analysis.graph._follow_starts links the engine's goal distance into its cached code
+    from mhpsim.analysis import graph
+    from mhpsim.engine import kernels
+    loc = graph._follow_starts._cache._impl._locator
+    st = os.stat(kernels.__file__)
+    assert ("kernels.py", st.st_mtime, st.st_size) in loc.get_source_stamp()

@@ -31,6 +31,7 @@ import numpy as np
 from numba import njit
 
 from mhpsim.physics.contact import contact_faces
+from mhpsim.engine import cachestamp, kernels as _kernels
 from mhpsim.engine.kernels import goal_distance_far
 from mhpsim.engine.plan import geometry
 from mhpsim.engine.probe import goal_distance as distance
@@ -168,6 +169,10 @@ def _rk4(g, v, w, dt):
     k4 = _rhs(g + dt[:, None] * k3, v, w)
     return g + dt[:, None] / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
 
+
+# the compiled follower links the engine's goal distance into its cached machine code: a change of
+# kernels.py alone must invalidate it too (engine/cachestamp.py)
+cachestamp.depend_on(__file__, _kernels.__file__)
 
 #: outcome codes of :func:`_follow_starts`
 _ALIVE, _STUCK, _HIT, _LEFT = 0, 1, 2, 3

@@ -6,7 +6,8 @@ of :mod:`mhpsim.engine.kernels` (noise draws, the pump census, motion), so after
 update of ``kernels.py`` alone its cached machine code would still be loaded, built for the old
 helpers: wrong results, or a crash where an array's layout changed.  :func:`depend_on` gives the
 kernels of a module a cache stamp that includes the files they inline, so any change to those
-invalidates them too.  It uses Numba's cache-locator classes (``numba.core.caching``); where they
+invalidates them too.  The sensing-graph follower (:mod:`mhpsim.analysis.graph`) registers too: it
+links the engine's goal distance into its cached code.  It uses Numba's cache-locator classes (``numba.core.caching``); where they
 are not as expected it changes nothing and says so once (the cache then behaves as Numba's own).
 """
 from __future__ import annotations
