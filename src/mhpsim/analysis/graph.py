@@ -34,7 +34,6 @@ from mhpsim.physics.contact import contact_faces
 from mhpsim.engine import cachestamp, kernels as _kernels
 from mhpsim.engine.kernels import goal_distance_far
 from mhpsim.engine.plan import geometry
-from mhpsim.engine.probe import goal_distance as distance
 from mhpsim.errors import MhpsimError
 from mhpsim.model.robot import Robot
 from mhpsim.model.params import Params
@@ -175,7 +174,13 @@ def _rk4(g, v, w, dt):
 cachestamp.depend_on(__file__, _kernels.__file__)
 
 #: outcome codes of :func:`_follow_starts`
-_ALIVE, _STUCK, _HIT, _LEFT = 0, 1, 2, 3
+_STUCK, _HIT, _LEFT = 1, 2, 3
+
+
+@njit(cache=True, inline="always")
+def _rhs_of(g0, g1, g2, v0, v1, v2, w0, w1, w2):
+    """:func:`_rhs` for one goal: -v - w x g, component by component in :func:`cross`'s order."""
+    return -v0 - (w1 * g2 - w2 * g1), -v1 - (w2 * g0 - w0 * g2), -v2 - (w0 * g1 - w1 * g0)
 
 
 @njit(cache=True, inline="always")
@@ -183,21 +188,10 @@ def _rk4_into(g0, g1, g2, v0, v1, v2, w0, w1, w2, dt):
     """One RK4 step of dg/dt = -v - w x g from g with step dt: the arithmetic of :func:`_rk4`
     element by element (the same operations in the same order, so the same bits)."""
     h = 0.5 * dt
-    k10 = -v0 - (w1 * g2 - w2 * g1)
-    k11 = -v1 - (w2 * g0 - w0 * g2)
-    k12 = -v2 - (w0 * g1 - w1 * g0)
-    a0, a1, a2 = g0 + h * k10, g1 + h * k11, g2 + h * k12
-    k20 = -v0 - (w1 * a2 - w2 * a1)
-    k21 = -v1 - (w2 * a0 - w0 * a2)
-    k22 = -v2 - (w0 * a1 - w1 * a0)
-    a0, a1, a2 = g0 + h * k20, g1 + h * k21, g2 + h * k22
-    k30 = -v0 - (w1 * a2 - w2 * a1)
-    k31 = -v1 - (w2 * a0 - w0 * a2)
-    k32 = -v2 - (w0 * a1 - w1 * a0)
-    a0, a1, a2 = g0 + dt * k30, g1 + dt * k31, g2 + dt * k32
-    k40 = -v0 - (w1 * a2 - w2 * a1)
-    k41 = -v1 - (w2 * a0 - w0 * a2)
-    k42 = -v2 - (w0 * a1 - w1 * a0)
+    k10, k11, k12 = _rhs_of(g0, g1, g2, v0, v1, v2, w0, w1, w2)
+    k20, k21, k22 = _rhs_of(g0 + h * k10, g1 + h * k11, g2 + h * k12, v0, v1, v2, w0, w1, w2)
+    k30, k31, k32 = _rhs_of(g0 + h * k20, g1 + h * k21, g2 + h * k22, v0, v1, v2, w0, w1, w2)
+    k40, k41, k42 = _rhs_of(g0 + dt * k30, g1 + dt * k31, g2 + dt * k32, v0, v1, v2, w0, w1, w2)
     s = dt / 6.0
     return (g0 + s * (((k10 + 2 * k20) + 2 * k30) + k40),
             g1 + s * (((k11 + 2 * k21) + 2 * k31) + k41),
@@ -207,7 +201,7 @@ def _rk4_into(g0, g1, g2, v0, v1, v2, w0, w1, w2, dt):
 @njit(cache=True, inline="always")
 def _event(geom, half, dim, pat, i, x, goal_radius):
     """Whether the goal at x (3,) has left start i's state (its sign pattern ``pat[i]`` against the
-    slabs ``half``) or touches the robot (the engine's goal distance, as :func:`distance`)."""
+    slabs ``half``) or touches the robot (the engine's goal distance, :func:`mhpsim.engine.kernels.goal_distance_far`)."""
     for j in range(dim):
         p = 1 if x[j] > half[j] else (-1 if x[j] < -half[j] else 0)
         if p != pat[i, j]:
