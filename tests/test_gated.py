@@ -44,7 +44,7 @@ def test_gated_lines_equal_the_oracles_lines_and_pumps(name, robot):
     p = Params(distance=20.0)
     pl = Plan(robot, ctl, p)
     # the shortcut where the pumps read no goal bit, the general path (for comparison) otherwise
-    assert pl.control.lines_gated == (name not in ("3d-0sp", "3d-nonconvex", "2d-0sp")) and len(pl.sense.occ_mod) > 0
+    assert pl.control.lines_gated == (name not in ("3d-0sp", "3d-nonconvex", "2d-0sp", "3d-synth")) and len(pl.sense.occ_mod) > 0
     goals = _goals(robot, 400, robot.n_modules)
     n = len(goals)
     work = new_work(robot, pl.sense)
@@ -80,10 +80,10 @@ def test_line_gated_detection():
         c = controllers.get(name)
         lt = c.memory_tables[0] if c.line_memory else c.line_table
         assert lines_monotone(lt, c.n_faces), name
-    for name in ("3d-2sp", "3d-5sp", "3d-synth", "2d-1sp", "2d-2sp"):
+    for name in ("3d-2sp", "3d-5sp", "2d-1sp", "2d-2sp"):
         c = controllers.get(name)
         assert not pumps_read_goal(c.pump_table, c.n_faces)
-    for name in ("3d-0sp", "2d-0sp"):
+    for name in ("3d-0sp", "2d-0sp", "3d-synth"):
         c = controllers.get(name)
         assert pumps_read_goal(c.pump_table, c.n_faces)
     base = "name: t\ndim: 3\nb1 = d3 | d4\np1 = b1 ~c1\np2 = ~b1 ~c2\np3 = 0\np4 = 0\np5 = 0\np6 = 0\n"

@@ -240,20 +240,48 @@ def test_the_sat_form_finds_exactly_the_enumerated_controllers():
 
 
 def test_3d_synth_is_registered_and_passes_the_checks_of_every_synthesized_controller():
+    """The registered 3d-synth is the own-goal search's class with 3D-5SP's behaviour: two lines,
+    one motion per far-field state as its record says, valid with the overshoot condition and a
+    longest path of 5, and verified as every synthesized controller is."""
+    import json
+    from pathlib import Path
     ctl = mhpsim.controller("3d-synth")
-    assert ctl.dim == 3 and ctl.num_lines <= 3
-    c = sy.Candidate(3, ((1, 4), (2, 5), (3, 5)), {}, {}, 0, 0)       # its lines {2,5}, {3,6}, {4,6}, 0-based faces
-    lam_of = sy._patterns_of(c)
-    motions = {}
-    for p, m in sy.behaviour(ctl, 3).items():
-        assert motions.setdefault(lam_of[p], m) == m                       # one motion per line pattern
-    assert sum(m[0] == "rotate2" for m in motions.values()) == 2         # two of its eight patterns turn about two axes
-    assert sy.check(3, motions, lam_of) == (True, 6) and sy.corrects_overshoot(3, motions, lam_of)
+    assert ctl.dim == 3 and ctl.num_lines == 2
+    rec = json.loads((Path(__file__).parents[1] / "docs" / "synthesis" / "synth-3d-2l-own-1419.json").read_text())
+    beh = sy.behaviour(ctl, 3)
+    assert {sy.state_text(p): sy._motion_text(m) for p, m in beh.items()} == rec["motions"]
+    identity = {p: p for p in sy.states(3)}
+    assert sy.check(3, beh, identity) == (True, 5) and sy.corrects_overshoot(3, beh, identity)
+    assert sy.same_behaviour_up_to_symmetry(beh, sy.behaviour(mhpsim.controller("3d-5sp"), 3), 3)
     v = sy.verify(ctl, 3, samples=30)
     assert v["passed"], v
     cands, _ = sy.search(2, 1)                          # and the synthesized 2D ones pass them too
     for c in cands[:2]:
         assert sy.verify(from_text(c.to_ctl("x")), 2, samples=30)["passed"]
+
+
+def test_3d_synth_is_3d_5sp_pump_for_pump_up_to_a_symmetry():
+    """docs/controllers.md "3D-synth": its image under X2 <-> X3 pumps exactly as 3D-5SP in every
+    far-field state on boxes with A2 = A3 (the same wrench, bit for bit), so their trials there are
+    the same trial by trial; the unmapped one differs (a symmetric image, not a copy)."""
+    from mhpsim.analysis.states import representative_goal
+    from mhpsim.engine.probe import control_at
+    pytest.importorskip("pysat")
+    cands, _ = sy.sat_search(3, 2, reversal=True, diagonal=True, own_goal=True, max_path=5, by_class=True,
+                             limit=10 ** 5)
+    ctl, five = mhpsim.controller("3d-synth"), mhpsim.controller("3d-5sp")
+    c = next(c for c in cands if from_text(c.to_ctl("3d-synth")).pump_table.tobytes() == ctl.pump_table.tobytes())
+    img = from_text(sy.image(c, (0, 2, 1), (1, 1, 1)).to_ctl("img"))
+    for size in ([4, 5, 5], [9, 7, 7], [2, 3, 3]):
+        r = box(size)
+        goals = np.stack([representative_goal(r, p) for p in sy.states(3)])
+        assert np.array_equal(control_at(r, img, goals).wrench, control_at(r, five, goals).wrench)
+        assert not np.array_equal(control_at(r, ctl, goals).wrench, control_at(r, five, goals).wrench)
+    r = box([6, 8, 8])
+    cols = ["success", "time", "pump_seconds", "final_distance"]
+    a = mhpsim.run(r, img, Params(drag=3.0), trials=12, seed=4)[cols]
+    b = mhpsim.run(r, five, Params(drag=3.0), trials=12, seed=4)[cols]
+    assert a.equals(b)
 
 
 def test_class_blocking_finds_the_same_classes_as_plain_enumeration():
@@ -386,30 +414,132 @@ def test_a_screened_search_orders_by_its_screen_and_resumes(tmp_path, monkeypatc
 
 def test_3d_synth_on_the_target_grid_as_documented():
     """docs/synthesis.md and docs/controllers.md "3D-synth": 100 trials per setting of the
-    target grid, flawless but at the highest drag (94%, the time limit); its predecessor of the
-    pure-turn space 90% there."""
+    target grid, flawless everywhere (the issue's 95% target); the previous 3d-synth (three
+    lines, two-axis turns) 94% at the highest drag, its pure-turn predecessor 90%."""
     r = sy.rank(mhpsim.controller("3d-synth"), 3, 100, "target")
-    lost = {k: v["success"] for k, v in r["settings"].items() if v["success"] < 1}
-    assert lost == {"drag 1.2^26": 0.94}
+    assert r["worst_success"] == 1.0 and len(r["settings"]) == 29
     from pathlib import Path
-    prev = Path(__file__).parents[1] / "docs" / "synthesis" / "synth-3d-3l-3128.ctl"
-    old = sy.rank(mhpsim.controller(str(prev)), 3, 100, "target",
-                  settings=[st for st in sy.grid(3, "target") if st["label"] == "drag 1.2^26"])
-    assert old["worst_success"] == 0.9
+    high = [st for st in sy.grid(3, "target") if st["label"] == "drag 1.2^26"]
+    for name, want in (("synth-3d-3l-diagonal-105.ctl", 0.94), ("synth-3d-3l-3128.ctl", 0.9)):
+        prev = Path(__file__).parents[1] / "docs" / "synthesis" / name
+        assert sy.rank(mhpsim.controller(str(prev)), 3, 100, "target", settings=high)["worst_success"] == want
 
 
 def test_class_representatives_do_not_depend_on_string_hashing():
     """sat_search(by_class=True) returns each class's canonical member: the solver's order
     follows the clauses', which followed set iteration and so PYTHONHASHSEED (a rerun of
-    `mhpsim synthesize` wrote symmetric images of the same classes before)."""
+    `mhpsim synthesize` wrote symmetric images of the same classes before); the own-goal
+    space's too."""
     pytest.importorskip("pysat")
     import os
     import subprocess
     import sys
     code = ("from mhpsim.controllers import synthesis as sy, hashlib; "
             "c, _ = sy.sat_search(3, 3, reversal=True, diagonal=True, max_path=6, by_class=True); "
+            "print(len(c), hashlib.sha256(''.join(sorted(x.to_ctl('x') for x in c)).encode()).hexdigest()); "
+            "c, _ = sy.sat_search(3, 2, reversal=True, diagonal=True, max_path=5, by_class=True, own_goal=True); "
             "print(len(c), hashlib.sha256(''.join(sorted(x.to_ctl('x') for x in c)).encode()).hexdigest())")
     code = code.replace("synthesis as sy, hashlib", "synthesis as sy; import hashlib")
     outs = {subprocess.run([sys.executable, "-c", code], env={**os.environ, "PYTHONHASHSEED": str(h)},
                            capture_output=True, text=True, check=True).stdout for h in (1, 2)}
-    assert len(outs) == 1 and outs.pop().startswith("1150 ")
+    assert len(outs) == 1
+    lines = outs.pop().splitlines()
+    assert lines[0].startswith("1150 ") and lines[1].startswith("580 ")
+
+
+# ------------------------------------------------------------------ pumps that read their own goal sensors
+def _own_goal_version(c):
+    """A line-gated candidate as a member of the own-goal space: its motion and rules per state."""
+    lam_of = sy._patterns_of(c)
+    return sy.Candidate(c.dim, c.lines, {p: c.motions[lam_of[p]] for p in sy.states(c.dim)},
+                        {p: c.pump_rules[lam_of[p]] for p in sy.states(c.dim)}, c.longest_path, 0,
+                        diagonal=c.diagonal, own_goal=True)
+
+
+def test_every_motion_has_one_strongest_realisation():
+    """The own-goal search gives each motion its strongest rules with the fewest pumps; that is
+    no restriction only because they are unique."""
+    for dim, diagonal in ((2, False), (3, False), (3, True)):
+        for m, r in sy.realisations(dim, diagonal).items():
+            assert r.ties == [r.rules], (dim, m)
+
+
+def test_own_goal_theorems_and_the_two_line_controllers():
+    """docs/synthesis.md "Own goal sensors": no 3D controller with fewer than two lines even
+    when pumps read their own goal sensors; with two lines, the overshoot condition and two-axis
+    turns, 580 classes have a far-field path of at most 5, among them 3D-5SP's behaviour; every
+    one the engine's pumps realise as the search says."""
+    pytest.importorskip("pysat")
+    for M in (0, 1):
+        assert sy.sat_search(3, M, diagonal=True, own_goal=True) == ([], True)
+    cands, complete = sy.sat_search(3, 2, reversal=True, diagonal=True, own_goal=True, max_path=5, by_class=True,
+                                    limit=10 ** 5)
+    assert complete and len(cands) == 580 and sum(c.n_variants for c in cands) == 8720
+    b5 = sy.behaviour(mhpsim.controller("3d-5sp"), 3)
+    same = [c for c in cands if sy.same_behaviour_up_to_symmetry(sy.behaviour_of(c), b5, 3)]
+    assert len(same) == 1 and same[0].lines == ((2, 3), (4, 5))           # b1 = d3 | d4, b2 = d5 | d6
+    rng = np.random.default_rng(3)
+    for k in [0, len(cands) - 1, *rng.choice(len(cands), 8, replace=False)]:
+        c = cands[int(k)]
+        assert not sy.view_conflicts(3, c.lines, c.pump_rules)
+        ctl = from_text(c.to_ctl("x"))
+        assert sy.behaviour(ctl, 3) == c.motions                          # the engine's probe, classified numerically
+        lam_of = {p: p for p in sy.states(3)}
+        assert sy.check(3, c.motions, lam_of) == (True, c.longest_path) and sy.corrects_overshoot(3, c.motions, lam_of)
+
+
+def test_view_conflicts_are_what_lines_and_own_sensors_cannot_tell_apart():
+    """Mutations: the 3D-5SP-like controller with one state's motion replaced by another (with
+    its rules).  Where ``view_conflicts`` finds none, the written controller does exactly the
+    mutated motions (the engine's probe); where it finds some, some module sees two states alike
+    that ask it to pump differently, and the written controller does not."""
+    pytest.importorskip("pysat")
+    cands, _ = sy.sat_search(3, 2, reversal=True, diagonal=True, own_goal=True, max_path=5, by_class=True,
+                             limit=10 ** 5)
+    b5 = sy.behaviour(mhpsim.controller("3d-5sp"), 3)
+    c = next(c for c in cands if sy.same_behaviour_up_to_symmetry(sy.behaviour_of(c), b5, 3))
+    real = sy.realisations(3, True)
+    seen = set()
+    for state in [(1, 0, 0), (0, 1, 1), (-1, -1, 0), (1, -1, 1)]:
+        for other in sorted(real, key=str)[::3]:
+            if other == c.motions[state] or other == ("idle",):
+                continue
+            mutated = {**c.pump_rules, state: real[other].rules}
+            bad = bool(sy.view_conflicts(3, c.lines, mutated))
+            mc = sy.Candidate(3, c.lines, {**c.motions, state: other}, mutated, 0, 0, diagonal=True, own_goal=True)
+            assert (sy.behaviour(from_text(mc.to_ctl("m")), 3) == mc.motions) is (not bad), (state, other)
+            seen.add(bad)
+    assert seen == {True, False}
+
+
+def test_the_own_goal_space_holds_every_line_gated_controller():
+    """Two searches written independently (the line-gated enumeration, the own-goal SAT form):
+    every line-gated class, its motions written per state, is an own-goal class (2D, one and two
+    lines, with and without the overshoot condition), and the own-goal 2D counts."""
+    pytest.importorskip("pysat")
+    for M, counts in ((1, (4, 8)), (2, (226, 904))):
+        own, complete = sy.sat_search(2, M, own_goal=True, by_class=True, limit=10 ** 5)
+        assert complete and (len(own), sum(c.n_variants for c in own)) == counts
+        keys = {sy.canonical(c) for c in own}
+        gated, _ = sy.search(2, M)
+        assert gated and all(sy.canonical(_own_goal_version(c)) in keys for c in gated)
+        rev, _ = sy.sat_search(2, M, own_goal=True, reversal=True, by_class=True, limit=10 ** 5)
+        rkeys = {sy.canonical(c) for c in rev}
+        assert rkeys <= keys
+        lam = lambda c: sy._patterns_of(c)
+        assert all(sy.canonical(_own_goal_version(c)) in rkeys for c in gated
+                   if sy.corrects_overshoot(2, c.motions, lam(c)))
+
+
+def test_synthesize_own_goal_command(tmp_path, capsys):
+    pytest.importorskip("pysat")
+    out = tmp_path / "og"
+    assert main(["synthesize", "--dim", "2", "--lines", "1", "--own-goal", "--trials", "3", "--out", str(out)]) == 0
+    s = json.loads((out / "summary.json").read_text())
+    assert s["counts"]["own_goal"] and s["counts"]["complete"] and s["classes"] == 4
+    assert s["counts"]["valid_motion_level"] == 8                 # one line: no relabelling
+    rec = json.loads((out / "candidates" / "synth-2d-1l-own-001.json").read_text())
+    assert set(rec["motions"]) == {sy.state_text(p) for p in sy.states(2)} and rec["pump_level_realisations"] is None
+    assert s["verified"] == 4 and {"2d-1sp", "2d-2sp"} <= set(s["rediscovered"])
+    text = (out / "candidates" / "synth-2d-1l-own-001.ctl").read_text()
+    assert " d" in text.split("p1 =")[1]                              # its pumps read goal sensors

@@ -317,6 +317,9 @@ def build_parser() -> argparse.ArgumentParser:
     syn.add_argument("--diagonal", action="store_true",
                      help="3D: widen the space by rules pumping two rows at a corner and by two-axis turns "
                           "(docs/synthesis.md \"Diagonal turns\"; the SAT form)")
+    syn.add_argument("--own-goal", action="store_true",
+                     help="widen the space by pumps that read their module's own goal sensors: one motion per "
+                          "far-field state (docs/synthesis.md \"Own goal sensors\"; the SAT form)")
     syn.add_argument("--max-path", type=_int(1, hi=27), default=None, metavar="K",
                      help="only controllers whose longest far-field path to the goal has at most K state changes "
                           "(the SAT form)")
@@ -515,7 +518,7 @@ def _cmd_synthesize(a) -> int:
     s = run_synthesis(a.dim, a.lines, a.out, a.objective, a.budget, a.trials, "full" if a.full_grid else (a.grid or "quick"),
                       log=log, workers=a.workers or os.cpu_count() or 1, reversal=a.reversal,
                       screen_trials=a.screen_trials, diagonal=a.diagonal, max_path=a.max_path,
-                      confirm_trials=a.confirm_trials)
+                      confirm_trials=a.confirm_trials, own_goal=a.own_goal)
     c = s["counts"]
     if c["method"] == "sat":
         print(f"{a.dim}D, {a.lines} line(s), SAT: {c['valid_motion_level_found']:,} valid controllers (ordered lines) "

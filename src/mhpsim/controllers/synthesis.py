@@ -9,8 +9,9 @@ the lines show the pattern lam in {0,1}^M, under one of these rules:
 * ``edge k``: the modules with face i and the adjacent face k outside (``~c_i ~c_k``),
   the row along the edge between the two faces.
 
-2D-1SP and 3D-2SP are in this space (pumps that read the module's own goal sensors,
-as 2D-0SP and 3D-0SP do, are not).
+2D-1SP and 3D-2SP are in this space.  With ``own_goal`` the pumps also read their module's
+own goal sensors (as 2D-0SP and 3D-0SP do): then each far-field *state* gets a motion, and
+the modules must pump alike in states they cannot tell apart (:func:`view_conflicts`).
 
 **Why it can be searched exactly.**  On a box robot far from the goal, all modules of a
 face see the goal together, so in each global sensing state (the goal's sign pattern
@@ -181,6 +182,7 @@ class Realisation:
     strength: float          # |force| or |torque| on the 10^dim box (thrust 1 per face)
     pumps: int               # pumping faces on the 10^dim box
     count: int = 1           # how many rule assignments give this motion
+    ties: list = field(default_factory=list)   # every assignment as strong with as few pumps (``rules`` first)
 
 
 def realisations(dim: int, diagonal: bool = False) -> dict:
@@ -218,12 +220,15 @@ def realisations(dim: int, diagonal: bool = False) -> dict:
             strength = float(np.abs(v).max()) if m[0] != "rotate2" else float(min(abs(v[3 + m[1]]), abs(v[3 + m[3]])))
             p = int(pumps[i])
             best = out.get(m)
+            rs = tuple(per_face[f][c] for f, c in enumerate(choice[i]))
             if best is None:
-                out[m] = Realisation(tuple(per_face[f][c] for f, c in enumerate(choice[i])), strength, p, 1)
+                out[m] = Realisation(rs, strength, p, 1, [rs])
             else:
                 best.count += 1
                 if (strength, -p) > (best.strength, -best.pumps):
-                    best.rules, best.strength, best.pumps = tuple(per_face[f][c] for f, c in enumerate(choice[i])), strength, p
+                    best.rules, best.strength, best.pumps, best.ties = rs, strength, p, [rs]
+                elif (strength, -p) == (best.strength, -best.pumps):
+                    best.ties.append(rs)
     return out
 
 
@@ -375,14 +380,29 @@ class Candidate:
     verified: dict = field(default_factory=dict)
     n_variants: int = 1          # controllers (ordered lines) in its symmetry class, where known
     diagonal: bool = False       # found in the space with two-row rules and two-axis turns
+    #: pumps read their module's own goal sensors too (docs/synthesis.md "Own goal sensors"); then
+    #: ``motions`` and ``pump_rules`` map a far-field *state* (not a line pattern) to its motion and rules
+    own_goal: bool = False
 
     def to_ctl(self, name: str, title: str = "") -> str:
         """The controller in the .ctl language."""
+        if self.own_goal:
+            head = [f"# synthesized by mhpsim synthesize --own-goal (docs/synthesis.md): lines {self._lines_text()}",
+                    "# motions: " + "; ".join(f"{state_text(p)} -> {_motion_text(m)}"
+                                             for p, m in sorted(self.motions.items()))]
+            return own_goal_ctl(self.dim, self.lines, self.pump_rules, name,
+                                title or f"synthesized, {len(self.lines)} lines, pumps read own goal sensors", head)
         head = [f"# synthesized by mhpsim synthesize (docs/synthesis.md): lines {self._lines_text()}",
                 "# motions: " + "; ".join(f"{''.join(map(str, lam)) or '-'} -> {_motion_text(m)}"
                                          for lam, m in sorted(self.motions.items()))]
         return line_gated_ctl(self.dim, self.lines, self.pump_rules, name,
                               title or f"synthesized, {len(self.lines)} lines", head)
+
+    def motions_record(self) -> dict:
+        """The motions as text for a record: line pattern (or, with ``own_goal``, state) -> motion."""
+        if self.own_goal:
+            return {state_text(p): _motion_text(m) for p, m in sorted(self.motions.items())}
+        return {"".join(map(str, lam)) or "-": _motion_text(m) for lam, m in sorted(self.motions.items())}
 
     def _lines_text(self) -> str:
         return ", ".join("{" + ",".join(str(f + 1) for f in S) + "}" for S in self.lines) or "none"
@@ -407,6 +427,74 @@ def line_gated_ctl(dim: int, lines, pump_rules: dict, name: str, title: str, com
                 terms.append(" ".join(lit + ([] if k is None else [f"~c{k + 1}"])))
         out.append(f"p{f + 1} = " + (" | ".join(terms) if terms else f"c{f + 1} ~c{f + 1}"))
     return "\n".join(out) + "\n"
+
+
+def state_text(p) -> str:
+    """A far-field state as text, one character per axis: "-00" is the target (face 1 sees the goal)."""
+    return "".join("-0+"[x + 1] for x in p)
+
+
+def _rows_of(rule) -> tuple:
+    """The edge rows (adjacent face indices) a rule pumps: () for off and all."""
+    if rule is None or rule == "all":
+        return ()
+    return rule if isinstance(rule, tuple) else (rule,)
+
+
+def own_goal_ctl(dim: int, lines, state_rules: dict, name: str, title: str, comments=()) -> str:
+    """A controller whose pumps read the lines and their module's own goal sensors, as .ctl text:
+    ``lines`` the face sets S_j (0-based), ``state_rules`` a far-field state -> one rule per face.
+
+    In state p a module on face i knows the line pattern and d_i (every module of face i sees the
+    goal, or none does), and a module on the row along face k also d_k; so face i's rule "all"
+    becomes the term ``lines d_i ~c_i`` and each row k it pumps ``lines d_i d_k ~c_i ~c_k``, with
+    each literal as it reads in p.  The search makes states a module cannot tell apart agree
+    (:func:`sat_search`), so these terms give every state its rules.  Terms that differ only
+    in one literal's sign are merged (x A | ~x A = A: the same function, fewer terms)."""
+    out = list(comments) + [f"name: {name}", f"dim: {dim}", f"title: {title}", ""]
+    for j, S in enumerate(lines):
+        out.append(f"b{j + 1} = " + " | ".join(f"d{f + 1}" for f in S))
+    out.append("")
+    for f in range(2 * dim):
+        terms = set()
+        for p, rs in state_rules.items():
+            see = seeing(p)
+            lam = [int(bool(see & set(S))) for S in lines]
+            lit = [(f"b{j + 1}", bit) for j, bit in enumerate(lam)] + [(f"d{f + 1}", f in see)]
+            if rs[f] == "all":
+                terms.add(frozenset(lit + [(f"c{f + 1}", False)]))
+            for k in _rows_of(rs[f]):
+                terms.add(frozenset(lit + [(f"d{k + 1}", k in see), (f"c{f + 1}", False), (f"c{k + 1}", False)]))
+        text = sorted(" ".join(("" if v else "~") + n for n, v in sorted(t, key=_literal_order))
+                      for t in _merge_terms(terms))
+        out.append(f"p{f + 1} = " + (" | ".join(text) if text else f"c{f + 1} ~c{f + 1}"))
+    return "\n".join(out) + "\n"
+
+
+def _literal_order(lit):
+    name, _ = lit
+    return ("bdc".index(name[0]), int(name[1:]))
+
+
+def _merge_terms(terms: set) -> set:
+    """Products of literals (frozensets of (name, value)) with every pair that differs only in
+    one literal's value replaced by their common part, until none is left: the same OR."""
+    terms = set(terms)
+    while True:
+        merged = None
+        for a in sorted(terms, key=sorted):
+            for n, v in sorted(a):
+                b = (a - {(n, v)}) | {(n, not v)}
+                if b in terms:
+                    merged = (a, b, a - {(n, v)})
+                    break
+            if merged:
+                break
+        if merged is None:
+            return terms
+        a, b, common = merged
+        terms -= {a, b}
+        terms.add(common)
 
 
 def _motion_text(m) -> str:
@@ -518,14 +606,48 @@ def _map_motion(m, perm, flips, dim):
     return ("rotate", full_perm[k], m[2] * full_flips[k] * det)
 
 
+def _map_state(p, perm, flips) -> tuple:
+    q = [0] * len(p)
+    for j, x in enumerate(p):
+        q[perm[j]] = x * flips[j]
+    return tuple(q)
+
+
+def _map_rule(r, perm, flips):
+    if r is None or r == "all":
+        return r
+    if isinstance(r, tuple):
+        return tuple(sorted(_map_face(k, perm, flips) for k in r))
+    return _map_face(r, perm, flips)
+
+
+def image(c: Candidate, perm, flips) -> Candidate:
+    """An own-goal candidate's image under a symmetry keeping face 1 (lines in the same order)."""
+    rules = {}
+    for p, rs in c.pump_rules.items():
+        mapped = [None] * len(rs)
+        for f, r in enumerate(rs):
+            mapped[_map_face(f, perm, flips)] = _map_rule(r, perm, flips)
+        rules[_map_state(p, perm, flips)] = tuple(mapped)
+    return Candidate(c.dim, tuple(tuple(sorted(_map_face(f, perm, flips) for f in S)) for S in c.lines),
+                     {_map_state(p, perm, flips): _map_motion(m, perm, flips, c.dim) for p, m in c.motions.items()},
+                     rules, c.longest_path, c.pump_level_count, diagonal=c.diagonal, own_goal=True)
+
+
 def variants(c: Candidate) -> set:
     """The distinct controllers equivalent to ``c`` (its symmetry images, lines relabelled),
     each as (lines, motions) with ordered lines and ``motions`` a sorted tuple of
-    (line pattern, motion) over the patterns that occur; ``c`` itself is one of them."""
+    (line pattern, motion) over the patterns that occur (with ``own_goal``: of (state,
+    motion) over the states); ``c`` itself is one of them."""
     out = set()
     M = len(c.lines)
     for perm, flips in symmetries(c.dim):
         lines = [tuple(sorted(_map_face(f, perm, flips) for f in S)) for S in c.lines]
+        if c.own_goal:
+            ms = tuple(sorted((_map_state(p, perm, flips), _map_motion(m, perm, flips, c.dim))
+                              for p, m in c.motions.items()))
+            out.update((tuple(lines[o] for o in order), ms) for order in itertools.permutations(range(M)))
+            continue
         for order in itertools.permutations(range(M)):
             L = [lines[o] for o in order]
             ms = tuple(sorted((tuple(lam[o] for o in order), _map_motion(m, perm, flips, c.dim))
@@ -660,6 +782,8 @@ def rank(ctl, dim: int, trials: int, which: str = "quick", settings: list | None
 # ------------------------------------------------------------------ behaviour: which controllers are rediscovered
 def behaviour_of(c: Candidate) -> dict:
     """state -> motion of a candidate (far field)."""
+    if c.own_goal:
+        return dict(c.motions)
     out = {}
     for p in states(c.dim):
         lam = tuple(int(bool(seeing(p) & set(S))) for S in c.lines)
@@ -747,7 +871,7 @@ def confirm_candidates(ranked: list, trials: int) -> list:
 def run_synthesis(dim: int, n_lines: int, out, objective: str = "worst-success", budget: float = 600.0,
                   trials: int = 20, grid_name: str = "quick", log=None, workers: int = 1, reversal: bool = False,
                   screen_trials: int = 20, diagonal: bool = False, max_path: int | None = None,
-                  confirm_trials: int = 0) -> dict:
+                  confirm_trials: int = 0, own_goal: bool = False) -> dict:
     """``mhpsim synthesize``: search, verify each symmetry class's representative, rank the
     verified ones by simulation until the budget (seconds) is spent, and write into
     ``out``: ``candidates/NAME.ctl`` and ``NAME.json`` per class (a rerun resumes: finished
@@ -763,7 +887,9 @@ def run_synthesis(dim: int, n_lines: int, out, objective: str = "worst-success",
     (:func:`confirm_candidates`) are rerun on held-out trials (seed 1, that many per setting) at
     every setting where their ranking lost a trial and at the grid's extremes, so that the best
     is not just the luckiest of many on seed 0 (the winner's curse); ``summary["best_confirmed"]``
-    is the best by that held-out worst case (ties: the ranking's order)."""
+    is the best by that held-out worst case (ties: the ranking's order).  ``own_goal`` widens the
+    space by pumps that read their module's own goal sensors (docs/synthesis.md "Own goal
+    sensors"; the SAT form, one motion per far-field state)."""
     import json
     import time
     from pathlib import Path
@@ -782,13 +908,14 @@ def run_synthesis(dim: int, n_lines: int, out, objective: str = "worst-success",
     grid(dim, grid_name)                                   # refuses an unknown grid before any work
     log = log or (lambda msg: None)
     t0 = time.time()
-    if (dim == 3 and n_lines == 3) or diagonal or max_path is not None:
+    if (dim == 3 and n_lines == 3) or diagonal or max_path is not None or own_goal:
         # beyond enumeration: the SAT form, one representative per symmetry class, within a quarter of the budget
         cands, complete = sat_search(dim, n_lines, limit=50_000, budget=budget / 4, reversal=reversal, by_class=True,
-                                     diagonal=diagonal, max_path=max_path)
+                                     diagonal=diagonal, max_path=max_path, own_goal=own_goal)
         found = sum(c.n_variants for c in cands)
+        lines_order = int(np.prod(range(1, n_lines + 1)))                  # M! orders of the same lines
         counts = {"line_sets": None, "motion_level": None,
-                  "valid_motion_level": found // 6 if complete else None,
+                  "valid_motion_level": found // lines_order if complete else None,
                   "valid_motion_level_found": found, "complete": complete,
                   "valid_pump_level": None, "method": "sat"}
         groups = sorted(([c] * c.n_variants for c in cands), key=lambda g: canonical(g[0]))
@@ -802,13 +929,14 @@ def run_synthesis(dim: int, n_lines: int, out, objective: str = "worst-success",
         groups = sorted(classes(cands), key=lambda g: canonical(g[0]))
     counts["reversal"] = reversal
     counts["diagonal"] = diagonal
+    counts["own_goal"] = own_goal
     counts["max_path"] = max_path
     log(f"{counts['valid_motion_level'] or counts.get('valid_motion_level_found')} valid motion-level controllers "
         f"in {len(groups)} symmetry classes ({time.time() - t0:.1f} s)")
     out = Path(out)
     folder = out / "candidates"
     folder.mkdir(parents=True, exist_ok=True)
-    names = [f"synth-{dim}d-{n_lines}l-{k + 1:03d}" for k in range(len(groups))]
+    names = [f"synth-{dim}d-{n_lines}l{'-own' if own_goal else ''}-{k + 1:03d}" for k in range(len(groups))]
     texts = [g[0].to_ctl(n) for g, n in zip(groups, names)]
     # what a stored result must match to be reused (a search cut short by its budget may find other
     # classes on a rerun, so the same name can stand for another class)
@@ -842,9 +970,9 @@ def run_synthesis(dim: int, n_lines: int, out, objective: str = "worst-success",
             continue
         beh = behaviour_of(c)
         base = {"name": name, "key": keys[k], "lines": [[f + 1 for f in S] for S in c.lines],
-                "motions": {"".join(map(str, lam)) or "-": _motion_text(m) for lam, m in sorted(c.motions.items())},
+                "motions": c.motions_record(),
                 "longest_path": c.longest_path, "symmetric_variants": len(group),
-                "pump_level_realisations": int(sum(g.pump_level_count for g in group)),
+                "pump_level_realisations": None if c.own_goal else int(sum(g.pump_level_count for g in group)),
                 "same_as": [n for n, b in known.items() if same_behaviour_up_to_symmetry(beh, b, dim)]}
         if screened is not None:
             base["screen"] = screened[name]
@@ -907,7 +1035,8 @@ def run_synthesis(dim: int, n_lines: int, out, objective: str = "worst-success",
     with atomic_output(out / "pareto.csv") as tmp:
         tmp.write_text("\n".join([head] + [ln for ln in lines[1:] if ln.split(",")[0] in summary["pareto"]]) + "\n")
     if ranked:
-        _pareto_figure(ranked, pareto, out / "pareto.png", f"{dim}D, {n_lines} lines")
+        _pareto_figure(ranked, pareto, out / "pareto.png",
+                       f"{dim}D, {n_lines} lines" + (", pumps read own goal sensors" if own_goal else ""))
     return summary
 
 
@@ -923,7 +1052,8 @@ def class_key(c: Candidate) -> str:
     """A short digest of a class's canonical form (the same for every member of the class)."""
     import hashlib
     # "|canonical": records made before representatives were the canonical members are not reused
-    return hashlib.sha256((repr(canonical(c)) + ("|diagonal" if c.diagonal else "") + "|canonical").encode()
+    return hashlib.sha256((repr(canonical(c)) + ("|diagonal" if c.diagonal else "") + ("|own-goal" if c.own_goal else "")
+                           + "|canonical").encode()
                           ).hexdigest()[:16]
 
 
@@ -1105,6 +1235,42 @@ def _pareto_figure(ranked, pareto, path, title) -> None:
 
 
 # ------------------------------------------------------------------ the same search as a SAT problem
+def view_conflicts(dim: int, lines, state_rules: dict) -> list:
+    """The pumps an own-goal controller cannot realise: (face, "all" or row k, view) where two
+    far-field states that the modules concerned see alike (the line pattern, d_i and for a row
+    d_k) ask for different pumping.  Empty for every controller :func:`sat_search` returns."""
+    seen: dict = {}
+    bad = []
+    for p, rs in sorted(state_rules.items()):
+        see = seeing(p)
+        lam = tuple(int(bool(see & set(S))) for S in lines)
+        for i in range(2 * dim):
+            rows = {k for k in range(2 * dim) if axis(k) != axis(i)}
+            on = rows if rs[i] == "all" else set(_rows_of(rs[i]))
+            views = [(("all",), (lam, i in see), rs[i] == "all")]
+            views += [(("row", k), (lam, i in see, k in see), k in on) for k in sorted(rows)]
+            for what, view, pumping in views:
+                key = (i, what, view)
+                if seen.setdefault(key, pumping) != pumping:
+                    bad.append(key)
+    return bad
+
+
+def canonical_member(c: Candidate) -> Candidate:
+    """An own-goal candidate's class member whose (lines, state motions) is least (the class's
+    canonical member, with the rules of that image)."""
+    best = None
+    for perm, flips in symmetries(c.dim):
+        img = image(c, perm, flips)
+        for order in itertools.permutations(range(len(c.lines))):
+            key = (tuple(img.lines[o] for o in order), tuple(sorted(img.motions.items())))
+            if best is None or key < best[0]:
+                best = (key, img)
+    (lines, _), img = best
+    img.lines = lines
+    return img
+
+
 def near_target_states(dim: int) -> list[tuple]:
     """The states next to the target: face 1 and exactly one side face see the goal
     (2 in 2D, 4 in 3D).  The robot passes through one of them whenever it turns past the
@@ -1123,7 +1289,7 @@ def corrects_overshoot(dim: int, motions: dict, lam_of: dict) -> bool:
 
 def sat_search(dim: int, n_lines: int, limit: int = 10_000, budget: float | None = None,
                reversal: bool = False, by_class: bool = False, diagonal: bool = False,
-               max_path: int | None = None):
+               max_path: int | None = None, own_goal: bool = False):
     """The motion-level search as one SAT problem (python-sat), for line counts the
     enumeration cannot reach.  Variables: x[j][f] (line j reads face f), the line states
     of every state (ORs of x), the state's line pattern, one motion per pattern
@@ -1139,6 +1305,11 @@ def sat_search(dim: int, n_lines: int, limit: int = 10_000, budget: float | None
     With ``diagonal`` (3D) the two-axis rotations are motions too, each (state, motion) with
     every one of its far-field successors (:func:`successors`); ``max_path`` bounds the
     longest far-field path (the number of state changes to the goal, target included).
+    With ``own_goal`` the pumps read their module's own goal sensors too (docs/synthesis.md
+    "Own goal sensors"): one motion per *state* (each realised by its strongest rules, then the
+    fewest pumps, which is unique for every motion), and a module must pump alike in states it
+    cannot tell apart: face i's interior modules see (pattern, d_i), its row k (pattern, d_i,
+    d_k); a variable per face and such view (``all`` and each row) ties them.
 
     Returns (candidates, complete): ``complete`` is True when the solver proved there are
     no more (the list is then every valid controller, with ordered lines)."""
@@ -1172,19 +1343,47 @@ def sat_search(dim: int, n_lines: int, limit: int = 10_000, budget: float | None
             cls.append([E(s, p)] + [-q for q in lits])
         for i in range(2, R + 1):
             cls.append([-Rk(s, i), Rk(s, i - 1)])
-    for p in range(len(pats)):
-        enc = CardEnc.equals(lits=[Mv(p, k) for k in range(len(motions))], bound=1, vpool=pool,
-                             encoding=EncType.pairwise)
-        cls += enc.clauses
     target = sts.index((-1,) + (0,) * (dim - 1))
     want = motions.index(("translate", 0, -1))
-    for p in range(len(pats)):
-        cls.append([-E(target, p), Mv(p, want)])
+    if own_goal:
+        # the motion of each state, and what the modules that pump it see
+        Ms = lambda s, k: pool.id(("ms", s, k))
+        View_all = lambda i, p, di: pool.id(("all", i, p, di))
+        View_row = lambda i, k, p, di, dk: pool.id(("row", i, k, p, di, dk))
+        gated = lambda s, k: [[-Ms(s, k), -E(s, p)] for p in range(len(pats))]
+        for s in range(R):
+            cls += CardEnc.equals(lits=[Ms(s, k) for k in range(len(motions))], bound=1, vpool=pool,
+                                  encoding=EncType.pairwise).clauses
+        cls.append([Ms(target, want)])
+        for s, st in enumerate(sts):
+            see = seeing(st)
+            for k, m in enumerate(motions):
+                if any(t in (WRONG, STUCK) for t in successors(dim, st, m)):
+                    continue                               # forbidden below
+                rs = real[m].rules
+                for i in range(nf):
+                    di = int(i in see)
+                    on = {kk for kk in range(nf) if axis(kk) != axis(i)} if rs[i] == "all" else set(_rows_of(rs[i]))
+                    for p in range(len(pats)):
+                        pre = [-Ms(s, k), -E(s, p)]
+                        v = View_all(i, p, di)
+                        cls.append(pre + [v if rs[i] == "all" else -v])
+                        for kk in range(nf):
+                            if axis(kk) != axis(i):
+                                v = View_row(i, kk, p, di, int(kk in see))
+                                cls.append(pre + [v if kk in on else -v])
+    else:
+        gated = lambda s, k: [[-E(s, p), -Mv(p, k)] for p in range(len(pats))]
+        for p in range(len(pats)):
+            enc = CardEnc.equals(lits=[Mv(p, k) for k in range(len(motions))], bound=1, vpool=pool,
+                                 encoding=EncType.pairwise)
+            cls += enc.clauses
+        for p in range(len(pats)):
+            cls.append([-E(target, p), Mv(p, want)])
     for s, st in enumerate(sts):
         for k, m in enumerate(motions):
             for t in successors(dim, st, m):
-                for p in range(len(pats)):
-                    pre = [-E(s, p), -Mv(p, k)]
+                for pre in gated(s, k):
                     if t in (WRONG, STUCK):
                         cls.append(pre)
                     elif isinstance(t, tuple):
@@ -1201,7 +1400,7 @@ def sat_search(dim: int, n_lines: int, limit: int = 10_000, budget: float | None
             s = sts.index(st)
             for k, m in enumerate(motions):
                 if successors(dim, st, m) != {tgt}:
-                    cls += [[-E(s, p), -Mv(p, k)] for p in range(len(pats))]
+                    cls += gated(s, k)
     for j in range(M):
         cls.append([X(j, f) for f in range(nf)])
         cls.append([-X(j, f) for f in range(nf)])
@@ -1220,21 +1419,30 @@ def sat_search(dim: int, n_lines: int, limit: int = 10_000, budget: float | None
                 break
             model = set(v for v in solver.get_model() if v > 0)
             S = tuple(tuple(f for f in range(nf) if X(j, f) in model) for j in range(M))
-            used = sorted({p for s in range(R) for p in range(len(pats)) if E(s, p) in model})
-            ms = {}
-            for p in used:
-                k = next(k for k in range(len(motions)) if Mv(p, k) in model)
-                ms[pats[p]] = motions[k]
-            lam_of = {st: tuple(int(bool(seeing(st) & set(x))) for x in S) for st in sts}
+            if own_goal:
+                ms = {st: motions[next(k for k in range(len(motions)) if Ms(s, k) in model)] for s, st in enumerate(sts)}
+                lam_of = {st: st for st in sts}
+            else:
+                used = sorted({p for s in range(R) for p in range(len(pats)) if E(s, p) in model})
+                ms = {}
+                for p in used:
+                    k = next(k for k in range(len(motions)) if Mv(p, k) in model)
+                    ms[pats[p]] = motions[k]
+                lam_of = {st: tuple(int(bool(seeing(st) & set(x))) for x in S) for st in sts}
             ok, longest = check(dim, ms, lam_of)
+            rules = {key: real[m].rules for key, m in ms.items()}
             if (not ok or (reversal and not corrects_overshoot(dim, ms, lam_of))
-                    or (max_path is not None and longest > max_path)):
+                    or (max_path is not None and longest > max_path)
+                    or (own_goal and view_conflicts(dim, S, rules))):
                 raise MhpsimError("internal: a SAT solution fails the direct check")   # the encoding is wrong
-            out.append(Candidate(dim, S, ms, {lam: real[m].rules for lam, m in ms.items()}, longest,
-                                 int(np.prod([real[m].count for m in ms.values()])), diagonal=diagonal))
+            out.append(Candidate(dim, S, ms, rules, longest,
+                                 0 if own_goal else int(np.prod([real[m].count for m in ms.values()])),
+                                 diagonal=diagonal, own_goal=own_goal))
             cand = out[-1]
             found = variants(cand) if by_class else {(S, tuple(sorted(ms.items())))}
-            if by_class:
+            if by_class and own_goal:
+                cand = out[-1] = canonical_member(cand)
+            elif by_class:
                 # the class's canonical member, not whichever the solver met first (its order follows
                 # the clauses', which follows set iteration and so the process's string hashing)
                 S_c, ms_c = min(found)
@@ -1244,6 +1452,9 @@ def sat_search(dim: int, n_lines: int, limit: int = 10_000, budget: float | None
             cand.n_variants = len(found)
             for lines_v, ms_v in found:
                 block = [-X(j, f) if f in lines_v[j] else X(j, f) for j in range(M) for f in range(nf)]
-                block += [-Mv(pats.index(lam), motions.index(m)) for lam, m in ms_v]
+                if own_goal:
+                    block += [-Ms(sts.index(st), motions.index(m)) for st, m in ms_v]
+                else:
+                    block += [-Mv(pats.index(lam), motions.index(m)) for lam, m in ms_v]
                 solver.add_clause(block)
     return out, complete

@@ -1,25 +1,26 @@
-# 3D-synth: the best controller found by `mhpsim synthesize --dim 3 --lines 3 --reversal --diagonal
-# --max-path 6 --grid target --trials 100 --screen-trials 50 --confirm-trials 1000` (class synth-3d-3l-105
-# of that run; docs/synthesis.md "Diagonal turns"): three lines, pure and two-axis turns (rows of two
-# edges per face). Issue #15's measure, the worst case over the paper's drag study c_d = 1.2^1..1.2^26
-# and distance study (2, 8, 32 body lengths), 100 trials per setting (seed 0): 94% (at c_d = 1.2^26,
-# timeouts; 100% everywhere else); on held-out trials 94.9% there (1,000, seed 1) and 94.6% (2,000,
-# seed 7) -- short of the 95% target. The pure-turn predecessor (90%) is
-# docs/synthesis/synth-3d-3l-3128.ctl; the two-line one (40%) docs/synthesis/synth-3d-2l-050.ctl.
+# 3D-synth: the best controller found by `mhpsim synthesize --dim 3 --lines 2 --reversal --diagonal
+# --own-goal --grid target --trials 100 --screen-trials 50 --confirm-trials 1000` (class
+# synth-3d-2l-own-1419 of that run; docs/synthesis.md "Own goal sensors"): two lines, and pumps that
+# read their module's own goal sensors as well as the lines and contact bits.  Up to swapping X2 and
+# X3 it is 3D-5SP's behaviour pump for pump on boxes (tests/test_synthesis.py), with two lines where
+# 3D-5SP has five: a module on face 3 or 4 tells which of the two from b1 = d3 | d4 and its own d3 or
+# d4, likewise faces 5 and 6 from b2.  Issue #15's measure, the worst case over the paper's drag study
+# c_d = 1.2^1..1.2^26 and distance study (2, 8, 32 body lengths), 100 trials per setting (seed 0):
+# 100%; 1,000 held-out trials (seed 1) at the grid's extremes: 100%.  The previous 3d-synth (three
+# lines, 94%) is docs/synthesis/synth-3d-3l-diagonal-105.ctl.
+# synthesized by mhpsim synthesize --own-goal (docs/synthesis.md): lines {3,4}, {5,6}
+# motions: --- -> rotate -X2 +X3; --0 -> rotate +X3; --+ -> rotate +X2 +X3; -0- -> rotate -X2; -00 -> translate -X1; -0+ -> rotate +X2; -+- -> rotate -X2 -X3; -+0 -> rotate -X3; -++ -> rotate +X2 -X3; 0-- -> rotate -X2 +X3; 0-0 -> rotate +X3; 0-+ -> rotate +X2 +X3; 00- -> rotate -X2; 00+ -> rotate +X2; 0+- -> rotate -X2 -X3; 0+0 -> rotate -X3; 0++ -> rotate +X2 -X3; +-- -> rotate -X2 +X3; +-0 -> rotate +X3; +-+ -> rotate +X2 +X3; +0- -> rotate -X2; +00 -> rotate -X2; +0+ -> rotate +X2; ++- -> rotate -X2 -X3; ++0 -> rotate -X3; +++ -> rotate +X2 -X3
 name: 3d-synth
 dim: 3
-title: 3D, three lines, synthesized (mhpsim synthesize --reversal --diagonal; the best on held-out trials)
-equations: synthesized, docs/synthesis.md "Diagonal turns" and docs/controllers.md "3D-synth"
-# synthesized by mhpsim synthesize (docs/synthesis.md): lines {2,5}, {3,6}, {4,6}
-# motions: 000 -> translate -X1; 001 -> rotate -X3; 010 -> rotate +X3; 011 -> rotate +X2; 100 -> rotate -X2; 101 -> rotate -X2 -X3; 110 -> rotate -X2 +X3; 111 -> rotate +X2
+title: 3D, two lines, synthesized (mhpsim synthesize --reversal --diagonal --own-goal; the best on held-out trials)
+equations: synthesized, docs/synthesis.md "Own goal sensors" and docs/controllers.md "3D-synth"
 
-b1 = d2 | d5
-b2 = d3 | d6
-b3 = d4 | d6
+b1 = d3 | d4
+b2 = d5 | d6
 
-p1 = ~b1 ~b2 b3 ~c1 ~c4 | ~b1 b2 ~b3 ~c1 ~c3 | ~b1 b2 b3 ~c1 ~c6 | b1 ~b2 ~b3 ~c1 ~c5 | b1 ~b2 b3 ~c1 ~c4 | b1 ~b2 b3 ~c1 ~c5 | b1 b2 ~b3 ~c1 ~c3 | b1 b2 ~b3 ~c1 ~c5 | b1 b2 b3 ~c1 ~c6
-p2 = ~b1 ~b2 ~b3 ~c2 | ~b1 ~b2 b3 ~c2 ~c3 | ~b1 b2 ~b3 ~c2 ~c4 | ~b1 b2 b3 ~c2 ~c5 | b1 ~b2 ~b3 ~c2 ~c6 | b1 ~b2 b3 ~c2 ~c3 | b1 ~b2 b3 ~c2 ~c6 | b1 b2 ~b3 ~c2 ~c4 | b1 b2 ~b3 ~c2 ~c6 | b1 b2 b3 ~c2 ~c5
-p3 = ~b1 ~b2 b3 ~c3 ~c1 | ~b1 b2 ~b3 ~c3 ~c2 | b1 ~b2 b3 ~c3 ~c1 | b1 b2 ~b3 ~c3 ~c2
-p4 = ~b1 ~b2 b3 ~c4 ~c2 | ~b1 b2 ~b3 ~c4 ~c1 | b1 ~b2 b3 ~c4 ~c2 | b1 b2 ~b3 ~c4 ~c1
-p5 = ~b1 b2 b3 ~c5 ~c1 | b1 ~b2 ~b3 ~c5 ~c2 | b1 ~b2 b3 ~c5 ~c2 | b1 b2 ~b3 ~c5 ~c2 | b1 b2 b3 ~c5 ~c1
-p6 = ~b1 b2 b3 ~c6 ~c2 | b1 ~b2 ~b3 ~c6 ~c1 | b1 ~b2 b3 ~c6 ~c1 | b1 b2 ~b3 ~c6 ~c1 | b1 b2 b3 ~c6 ~c2
+p1 = b1 d3 ~c1 ~c3 | b1 d4 ~c1 ~c4 | b2 d5 ~c1 ~c5 | b2 d6 ~c1 ~c6 | ~b1 ~b2 ~d1 ~d5 ~c1 ~c5
+p2 = b1 b2 d2 ~d6 ~c2 ~c6 | b1 ~d3 ~c2 ~c3 | b1 ~d4 ~c2 ~c4 | b2 ~d2 ~d6 ~c2 ~c6 | b2 ~d5 ~c2 ~c5 | ~b1 d2 ~d6 ~c2 ~c6 | ~b1 ~b2 ~d2 ~c2
+p3 = b1 d3 ~c2 ~c3 | b1 ~d3 ~c1 ~c3
+p4 = b1 d4 ~c2 ~c4 | b1 ~d4 ~c1 ~c4
+p5 = b2 d5 ~c2 ~c5 | b2 ~d5 ~c1 ~c5 | ~b1 ~b2 d2 ~d5 ~c2 ~c5
+p6 = b1 b2 ~d1 ~d6 ~c1 ~c6 | b2 d1 ~d6 ~c1 ~c6 | b2 d6 ~c2 ~c6 | ~b1 ~d1 ~d6 ~c1 ~c6
