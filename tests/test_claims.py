@@ -357,3 +357,25 @@ def test_robust_claims_read_the_robust_noise_study():
     m = (held_only["controller"] == "3d-robust") & (held_only["noise_model"] == "held") & (held_only["trial"] >= 10)
     held_only.loc[m, "success"] = False                  # the held model does not count for the replace targets
     assert grade(BY_ID["robust-sensor"], {"robust-noise": held_only}).verdict == HOLDS
+
+
+def test_the_synthesized_study_is_issue_15s_target_grid_and_its_claim_reads_it():
+    """The `synthesized` study runs 3D-synth on exactly the settings of synthesis.grid(3, "target")
+    (the drag study to c_d = 1.2^26, the distance study), and claim synth-95 holds on the stored
+    full run and fails when one setting drops below 95%."""
+    from pathlib import Path
+    from mhpsim.controllers import synthesis as sy
+    from mhpsim.studies.catalog import DEFAULTS
+    st = builtin("synthesized")
+    assert st.controllers == ("3d-synth",)
+    got = [(s.get("drag", DEFAULTS["drag"]), s.get("distance", DEFAULTS["distance"]),
+            s.get("duration", DEFAULTS["duration"])) for s in st.settings]
+    assert got == [(g["drag"], g["distance"], g["duration"]) for g in sy.grid(3, "target")]
+    root = Path(__file__).resolve().parents[1]
+    df = pd.read_parquet(root / "docs/reproduction/full/synthesized/results.parquet")
+    assert len(df) == 29 * 100
+    assert grade(BY_ID["synth-95"], {"synthesized": df}).verdict == HOLDS
+    bad = df.copy()
+    m = (bad["label"] == "c_d=1.2^26") & (bad["trial"] < 6)
+    bad.loc[m, "success"] = False                        # 94% at the highest drag
+    assert grade(BY_ID["synth-95"], {"synthesized": bad}).verdict == FAILS

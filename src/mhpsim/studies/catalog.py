@@ -58,6 +58,10 @@ def settings(study: str) -> list[dict]:
         return _shapes()
     if study == "robust-noise":
         return _robust_noise()
+    if study == "synthesized":
+        # issue #15's target grid: the drag study's c_d = 1.2^1 .. 1.2^26 and the distance study's three
+        # settings (controllers.synthesis.grid(3, "target") in the study's own labels)
+        return settings("drag")[:26] + [{**s, "label": f"{s['label']} (c_d=20)"} for s in settings("distance")]
     raise KeyError(study)
 
 
@@ -102,7 +106,9 @@ def _shapes() -> list[dict]:
 
 #: The paper's studies, then ours (same runner, report and figures).
 PAPER_STUDIES = ("drag", "distance", "resolution", "actuation-noise", "sensor-noise")
-STUDIES = PAPER_STUDIES + ("moving-goal", "shapes", "robust-noise")
+STUDIES = PAPER_STUDIES + ("moving-goal", "shapes", "robust-noise", "synthesized")
+#: synthesized study: the registered synthesized controller (docs/synthesis.md "Own goal sensors")
+SYNTH_CONTROLLERS = ("3d-synth",)
 
 #: robust-noise study: the noise levels, the noise models and the controllers (docs/controllers.md "3D-robust")
 ROBUST_SENSOR = (0.0, 0.001, 0.01, 0.05) + tuple(round(0.1 * i, 10) for i in range(1, 9)) + (0.85, 0.9, 1.0)

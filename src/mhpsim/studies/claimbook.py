@@ -317,7 +317,17 @@ def _robust() -> list[ClaimSpec]:
     ]
 
 
-CLAIMS: tuple[ClaimSpec, ...] = tuple(_paper() + _ours() + _robust())
+def _synth() -> list[ClaimSpec]:
+    """Issue #15's target for the registered synthesized controller (docs/synthesis.md)."""
+    return [
+        ClaimSpec("synth-95", "synthesized", "a synthesized controller with at most three lines (3D-synth) succeeds "
+                  "in >= 95% of trials at every setting of the paper's drag study (c_d = 1.2^1 ... 1.2^26) and "
+                  "distance study", (Rate("synthesized", ("3d-synth",), "success", (), "every", ">=", 0.95),),
+                  source="ours"),
+    ]
+
+
+CLAIMS: tuple[ClaimSpec, ...] = tuple(_paper() + _ours() + _robust() + _synth())
 BY_ID = {c.id: c for c in CLAIMS}
 
 

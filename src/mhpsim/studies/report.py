@@ -36,6 +36,7 @@ QUICK_LEVELS = {
     "robust-noise": [f"{k} P={p} ({m})" for m in ("replace", "held")
                      for k, p in (("sensor", 0), ("sensor", 0.01), ("sensor", 0.5), ("sensor", 0.85),
                                   ("actuation", 0.4), ("actuation", 0.6))],
+    "synthesized": [0, 25, 26, 28],                        # c_d = 1.2, 1.2^26; 2 and 32 body lengths
 }
 
 

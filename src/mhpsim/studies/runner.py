@@ -81,6 +81,7 @@ _AXES = {
     "moving-goal": ("", "goal motion", False),
     "shapes": ("", "shape", False),
     "robust-noise": ("", "noise level and model", False),
+    "synthesized": ("", "setting (the drag study to c_d = 1.2^26, the distance study)", False),
 }
 _TITLES = {
     "drag": "Impact of drag (paper Fig. 4)",
@@ -91,6 +92,7 @@ _TITLES = {
     "moving-goal": "Moving goals: linear, circular, a waypoint course (beyond the paper)",
     "shapes": "Non-convex robots: the shape library and 20 random polycubes (beyond the paper)",
     "robust-noise": "Controllers with memory and quorum lines under sensor and actuation noise (beyond the paper)",
+    "synthesized": "The synthesized 3D-synth on the paper's drag and distance settings (beyond the paper)",
 }
 
 
@@ -104,6 +106,9 @@ def _controllers(name: str) -> tuple:
     if name == "robust-noise":
         from mhpsim.studies.catalog import ROBUST_CONTROLLERS
         return ROBUST_CONTROLLERS
+    if name == "synthesized":
+        from mhpsim.studies.catalog import SYNTH_CONTROLLERS
+        return SYNTH_CONTROLLERS
     return CONTROLLERS
 
 
