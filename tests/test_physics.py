@@ -250,6 +250,34 @@ def test_column_drag_equals_the_faces(which, direct):
     assert np.all(np.abs(a - b) <= 1e-10 * scale)
 
 
+@pytest.mark.parametrize("name", ["plus", "cup", "dumbbell", "stairs"])
+def test_paired_column_directions_give_the_unpaired_sums_bit_for_bit(name):
+    """Directions whose columns are the opposite direction's (``col_geo[:, 6]``) are summed in one
+    pass with u.n negated; the result is the two passes' to the last bit (the plus shape pairs every
+    axis, dumbbell and stairs one, cup none), and the pairing is what the plan says it is."""
+    from mhpsim.engine import kernels
+    from mhpsim.engine.plan import drag_rectangles, new_drag_memo
+    r = (parse_shape_text(".X.\nXXX\n.X.\n---\n...\n.X.\n...\n") if name == "plus"
+         else __import__("mhpsim").shape(name))
+    _, tw = _column_drag_case()
+    tables = drag_rectangles(r)._replace(dcoef=-0.5, col_direct=1)
+    ptr, cols = tables.col_ptr, tables.cols
+    for a in range(3):
+        i, j = 2 * a, 2 * a + 1
+        same = (ptr[i + 1] - ptr[i] == ptr[j + 1] - ptr[j] > 0
+                and np.array_equal(cols[:2, ptr[i]:ptr[i + 1]], cols[:2, ptr[j]:ptr[j + 1]]))
+        assert tables.col_geo[i, 6] == tables.col_geo[j, 6] == float(same)
+    want = {"plus": 3, "cup": 0, "dumbbell": 1, "stairs": 1}[name]
+    assert int(tables.col_geo[::2, 6].sum()) == want
+    geo = tables.col_geo.copy()
+    geo[:, 6] = 0.0
+    unpaired = tables._replace(col_geo=geo)
+    m1, m2 = new_drag_memo(tables), new_drag_memo(unpaired)
+    a = np.array([kernels.drag_wrench(tables, m1, *t) for t in tw.tolist()])
+    b = np.array([kernels.drag_wrench(unpaired, m2, *t) for t in tw.tolist()])
+    assert np.array_equal(a.view(np.int64), b.view(np.int64))
+
+
 def test_column_drag_mode_follows_the_column_count():
     from mhpsim.engine.plan import DIRECT_COLUMNS, drag_rectangles
     small = drag_rectangles(parse_shape_text(".X.\nXXX\n.X.\n---\n...\n.X.\n...\n"))

@@ -312,6 +312,46 @@ def _column_moments(drag, buf, d, A, B, C):
         _refind_columns(drag, buf, d, A, B, C, scale)
 
 
+@njit(cache=True, inline="always")
+def _paired_columns(cm, lo, hi, lo2, a, pa, qa, A, B, C, m0, s1x, s1y, s1z, xx, yy, zz, xy, xz, yz):
+    """The direct column sums of direction d (columns lo..hi) and of the opposite direction (the
+    same columns from lo2), u.n of the latter being exactly -u.n: the same sums, term for term in
+    the same order, as two passes of :func:`drag_wrench`'s direct loop, then their moments (d first)."""
+    cp, cq, mo = cm[0], cm[1], _C_MOM
+    t00 = t10 = t01 = t20 = t02 = t11 = r0 = r00 = r1 = r2 = 0.0
+    e00 = e10 = e01 = e20 = e02 = e11 = f0 = f00 = f1 = f2 = 0.0
+    for i in range(lo, hi):
+        un = A + B * cq[i] + C * cp[i]
+        if un > 0.0:
+            t00 += un * cm[mo, i]
+            t10 += un * cm[mo + 1, i]
+            t01 += un * cm[mo + 2, i]
+            t20 += un * cm[mo + 3, i]
+            t02 += un * cm[mo + 4, i]
+            t11 += un * cm[mo + 5, i]
+            r0 += un * cm[mo + 6, i]
+            r00 += un * cm[mo + 7, i]
+            r1 += un * cm[mo + 8, i]
+            r2 += un * cm[mo + 9, i]
+        elif un < 0.0:
+            j = lo2 + i - lo
+            vn = -un
+            e00 += vn * cm[mo, j]
+            e10 += vn * cm[mo + 1, j]
+            e01 += vn * cm[mo + 2, j]
+            e20 += vn * cm[mo + 3, j]
+            e02 += vn * cm[mo + 4, j]
+            e11 += vn * cm[mo + 5, j]
+            f0 += vn * cm[mo + 6, j]
+            f00 += vn * cm[mo + 7, j]
+            f1 += vn * cm[mo + 8, j]
+            f2 += vn * cm[mo + 9, j]
+    m0, s1x, s1y, s1z, xx, yy, zz, xy, xz, yz = _moments_of(
+        a, pa, qa, t00, t10, t01, t20, t02, t11, r0, r00, r1, r2, m0, s1x, s1y, s1z, xx, yy, zz, xy, xz, yz)
+    return _moments_of(a, pa, qa, e00, e10, e01, e20, e02, e11, f0, f00, f1, f2,
+                       m0, s1x, s1y, s1z, xx, yy, zz, xy, xz, yz)
+
+
 @njit(cache=True, _nrt=False)
 def drag_wrench(drag, memo, v0, v1, v2, w0, w1, w2):
     """Body-frame drag wrench (f1, f2, f3, t1, t2, t3) for body-frame v, w; ``memo`` the thread's scratch
@@ -470,6 +510,15 @@ def drag_wrench(drag, memo, v0, v1, v2, w0, w1, w2):
         A = sg * _pick(a, v0, v1, v2)
         B = sg * _pick(pa, w0, w1, w2)
         C = -sg * _pick(qa, w0, w1, w2)
+        if drag.col_direct and drag.col_geo[d, 6] == 1.0:
+            if d & 1:
+                continue                                # summed with direction d - 1
+            # both directions of the axis in one pass: the same columns, u.n exactly negated on the
+            # opposite one (A, B, C all change sign), each direction's sums in its own order as below
+            m0, s1x, s1y, s1z, xx, yy, zz, xy, xz, yz = _paired_columns(
+                drag.cols, cptr[d], cptr[d + 1], cptr[d + 1], a, pa, qa, A, B, C,
+                m0, s1x, s1y, s1z, xx, yy, zz, xy, xz, yz)
+            continue
         if drag.col_direct:
             cm = drag.cols
             cp, cq, mo = cm[0], cm[1], _C_MOM          # mo: the row of the first moment about the centre of mass

@@ -58,7 +58,8 @@ Drag.__doc__ = """Outer faces as rectangles: rects (R, 12) (column 8: 1 / spacin
 and (non-box robots) the faces of small rectangles by column (:func:`drag_columns`), grouped by direction
 0..5 from col_ptr (7,): cols (31, C) per column its p and q (rows 0, 1), its 19 integer moments
 (rows 2..20, :data:`COLUMN_MOMENTS`, exact in floating point) and its ten moments about the centre of mass
-(rows 21..30); col_geo (6, 6) per direction max |p|, max |q| and the shift (h, dx, dy, dz); col_direct: 1 when
+(rows 21..30); col_geo (6, 7) per direction max |p|, max |q|, the shift (h, dx, dy, dz) and 1 where the
+opposite direction has the same columns in the same order; col_direct: 1 when
 the kernel sums the columns one by one at every evaluation (at most :data:`DIRECT_COLUMNS` of them), 0 when
 it keeps the sums of the columns with u.n > 0 per direction; dcoef = -rho c_d A / 2.  (Few arrays: a call
 passes every word of every array it is given, docs/performance.md "Calls".)"""
@@ -256,7 +257,8 @@ def drag_columns(single, com, s) -> tuple:
     column's p and q, its integer moments (:data:`COLUMN_MOMENTS`, of X - o, Y - o; exact in floating
     point) and its moments about the centre of mass, n, n p, n q, n p^2, n q^2, n p q, sum r, sum r^2,
     p sum r, q sum r (n its faces, r their coordinates along the normal); col_ptr (7,): the directions'
-    starts; col_geo (6, 6): max |p|, max |q|, h, dx, dy, dz per direction; col_direct: 1 when
+    starts; col_geo (6, 7): max |p|, max |q|, h, dx, dy, dz per direction and 1 where direction d's
+    columns are the opposite direction's (the same p, q in the same order); col_direct: 1 when
     C <= DIRECT_COLUMNS).  For few columns the kernel sums the moments about the centre of mass over
     the columns where u.n > 0 at every evaluation; for more it keeps sums of the integer moments over
     them (exact) and turns them into moments about the centre of mass
@@ -296,12 +298,26 @@ def drag_columns(single, com, s) -> tuple:
         ptr.append(ptr[-1] + n)
     if biggest >= 2**53:            # kept in floating point, exact below 2^53
         raise MhpsimError(f"robot too large for the drag's integer moment sums (a sum reaches {biggest})")
+    # a direction pairs with the opposite one when both have the same columns in the same order (the
+    # same lines along the normal: then u.n on one is exactly minus u.n on the other, and the kernel
+    # settles both in one pass)
+    paired = np.zeros(6)
+    for a in range(3):
+        i, j = 2 * a, 2 * a + 1
+        if (ptr[i + 1] - ptr[i] == ptr[j + 1] - ptr[j] and ptr[i + 1] > ptr[i]
+                and np.array_equal(pq[_nonempty_index(ptr, i)], pq[_nonempty_index(ptr, j)])):
+            paired[i] = paired[j] = 1.0
     col_pq = np.concatenate(pq, axis=1) if pq else np.zeros((2, 0))
     col_w = np.concatenate(ws) if ws else np.zeros((0, len(COLUMN_MOMENTS)), np.int64)
     col_mom = np.concatenate(mom, axis=1) if mom else np.zeros((10, 0))
     cols = np.concatenate([col_pq, col_w.T.astype(float), col_mom])      # the rows of Drag.cols
     direct = 1 if col_w.shape[0] <= DIRECT_COLUMNS else 0
-    return _c(cols), _c(np.array(ptr), np.int64), _c(np.concatenate([lim, shift], axis=1)), direct
+    return _c(cols), _c(np.array(ptr), np.int64), _c(np.concatenate([lim, shift, paired[:, None]], axis=1)), direct
+
+
+def _nonempty_index(ptr, d) -> int:
+    """The index in the per-direction lists of drag_columns (directions with columns only) of direction d."""
+    return sum(1 for e in range(d) if ptr[e + 1] > ptr[e])
 
 
 def new_drag_memo(drag) -> np.ndarray:
