@@ -313,39 +313,31 @@ def _column_moments(drag, buf, d, A, B, C):
 
 
 @njit(cache=True, inline="always")
+def _column_terms(cm, i, un, t00, t10, t01, t20, t02, t11, r0, r00, r1, r2):
+    """The direct column sums with column i's u.n (> 0) times its ten moments about the centre of
+    mass (``Drag.cols`` rows from :data:`_C_MOM`) added."""
+    mo = _C_MOM
+    return (t00 + un * cm[mo, i], t10 + un * cm[mo + 1, i], t01 + un * cm[mo + 2, i], t20 + un * cm[mo + 3, i],
+            t02 + un * cm[mo + 4, i], t11 + un * cm[mo + 5, i], r0 + un * cm[mo + 6, i], r00 + un * cm[mo + 7, i],
+            r1 + un * cm[mo + 8, i], r2 + un * cm[mo + 9, i])
+
+
+@njit(cache=True, inline="always")
 def _paired_columns(cm, lo, hi, lo2, a, pa, qa, A, B, C, m0, s1x, s1y, s1z, xx, yy, zz, xy, xz, yz):
     """The direct column sums of direction d (columns lo..hi) and of the opposite direction (the
     same columns from lo2), u.n of the latter being exactly -u.n: the same sums, term for term in
     the same order, as two passes of :func:`drag_wrench`'s direct loop, then their moments (d first)."""
-    cp, cq, mo = cm[0], cm[1], _C_MOM
+    cp, cq = cm[0], cm[1]
     t00 = t10 = t01 = t20 = t02 = t11 = r0 = r00 = r1 = r2 = 0.0
     e00 = e10 = e01 = e20 = e02 = e11 = f0 = f00 = f1 = f2 = 0.0
     for i in range(lo, hi):
         un = A + B * cq[i] + C * cp[i]
         if un > 0.0:
-            t00 += un * cm[mo, i]
-            t10 += un * cm[mo + 1, i]
-            t01 += un * cm[mo + 2, i]
-            t20 += un * cm[mo + 3, i]
-            t02 += un * cm[mo + 4, i]
-            t11 += un * cm[mo + 5, i]
-            r0 += un * cm[mo + 6, i]
-            r00 += un * cm[mo + 7, i]
-            r1 += un * cm[mo + 8, i]
-            r2 += un * cm[mo + 9, i]
+            t00, t10, t01, t20, t02, t11, r0, r00, r1, r2 = _column_terms(
+                cm, i, un, t00, t10, t01, t20, t02, t11, r0, r00, r1, r2)
         elif un < 0.0:
-            j = lo2 + i - lo
-            vn = -un
-            e00 += vn * cm[mo, j]
-            e10 += vn * cm[mo + 1, j]
-            e01 += vn * cm[mo + 2, j]
-            e20 += vn * cm[mo + 3, j]
-            e02 += vn * cm[mo + 4, j]
-            e11 += vn * cm[mo + 5, j]
-            f0 += vn * cm[mo + 6, j]
-            f00 += vn * cm[mo + 7, j]
-            f1 += vn * cm[mo + 8, j]
-            f2 += vn * cm[mo + 9, j]
+            e00, e10, e01, e20, e02, e11, f0, f00, f1, f2 = _column_terms(
+                cm, lo2 + i - lo, -un, e00, e10, e01, e20, e02, e11, f0, f00, f1, f2)
     m0, s1x, s1y, s1z, xx, yy, zz, xy, xz, yz = _moments_of(
         a, pa, qa, t00, t10, t01, t20, t02, t11, r0, r00, r1, r2, m0, s1x, s1y, s1z, xx, yy, zz, xy, xz, yz)
     return _moments_of(a, pa, qa, e00, e10, e01, e20, e02, e11, f0, f00, f1, f2,
@@ -521,21 +513,13 @@ def drag_wrench(drag, memo, v0, v1, v2, w0, w1, w2):
             continue
         if drag.col_direct:
             cm = drag.cols
-            cp, cq, mo = cm[0], cm[1], _C_MOM          # mo: the row of the first moment about the centre of mass
+            cp, cq = cm[0], cm[1]
             t00 = t10 = t01 = t20 = t02 = t11 = r0 = r00 = r1 = r2 = 0.0
             for i in range(cptr[d], cptr[d + 1]):
                 un = A + B * cq[i] + C * cp[i]
                 if un > 0.0:
-                    t00 += un * cm[mo, i]
-                    t10 += un * cm[mo + 1, i]
-                    t01 += un * cm[mo + 2, i]
-                    t20 += un * cm[mo + 3, i]
-                    t02 += un * cm[mo + 4, i]
-                    t11 += un * cm[mo + 5, i]
-                    r0 += un * cm[mo + 6, i]
-                    r00 += un * cm[mo + 7, i]
-                    r1 += un * cm[mo + 8, i]
-                    r2 += un * cm[mo + 9, i]
+                    t00, t10, t01, t20, t02, t11, r0, r00, r1, r2 = _column_terms(
+                        cm, i, un, t00, t10, t01, t20, t02, t11, r0, r00, r1, r2)
             m0, s1x, s1y, s1z, xx, yy, zz, xy, xz, yz = _moments_of(
                 a, pa, qa, t00, t10, t01, t20, t02, t11, r0, r00, r1, r2,
                 m0, s1x, s1y, s1z, xx, yy, zz, xy, xz, yz)
