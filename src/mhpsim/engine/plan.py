@@ -298,26 +298,19 @@ def drag_columns(single, com, s) -> tuple:
         ptr.append(ptr[-1] + n)
     if biggest >= 2**53:            # kept in floating point, exact below 2^53
         raise MhpsimError(f"robot too large for the drag's integer moment sums (a sum reaches {biggest})")
+    col_pq = np.concatenate(pq, axis=1) if pq else np.zeros((2, 0))
     # a direction pairs with the opposite one when both have the same columns in the same order (the
     # same lines along the normal: then u.n on one is exactly minus u.n on the other, and the kernel
     # settles both in one pass)
     paired = np.zeros(6)
-    for a in range(3):
-        i, j = 2 * a, 2 * a + 1
-        if (ptr[i + 1] - ptr[i] == ptr[j + 1] - ptr[j] and ptr[i + 1] > ptr[i]
-                and np.array_equal(pq[_nonempty_index(ptr, i)], pq[_nonempty_index(ptr, j)])):
-            paired[i] = paired[j] = 1.0
-    col_pq = np.concatenate(pq, axis=1) if pq else np.zeros((2, 0))
+    for i in range(0, 6, 2):
+        if ptr[i + 1] > ptr[i] and np.array_equal(col_pq[:, ptr[i]:ptr[i + 1]], col_pq[:, ptr[i + 1]:ptr[i + 2]]):
+            paired[i] = paired[i + 1] = 1.0
     col_w = np.concatenate(ws) if ws else np.zeros((0, len(COLUMN_MOMENTS)), np.int64)
     col_mom = np.concatenate(mom, axis=1) if mom else np.zeros((10, 0))
     cols = np.concatenate([col_pq, col_w.T.astype(float), col_mom])      # the rows of Drag.cols
     direct = 1 if col_w.shape[0] <= DIRECT_COLUMNS else 0
     return _c(cols), _c(np.array(ptr), np.int64), _c(np.concatenate([lim, shift, paired[:, None]], axis=1)), direct
-
-
-def _nonempty_index(ptr, d) -> int:
-    """The index in the per-direction lists of drag_columns (directions with columns only) of direction d."""
-    return sum(1 for e in range(d) if ptr[e + 1] > ptr[e])
 
 
 def new_drag_memo(drag) -> np.ndarray:
