@@ -411,10 +411,7 @@ class Candidate:
 def line_gated_ctl(dim: int, lines, pump_rules: dict, name: str, title: str, comments=()) -> str:
     """A line-gated controller as .ctl text: ``lines`` the face sets S_j (0-based), and
     ``pump_rules`` a line pattern -> one rule per face (None, "all" or an adjacent face)."""
-    out = list(comments) + [f"name: {name}", f"dim: {dim}", f"title: {title}", ""]
-    for j, S in enumerate(lines):
-        out.append(f"b{j + 1} = " + " | ".join(f"d{f + 1}" for f in S))
-    out.append("")
+    out = _ctl_head(dim, lines, name, title, comments)
     for f in range(2 * dim):
         terms = []
         for lam, rs in sorted(pump_rules.items()):
@@ -427,6 +424,13 @@ def line_gated_ctl(dim: int, lines, pump_rules: dict, name: str, title: str, com
                 terms.append(" ".join(lit + ([] if k is None else [f"~c{k + 1}"])))
         out.append(f"p{f + 1} = " + (" | ".join(terms) if terms else f"c{f + 1} ~c{f + 1}"))
     return "\n".join(out) + "\n"
+
+
+def _ctl_head(dim: int, lines, name: str, title: str, comments) -> list:
+    """The lines of a synthesized controller's .ctl text before its pumps: comments, header, lines."""
+    out = list(comments) + [f"name: {name}", f"dim: {dim}", f"title: {title}", ""]
+    out += [f"b{j + 1} = " + " | ".join(f"d{f + 1}" for f in S) for j, S in enumerate(lines)]
+    return out + [""]
 
 
 def state_text(p) -> str:
@@ -451,10 +455,7 @@ def own_goal_ctl(dim: int, lines, state_rules: dict, name: str, title: str, comm
     each literal as it reads in p.  The search makes states a module cannot tell apart agree
     (:func:`sat_search`), so these terms give every state its rules.  Terms that differ only
     in one literal's sign are merged (x A | ~x A = A: the same function, fewer terms)."""
-    out = list(comments) + [f"name: {name}", f"dim: {dim}", f"title: {title}", ""]
-    for j, S in enumerate(lines):
-        out.append(f"b{j + 1} = " + " | ".join(f"d{f + 1}" for f in S))
-    out.append("")
+    out = _ctl_head(dim, lines, name, title, comments)
     for f in range(2 * dim):
         terms = set()
         for p, rs in state_rules.items():
@@ -644,8 +645,7 @@ def variants(c: Candidate) -> set:
     for perm, flips in symmetries(c.dim):
         lines = [tuple(sorted(_map_face(f, perm, flips) for f in S)) for S in c.lines]
         if c.own_goal:
-            ms = tuple(sorted((_map_state(p, perm, flips), _map_motion(m, perm, flips, c.dim))
-                              for p, m in c.motions.items()))
+            ms = tuple(sorted(image(c, perm, flips).motions.items()))
             out.update((tuple(lines[o] for o in order), ms) for order in itertools.permutations(range(M)))
             continue
         for order in itertools.permutations(range(M)):
@@ -832,10 +832,7 @@ def same_behaviour_up_to_symmetry(a: dict, b: dict, dim: int) -> bool:
     for perm, flips in symmetries(dim):
         ok = True
         for p, m in a.items():
-            q = [0] * dim
-            for j in range(dim):
-                q[perm[j]] = p[j] * flips[j]
-            if b.get(tuple(q)) != _map_motion(m, perm, flips, dim):
+            if b.get(_map_state(p, perm, flips)) != _map_motion(m, perm, flips, dim):
                 ok = False
                 break
         if ok:
