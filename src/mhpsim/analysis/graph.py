@@ -28,7 +28,7 @@ from dataclasses import asdict, dataclass, field
 import math
 
 import numpy as np
-from numba import njit
+from mhpsim.engine.jit import njit
 
 from mhpsim.physics.contact import contact_faces
 from mhpsim.engine import cachestamp, kernels as _kernels

@@ -31,7 +31,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from mhpsim.engine.jit import njit
 
 from mhpsim.engine import inline_copy
 from mhpsim.engine.rng import ACTUATION, GOAL, HELD_ACTUATION, HELD_SENSOR_GROUPED, SENSOR_GROUPED
@@ -145,40 +145,24 @@ def _pick(a, x0, x1, x2):
 
 
 @njit(cache=True, inline="always")
-def _add_axis(a, val, x0, x1, x2):
-    if a == 0:
-        return x0 + val, x1, x2
-    if a == 1:
-        return x0, x1 + val, x2
-    return x0, x1, x2 + val
-
-
-@njit(cache=True, inline="always")
-def _add_pair(i, j, val, xy, xz, yz):
-    k = i + j          # {0, 1} -> 1, {0, 2} -> 2, {1, 2} -> 3
-    if k == 1:
-        return xy + val, xz, yz
-    if k == 2:
-        return xy, xz + val, yz
-    return xy, xz, yz + val
-
-
-@njit(cache=True, inline="always")
 def _moments_of(a, pa, qa, t00, t10, t01, t20, t02, t11, r0, r00, r1, r2,
                 m0, s1x, s1y, s1z, xx, yy, zz, xy, xz, yz):
     """The moments (m0, S1, S2) plus one group of faces' sums on axes (a, pa, qa): t_ij = sum a_f p^i q^j,
-    r0 = sum a_f r_a, r00 = sum a_f r_a^2, r1 = sum a_f r_a p, r2 = sum a_f r_a q."""
+    r0 = sum a_f r_a, r00 = sum a_f r_a^2, r1 = sum a_f r_a p, r2 = sum a_f r_a q.
+
+    The axes are always cyclic, pa = (a + 1) % 3 and qa = (a + 2) % 3 (``Drag.rects`` columns 3, 4 and the
+    column directions), so one branch on a says where each sum goes; every moment gets exactly one term,
+    so the order of the additions is the same whatever the branch."""
     m0 += t00
-    s1x, s1y, s1z = _add_axis(a, r0, s1x, s1y, s1z)
-    s1x, s1y, s1z = _add_axis(pa, t10, s1x, s1y, s1z)
-    s1x, s1y, s1z = _add_axis(qa, t01, s1x, s1y, s1z)
-    xx, yy, zz = _add_axis(a, r00, xx, yy, zz)
-    xx, yy, zz = _add_axis(pa, t20, xx, yy, zz)
-    xx, yy, zz = _add_axis(qa, t02, xx, yy, zz)
-    xy, xz, yz = _add_pair(a, pa, r1, xy, xz, yz)
-    xy, xz, yz = _add_pair(a, qa, r2, xy, xz, yz)
-    xy, xz, yz = _add_pair(pa, qa, t11, xy, xz, yz)
-    return m0, s1x, s1y, s1z, xx, yy, zz, xy, xz, yz
+    if a == 0:          # p = y, q = z
+        return (m0, s1x + r0, s1y + t10, s1z + t01, xx + r00, yy + t20, zz + t02,
+                xy + r1, xz + r2, yz + t11)
+    if a == 1:          # p = z, q = x
+        return (m0, s1x + t01, s1y + r0, s1z + t10, xx + t02, yy + r00, zz + t20,
+                xy + r2, xz + t11, yz + r1)
+    # a == 2: p = x, q = y
+    return (m0, s1x + t10, s1y + t01, s1z + r0, xx + t20, yy + t02, zz + r00,
+            xy + t11, xz + r1, yz + r2)
 
 
 @njit(cache=True, inline="always")
@@ -247,7 +231,7 @@ def _shift(buf, base, top, ex, ey, S, T):
             buf[S + 4 * a + b] = t
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, internal=True)
 def _refind_columns(drag, buf, d, A, B, C, scale):
     """:func:`_column_moments`' rare part (its own compiled function: it runs only when a column may have
     changed side): which columns of direction d have u.n > 0, their integer sums and moments."""
@@ -647,7 +631,7 @@ def goal_distance_near(geom, g, radius):
     return _near_cells(geom.grid, geom.com_lattice, geom.module_size, g, radius)
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, internal=True)
 def _near_cells(grid, com_lattice, s, g, radius):
     """:func:`goal_distance_near` for a shape whose bounding box is within reach: the least distance
     from g to the occupied cells of ``grid`` near it (their own boxes), if <= radius, else +inf.
@@ -919,7 +903,7 @@ def _table_bins(sense):
     return int(math.sqrt(sense.occ_depth.shape[1]) + 0.5)
 
 
-@njit(cache=True, _nrt=False, error_model="numpy")
+@njit(cache=True, _nrt=False, error_model="numpy", internal=True)
 def candidate_bins(cgeo, cptr, gl, zs, ks, nb, nf):
     """Pass 1 of :func:`occlusion_exceptions`, every direction: each candidate's depth z and table
     bin (z = -1: behind the face's plane, or not finite: traced), branch-free, so that it compiles
@@ -1825,7 +1809,7 @@ def _burst_sensors(noise, sense, work, key_s, cls_idx, n_exc):
     return n_exc
 
 
-@njit(cache=True)
+@njit(cache=True, internal=True)
 def _burst_reset(work):
     """No burst at the start of a trial."""
     for t in range(work.burst_end.shape[0]):
@@ -1840,7 +1824,7 @@ def _burst_reset(work):
         work.pump_val[f] = 0
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, internal=True)
 def true_readings(sense, geom, ctl_face_mod, ctl_face_bit, g, work, rec_d):
     """Noise-free goal reading of each actuated face (F,) into rec_d (for recordings)."""
     ranks = work.ranks
@@ -1860,14 +1844,13 @@ def true_readings(sense, geom, ctl_face_mod, ctl_face_bit, g, work, rec_d):
         work.exc_count[sense.mod_class[m]] = 0
 
 
-@njit(cache=True)
-def fill_table(sense, ctl, work, tab_cls_idx, tab_lines, tab_wrench, tab_count):
+@njit(cache=True, _nrt=False)
+def fill_table(sense, ctl, ranks, cls_pmask, thrust, tab_cls_idx, tab_lines, tab_wrench, tab_count):
     """The noise-free class evaluation for every plane-rank code (the table that
     :func:`boolean_control` reads when there is one): inputs per class, lines, and
-    the class pump sums for every line state."""
+    the class pump sums for every line state.  ``ranks`` (nf,), ``cls_pmask`` (K,), ``thrust`` (6,):
+    scratch (three arrays, not the whole ``Work``: each array of an argument costs compile time)."""
     nf = sense.nf
-    ranks = work.ranks
-    thrust = np.zeros(6)
     for code in range(tab_lines.shape[0]):
         rest = code
         for i in range(nf):
@@ -1879,7 +1862,7 @@ def fill_table(sense, ctl, work, tab_cls_idx, tab_lines, tab_wrench, tab_count):
                 lines |= ctl.line_table[tab_cls_idx[code, k]]
         tab_lines[code] = lines
         for L in range(tab_count.shape[1]):
-            tab_count[code, L] = class_pumps(ctl, tab_cls_idx[code], L, work.cls_pmask, thrust)
+            tab_count[code, L] = class_pumps(ctl, tab_cls_idx[code], L, cls_pmask, thrust)
             for j in range(6):
                 tab_wrench[code, L, j] = thrust[j]
 
@@ -1976,7 +1959,7 @@ def _residual(drag, memo, W, x, dim, n, out):
         out[i] = d[c] + W[c]
 
 
-@njit(cache=True)
+@njit(cache=True, internal=True)
 def _solve_linear(A, b, n, dx, piv):
     """dx = -A^-1 b by Gaussian elimination with partial pivoting (n <= 6, A and b are
     overwritten); a vanishing pivot leaves its component at 0."""
@@ -2013,7 +1996,7 @@ def _solve_linear(A, b, n, dx, piv):
         dx[c] = -dx[c]
 
 
-@njit(cache=True)
+@njit(cache=True, internal=True)
 def _solve_least_squares(J, f, n, dx, A, b, piv):
     """dx minimising |J dx + f| (regularised normal equations, so a singular J gives the
     small step lstsq would)."""
@@ -2100,7 +2083,7 @@ def terminal_twist(drag, memo, axis_res, dim, W, twist, ws, wm):
     return False
 
 
-@njit(cache=True)
+@njit(cache=True, internal=True)
 def quasi_static_step(body, drag, memo, axis_res, thrust, x, v, q, w, R, cache, cache_n, ws, wm):
     """One control period at the terminal twist of ``thrust``: x += dt R v_b; q = normalise(q (1, dt w / 2)).
     ``cache`` (C, 12): wrenches already solved and their twists (``cache_n`` (1,) entries used)."""
@@ -2158,7 +2141,7 @@ def _random_unit(key, dim, u):
         u[0], u[1], u[2] = r * math.cos(phi), r * math.sin(phi), z
 
 
-@njit(cache=True)
+@njit(cache=True, internal=True)
 def _goal_start(motion, body, work, seed, trial):
     """The goal at t = 0 into ``work.goal_w``, its heading into ``work.goal_u``; waypoint 0."""
     work.goal_i[0] = 0
@@ -2343,7 +2326,7 @@ def _non_finite(out, b, k, x):
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, internal=True)
 def _start_trial(motion, body, work, seed, trials, q0, b, out):
     """At rest at the origin in orientation q0[b], the goal at its start; an empty quasi-static cache."""
     _goal_start(motion, body, work, seed, trials[b])

@@ -648,7 +648,7 @@ def boolean_tables(robot: Robot, ctl, per_face: np.ndarray, sense: Sense) -> Boo
     if R * K > MAX_TABLE or R * (1 << M) * 7 > MAX_TABLE or mem:
         return base
     tabs = (np.zeros((R, K), np.int64), np.zeros(R, np.int64), np.zeros((R, 1 << M, 6)), np.zeros((R, 1 << M), np.int64))
-    kernels.fill_table(sense, base, new_work(robot, sense), *tabs)
+    kernels.fill_table(sense, base, np.zeros(sense.nf, np.int64), np.zeros(K, np.int64), np.zeros(6), *tabs)
     return base._replace(has_table=True, tab_cls_idx=tabs[0], tab_lines=tabs[1], tab_wrench=tabs[2], tab_count=tabs[3])
 
 

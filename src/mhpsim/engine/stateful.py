@@ -30,7 +30,7 @@ steps are the Boolean kernel's.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+from mhpsim.engine.jit import njit
 
 from mhpsim.engine import cachestamp, kernels as _kernels
 from mhpsim.engine.kernels import (BURST, _add_face, _advance, _burst_reset, _burst_sensors, _contact_check, _record_step,
@@ -114,7 +114,7 @@ def _unit_step(prog, w2, kp, pm, ks, ns, u):
     return pm[u], _next_state(prog, w2, ns[u])
 
 
-@njit(cache=True)
+@njit(cache=True, internal=True)
 def state_reset(prog, sw):
     """The start of a trial: every class in the initial state, no module apart, nothing remembered."""
     for k in range(sw.cst.shape[0]):
@@ -144,7 +144,7 @@ def _part(prog, sense, sw, m):
         sw.ks[m] = -1
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, internal=True)
 def stateful_control(sense, geom, prog, noise, g, key_s, key_a, work, sw, thrust, recording, rec_pumps, rec_d):
     """Pump wrench (into ``thrust``) of one trial-step; returns (active pumps, line mask).
 

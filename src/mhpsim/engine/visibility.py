@@ -35,7 +35,7 @@ robot has no tables and every face is traced, as without them (same readings, no
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+from mhpsim.engine.jit import njit
 
 #: bins per axis of each face's table, finest first: a robot gets the finest whose tables fit in
 #: ``MAX_TABLE_BYTES`` (64 bins: 17.4 KB a face, so up to about 3,850 occludable faces; 32 bins:
