@@ -4,7 +4,7 @@ import pytest
 
 from mhpsim import controllers
 from mhpsim.engine import kernels, oracle, plan as plan_mod, rng
-from mhpsim.engine.plan import Plan, new_work
+from mhpsim.engine.plan import Plan, new_work, table_work
 from mhpsim.engine.trials import initial_quaternions, rollout, run_trials
 from mhpsim.model.params import Params
 from mhpsim.model.robot import Robot, box, parse_shape_text
@@ -90,24 +90,33 @@ def test_table_and_class_evaluation_agree(monkeypatch):
                                            ("3d-5sp", box((3, 3, 3)), dict(goal_motion="circle:3:200"))],
                          ids=lambda x: getattr(x, "name", x))
 def test_the_table_kernel_runs_the_same_trials_as_the_general_one(name, robot, kw):
-    """kernels.run_table (picked for a table-only plan with dynamics and no recording, so that such
-    a run compiles no noise, sight-line or recording code) gives every output of kernels.run_boolean
-    bit for bit; recorded, noisy, quasi-static and non-box plans get run_boolean."""
+    """kernels.run_table and, for a goal that stays, run_table_static (picked for a table-only plan with
+    dynamics and no recording, so that such a run compiles no noise, sight-line, recording or drag-column
+    code, and the static one no moving-goal code) give every output of kernels.run_boolean bit for bit;
+    recorded, noisy, quasi-static and non-box plans get run_boolean."""
     ctl = controllers.get(name)
     p = Params(distance=robot.bounding_radius + 6.0, duration=150.0, **kw)
     pl = Plan(robot, ctl, p)
-    assert pl.kernel_for(0) is kernels.run_table and pl.kernel_for(5) is kernels.run_boolean
+    table = kernels.run_table if kw else kernels.run_table_static      # a moving goal, or one that stays
+    assert pl.kernel_for(0) is table and pl.kernel_for(5) is kernels.run_boolean
     idx = np.arange(9)
     q0 = initial_quaternions(robot, 4, idx)
     outs = []
-    for kern in (kernels.run_table, kernels.run_boolean):
+    for kern in (kernels.run_table, kernels.run_table_static, kernels.run_boolean):
+        if kern is kernels.run_table_static and kw:
+            continue
         out, rec = pl.new_out(len(idx)), pl.new_rec(len(idx), 0)
-        kern(pl.body, pl.motion, pl.drag, pl.axis_res, pl.geometry, pl.sense, pl.control, pl.noise,
-             *pl.new_works(), np.uint64(4), idx, q0, out, rec)
+        if kern is kernels.run_boolean:
+            kern(pl.body, pl.motion, pl.drag, pl.axis_res, pl.geometry, pl.sense, pl.control, pl.noise,
+                 *pl.new_works(), np.uint64(4), idx, q0, out, rec)
+        else:
+            kern(pl.body, pl.motion, pl.drag, pl.geometry, pl.sense, pl.control, table_work(pl.new_works()[0]),
+                 np.uint64(4), idx, q0, out)
         outs.append(out)
     assert outs[0].done_step.min() > 0
-    for name_, a in outs[0]._asdict().items():
-        np.testing.assert_array_equal(a, getattr(outs[1], name_), err_msg=name_)
+    for o in outs[1:]:
+        for name_, a in outs[0]._asdict().items():
+            np.testing.assert_array_equal(a, getattr(o, name_), err_msg=name_)
     for other in (Params(distance=p.distance, sensor_noise=0.1), Params(distance=p.distance, actuation_noise=0.1),
                   Params(distance=p.distance, quasi_static=True)):
         assert Plan(robot, ctl, other).kernel_for(0) is kernels.run_boolean

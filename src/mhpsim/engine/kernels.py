@@ -144,7 +144,7 @@ def _pick(a, x0, x1, x2):
     return x2
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, internal=True)
 def _moments_of(a, pa, qa, t00, t10, t01, t20, t02, t11, r0, r00, r1, r2,
                 m0, s1x, s1y, s1z, xx, yy, zz, xy, xz, yz):
     """The moments (m0, S1, S2) plus one group of faces' sums on axes (a, pa, qa): t_ij = sum a_f p^i q^j,
@@ -165,14 +165,14 @@ def _moments_of(a, pa, qa, t00, t10, t01, t20, t02, t11, r0, r00, r1, r2,
             xy + t11, xz + r1, yz + r2)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, internal=True)
 def _moments(a, pa, qa, ra, t00, t10, t01, t20, t02, t11, m0, s1x, s1y, s1z, xx, yy, zz, xy, xz, yz):
     """:func:`_moments_of` for faces in one plane r_a = ra (a rectangle)."""
     return _moments_of(a, pa, qa, t00, t10, t01, t20, t02, t11, ra * t00, ra * ra * t00, ra * t10, ra * t01,
                        m0, s1x, s1y, s1z, xx, yy, zz, xy, xz, yz)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, internal=True)
 def _grid_sums(A, B, C, F0, F1, F2, F3, G0, G1, G2, G3):
     """(t00, t10, t20, t01, t11, t02): sums of (A + B y + C x) x^i y^j over a grid block from the
     power sums F_k = sum x^k of its rows' coordinates and G_k = sum y^k of its rows' positions."""
@@ -328,28 +328,10 @@ def _paired_columns(cm, lo, hi, lo2, a, pa, qa, A, B, C, m0, s1x, s1y, s1z, xx, 
                        m0, s1x, s1y, s1z, xx, yy, zz, xy, xz, yz)
 
 
-@njit(cache=True, _nrt=False)
-def drag_wrench(drag, memo, v0, v1, v2, w0, w1, w2):
-    """Body-frame drag wrench (f1, f2, f3, t1, t2, t3) for body-frame v, w; ``memo`` the thread's scratch
-    (:func:`mhpsim.engine.plan.new_drag_memo`; it changes no result).
-
-    F_f = -1/2 rho c_d A (u_f . n_f)+ u_f at every outer face f (docs/model.md "Drag"),
-    summed as moments: with a_f = -1/2 rho c_d A max(u_f . n_f, 0), S0 = sum a_f,
-    S1 = sum a_f r_f, S2 = sum a_f r_f r_f^T, the force is S0 v + w x S1 and the torque
-    S1 x v + w tr(S2) - S2 w.  The faces come in rectangles (``drag.rects`` (R, 12):
-    axis a, sign, plane coordinate r_a, p axis (a + 1) % 3, q axis (a + 2) % 3, p0, q0,
-    spacing, 1 / spacing, n_p, n_q, twin; ``drag.pre`` (R, 2, 4, nmax + 1): prefix power
-    sums of the p and q coordinates); on a rectangle u.n = A + B q + C p is linear, so each
-    moment is a sum of a linear function times low powers over the part of the grid
-    where it is positive: whole rows at once from prefix sums, crossed rows (at most
-    n - 1) one by one.  A rectangle's *twin* (column 11: its index, or -1; -2 marks the
-    twin itself) is the rectangle of the same grid facing the other way (a box's opposite
-    sides): there u.n is exactly the negative, so its positive part is the rest of the
-    grid and its sums are the whole grid's minus this one's, negated.  Non-box robots' small
-    rectangles come as columns of faces instead (:func:`mhpsim.engine.plan.drag_columns`), whose
-    moments are linear in the twist for a given set of columns with u.n > 0 (:func:`_column_moments`).
-    Nothing is allocated.
-    """
+@njit(cache=True, inline="always")
+def _rect_sums(drag, v0, v1, v2, w0, w1, w2):
+    """The moments (m0, S1x, S1y, S1z, S2xx, S2yy, S2zz, S2xy, S2xz, S2yz), without the factor
+    ``drag.dcoef``, of the faces of the rectangles ``drag.rects`` (:func:`drag_wrench`)."""
     rects, pre = drag.rects, drag.pre
     m0 = 0.0
     s1x = s1y = s1z = 0.0
@@ -472,6 +454,12 @@ def drag_wrench(drag, memo, v0, v1, v2, w0, w1, w2):
             t20, t02 = t02, t20
         m0, s1x, s1y, s1z, xx, yy, zz, xy, xz, yz = _moments(
             a, pa, qa, ra, t00, t10, t01, t20, t02, t11, m0, s1x, s1y, s1z, xx, yy, zz, xy, xz, yz)
+    return m0, s1x, s1y, s1z, xx, yy, zz, xy, xz, yz
+
+
+@njit(cache=True, inline="always")
+def _column_sums(drag, memo, v0, v1, v2, w0, w1, w2, m0, s1x, s1y, s1z, xx, yy, zz, xy, xz, yz):
+    """The moments with those of the faces of the columns (``drag.cols``) added (:func:`drag_wrench`)."""
     # the faces of small rectangles (non-box robots), by column (the faces on one line along the
     # normal, where u.n is the same), one direction at a time: every moment is linear in (A, B, C) with
     # the moments of the columns where u.n > 0 -- summed column by column (few columns) or kept per
@@ -523,6 +511,12 @@ def drag_wrench(drag, memo, v0, v1, v2, w0, w1, w2):
             A * F[11] + B * F[14] + C * F[13],          # r1 = sum u.n+ r_a p
             A * F[12] + B * F[15] + C * F[14],          # r2 = sum u.n+ r_a q
             m0, s1x, s1y, s1z, xx, yy, zz, xy, xz, yz)
+    return m0, s1x, s1y, s1z, xx, yy, zz, xy, xz, yz
+
+
+@njit(cache=True, inline="always")
+def _wrench_of(drag, v0, v1, v2, w0, w1, w2, m0, s1x, s1y, s1z, xx, yy, zz, xy, xz, yz):
+    """The drag wrench (f1, f2, f3, t1, t2, t3) from the moments (:func:`drag_wrench`)."""
     dc = drag.dcoef
     s0 = dc * m0
     s1x, s1y, s1z = dc * s1x, dc * s1y, dc * s1z
@@ -534,6 +528,43 @@ def drag_wrench(drag, memo, v0, v1, v2, w0, w1, w2):
             (s1y * v2 - s1z * v1) + trace * w0 - (xx * w0 + xy * w1 + xz * w2),
             (s1z * v0 - s1x * v2) + trace * w1 - (xy * w0 + yy * w1 + yz * w2),
             (s1x * v1 - s1y * v0) + trace * w2 - (xz * w0 + yz * w1 + zz * w2))
+
+
+@njit(cache=True, _nrt=False)
+def drag_wrench(drag, memo, v0, v1, v2, w0, w1, w2):
+    """Body-frame drag wrench (f1, f2, f3, t1, t2, t3) for body-frame v, w; ``memo`` the thread's scratch
+    (:func:`mhpsim.engine.plan.new_drag_memo`; it changes no result).
+
+    F_f = -1/2 rho c_d A (u_f . n_f)+ u_f at every outer face f (docs/model.md "Drag"),
+    summed as moments: with a_f = -1/2 rho c_d A max(u_f . n_f, 0), S0 = sum a_f,
+    S1 = sum a_f r_f, S2 = sum a_f r_f r_f^T, the force is S0 v + w x S1 and the torque
+    S1 x v + w tr(S2) - S2 w.  The faces come in rectangles (``drag.rects`` (R, 12):
+    axis a, sign, plane coordinate r_a, p axis (a + 1) % 3, q axis (a + 2) % 3, p0, q0,
+    spacing, 1 / spacing, n_p, n_q, twin; ``drag.pre`` (R, 2, 4, nmax + 1): prefix power
+    sums of the p and q coordinates); on a rectangle u.n = A + B q + C p is linear, so each
+    moment is a sum of a linear function times low powers over the part of the grid
+    where it is positive: whole rows at once from prefix sums, crossed rows (at most
+    n - 1) one by one.  A rectangle's *twin* (column 11: its index, or -1; -2 marks the
+    twin itself) is the rectangle of the same grid facing the other way (a box's opposite
+    sides): there u.n is exactly the negative, so its positive part is the rest of the
+    grid and its sums are the whole grid's minus this one's, negated.  Non-box robots' small
+    rectangles come as columns of faces instead (:func:`mhpsim.engine.plan.drag_columns`), whose
+    moments are linear in the twist for a given set of columns with u.n > 0 (:func:`_column_moments`).
+    Nothing is allocated.
+    """
+    m0, s1x, s1y, s1z, xx, yy, zz, xy, xz, yz = _rect_sums(drag, v0, v1, v2, w0, w1, w2)
+    m0, s1x, s1y, s1z, xx, yy, zz, xy, xz, yz = _column_sums(drag, memo, v0, v1, v2, w0, w1, w2,
+                                                             m0, s1x, s1y, s1z, xx, yy, zz, xy, xz, yz)
+    return _wrench_of(drag, v0, v1, v2, w0, w1, w2, m0, s1x, s1y, s1z, xx, yy, zz, xy, xz, yz)
+
+
+@njit(cache=True, _nrt=False)
+def box_drag_wrench(drag, memo, v0, v1, v2, w0, w1, w2):
+    """:func:`drag_wrench` for a robot without columns (``drag.col_ptr[6] == 0``: every box), the same
+    sums in the same order (the column pass adds nothing there): a function of its own so that a box's
+    run compiles none of the columns' code (docs/performance.md "Compile time")."""
+    m0, s1x, s1y, s1z, xx, yy, zz, xy, xz, yz = _rect_sums(drag, v0, v1, v2, w0, w1, w2)
+    return _wrench_of(drag, v0, v1, v2, w0, w1, w2, m0, s1x, s1y, s1z, xx, yy, zz, xy, xz, yz)
 
 
 # ---------------------------------------------------------------- rigid body
@@ -558,12 +589,14 @@ def apply_t(R, v, out):
 
 
 @njit(cache=True, inline="always")
-def integrate(body, drag, memo, thrust, x, v, q, w, R):
+def integrate(body, drag, memo, thrust, x, v, q, w, R, box=False):
     """One control period with the pump wrench ``thrust`` (6,) held fixed.
 
     ``body.nsub`` sub-steps of length h: drag from the current twist, then
     v += h R F / m;  w += h I^-1 (tau - w x I w);  x += h v;  q = normalise(q (1, h w / 2)).
     2D robots zero the out-of-plane force and torque.  ``R`` must hold R(q) on entry.
+    ``box``: a constant True where the robot has no drag columns (:func:`box_drag_wrench`); Numba
+    prunes the branch not taken before typing, so that caller compiles only the box's drag.
     """
     I, Iinv = body.inertia, body.inertia_inv
     h = body.h
@@ -574,7 +607,10 @@ def integrate(body, drag, memo, thrust, x, v, q, w, R):
         vb1 = R[0, 1] * v[0] + R[1, 1] * v[1] + R[2, 1] * v[2]
         vb2 = R[0, 2] * v[0] + R[1, 2] * v[1] + R[2, 2] * v[2]
         w0, w1, w2 = w[0], w[1], w[2]
-        d0, d1, d2, d3, d4, d5 = drag_wrench(drag, memo, vb0, vb1, vb2, w0, w1, w2)
+        if box:
+            d0, d1, d2, d3, d4, d5 = box_drag_wrench(drag, memo, vb0, vb1, vb2, w0, w1, w2)
+        else:
+            d0, d1, d2, d3, d4, d5 = drag_wrench(drag, memo, vb0, vb1, vb2, w0, w1, w2)
         f0, f1, f2 = thrust[0] + d0, thrust[1] + d1, thrust[2] + d2
         t0, t1, t2 = thrust[3] + d3, thrust[4] + d4, thrust[5] + d5
         if body.dim == 2:
@@ -2141,14 +2177,15 @@ def _random_unit(key, dim, u):
         u[0], u[1], u[2] = r * math.cos(phi), r * math.sin(phi), z
 
 
-@njit(cache=True, internal=True)
-def _goal_start(motion, body, work, seed, trial):
-    """The goal at t = 0 into ``work.goal_w``, its heading into ``work.goal_u``; waypoint 0."""
+@njit(cache=True, inline="always")
+def _goal_start(motion, body, work, seed, trial, moving):
+    """The goal at t = 0 into ``work.goal_w``, its heading into ``work.goal_u``; waypoint 0.
+    ``moving``: a constant, False only in a kernel for goals that stay (:func:`_contact_check`)."""
     work.goal_i[0] = 0
     for j in range(3):
         work.goal_w[j] = body.goal[j]
         work.goal_u[j] = motion.direction[j]
-    if motion.random_direction:
+    if moving and motion.random_direction:
         key = stream_key(seed, trial, 0, GOAL)
         work.goal_key[0] = key
         _random_unit(key, body.dim, work.goal_u)
@@ -2267,17 +2304,21 @@ def _noise_key(noise, seed, trial, k, stream, held_stream):
 
 
 @njit(cache=True, inline="always")
-def _contact_check(body, geom, motion, work, out, seed, trial, b, k):
+def _contact_check(body, geom, motion, work, out, seed, trial, b, k, moving):
     """The goal at step k (moving goals), R(q) into ``work.R``, the goal in the body frame into
     ``work.g``, then the contact check at t = k dt; True (outcome written) if the trial ends
-    here: contact (of the last waypoint, or a touch by a face other than 1), or k = n_steps."""
-    if k > 0 and motion.kind != STATIC:
+    here: contact (of the last waypoint, or a touch by a face other than 1), or k = n_steps.
+
+    ``moving``: a constant (True, or False in a kernel only for goals that stay,
+    :data:`run_table_static`): Numba prunes the moving goals' code before typing where it is False
+    (compile time, docs/performance.md "Compile time")."""
+    if moving and k > 0 and motion.kind != STATIC:
         _goal_step(motion, body, work, k)
     rot_matrix(work.q, work.R)
     _goal_in_body(work)
     dist = goal_distance_near(geom, work.g, body.goal_radius)
     hit = dist <= body.goal_radius
-    while hit and motion.kind == WAYPOINTS and face1_touches(geom, work.g, body.goal_radius):
+    while moving and hit and motion.kind == WAYPOINTS and face1_touches(geom, work.g, body.goal_radius):
         i = work.goal_i[0]
         out.goal_steps[b, i] = k
         out.goals_reached[b] = i + 1
@@ -2326,10 +2367,11 @@ def _non_finite(out, b, k, x):
     return True
 
 
-@njit(cache=True, internal=True)
-def _start_trial(motion, body, work, seed, trials, q0, b, out):
-    """At rest at the origin in orientation q0[b], the goal at its start; an empty quasi-static cache."""
-    _goal_start(motion, body, work, seed, trials[b])
+@njit(cache=True, inline="always")
+def _start_trial(motion, body, work, seed, trials, q0, b, out, moving):
+    """At rest at the origin in orientation q0[b], the goal at its start; an empty quasi-static cache.
+    ``moving``: as for :func:`_contact_check`."""
+    _goal_start(motion, body, work, seed, trials[b], moving)
     out.goals_reached[b] = 0
     work.qs_n[0] = 0
     work.mem[0] = work.mem[1]
@@ -2393,12 +2435,12 @@ def run_boolean(body, motion, drag, axis_res, geom, sense, ctl, noise, work, see
     # no exception is possible (a box, no noise): the table alone, without boolean_control's call
     table_only = ctl.has_table and sense.occ_mod.shape[0] == 0 and noise.ps == 0.0 and noise.pa == 0.0
     for b in range(trials.shape[0]):
-        _start_trial(motion, body, work, seed, trials, q0, b, out)
+        _start_trial(motion, body, work, seed, trials, q0, b, out, True)
         if noise.model == BURST:
             _burst_reset(work)
         count = 0
         for k in range(body.n_steps + 1):
-            if _contact_check(body, geom, motion, work, out, seed, trials[b], b, k):
+            if _contact_check(body, geom, motion, work, out, seed, trials[b], b, k, True):
                 break
             recording, key_s, key_a = _step_start(noise, work, rec, seed, trials[b], k)
             if table_only and not recording:
@@ -2414,27 +2456,40 @@ def run_boolean(body, motion, drag, axis_res, geom, sense, ctl, noise, work, see
         out.pump_count[b] = count
 
 
-@njit(cache=True, nogil=True, _nrt=False)
-def run_table(body, motion, drag, axis_res, geom, sense, ctl, noise, work, seed, trials, q0, out, rec):
+def _table_kernel(moving):
     """:func:`run_boolean` for the commonest mode, where no module can read differently from its
     class (a Boolean controller with a class table on a box robot, no noise), with dynamics (not
     quasi-static) and no recording: each step's lines, wrench and pump count come straight from the
     class table (:func:`table_control`), the same arithmetic as run_boolean's table path.  A kernel of
-    its own so that such a run compiles none of the noise, sight-line, recording and quasi-static
-    code (docs/performance.md "Compile time"); the same arguments as run_boolean (``noise`` and
-    ``rec`` unused).  :meth:`mhpsim.engine.plan.Plan.kernel_for` picks it."""
-    for b in range(trials.shape[0]):
-        _start_trial(motion, body, work, seed, trials, q0, b, out)
-        count = 0
-        for k in range(body.n_steps + 1):
-            if _contact_check(body, geom, motion, work, out, seed, trials[b], b, k):
-                break
-            n_on, lines = table_control(sense, ctl, work.g, work.ranks, work.thrust)
-            count += n_on
-            integrate(body, drag, work.drag_memo, work.thrust, work.x, work.v, work.q, work.w, work.R)
-            if _non_finite(out, b, k, work.x):
-                break
-        out.pump_count[b] = count
+    its own so that such a run compiles none of the noise, sight-line, recording, quasi-static and
+    drag-column code (docs/performance.md "Compile time").  The arguments are run_boolean's less
+    ``axis_res``, ``noise`` and ``rec``, and ``work`` is a :data:`mhpsim.engine.plan.TableWork`, the
+    part of the scratch it reads (every array of an argument costs compile time: the Python wrapper
+    unboxes each).  :meth:`mhpsim.engine.plan.Plan.kernel_for` picks it, for robots without drag
+    columns only (:func:`box_drag_wrench`): :data:`run_table` (``moving`` True) for a goal that moves,
+    :data:`run_table_static` (False: none of the moving goals' code) for one that stays.  ``moving`` is
+    a closure constant, part of Numba's cache key, so the two are cached apart."""
+    @njit(cache=True, nogil=True, _nrt=False)
+    def run_table(body, motion, drag, geom, sense, ctl, work, seed, trials, q0, out):
+        for b in range(trials.shape[0]):
+            _start_trial(motion, body, work, seed, trials, q0, b, out, moving)
+            count = 0
+            for k in range(body.n_steps + 1):
+                if _contact_check(body, geom, motion, work, out, seed, trials[b], b, k, moving):
+                    break
+                n_on, lines = table_control(sense, ctl, work.g, work.ranks, work.thrust)
+                count += n_on
+                integrate(body, drag, work.drag_memo, work.thrust, work.x, work.v, work.q, work.w, work.R, True)
+                if _non_finite(out, b, k, work.x):
+                    break
+            out.pump_count[b] = count
+    run_table.__doc__ = _table_kernel.__doc__
+    return run_table
+
+
+#: the table kernel (:func:`_table_kernel`) for any goal motion, and for a goal that stays
+run_table = _table_kernel(True)
+run_table_static = _table_kernel(False)
 
 
 @njit(cache=True, nogil=True, _nrt=False)
@@ -2446,12 +2501,12 @@ def run_central(body, motion, drag, axis_res, geom, sense, cent, noise, work, se
     x, v, w, q = work.x, work.v, work.w, work.q
     key_a = np.uint64(0)
     for b in range(trials.shape[0]):
-        _start_trial(motion, body, work, seed, trials, q0, b, out)
+        _start_trial(motion, body, work, seed, trials, q0, b, out, True)
         if noise.model == BURST:
             _burst_reset(work)
         count = 0
         for k in range(body.n_steps + 1):
-            if _contact_check(body, geom, motion, work, out, seed, trials[b], b, k):
+            if _contact_check(body, geom, motion, work, out, seed, trials[b], b, k, True):
                 break
             if noise.pa > 0.0:
                 key_a = _noise_key(noise, seed, trials[b], k, ACTUATION, HELD_ACTUATION)
@@ -2544,8 +2599,8 @@ def goal_distances(geom, goals, out):
 def env_start(body, motion, geom, sense, work, out, seed, trials, q0, face_mod, face_bit, obs):
     """Start trial trials[0] from q0[0]; the contact check at t = 0; goal readings into obs (F,).
     Returns True if the trial is over already (it cannot be for a valid distance)."""
-    _start_trial(motion, body, work, seed, trials, q0, np.int64(0), out)   # (not a literal 0: a compile of its own)
-    done = _contact_check(body, geom, motion, work, out, seed, trials[0], 0, 0)
+    _start_trial(motion, body, work, seed, trials, q0, np.int64(0), out, True)
+    done = _contact_check(body, geom, motion, work, out, seed, trials[0], 0, 0, True)
     true_readings(sense, geom, face_mod, face_bit, work.g, work, obs)
     return done
 
@@ -2565,7 +2620,7 @@ def env_step(body, motion, drag, axis_res, geom, sense, work, out, seed, trials,
     th[0], th[1], th[2], th[3], th[4], th[5] = t0, t1, t2, t3, t4, t5
     if not _advance(body, drag, axis_res, th, work, out, 0, k):
         return True, n_on
-    done = _contact_check(body, geom, motion, work, out, seed, trials[0], 0, k + 1)
+    done = _contact_check(body, geom, motion, work, out, seed, trials[0], 0, k + 1, True)
     true_readings(sense, geom, face_mod, face_bit, work.g, work, obs)
     return done, n_on
 
@@ -2598,8 +2653,8 @@ def env_batch_start(body, motion, geom, sense, work, out, seed, trials, q0, whic
     """Start the trials ``trials[b]`` of the batch rows ``which`` (vector environment)."""
     for i in range(which.shape[0]):
         b = which[i]
-        _start_trial(motion, body, work, seed, trials, q0, b, out)
-        done[b] = _contact_check(body, geom, motion, work, out, seed, trials[b], b, 0)
+        _start_trial(motion, body, work, seed, trials, q0, b, out, True)
+        done[b] = _contact_check(body, geom, motion, work, out, seed, trials[b], b, 0, True)
         true_readings(sense, geom, face_mod, face_bit, work.g, work, obs[b])
         dist[b] = goal_distance_far(geom, work.g)
         ks[b] = 0
@@ -2625,7 +2680,7 @@ def env_batch_step(body, motion, drag, axis_res, geom, sense, work, out, seed, t
         th[0], th[1], th[2], th[3], th[4], th[5] = t0, t1, t2, t3, t4, t5
         rot_matrix(work.q, work.R)
         if _advance(body, drag, axis_res, th, work, out, b, ks[b]):
-            done[b] = _contact_check(body, geom, motion, work, out, seed, trials[b], b, ks[b] + 1)
+            done[b] = _contact_check(body, geom, motion, work, out, seed, trials[b], b, ks[b] + 1, True)
         else:
             done[b] = True
         ks[b] += 1

@@ -185,6 +185,17 @@ lines and number of exceptions, exc_sum (7,) their pump corrections (wrench, cou
 three agree (:func:`mhpsim.engine.kernels._same_exceptions`); act_draw (F,) each actuated face's
 actuation-noise draw this step where the pumps are not replaced inside the dense census
 (:func:`mhpsim.engine.kernels.actuation_draws`; not for burst)"""
+
+#: the part of :data:`Work` that the table kernel (:func:`mhpsim.engine.kernels.run_table`) reads: each
+#: array of a kernel's arguments costs compile time (its Python wrapper unboxes every one), and this
+#: kernel is the one a first run on a box compiles (docs/performance.md "Compile time")
+TableWork = namedtuple("TableWork", "ranks g rel R thrust x v w q qs_n occ_witness goal_w goal_u goal_i goal_key mem "
+                                     "drag_memo")
+
+
+def table_work(work: Work) -> TableWork:
+    """The :data:`TableWork` view of a thread's scratch (the same arrays)."""
+    return TableWork(*(getattr(work, f) for f in TableWork._fields))
 Out = namedtuple("Out", "done_step reached final_dist pump_count final_g status goals_reached goal_steps")
 Out.__doc__ = """Per trial (B,): done_step, reached, final_dist, pump_count, final_g (B, 3) body frame,
 status; goals_reached (B,) and goal_steps (B, W) the waypoints touched by face 1 and when (W = 0
@@ -1019,8 +1030,9 @@ class Plan(Physics):
 
     def kernel_for(self, stride: int = 0):
         """The trial kernel of this plan for a run recorded every ``stride`` steps (0: none):
-        :func:`~mhpsim.engine.kernels.run_table` for a table-only plan with dynamics and no
-        recording (the smallest kernel to compile; the same trials as run_boolean's table path),
+        :func:`~mhpsim.engine.kernels.run_table` for a table-only plan with dynamics, no recording and no
+        drag columns (a box), ``run_table_static`` if its goal stays (the smallest kernels to compile;
+        the same trials as run_boolean's table path; they take a :data:`TableWork`, :meth:`run`),
         else run_boolean, run_central or :func:`~mhpsim.engine.stateful.run_stateful`."""
         from mhpsim.engine import kernels
         if self.kind == "stateful":
@@ -1028,8 +1040,8 @@ class Plan(Physics):
             return stateful.run_stateful
         if self.kind == "centralized":
             return kernels.run_central
-        if stride <= 0 and self.table_only and not self.body.quasi_static:
-            return kernels.run_table
+        if stride <= 0 and self.table_only and not self.body.quasi_static and self.drag.col_ptr[-1] == 0:
+            return kernels.run_table_static if self.motion.kind == kernels.STATIC else kernels.run_table
         return kernels.run_boolean
 
     def new_works(self) -> tuple:
@@ -1058,9 +1070,15 @@ class Plan(Physics):
         kernel = self.kernel_for(stride)
         _notice_compile(kernel)
         args = (self.body, self.motion, self.drag, self.axis_res, self.geometry, self.sense, self.control, self.noise)
+        from mhpsim.engine import kernels
+        table = kernel is kernels.run_table or kernel is kernels.run_table_static
 
         def work(a, b):
             sl = Out(*(o[a:b] for o in out))
+            if table:           # run_boolean's arguments less axis_res, noise and rec; the scratch it reads
+                kernel(self.body, self.motion, self.drag, self.geometry, self.sense, self.control,
+                       table_work(self.new_works()[0]), np.uint64(seed), trials[a:b], q0[a:b], sl)
+                return
             rs = rec if rec.stride == 0 else Rec(rec.stride, *(r[a:b] for r in rec[1:]))
             kernel(*args, *self.new_works(), np.uint64(seed), trials[a:b], q0[a:b], sl, rs)
 

@@ -292,13 +292,13 @@ def run_stateful(body, motion, drag, axis_res, geom, sense, prog, noise, work, s
     """Run trials of a controller with state or quorum lines (as :func:`kernels.run_boolean`;
     ``sw``: the per-unit state and memo, :func:`mhpsim.engine.plan.new_state_work`)."""
     for b in range(trials.shape[0]):
-        _start_trial(motion, body, work, seed, trials, q0, b, out)
+        _start_trial(motion, body, work, seed, trials, q0, b, out, True)
         if noise.model == BURST:
             _burst_reset(work)
         state_reset(prog, sw)
         count = 0
         for k in range(body.n_steps + 1):
-            if _contact_check(body, geom, motion, work, out, seed, trials[b], b, k):
+            if _contact_check(body, geom, motion, work, out, seed, trials[b], b, k, True):
                 break
             recording, key_s, key_a = _step_start(noise, work, rec, seed, trials[b], k)
             n_on, lines = stateful_control(sense, geom, prog, noise, work.g, key_s, key_a, work, sw, work.thrust,

@@ -40,7 +40,8 @@ def drag_wrench_reference(robot: Robot, drag: float, v: np.ndarray, omega: np.nd
 
 def drag_wrench(robot: Robot, drag: float, v: np.ndarray, omega: np.ndarray) -> np.ndarray:
     """(B, 6) body-frame drag force and torque by the engine's closed form (one definition:
-    :func:`mhpsim.engine.kernels.drag_wrench` on the robot's face rectangles)."""
+    :func:`mhpsim.engine.kernels.drag_wrench` on the robot's face rectangles; for a robot without
+    drag columns, a box, :func:`~mhpsim.engine.kernels.box_drag_wrench`, the same sums)."""
     from mhpsim.engine import kernels
     from mhpsim.engine.plan import drag_rectangles, new_drag_memo
     tables = drag_rectangles(robot)._replace(dcoef=float(-0.5 * RHO * drag * robot.face_area))
@@ -48,6 +49,7 @@ def drag_wrench(robot: Robot, drag: float, v: np.ndarray, omega: np.ndarray) -> 
     v = np.atleast_2d(np.asarray(v, float))
     omega = np.atleast_2d(np.asarray(omega, float))
     out = np.zeros((len(v), 6))
+    fn = kernels.box_drag_wrench if tables.col_ptr[-1] == 0 else kernels.drag_wrench
     for b in range(len(v)):
-        out[b] = kernels.drag_wrench(tables, memo, *(float(c) for c in v[b]), *(float(c) for c in omega[b]))
+        out[b] = fn(tables, memo, *(float(c) for c in v[b]), *(float(c) for c in omega[b]))
     return out
