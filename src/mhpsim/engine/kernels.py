@@ -1706,11 +1706,25 @@ def _float_pumps(sense, ctl, noise, work, code, lines, key_a, from_table, n_exc,
         es[0], es[1], es[2], es[3], es[4], es[5], es[6] = t0, t1, t2, t3, t4, t5, float(dc)
     pa = noise.pa
     if pa > 0.0 and noise.model == BURST:
-        for f in range(ctl.face_mod.shape[0]):
-            if burst_hit(noise, work, f, uniform(key_a, f)):
+        # two passes: every pump's burst without a branch (burst_update on the 53 bits of element f of
+        # the actuation stream, as census_dense: the same hits and states as burst_hit's u < pa and
+        # u >= pa / 2), act[f] = 0 (no burst) or 1 + the state it holds; then the corrections in face
+        # order, each face's c in {-1, 0, 1} added without a branch (a 0 adds +-0: the same sums)
+        act, F = work.hit_list, ctl.face_mod.shape[0]
+        kk = work.burst_k[0]
+        k32, until = np.int32(kk), np.int32(kk + noise.hold)
+        for f in range(F):
+            u = np.uint64(f)
+            b = mix(key_a + u * _GOLDEN) >> _U11
+            end, val = burst_update(work.pump_end[u], work.pump_val[u], b, noise.pa_bits, noise.pa_half_bits, until)
+            work.pump_end[u], work.pump_val[u] = end, val
+            act[u] = np.int64(end > k32) * (1 + val)
+        for f in range(F):
+            a = act[f]
+            if a > 0:
                 idx = _module_idx(ctl, sense, work, code, ctl.face_mod[f], from_table)
                 cur = (ctl.pump_table[idx | high] >> ctl.face_bit[f]) & 1
-                c = work.pump_val[f] - cur
+                c = (a - 1) - cur
                 count += c
                 t0, t1, t2, t3, t4, t5 = _add_face(t0, t1, t2, t3, t4, t5, ctl.per_face, f, float(c))
     elif pa > 0.0:
