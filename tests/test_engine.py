@@ -4,7 +4,7 @@ import pytest
 
 from mhpsim import controllers
 from mhpsim.engine import kernels, oracle, plan as plan_mod, rng
-from mhpsim.engine.plan import Plan, new_work, table_work
+from mhpsim.engine.plan import Plan, TableControl, TableSense, new_work, table_work, view
 from mhpsim.engine.trials import initial_quaternions, rollout, run_trials
 from mhpsim.model.params import Params
 from mhpsim.model.robot import Robot, box, parse_shape_text
@@ -110,8 +110,8 @@ def test_the_table_kernel_runs_the_same_trials_as_the_general_one(name, robot, k
             kern(pl.body, pl.motion, pl.drag, pl.axis_res, pl.geometry, pl.sense, pl.control, pl.noise,
                  *pl.new_works(), np.uint64(4), idx, q0, out, rec)
         else:
-            kern(pl.body, pl.motion, pl.drag, pl.geometry, pl.sense, pl.control, table_work(pl.new_works()[0]),
-                 np.uint64(4), idx, q0, out)
+            kern(pl.body, pl.motion, pl.drag, pl.geometry, view(TableSense, pl.sense), view(TableControl, pl.control),
+                 table_work(pl.new_works()[0]), np.uint64(4), idx, q0, out)
         outs.append(out)
     assert outs[0].done_step.min() > 0
     for o in outs[1:]:

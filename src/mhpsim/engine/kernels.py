@@ -1898,8 +1898,10 @@ def true_readings(sense, geom, ctl_face_mod, ctl_face_bit, g, work, rec_d):
 def fill_table(sense, ctl, ranks, cls_pmask, thrust, tab_cls_idx, tab_lines, tab_wrench, tab_count):
     """The noise-free class evaluation for every plane-rank code (the table that
     :func:`boolean_control` reads when there is one): inputs per class, lines, and
-    the class pump sums for every line state.  ``ranks`` (nf,), ``cls_pmask`` (K,), ``thrust`` (6,):
-    scratch (three arrays, not the whole ``Work``: each array of an argument costs compile time)."""
+    the class pump sums for every line state.  ``sense``, ``ctl``: the views
+    :data:`~mhpsim.engine.plan.ClassSense` and :data:`~mhpsim.engine.plan.ClassControl`; ``ranks`` (nf,),
+    ``cls_pmask`` (K,), ``thrust`` (6,): scratch (the parts it reads, not whole structures: each array
+    of an argument costs compile time)."""
     nf = sense.nf
     for code in range(tab_lines.shape[0]):
         rest = code
@@ -2477,9 +2479,10 @@ def _table_kernel(moving):
     class table (:func:`table_control`), the same arithmetic as run_boolean's table path.  A kernel of
     its own so that such a run compiles none of the noise, sight-line, recording, quasi-static and
     drag-column code (docs/performance.md "Compile time").  The arguments are run_boolean's less
-    ``axis_res``, ``noise`` and ``rec``, and ``work`` is a :data:`mhpsim.engine.plan.TableWork`, the
-    part of the scratch it reads (every array of an argument costs compile time: the Python wrapper
-    unboxes each).  :meth:`mhpsim.engine.plan.Plan.kernel_for` picks it, for robots without drag
+    ``axis_res``, ``noise`` and ``rec``, and ``sense``, ``ctl`` and ``work`` are the views
+    :data:`~mhpsim.engine.plan.TableSense`, :data:`~mhpsim.engine.plan.TableControl` and
+    :data:`~mhpsim.engine.plan.TableWork`, the parts it reads (every array of an argument costs
+    compile time: the Python wrapper unboxes each).  :meth:`mhpsim.engine.plan.Plan.kernel_for` picks it, for robots without drag
     columns only (:func:`box_drag_wrench`): :data:`run_table` (``moving`` True) for a goal that moves,
     :data:`run_table_static` (False: none of the moving goals' code) for one that stays.  ``moving`` is
     a closure constant, part of Numba's cache key, so the two are cached apart."""

@@ -193,9 +193,22 @@ TableWork = namedtuple("TableWork", "ranks g rel R thrust x v w q qs_n occ_witne
                                      "drag_memo")
 
 
+#: the parts of :data:`Sense` and :data:`BooleanTables` that the table kernel reads (its plane ranks and
+#: class table), and that :func:`mhpsim.engine.kernels.fill_table` reads, for the same reason
+TableSense = namedtuple("TableSense", "nf n_planes planes rank_stride")
+TableControl = namedtuple("TableControl", "tab_lines tab_wrench tab_count")
+ClassSense = namedtuple("ClassSense", "nf n_planes rank_stride cls_code cls_plane cls_count")
+ClassControl = namedtuple("ClassControl", "nf line_table pump_table cls_nface cls_wrench")
+
+
+def view(kind, struct):
+    """The named structure ``kind`` (one of the views above) of the same arrays as ``struct``."""
+    return kind(*(getattr(struct, f) for f in kind._fields))
+
+
 def table_work(work: Work) -> TableWork:
     """The :data:`TableWork` view of a thread's scratch (the same arrays)."""
-    return TableWork(*(getattr(work, f) for f in TableWork._fields))
+    return view(TableWork, work)
 Out = namedtuple("Out", "done_step reached final_dist pump_count final_g status goals_reached goal_steps")
 Out.__doc__ = """Per trial (B,): done_step, reached, final_dist, pump_count, final_g (B, 3) body frame,
 status; goals_reached (B,) and goal_steps (B, W) the waypoints touched by face 1 and when (W = 0
@@ -659,7 +672,8 @@ def boolean_tables(robot: Robot, ctl, per_face: np.ndarray, sense: Sense) -> Boo
     if R * K > MAX_TABLE or R * (1 << M) * 7 > MAX_TABLE or mem:
         return base
     tabs = (np.zeros((R, K), np.int64), np.zeros(R, np.int64), np.zeros((R, 1 << M, 6)), np.zeros((R, 1 << M), np.int64))
-    kernels.fill_table(sense, base, np.zeros(sense.nf, np.int64), np.zeros(K, np.int64), np.zeros(6), *tabs)
+    kernels.fill_table(view(ClassSense, sense), view(ClassControl, base), np.zeros(sense.nf, np.int64),
+                       np.zeros(K, np.int64), np.zeros(6), *tabs)
     return base._replace(has_table=True, tab_cls_idx=tabs[0], tab_lines=tabs[1], tab_wrench=tabs[2], tab_count=tabs[3])
 
 
@@ -1076,8 +1090,9 @@ class Plan(Physics):
         def work(a, b):
             sl = Out(*(o[a:b] for o in out))
             if table:           # run_boolean's arguments less axis_res, noise and rec; the scratch it reads
-                kernel(self.body, self.motion, self.drag, self.geometry, self.sense, self.control,
-                       table_work(self.new_works()[0]), np.uint64(seed), trials[a:b], q0[a:b], sl)
+                kernel(self.body, self.motion, self.drag, self.geometry, view(TableSense, self.sense),
+                       view(TableControl, self.control), table_work(self.new_works()[0]), np.uint64(seed),
+                       trials[a:b], q0[a:b], sl)
                 return
             rs = rec if rec.stride == 0 else Rec(rec.stride, *(r[a:b] for r in rec[1:]))
             kernel(*args, *self.new_works(), np.uint64(seed), trials[a:b], q0[a:b], sl, rs)
