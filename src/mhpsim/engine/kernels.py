@@ -1216,6 +1216,22 @@ def burst_update(end, val, b, pa_bits, pa_half_bits, until):
 
 
 @njit(cache=True, inline="always")
+def burst_pass(noise, work, key_a, n, act):
+    """Every pump's burst this step, without a branch: a hit (u < pa, on the 53 bits of element f of
+    the actuation stream) (re)starts pump f's burst, holding the state u >= pa / 2 (the verdicts of
+    :func:`burst_hit`); act[f] = 0 (no burst) or 1 + the state it holds, for the n actuated faces
+    (int32 state: vector loops, docs/performance.md "Calls")."""
+    kk = work.burst_k[0]
+    k32, until = np.int32(kk), np.int32(kk + noise.hold)
+    for f in range(n):
+        u = np.uint64(f)
+        b = mix(key_a + u * _GOLDEN) >> _U11
+        end, val = burst_update(work.pump_end[u], work.pump_val[u], b, noise.pa_bits, noise.pa_half_bits, until)
+        work.pump_end[u], work.pump_val[u] = end, val
+        act[u] = np.int64(end > k32) * (1 + val)
+
+
+@njit(cache=True, inline="always")
 def actuation_draws(noise, key_a, n, act):
     """The actuation-noise draws of the n actuated faces this step into act[:n]: 0 (face f's pump as
     commanded), 1 (replaced, drawn off) or 2 (replaced, drawn on), from the top 53 bits of element f
@@ -1420,17 +1436,7 @@ def census_dense(noise, ctl, work, high, key_a, census):
     cx, cy, cz = noise.dir_cell[0], noise.dir_cell[1], noise.dir_cell[2]     # rows: vectorized
     act = work.hit_list
     if noise.pa > 0.0 and noise.model == BURST:
-        # each pump's burst (burst_hit without a branch): a hit (u < pa) (re)starts it with the
-        # state u >= pa / 2; act[f] = 0 (no burst) or 1 + the state it holds
-        # (int32 state, as the sensors' bursts in dense_sensor_noise)
-        kk = work.burst_k[0]
-        k32, until = np.int32(kk), np.int32(kk + noise.hold)
-        for f in range(ctl.face_mod.shape[0]):
-            u = np.uint64(f)
-            b = mix(key_a + u * _GOLDEN) >> _U11
-            end, val = burst_update(work.pump_end[u], work.pump_val[u], b, noise.pa_bits, noise.pa_half_bits, until)
-            work.pump_end[u], work.pump_val[u] = end, val
-            act[u] = np.int64(end > k32) * (1 + val)
+        burst_pass(noise, work, key_a, ctl.face_mod.shape[0], act)
     pos, fr = noise.dir_pos, noise.dir_face
     for i in range(nf):                 # direction by direction: one long loop each, which vectorizes
         lo, hi = noise.dir_ptr[i], noise.dir_ptr[i + 1]
@@ -1706,19 +1712,10 @@ def _float_pumps(sense, ctl, noise, work, code, lines, key_a, from_table, n_exc,
         es[0], es[1], es[2], es[3], es[4], es[5], es[6] = t0, t1, t2, t3, t4, t5, float(dc)
     pa = noise.pa
     if pa > 0.0 and noise.model == BURST:
-        # two passes: every pump's burst without a branch (burst_update on the 53 bits of element f of
-        # the actuation stream, as census_dense: the same hits and states as burst_hit's u < pa and
-        # u >= pa / 2), act[f] = 0 (no burst) or 1 + the state it holds; then the corrections in face
+        # two passes: every pump's burst without a branch (burst_pass), then the corrections in face
         # order, each face's c in {-1, 0, 1} added without a branch (a 0 adds +-0: the same sums)
         act, F = work.hit_list, ctl.face_mod.shape[0]
-        kk = work.burst_k[0]
-        k32, until = np.int32(kk), np.int32(kk + noise.hold)
-        for f in range(F):
-            u = np.uint64(f)
-            b = mix(key_a + u * _GOLDEN) >> _U11
-            end, val = burst_update(work.pump_end[u], work.pump_val[u], b, noise.pa_bits, noise.pa_half_bits, until)
-            work.pump_end[u], work.pump_val[u] = end, val
-            act[u] = np.int64(end > k32) * (1 + val)
+        burst_pass(noise, work, key_a, F, act)
         for f in range(F):
             a = act[f]
             if a > 0:
@@ -1773,20 +1770,22 @@ def _census_pumps(sense, ctl, noise, work, code, lines, key_a, dense, n_exc, thr
                 census_face(census, ctl, f, _face_delta(ctl, f, nm, tm))
     pa = noise.pa
     if pa > 0.0 and not dense:              # (dense: in census_dense)
-        burst = noise.model == BURST
         hits, act, F = work.hit_list, work.act_draw, ctl.face_mod.shape[0]
-        if not burst:
+        if noise.model == BURST:            # every pump's burst (burst_pass), then the pumps it holds
+            burst_pass(noise, work, key_a, F, hits)
+            for f in range(F):
+                a = hits[f]
+                if a > 0:
+                    idx = _module_idx(ctl, sense, work, code, ctl.face_mod[f], False)
+                    cur = (ctl.pump_table[idx | high] >> ctl.face_bit[f]) & 1
+                    census_face(census, ctl, f, (a - 1) - cur)
+        else:
             actuation_draws(noise, key_a, F, act)
-        n_hit = F if burst else nonzero_list(act, F, hits)
-        for h in range(n_hit):
-            f = h if burst else hits[h]
-            if burst and not burst_hit(noise, work, f, uniform(key_a, f)):
-                continue
-            m = ctl.face_mod[f]
-            idx = _module_idx(ctl, sense, work, code, m, False)
-            cur = (ctl.pump_table[idx | high] >> ctl.face_bit[f]) & 1
-            new = work.pump_val[f] if burst else replaced_pump(noise, act[f], cur)
-            census_face(census, ctl, f, new - cur)
+            for h in range(nonzero_list(act, F, hits)):
+                f = hits[h]
+                idx = _module_idx(ctl, sense, work, code, ctl.face_mod[f], False)
+                cur = (ctl.pump_table[idx | high] >> ctl.face_bit[f]) & 1
+                census_face(census, ctl, f, replaced_pump(noise, act[f], cur) - cur)
     return census_wrench(ctl, census, thrust)
 
 

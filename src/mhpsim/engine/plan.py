@@ -968,7 +968,7 @@ def _notice_compile(kernel) -> None:
     except AttributeError:          # another Numba version: say nothing rather than guess
         return
     if not os.path.exists(index):
-        print("mhpsim: compiling the engine on first use (15 s to a minute, once per kind of run; cached afterwards)",
+        print("mhpsim: compiling the engine on first use (5 s to a minute, once per kind of run; cached afterwards)",
               file=sys.stderr, flush=True)
 
 
