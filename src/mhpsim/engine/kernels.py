@@ -1156,6 +1156,14 @@ def _module_idx(ctl, sense, work, code, m, from_table):
 
 
 @njit(cache=True, inline="always")
+def _face_pump(ctl, sense, work, code, f, high, from_table):
+    """Face f's pump as its module's inputs command it this step (0 or 1), before actuation noise;
+    ``high``: the lines shifted above the inputs."""
+    idx = _module_idx(ctl, sense, work, code, ctl.face_mod[f], from_table)
+    return (ctl.pump_table[idx | high] >> ctl.face_bit[f]) & 1
+
+
+@njit(cache=True, inline="always")
 def _exception(work, m, k, cls_idx, n_exc):
     """Module m (of class k) reads differently from its class this step: listed as an exception if it
     is not one yet.  Returns (its input index so far, the new number of exceptions)."""
@@ -1719,8 +1727,7 @@ def _float_pumps(sense, ctl, noise, work, code, lines, key_a, from_table, n_exc,
         for f in range(F):
             a = act[f]
             if a > 0:
-                idx = _module_idx(ctl, sense, work, code, ctl.face_mod[f], from_table)
-                cur = (ctl.pump_table[idx | high] >> ctl.face_bit[f]) & 1
+                cur = _face_pump(ctl, sense, work, code, f, high, from_table)
                 c = (a - 1) - cur
                 count += c
                 t0, t1, t2, t3, t4, t5 = _add_face(t0, t1, t2, t3, t4, t5, ctl.per_face, f, float(c))
@@ -1729,8 +1736,7 @@ def _float_pumps(sense, ctl, noise, work, code, lines, key_a, from_table, n_exc,
         actuation_draws(noise, key_a, F, act)
         for i in range(nonzero_list(act, F, hits)):
             f = hits[i]                                 # uniform(key_a, f) < pa: replaced
-            idx = _module_idx(ctl, sense, work, code, ctl.face_mod[f], from_table)
-            cur = (ctl.pump_table[idx | high] >> ctl.face_bit[f]) & 1
+            cur = _face_pump(ctl, sense, work, code, f, high, from_table)
             c = replaced_pump(noise, act[f], cur) - cur
             count += c
             t0, t1, t2, t3, t4, t5 = _add_face(t0, t1, t2, t3, t4, t5, ctl.per_face, f, float(c))
@@ -1776,15 +1782,13 @@ def _census_pumps(sense, ctl, noise, work, code, lines, key_a, dense, n_exc, thr
             for f in range(F):
                 a = hits[f]
                 if a > 0:
-                    idx = _module_idx(ctl, sense, work, code, ctl.face_mod[f], False)
-                    cur = (ctl.pump_table[idx | high] >> ctl.face_bit[f]) & 1
+                    cur = _face_pump(ctl, sense, work, code, f, high, False)
                     census_face(census, ctl, f, (a - 1) - cur)
         else:
             actuation_draws(noise, key_a, F, act)
             for h in range(nonzero_list(act, F, hits)):
                 f = hits[h]
-                idx = _module_idx(ctl, sense, work, code, ctl.face_mod[f], False)
-                cur = (ctl.pump_table[idx | high] >> ctl.face_bit[f]) & 1
+                cur = _face_pump(ctl, sense, work, code, f, high, False)
                 census_face(census, ctl, f, replaced_pump(noise, act[f], cur) - cur)
     return census_wrench(ctl, census, thrust)
 
