@@ -562,7 +562,7 @@ def drag_wrench(drag, memo, v0, v1, v2, w0, w1, w2):
 def box_drag_wrench(drag, memo, v0, v1, v2, w0, w1, w2):
     """:func:`drag_wrench` for a robot without columns (``drag.col_ptr[6] == 0``: every box), the same
     sums in the same order (the column pass adds nothing there): a function of its own so that a box's
-    run compiles none of the columns' code (docs/performance.md "Compile time")."""
+    run compiles none of the columns' code (docs/performance.md "A first run's compile time")."""
     m0, s1x, s1y, s1z, xx, yy, zz, xy, xz, yz = _rect_sums(drag, v0, v1, v2, w0, w1, w2)
     return _wrench_of(drag, v0, v1, v2, w0, w1, w2, m0, s1x, s1y, s1z, xx, yy, zz, xy, xz, yz)
 
@@ -2330,7 +2330,7 @@ def _contact_check(body, geom, motion, work, out, seed, trial, b, k, moving):
 
     ``moving``: a constant (True, or False in a kernel only for goals that stay,
     :data:`run_table_static`): Numba prunes the moving goals' code before typing where it is False
-    (compile time, docs/performance.md "Compile time")."""
+    (compile time, docs/performance.md "A first run's compile time")."""
     if moving and k > 0 and motion.kind != STATIC:
         _goal_step(motion, body, work, k)
     rot_matrix(work.q, work.R)
@@ -2481,7 +2481,7 @@ def _table_kernel(moving):
     quasi-static) and no recording: each step's lines, wrench and pump count come straight from the
     class table (:func:`table_control`), the same arithmetic as run_boolean's table path.  A kernel of
     its own so that such a run compiles none of the noise, sight-line, recording, quasi-static and
-    drag-column code (docs/performance.md "Compile time").  The arguments are run_boolean's less
+    drag-column code (docs/performance.md "A first run's compile time").  The arguments are run_boolean's less
     ``axis_res``, ``noise`` and ``rec``, and ``sense``, ``ctl`` and ``work`` are the views
     :data:`~mhpsim.engine.plan.TableSense`, :data:`~mhpsim.engine.plan.TableControl` and
     :data:`~mhpsim.engine.plan.TableWork`, the parts it reads (every array of an argument costs

@@ -188,7 +188,7 @@ actuation-noise draw this step where the pumps are not replaced inside the dense
 
 #: the part of :data:`Work` that the table kernel (:func:`mhpsim.engine.kernels.run_table`) reads: each
 #: array of a kernel's arguments costs compile time (its Python wrapper unboxes every one), and this
-#: kernel is the one a first run on a box compiles (docs/performance.md "Compile time")
+#: kernel is the one a first run on a box compiles (docs/performance.md "A first run's compile time")
 TableWork = namedtuple("TableWork", "ranks g rel R thrust x v w q qs_n occ_witness goal_w goal_u goal_i goal_key mem "
                                      "drag_memo")
 
@@ -1046,7 +1046,8 @@ class Plan(Physics):
         """The trial kernel of this plan for a run recorded every ``stride`` steps (0: none):
         :func:`~mhpsim.engine.kernels.run_table` for a table-only plan with dynamics, no recording and no
         drag columns (a box), ``run_table_static`` if its goal stays (the smallest kernels to compile;
-        the same trials as run_boolean's table path; they take a :data:`TableWork`, :meth:`run`),
+        the same trials as run_boolean's table path; they take the views :data:`TableSense`, :data:`TableControl`
+        and :data:`TableWork`, :meth:`run`),
         else run_boolean, run_central or :func:`~mhpsim.engine.stateful.run_stateful`."""
         from mhpsim.engine import kernels
         if self.kind == "stateful":
