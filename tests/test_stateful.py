@@ -107,10 +107,12 @@ def test_quorum_above_the_robot_is_refused_by_run(capsys):
 @pytest.mark.parametrize("ctl,robot", [(FILTERED, box((3, 2, 4))), (QUORUM, box((3, 3, 2))), (LATCH, box((4, 3, 2))),
                                        (FILTERED, CUP), (LATCH, CUP), (LATCH2D, box((4, 3))), (LATCH2D, TEE)],
                          ids=lambda x: x.name)
-@pytest.mark.parametrize("pa", [0.0, 0.2])
-def test_trials_identical_to_the_oracle(ctl, robot, pa):
-    """Noise-free and actuation-noise trials: grouped (boxes) and per-module (occluding shapes) evaluation."""
-    p = Params(distance=10.0, duration=80.0, actuation_noise=pa)
+@pytest.mark.parametrize("pa,model", [(0.0, "replace"), (0.2, "replace"), (0.3, "burst")])
+def test_trials_identical_to_the_oracle(ctl, robot, pa, model):
+    """Noise-free and actuation-noise trials (replaced pumps, and bursts held 1 s): grouped (boxes) and
+    per-module (occluding shapes) evaluation."""
+    kw = dict(noise_model=model, noise_hold=1.0) if model == "burst" else {}
+    p = Params(distance=10.0, duration=80.0, actuation_noise=pa, **kw)
     eng = run_trials(robot, ctl, p, trials=5, seed=3)
     ref = run_trials(robot, ctl, p, trials=5, seed=3, path="oracle")
     assert pa > 0 or any(x["reached"] for x in ref)

@@ -1225,10 +1225,11 @@ def burst_update(end, val, b, pa_bits, pa_half_bits, until):
 
 @njit(cache=True, inline="always")
 def burst_pass(noise, work, key_a, n, act):
-    """Every pump's burst this step, without a branch: a hit (u < pa, on the 53 bits of element f of
-    the actuation stream) (re)starts pump f's burst, holding the state u >= pa / 2 (the verdicts of
-    :func:`burst_hit`); act[f] = 0 (no burst) or 1 + the state it holds, for the n actuated faces
-    (int32 state: vector loops, docs/performance.md "Calls")."""
+    """Every pump's burst this step (the burst model, docs/model.md "Noise models"), without a branch:
+    a hit, u < pa for the element f of the actuation stream (u = :func:`uniform`; here its 53 bits
+    against ``noise.pa_bits``, the same verdict), (re)starts pump f's burst for ``noise.hold`` steps,
+    holding the state u >= pa / 2 (``noise.pa_half_bits``); act[f] = 0 (no burst) or 1 + the state it
+    holds, for the n actuated faces (int32 state: vector loops, docs/performance.md "Calls")."""
     kk = work.burst_k[0]
     k32, until = np.int32(kk), np.int32(kk + noise.hold)
     for f in range(n):
@@ -1518,17 +1519,6 @@ def pump_hit(noise, u, cur):
     1 + (u >= pa / 2) through :func:`replaced_pump` (flip negates the command, replace and
     held take the drawn state)."""
     return replaced_pump(noise, 1 + np.int64(u >= 0.5 * noise.pa), cur)
-
-
-@njit(cache=True, inline="always")
-def burst_hit(noise, work, f, u):
-    """Burst model: a hit (u < pa) (re)starts pump f's burst with a random state; returns
-    whether a burst holds the pump this step."""
-    kk = work.burst_k[0]
-    if u < noise.pa:
-        work.pump_end[f] = kk + noise.hold
-        work.pump_val[f] = 1 if u >= 0.5 * noise.pa else 0
-    return work.pump_end[f] > kk
 
 
 @njit(cache=True, inline="always")

@@ -34,7 +34,7 @@ from mhpsim.engine.jit import njit
 
 from mhpsim.engine import cachestamp, kernels as _kernels
 from mhpsim.engine.kernels import (BURST, _add_face, _advance, _burst_reset, _burst_sensors, _contact_check, _record_step,
-                                   _start_trial, _step_start, burst_hit, class_inputs, occlusion_exceptions,
+                                   _start_trial, _step_start, burst_pass, class_inputs, occlusion_exceptions,
                                    plane_ranks, pump_hit, surface_sensor_noise, uniform)
 
 # these kernels inline kernels.py's helpers: their cache must be rebuilt when that file changes
@@ -248,18 +248,22 @@ def stateful_control(sense, geom, prog, noise, g, key_s, key_a, work, sw, thrust
     F = prog.face_mod.shape[0]
     if pa > 0.0 or recording:
         burst = noise.model == BURST
+        held = work.hit_list
+        if pa > 0.0 and burst:
+            burst_pass(noise, work, key_a, F, held)     # every pump's burst: 0, or 1 + the state it holds
         for f in range(F):
             m = prog.face_mod[f]
             pm = sw.pm[m] if sw.isdiv[m] and not prog.pumps_by_class else sw.cpm[sense.mod_class[m]]
             cur = (pm >> prog.face_bit[f]) & 1
             on = cur
             if pa > 0.0:
-                u = uniform(key_a, f)
                 if burst:
-                    if burst_hit(noise, work, f, u):
-                        on = work.pump_val[f]
-                elif u < pa:
-                    on = pump_hit(noise, u, cur)
+                    if held[f] > 0:
+                        on = held[f] - 1
+                else:
+                    u = uniform(key_a, f)
+                    if u < pa:
+                        on = pump_hit(noise, u, cur)
             if on != cur:
                 count += on - cur
                 t0, t1, t2, t3, t4, t5 = _add_face(t0, t1, t2, t3, t4, t5, prog.per_face, f, float(on - cur))
