@@ -2,7 +2,7 @@
 
 The cases of docs/performance.md "Calls" (the A/B comparisons of 2026-12-22): the example shapes
 (D = 10 cm, T = 200 s, 200 trials) beside a 2x2x2 box, the 10^3 box (3D-2SP, noise-free and with
-actuation-noise bursts P = 0.5 held 10 s; the centralized
+actuation-noise bursts P = 0.5 held 10 s, and 3D-robust under those bursts; the centralized
 controller without noise and with actuation noise P = 0.1 under the flip and burst models) and
 the 10^3 box minus one corner module (3D-2SP, 3D-0SP), in the paper's setting otherwise, and two
 large non-convex shapes (the engine benchmark's 1,000-module tree, 3D-0SP; the shapes study's
@@ -49,6 +49,8 @@ def cases():
     out.append(("box 10^3 3d-2sp", box10, mhpsim.controller("3d-2sp"), P(), 20))
     # the actuation-noise-burst study's hold, actuation noise alone (the pumps' bursts, _float_pumps)
     out.append(("box 10^3 3d-2sp burst a P=0.5", box10, mhpsim.controller("3d-2sp"),
+                P(actuation_noise=0.5, noise_model="burst", noise_hold=10.0), 8))
+    out.append(("box 10^3 3d-robust burst a P=0.5", box10, mhpsim.controller("3d-robust"),
                 P(actuation_noise=0.5, noise_model="burst", noise_hold=10.0), 8))
     cent = mhpsim.controller("centralized")
     out.append(("box 10^3 centralized", box10, cent, P(), 6))
