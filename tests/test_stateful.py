@@ -233,3 +233,33 @@ def test_3d_nonconvex_is_3d_5sp_on_convex_robots_and_reaches_on_trees():
         a = run_trials(tree, nc, pt, trials=4, seed=0)
         b = run_trials(tree, c5, pt, trials=4, seed=0)
         assert sum(x["success"] for x in a) == 4 and sum(x["reached"] for x in b) == 0, name
+
+
+@pytest.mark.parametrize("model", ["replace", "flip", "held", "burst"])
+def test_bit_sliced_evaluation_is_the_class_units(monkeypatch, model):
+    """The bit-sliced evaluation (every live module 64 a word, its own sensor-noise draws; chosen from
+    sensor noise 0.01) and the class units with the modules apart: identical trials and recordings (the
+    same lines, pumps and readings at every recorded step) on boxes, an occluding shape, 2D, a quorum."""
+    from mhpsim.engine import plan as plan_mod, trials as trials_mod
+    kw = dict(noise_hold=2.0) if model == "burst" else {}
+    p = Params(distance=12.0, duration=150.0, sensor_noise=0.3, actuation_noise=0.1, noise_model=model, **kw)
+    cases = [(box((4, 4, 4)), controllers.get("3d-robust")), (CUP, controllers.get("3d-robust")),
+             (box((4, 3, 5)), FILTERED), (box((3, 3, 3)), QUORUM), (TEE, LATCH2D), (box((5, 4)), LATCH2D)]
+    runs = {}
+    original = plan_mod.words_mode
+    for words in (True, False):
+        monkeypatch.setattr(plan_mod, "words_mode", lambda t, q, w=words: w and original(t, q.__class__(
+            **{**q.__dict__, "sensor_noise": 1.0})))
+        monkeypatch.setattr(trials_mod, "_PLANS", {})
+        out = []
+        for r, c in cases:
+            assert trials_mod.plan_for(r, c, p).control.by_words == words
+            rows = run_trials(r, c, p, trials=6, seed=11)
+            ro = mhpsim.rollout(r, c, p, trials=3, seed=11, stride=3)
+            out.append((rows, ro))
+        runs[words] = out
+    for (a, ra), (b, rb) in zip(runs[True], runs[False]):
+        _same(a, b)
+        assert [x["pump_seconds"] for x in a] == [x["pump_seconds"] for x in b]
+        for f in ("lines", "pumps", "d", "pos", "quat"):
+            assert np.array_equal(getattr(ra, f), getattr(rb, f), equal_nan=f in ("pos", "quat")), f

@@ -103,7 +103,8 @@ StateTables = namedtuple("StateTables", "nf n_state n_lines sup_ptr sup_pos tab_
                                         "pump_mask state_mask copy_src reg_start reg_len reg_src reg_shift pumps_by_class cls_count "
                                         "cls_live rel_in rel_state "
                                         "cls_lines cls_nface cls_wrench "
-                                        "per_face face_mod face_bit mod_face_ptr mod_faces")
+                                        "per_face face_mod face_bit mod_face_ptr mod_faces "
+                                        "by_words slot_of cls_slot_ptr slot_c slot_valid slot_noise cube_ptr lit_ptr lit_pos lit_neg eq_inv")
 StateTables.__doc__ = """A controller with state or quorum lines (:mod:`mhpsim.engine.stateful`): per-equation tables
 sup_ptr (E+1,), sup_pos, tab_ptr (E+1,), tab uint8 (:meth:`BooleanController.program`); init: the initial
 state word; quorum (M,) drivers needed per line (1: wired OR); drive_mask, pump_mask, state_mask: the word
@@ -117,16 +118,26 @@ bits that can influence a module of the class (read by an equation that matters 
 a bit that does): a module parts from its class only over those, and rejoins when those agree; cls_count (K,); cls_live (K,) False for a class whose
 modules can influence nothing (no actuated face, and every line equation false whatever the readings and
 state given the class's contact bits: such modules, e.g. the interior of a box, are not evaluated);
-the rest as in BooleanTables."""
+the rest as in BooleanTables.
+
+Bit-sliced evaluation (``by_words``, chosen by :func:`words_mode`; :mod:`mhpsim.engine.stateful`): the modules
+of live classes in *slots*, class by class (``cls_slot_ptr`` (K+1,): class k's slots; ``slot_of`` (N,): a
+module's slot, -1 for a module of a class that is not live), 64 slots a word; ``slot_c`` (nf, W) the slots'
+contact bits as words, ``slot_valid`` (W,) the slots in use, ``slot_noise`` (L,) each slot's place in the
+sensor-noise stream (``Noise.surf_mod``; set by :class:`Plan`); the equations as sums of products
+(:func:`_cubes`)."""
 
 StateWork = namedtuple("StateWork", "nd div isdiv ndiv st k1 drive kp pm ks ns cst ck1 cdrive ckp cpm cks cns drivers "
-                                     "cmemo csum")
+                                     "cmemo csum wd wdb ws ws2 wmemo wm wv")
 StateWork.__doc__ = """Per trial: nd (1,) modules apart from their class, div (N,) their list, isdiv (N,), ndiv (K,)
 per class; per module (N,) and per
 class (K,): state, the last drive key and drives, pump key and pump mask, next-state key and the
 equations' next-state bits; drivers (M,).  A key is the unit's word masked to what the equations read;
 cmemo (4,) and csum (6,): the class units' last pump sums (valid flag, rank code, lines, pump count;
-the wrench), reused while the code and lines repeat and no class state changed"""
+the wrench), reused while the code and lines repeat and no class state changed; bit-sliced evaluation
+(:data:`StateTables` ``by_words``): wd (nf, W) the slots' goal bits this step, wdb (nf, W) those of their classes
+(for the rank code ``wmemo[0]``), ws, ws2 (S, W) the slots' state and next state, wm, wv (64 W,) the slots'
+sensor-noise masks and held values this step"""
 
 Central = namedtuple("Central", "dim a_pinv b_pinv per_face lam_length tau_t tau_r face_mod face_bit")
 Central.__doc__ = """a_pinv, b_pinv (3, F): the pseudo-inverse allocation (F, 3) transposed; per_face (F, 6); gains."""
@@ -714,7 +725,155 @@ def state_tables(robot: Robot, ctl, per_face: np.ndarray, sense: Sense) -> State
                        np.int64(pump_mask), np.int64(state_mask), copy_src, _c(reg[:, 0]), _c(reg[:, 1]),
                        _c(reg[:, 2]), np.int64(sum(((1 << int(n)) - 2) << int(a) for a, n, _ in reg)),
                        bool(pumps_by_class), _c(sense.cls_count, np.int64), _c(cls_live), rel_in, rel_state, cls_lines,
-                       *base)
+                       *base, False, *_slots(robot, sense, cls_live),
+                       *_cubes(_c(sup_ptr), _c(sup_pos), _c(tab_ptr), _c(tab, np.uint8),
+                               list(range(M)) + [M + j for j in range(S) if copy_src[j] < 0]))
+
+
+def _slots(robot: Robot, sense: Sense, cls_live: np.ndarray):
+    """(slot_of (N,), cls_slot_ptr (K+1,), slot_c (nf, W), slot_valid (W,), slot_noise (L,)) of
+    :data:`StateTables`: the modules of live classes, class by class, in module order within a class
+    (slot_noise: here the slots' modules, made places in the noise stream by :class:`Plan`)."""
+    K, nf = len(sense.cls_code), robot.n_faces
+    cls_of = np.asarray(sense.mod_class)
+    order = np.argsort(cls_of, kind="stable")
+    order = order[np.asarray(cls_live)[cls_of[order]]]
+    counts = np.bincount(cls_of[order], minlength=K)
+    ptr = np.concatenate(([0], np.cumsum(counts))).astype(np.int64)
+    slot_of = np.full(robot.n_modules, -1, np.int64)
+    slot_of[order] = np.arange(len(order))
+    W = max(1, -(-len(order) // 64))
+    bits = np.zeros((nf, W * 64), bool)
+    code = np.asarray(sense.cls_code)[cls_of[order]]
+    for i in range(nf):
+        bits[i, :len(order)] = (code >> i) & 1 == 1
+    valid = np.zeros(W * 64, bool)
+    valid[:len(order)] = True
+    return slot_of, ptr, _bit_words(bits), _bit_words(valid[None])[0], order.astype(np.int64)
+
+
+def _bit_words(bits: np.ndarray) -> np.ndarray:
+    """(R, 64 W) bools -> (R, W) int64 words, slot s at bit s % 64 of word s // 64."""
+    R, n = bits.shape
+    w = np.packbits(bits.reshape(R, n // 64, 64), axis=-1, bitorder="little")     # (R, W, 8) bytes
+    return np.ascontiguousarray(w).view("<u8")[..., 0].astype(np.uint64).view(np.int64).reshape(R, n // 64)
+
+
+#: The most literals of a controller's line and next-state equations' covers (:func:`_cubes`) for bit-sliced
+#: evaluation (:func:`words_mode`); above it the class units evaluate.
+MAX_WORD_LITERALS = 512
+
+
+#: Largest support for which an equation gets a sum-of-products cover (:func:`_cover`); above it the
+#: class units evaluate (:func:`words_mode`).
+MAX_COVER_SUPPORT = 12
+
+
+def _primes(on: np.ndarray, k: int) -> list:
+    """Prime implicants (value, don't-care mask) of the minterms ``on`` over k bits (Quine–McCluskey)."""
+    cur = {(int(m), 0) for m in on}
+    primes = []
+    while cur:
+        nxt, used = set(), set()
+        for v, dc in cur:
+            for b in range(k):
+                bit = 1 << b
+                if (dc | v) & bit == 0 and (v | bit, dc) in cur:
+                    nxt.add((v, dc | bit))
+                    used.add((v, dc))
+                    used.add((v | bit, dc))
+        primes += sorted(cur - used)
+        cur = nxt
+    return primes
+
+
+def _cover(t: np.ndarray, k: int) -> list:
+    """A small sum-of-products cover of a truth table over k bits: primes chosen greedily (most new
+    minterms, then fewest literals), as (value, care mask) cubes."""
+    on = np.nonzero(t)[0]
+    if len(on) == 0:
+        return []
+    primes = _primes(on, k)
+    left = np.ones(len(on), bool)
+    out = []
+    full = (1 << k) - 1
+    while left.any():
+        best, gain = None, -1
+        for v, dc in primes:
+            g = int((left & ((on & ~dc) == v)).sum())
+            if g > gain or (g == gain and bin(dc).count("1") > bin(best[1]).count("1")):
+                best, gain = (v, dc), g
+        v, dc = best
+        left &= (on & ~dc) != v
+        out.append((v, full & ~dc))
+    return out
+
+
+_CUBES: dict = {}
+
+
+def _cubes(sup_ptr, sup_pos, tab_ptr, tab, wanted):
+    """(cube_ptr (E+1,), lit_ptr (C+1,), lit_pos (L,), lit_neg (L,), eq_inv (E,)) of :data:`StateTables`:
+    each equation in ``wanted`` as a sum of products of word bits (a literal: the bit ``lit_pos``,
+    complemented where ``lit_neg`` is -1), of its ones or (``eq_inv`` -1) of its zeros, whichever has
+    fewer literals; the others, and an equation whose support exceeds :data:`MAX_COVER_SUPPORT`, get none
+    (``eq_inv`` -2).  Kept per program (a controller's covers are built once a process)."""
+    key = (sup_ptr.tobytes(), sup_pos.tobytes(), tab.tobytes(), tuple(wanted))
+    hit = _CUBES.get(key)
+    if hit is None:
+        hit = _CUBES[key] = _build_cubes(sup_ptr, sup_pos, tab_ptr, tab, set(wanted))
+        if len(_CUBES) > 64:
+            _CUBES.pop(next(iter(_CUBES)))
+    return hit
+
+
+def _build_cubes(sup_ptr, sup_pos, tab_ptr, tab, wanted):
+    cube_ptr, lit_ptr, lit_pos, lit_neg, inv = [0], [0], [], [], []
+    for e in range(len(sup_ptr) - 1):
+        pos = [int(x) for x in sup_pos[sup_ptr[e]:sup_ptr[e + 1]]]
+        t = np.asarray(tab[tab_ptr[e]:tab_ptr[e + 1]])
+        if len(pos) > MAX_COVER_SUPPORT or e not in wanted:
+            inv.append(-2)
+            cube_ptr.append(len(lit_ptr) - 1)
+            continue
+        ones, zeros = _cover(t, len(pos)), _cover(1 - t, len(pos))
+        size = lambda cv: sum(bin(c).count("1") for _, c in cv) + len(cv)      # noqa: E731
+        use_zeros = size(zeros) < size(ones)
+        for v, care in (zeros if use_zeros else ones):
+            for q, p in enumerate(pos):
+                if (care >> q) & 1:
+                    lit_pos.append(p)
+                    lit_neg.append(((v >> q) & 1) - 1)
+            lit_ptr.append(len(lit_pos))
+        inv.append(-1 if use_zeros else 0)
+        cube_ptr.append(len(lit_ptr) - 1)
+    return (np.array(cube_ptr, np.int64), np.array(lit_ptr, np.int64), np.array(lit_pos, np.int64),
+            np.array(lit_neg, np.int64), np.array(inv, np.int64))
+
+
+def word_literals(tables: StateTables) -> int:
+    """Literals of one bit-sliced step per word: the line equations' and the next-state equations'
+    that are not copies (-1: one of them has no cover)."""
+    M, S = tables.n_lines, tables.n_state
+    eqs = list(range(M)) + [M + j for j in range(S) if tables.copy_src[j] < 0]
+    if any(tables.eq_inv[e] == -2 for e in eqs):
+        return -1
+    return int(sum(int(tables.lit_ptr[tables.cube_ptr[e + 1]] - tables.lit_ptr[tables.cube_ptr[e]]) for e in eqs))
+
+
+#: Sensor noise from which bit-sliced evaluation runs (:func:`words_mode`, docs/performance.md "Bit-sliced
+#: state").
+WORDS_FROM_SENSOR_NOISE = 0.01
+
+
+def words_mode(tables: StateTables, params) -> bool:
+    """Whether the stateful kernel evaluates every live module bit-sliced (64 a word) instead of one unit
+    per class and the modules apart: with sensor noise of at least :data:`WORDS_FROM_SENSOR_NOISE`
+    (where most modules are apart) and pumps that are the class's (the wrench summed per class: the same
+    sums either way), within :data:`MAX_WORD_LITERALS`.  Both evaluate every module's equations exactly:
+    the choice changes the time, never a result (tests/test_stateful.py)."""
+    return bool(tables.pumps_by_class and float(params.sensor_noise) >= WORDS_FROM_SENSOR_NOISE
+                and 0 <= word_literals(tables) <= MAX_WORD_LITERALS)
 
 
 def _relevant_bits(ctl, sup_ptr, sup_pos, cls_lines, cls_nface):
@@ -761,11 +920,13 @@ def _class_lines(robot: Robot, ctl, sense: Sense, sup_ptr, sup_pos, tab_ptr, tab
     return out
 
 
-def new_state_work(robot: Robot, sense: Sense, ctl) -> StateWork:
+def new_state_work(robot: Robot, sense: Sense, ctl, tables: StateTables) -> StateWork:
     N, K, M = robot.n_modules, len(sense.cls_code), max(ctl.num_lines, 1)
     z = lambda n: np.zeros(n, np.int64)                 # noqa: E731
+    nf, W, S = robot.n_faces, tables.slot_valid.shape[0], ctl.num_state
+    zw = lambda r: np.zeros((r, W), np.int64)            # noqa: E731
     return StateWork(z(1), z(N), np.zeros(N, np.bool_), z(K), *(z(N) for _ in range(7)), *(z(K) for _ in range(7)),
-                     z(M), z(4), np.zeros(6))
+                     z(M), z(4), np.zeros(6), zw(nf), zw(nf), zw(S), zw(S), np.full(1, -1, np.int64), z(64 * W), z(64 * W))
 
 
 def central_tables(robot: Robot, ctl, per_face: np.ndarray) -> Central:
@@ -1030,6 +1191,8 @@ class Plan(Physics):
                                           rel_in=np.full_like(c.rel_in, (1 << (2 * robot.n_faces)) - 1),
                                           rel_state=np.full_like(c.rel_state, (1 << controller.num_state) - 1),
                                           cls_lines=np.full_like(c.cls_lines, (1 << controller.num_lines) - 1))
+            c = self.control
+            self.control = c._replace(by_words=words_mode(c, params), slot_noise=self.noise.dense_pos[c.slot_noise])
         else:
             self.control = central_tables(robot, controller, per_face)
         self.burst_bits = (2 * robot.n_faces if params.contact_noise else robot.n_faces) \
@@ -1062,7 +1225,8 @@ class Plan(Physics):
     def new_works(self) -> tuple:
         """The scratch of one thread (the kernel's ``work`` and, with state, ``sw`` arguments)."""
         w = new_work(self.robot, self.sense, self.burst_bits, memory_init(self.controller))
-        return (w, new_state_work(self.robot, self.sense, self.controller)) if self.kind == "stateful" else (w,)
+        return (w, new_state_work(self.robot, self.sense, self.controller, self.control)) \
+            if self.kind == "stateful" else (w,)
 
     def new_rec(self, B: int, stride: int) -> Rec:
         if stride <= 0:

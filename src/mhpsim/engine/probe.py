@@ -56,8 +56,9 @@ class Prober:
             from mhpsim.engine import stateful
             from mhpsim.engine.plan import new_state_work
             lines, settle = np.zeros(B, np.int64), np.zeros(B, np.int64)
-            stateful.stateful_at(plan.sense, plan.geometry, plan.control, plan.noise, work,
-                                 new_state_work(self.robot, plan.sense, controller), goals,
+            prog = plan.control._replace(by_words=False)        # the settled state is read from the class units
+            stateful.stateful_at(plan.sense, plan.geometry, prog, plan.noise, work,
+                                 new_state_work(self.robot, plan.sense, controller, prog), goals,
                                  STATE_SETTLE_STEPS, wrench, count, lines, pumps, d, settle, True)
             _settled(controller, goals, settle)
             line_bits = (lines[:, None] >> np.arange(M)) & 1 == 1

@@ -33,9 +33,9 @@ import numpy as np
 from mhpsim.engine.jit import njit
 
 from mhpsim.engine import cachestamp, kernels as _kernels
-from mhpsim.engine.kernels import (BURST, _add_face, _advance, _burst_reset, _burst_sensors, _contact_check, _record_step,
-                                   _start_trial, _step_start, burst_pass, class_inputs, occlusion_exceptions,
-                                   plane_ranks, pump_hit, surface_sensor_noise, uniform)
+from mhpsim.engine.kernels import (BURST, HELD, _GOLDEN, _U11, _add_face, _advance, _burst_reset, _burst_sensors, _contact_check, _record_step,
+                                   _start_trial, _step_start, alias_draw, burst_pass, class_inputs, mix,
+                                   occlusion_exceptions, plane_ranks, pump_hit, surface_sensor_noise, uniform)
 
 # these kernels inline kernels.py's helpers: their cache must be rebuilt when that file changes
 cachestamp.depend_on(__file__, _kernels.__file__)
@@ -114,6 +114,152 @@ def _unit_step(prog, w2, kp, pm, ks, ns, u):
     return pm[u], _next_state(prog, w2, ns[u])
 
 
+_M1 = np.uint64(0x5555555555555555)
+_M2 = np.uint64(0x3333333333333333)
+_M4 = np.uint64(0x0F0F0F0F0F0F0F0F)
+_H01 = np.uint64(0x0101010101010101)
+
+
+@njit(cache=True, inline="always")
+def _popcount(x):
+    """Set bits of a 64-bit word (the SWAR count, which LLVM compiles to one instruction)."""
+    v = np.uint64(x)
+    v = v - ((v >> np.uint64(1)) & _M1)
+    v = (v & _M2) + ((v >> np.uint64(2)) & _M2)
+    v = (v + (v >> np.uint64(4))) & _M4
+    return np.int64((v * _H01) >> np.uint64(56))
+
+
+@njit(cache=True, inline="always")
+def _word_bit(prog, sw, p, w, lines):
+    """Word w of module-word bit p over the slots (bit-sliced evaluation): a contact, goal or state
+    bit of 64 slots, or a line (the same in every slot)."""
+    nf, S = prog.nf, prog.n_state
+    if p < nf:
+        return prog.slot_c[p, w]
+    if p < 2 * nf:
+        return sw.wd[p - nf, w]
+    if p < 2 * nf + S:
+        return sw.ws[p - 2 * nf, w]
+    return -((lines >> (p - 2 * nf - S)) & 1)
+
+
+@njit(cache=True, inline="always")
+def _word_eq(prog, sw, e, w, lines):
+    """Equation e on word w of the slots: the OR of its cover's products (complemented for a cover of
+    its zeros)."""
+    r = np.int64(0)
+    for c in range(prog.cube_ptr[e], prog.cube_ptr[e + 1]):
+        term = np.int64(-1)
+        for t in range(prog.lit_ptr[c], prog.lit_ptr[c + 1]):
+            term &= _word_bit(prog, sw, prog.lit_pos[t], w, lines) ^ prog.lit_neg[t]
+        r |= term
+    return r ^ prog.eq_inv[e]
+
+
+@njit(cache=True, inline="always")
+def _range_words(row, a, b):
+    """Set slots a .. b-1 of a row of words."""
+    for w in range(a >> 6, ((b - 1) >> 6) + 1):
+        lo = max(a - 64 * w, 0)
+        hi = min(b - 64 * w, 64)
+        high = np.int64(-1) if hi == 64 else (np.int64(1) << hi) - 1
+        row[w] |= high & ~((np.int64(1) << lo) - 1)
+
+
+@njit(cache=True, inline="always")
+def _word_inputs(prog, sense, work, sw, cls_idx, code, n_exc):
+    """The slots' goal bits this step: their classes' (rebuilt when the rank code changes), then each
+    exception's own."""
+    nf, W = prog.nf, sw.wd.shape[1]
+    if sw.wmemo[0] != code:
+        sw.wmemo[0] = code
+        for i in range(nf):
+            for w in range(W):
+                sw.wdb[i, w] = 0
+        for k in range(cls_idx.shape[0]):
+            a, b = prog.cls_slot_ptr[k], prog.cls_slot_ptr[k + 1]
+            if a < b:
+                dk = cls_idx[k] >> nf
+                for i in range(nf):
+                    if (dk >> i) & 1:
+                        _range_words(sw.wdb[i], a, b)
+    for i in range(nf):
+        for w in range(W):
+            sw.wd[i, w] = sw.wdb[i, w]
+    for t in range(n_exc):
+        m = work.exc_list[t]
+        sl = prog.slot_of[m]
+        if sl >= 0:
+            w = sl >> 6
+            bit = np.int64(1) << (sl & 63)
+            v = work.mod_idx[m] >> nf
+            for i in range(nf):
+                sw.wd[i, w] = (sw.wd[i, w] & ~bit) | (-((v >> i) & 1) & bit)
+
+
+@njit(cache=True, inline="always")
+def _slot_bits(vals, i, w, n):
+    """Bit i of the values of slots 64 w .. 64 w + 63 (below n) as a word."""
+    r = np.int64(0)
+    a = 64 * w
+    for b in range(min(64, n - a)):
+        r |= ((vals[a + b] >> i) & 1) << b
+    return r
+
+
+@njit(cache=True, inline="always")
+def _word_noise(prog, noise, sw, key_s):
+    """Sensor noise (replace, flip, held) on the slots' goal bits: the draws of
+    :func:`~mhpsim.engine.kernels.surface_sensor_noise` (each module's mask from its place in the stream,
+    the held values of element n + 1 + place; :func:`~mhpsim.engine.kernels.sensor_masks`' law), without a
+    branch and without an exception list, and only for the slots (the other modules' draws could change
+    nothing)."""
+    nf, W = prog.nf, sw.wd.shape[1]
+    S = noise.surf_mod.shape[0]
+    n = prog.slot_noise.shape[0]
+    held = noise.model == HELD
+    for s in range(n):                  # the slots' elements of the stream (those of the other modules: unread)
+        sw.wm[s] = np.int64(mix(key_s + np.uint64(prog.slot_noise[s]) * _GOLDEN))
+    for s in range(n):
+        sw.wm[s] = np.int64(alias_draw(noise.alias_word, noise.alias_bits, np.uint64(sw.wm[s])))
+    if held:
+        base = key_s + np.uint64(S + 1) * _GOLDEN
+        for s in range(n):
+            sw.wv[s] = np.int64(mix(base + np.uint64(prog.slot_noise[s]) * _GOLDEN) >> _U11) & sw.wm[s]
+    for i in range(nf):
+        for w in range(W):
+            e = _slot_bits(sw.wm, i, w, n)
+            if held:
+                sw.wd[i, w] = (sw.wd[i, w] & ~e) | _slot_bits(sw.wv, i, w, n)
+            else:
+                sw.wd[i, w] ^= e
+
+
+@njit(cache=True, inline="always")
+def _word_drivers(prog, sw):
+    """drivers[ln]: the slots whose line equation ln is true."""
+    W = sw.wd.shape[1]
+    for ln in range(prog.n_lines):
+        n = 0
+        for w in range(W):
+            n += _popcount(_word_eq(prog, sw, ln, w, 0) & prog.slot_valid[w])
+        sw.drivers[ln] = n
+
+
+@njit(cache=True, inline="always")
+def _word_next(prog, sw, lines):
+    """Every slot's next state (copies as bit moves, equations by their minterms), then replace the state."""
+    W, S, M = sw.wd.shape[1], prog.n_state, prog.n_lines
+    for j in range(S):
+        src = prog.copy_src[j]
+        for w in range(W):
+            sw.ws2[j, w] = _word_bit(prog, sw, src, w, lines) if src >= 0 else _word_eq(prog, sw, M + j, w, lines)
+    for j in range(S):
+        for w in range(W):
+            sw.ws[j, w] = sw.ws2[j, w]
+
+
 @njit(cache=True, internal=True)
 def state_reset(prog, sw):
     """The start of a trial: every class in the initial state, no module apart, nothing remembered."""
@@ -127,6 +273,11 @@ def state_reset(prog, sw):
         sw.isdiv[sw.div[i]] = False
     sw.nd[0] = 0
     sw.cmemo[0] = 0
+    for j in range(sw.ws.shape[0]):                 # bit-sliced: every slot in the initial state
+        v = -((prog.init >> j) & 1)
+        for w in range(sw.ws.shape[1]):
+            sw.ws[j, w] = v
+    sw.wmemo[0] = -1
 
 
 @njit(cache=True, inline="always")
@@ -162,36 +313,44 @@ def stateful_control(sense, geom, prog, noise, g, key_s, key_a, work, sw, thrust
         class_inputs(sense, work.ranks, cls_idx)
         work.memo[0] = code
     n_exc = occlusion_exceptions(sense, geom, g, cls_idx, work, 0, code)
-    if noise.ps > 0.0:
+    words = prog.by_words
+    word_noise = words and noise.ps > 0.0 and noise.model != BURST
+    if noise.ps > 0.0 and not word_noise:
         if noise.model == BURST:
             n_exc = _burst_sensors(noise, sense, work, key_s, cls_idx, n_exc)
         else:
             n_exc = surface_sensor_noise(noise, sense, work, key_s, cls_idx, n_exc)
     K = cls_idx.shape[0]
-    for i in range(n_exc):
-        m = work.exc_list[i]
-        k = sense.mod_class[m]
-        if prog.cls_live[k] and (work.mod_idx[m] ^ cls_idx[k]) & prog.rel_in[k]:
-            _part(prog, sense, sw, m)
+    if words:                                       # every live module bit-sliced: no unit apart
+        _word_inputs(prog, sense, work, sw, cls_idx, code, n_exc)
+        if word_noise:
+            _word_noise(prog, noise, sw, key_s)
+        _word_drivers(prog, sw)
+    else:
+        for i in range(n_exc):
+            m = work.exc_list[i]
+            k = sense.mod_class[m]
+            if prog.cls_live[k] and (work.mod_idx[m] ^ cls_idx[k]) & prog.rel_in[k]:
+                _part(prog, sense, sw, m)
+        for ln in range(M):
+            sw.drivers[ln] = 0
+        for k in range(K):
+            d = _unit_drives(prog, cls_idx[k] | (sw.cst[k] << sh_s), prog.cls_lines[k], sw.ck1, sw.cdrive, k)
+            if d:
+                n = prog.cls_count[k] - sw.ndiv[k]
+                for ln in range(M):
+                    sw.drivers[ln] += n * ((d >> ln) & 1)
+        for i in range(sw.nd[0]):
+            m = sw.div[i]
+            kc = sense.mod_class[m]
+            mi = work.mod_idx[m]
+            idx = mi if mi >= 0 else cls_idx[kc]
+            d = _unit_drives(prog, idx | (sw.st[m] << sh_s), prog.cls_lines[kc], sw.k1, sw.drive, m)
+            if d:
+                for ln in range(M):
+                    sw.drivers[ln] += (d >> ln) & 1
     nd = sw.nd[0]
     lines = 0
-    for ln in range(M):
-        sw.drivers[ln] = 0
-    for k in range(K):
-        d = _unit_drives(prog, cls_idx[k] | (sw.cst[k] << sh_s), prog.cls_lines[k], sw.ck1, sw.cdrive, k)
-        if d:
-            n = prog.cls_count[k] - sw.ndiv[k]
-            for ln in range(M):
-                sw.drivers[ln] += n * ((d >> ln) & 1)
-    for i in range(nd):
-        m = sw.div[i]
-        kc = sense.mod_class[m]
-        mi = work.mod_idx[m]
-        idx = mi if mi >= 0 else cls_idx[kc]
-        d = _unit_drives(prog, idx | (sw.st[m] << sh_s), prog.cls_lines[kc], sw.k1, sw.drive, m)
-        if d:
-            for ln in range(M):
-                sw.drivers[ln] += (d >> ln) & 1
     for ln in range(M):
         if sw.drivers[ln] >= prog.quorum[ln]:
             lines |= 1 << ln
@@ -222,6 +381,8 @@ def stateful_control(sense, geom, prog, noise, g, key_s, key_a, work, sw, thrust
                     t5 += prog.cls_wrench[k, i, 5]
         cm[0], cm[1], cm[2], cm[3] = (1 if still else 0), code, lines, count
         cs[0], cs[1], cs[2], cs[3], cs[4], cs[5] = t0, t1, t2, t3, t4, t5
+    if words:
+        _word_next(prog, sw, lines)
     for i in range(nd):                             # the modules apart: own state, own pumps (a correction)
         m = sw.div[i]
         kc = sense.mod_class[m]
@@ -268,10 +429,14 @@ def stateful_control(sense, geom, prog, noise, g, key_s, key_a, work, sw, thrust
                 count += on - cur
                 t0, t1, t2, t3, t4, t5 = _add_face(t0, t1, t2, t3, t4, t5, prog.per_face, f, float(on - cur))
             if recording:
-                mi = work.mod_idx[m]
-                idx = mi if mi >= 0 else cls_idx[sense.mod_class[m]]
                 rec_pumps[f] = on == 1
-                rec_d[f] = (idx >> (nf + prog.face_bit[f])) & 1 == 1
+                if words:                           # the readings are in the slots' words
+                    sl = prog.slot_of[m]
+                    rec_d[f] = (sw.wd[prog.face_bit[f], sl >> 6] >> (sl & 63)) & 1 == 1
+                else:
+                    mi = work.mod_idx[m]
+                    idx = mi if mi >= 0 else cls_idx[sense.mod_class[m]]
+                    rec_d[f] = (idx >> (nf + prog.face_bit[f])) & 1 == 1
     thrust[0], thrust[1], thrust[2], thrust[3], thrust[4], thrust[5] = t0, t1, t2, t3, t4, t5
     for i in range(n_exc):
         m = work.exc_list[i]
