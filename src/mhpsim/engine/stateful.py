@@ -34,8 +34,9 @@ from mhpsim.engine.jit import njit
 
 from mhpsim.engine import cachestamp, kernels as _kernels
 from mhpsim.engine.kernels import (BURST, HELD, _GOLDEN, _U11, _add_face, _advance, _burst_reset, _burst_sensors, _contact_check, _record_step,
-                                   _start_trial, _step_start, alias_draw, burst_pass, class_inputs, mix,
-                                   occlusion_exceptions, plane_ranks, pump_hit, surface_sensor_noise, uniform)
+                                   _start_trial, _step_start, actuation_draws, alias_draw, burst_pass, class_inputs, mix,
+                                   nonzero_list, occlusion_exceptions, plane_ranks, replaced_pump,
+                                   surface_sensor_noise)
 
 # these kernels inline kernels.py's helpers: their cache must be rebuilt when that file changes
 cachestamp.depend_on(__file__, _kernels.__file__)
@@ -260,6 +261,14 @@ def _word_next(prog, sw, lines):
             sw.ws[j, w] = sw.ws2[j, w]
 
 
+@njit(cache=True, inline="always")
+def _face_on(prog, sense, sw, f):
+    """Face f's pump as commanded this step (its module's own pumps if apart, else its class's)."""
+    m = prog.face_mod[f]
+    pm = sw.pm[m] if sw.isdiv[m] and not prog.pumps_by_class else sw.cpm[sense.mod_class[m]]
+    return (pm >> prog.face_bit[f]) & 1
+
+
 @njit(cache=True, internal=True)
 def state_reset(prog, sw):
     """The start of a trial: every class in the initial state, no module apart, nothing remembered."""
@@ -407,36 +416,45 @@ def stateful_control(sense, geom, prog, noise, g, key_s, key_a, work, sw, thrust
                         t0, t1, t2, t3, t4, t5 = _add_face(t0, t1, t2, t3, t4, t5, prog.per_face, f, float(c))
     pa = noise.pa
     F = prog.face_mod.shape[0]
-    if pa > 0.0 or recording:
-        burst = noise.model == BURST
-        held = work.hit_list
-        if pa > 0.0 and burst:
-            burst_pass(noise, work, key_a, F, held)     # every pump's burst: 0, or 1 + the state it holds
+    burst = noise.model == BURST
+    # per face: its burst (0, or 1 + the state held) or its draw; and the list of the faces they change
+    act, chg = (work.hit_list, work.act_draw) if burst else (work.act_draw, work.hit_list)
+    if pa > 0.0:                                        # the pumps actuation noise changes, in face order
+        if burst:
+            burst_pass(noise, work, key_a, F, act)
+        else:
+            actuation_draws(noise, key_a, F, act)       # one vector loop
+        dc = sw.fdelta
+        n = 0
+        for h in range(nonzero_list(act, F, chg)):     # the changes listed without a branch (coin flips)
+            f = chg[h]
+            cur = _face_on(prog, sense, sw, f)
+            c = ((act[f] - 1) if burst else replaced_pump(noise, act[f], cur)) - cur
+            chg[n] = f
+            dc[n] = c
+            n += c != 0
+        for h in range(n):
+            c = dc[h]
+            count += c
+            t0, t1, t2, t3, t4, t5 = _add_face(t0, t1, t2, t3, t4, t5, prog.per_face, chg[h], float(c))
+    if recording:
         for f in range(F):
             m = prog.face_mod[f]
-            pm = sw.pm[m] if sw.isdiv[m] and not prog.pumps_by_class else sw.cpm[sense.mod_class[m]]
-            cur = (pm >> prog.face_bit[f]) & 1
-            on = cur
+            on = cur = _face_on(prog, sense, sw, f)
             if pa > 0.0:
+                a = act[f]
                 if burst:
-                    if held[f] > 0:
-                        on = held[f] - 1
+                    on = a - 1 if a > 0 else cur
                 else:
-                    u = uniform(key_a, f)
-                    if u < pa:
-                        on = pump_hit(noise, u, cur)
-            if on != cur:
-                count += on - cur
-                t0, t1, t2, t3, t4, t5 = _add_face(t0, t1, t2, t3, t4, t5, prog.per_face, f, float(on - cur))
-            if recording:
-                rec_pumps[f] = on == 1
-                if words:                           # the readings are in the slots' words
-                    sl = prog.slot_of[m]
-                    rec_d[f] = (sw.wd[prog.face_bit[f], sl >> 6] >> (sl & 63)) & 1 == 1
-                else:
-                    mi = work.mod_idx[m]
-                    idx = mi if mi >= 0 else cls_idx[sense.mod_class[m]]
-                    rec_d[f] = (idx >> (nf + prog.face_bit[f])) & 1 == 1
+                    on = replaced_pump(noise, a, cur)
+            rec_pumps[f] = on == 1
+            if words:                                   # the readings are in the slots' words
+                sl = prog.slot_of[m]
+                rec_d[f] = (sw.wd[prog.face_bit[f], sl >> 6] >> (sl & 63)) & 1 == 1
+            else:
+                mi = work.mod_idx[m]
+                idx = mi if mi >= 0 else cls_idx[sense.mod_class[m]]
+                rec_d[f] = (idx >> (nf + prog.face_bit[f])) & 1 == 1
     thrust[0], thrust[1], thrust[2], thrust[3], thrust[4], thrust[5] = t0, t1, t2, t3, t4, t5
     for i in range(n_exc):
         m = work.exc_list[i]
