@@ -37,7 +37,12 @@ def main(argv=None):
              ("box 10^3 sensor P=0.1", box10, P(sensor_noise=0.1), T // 2, "3d-robust"),
              ("box 10^3 sensor P=0.5", box10, P(sensor_noise=0.5), T // 2, "3d-robust"),
              ("box 10^3 sensor P=0.1, held model", box10, P(sensor_noise=0.1, noise_model="held"), T // 2, "3d-robust"),
+             ("box 10^3 sensor P=1", box10, P(sensor_noise=1.0), T // 4, "3d-robust"),
+             ("box 10^3 actuation P=0.9", box10, P(actuation_noise=0.9), T // 4, "3d-robust"),
+             ("box 10^3 actuation burst P=0.5", box10, P(actuation_noise=0.5, noise_model="burst", noise_hold=10.0),
+              T // 4, "3d-robust"),
              ("cup (shape library) noise-free", cup, P(distance=60.0), T, "3d-robust"),
+             ("cup (shape library) sensor P=0.1", cup, P(distance=60.0, sensor_noise=0.1), T, "3d-robust"),
              ("box 10^3 noise-free", box10, P(), T, "3d-nonconvex"),
              ("tree polycube 1000 noise-free", tree, P(distance=8 * 2 * tree.bounding_radius, duration=600.0),
               max(T // 5, 2), "3d-nonconvex")]

@@ -1164,6 +1164,24 @@ def _face_pump(ctl, sense, work, code, f, high, from_table):
 
 
 @njit(cache=True, inline="always")
+def _class_masks(ctl, work, code, high, from_table, pm):
+    """pm[k] = class k's pump mask this step (the masks :func:`_face_cmd` reads)."""
+    for k in range(pm.shape[0]):
+        idx = ctl.tab_cls_idx[code, k] if from_table else work.cls_idx[k]
+        pm[k] = ctl.pump_table[idx | high]
+
+
+@njit(cache=True, inline="always")
+def _face_cmd(ctl, sense, work, f, high, pm):
+    """:func:`_face_pump` with the class masks pm (:func:`_class_masks`) at hand: one lookup fewer for a
+    face of a module that reads as its class."""
+    m = ctl.face_mod[f]
+    mi = work.mod_idx[m]
+    p = ctl.pump_table[mi | high] if mi >= 0 else pm[sense.mod_class[m]]
+    return (p >> ctl.face_bit[f]) & 1
+
+
+@njit(cache=True, inline="always")
 def _exception(work, m, k, cls_idx, n_exc):
     """Module m (of class k) reads differently from its class this step: listed as an exception if it
     is not one yet.  Returns (its input index so far, the new number of exceptions)."""
@@ -1714,19 +1732,21 @@ def _float_pumps(sense, ctl, noise, work, code, lines, key_a, from_table, n_exc,
         # order, each face's c in {-1, 0, 1} added without a branch (a 0 adds +-0: the same sums)
         act, F = work.hit_list, ctl.face_mod.shape[0]
         burst_pass(noise, work, key_a, F, act)
+        _class_masks(ctl, work, code, high, from_table, work.cls_pmask)
         for f in range(F):
             a = act[f]
             if a > 0:
-                cur = _face_pump(ctl, sense, work, code, f, high, from_table)
+                cur = _face_cmd(ctl, sense, work, f, high, work.cls_pmask)
                 c = (a - 1) - cur
                 count += c
                 t0, t1, t2, t3, t4, t5 = _add_face(t0, t1, t2, t3, t4, t5, ctl.per_face, f, float(c))
     elif pa > 0.0:
         hits, act, F = work.hit_list, work.act_draw, ctl.face_mod.shape[0]
         actuation_draws(noise, key_a, F, act)
+        _class_masks(ctl, work, code, high, from_table, work.cls_pmask)
         for i in range(nonzero_list(act, F, hits)):
             f = hits[i]                                 # uniform(key_a, f) < pa: replaced
-            cur = _face_pump(ctl, sense, work, code, f, high, from_table)
+            cur = _face_cmd(ctl, sense, work, f, high, work.cls_pmask)
             c = replaced_pump(noise, act[f], cur) - cur
             count += c
             t0, t1, t2, t3, t4, t5 = _add_face(t0, t1, t2, t3, t4, t5, ctl.per_face, f, float(c))

@@ -23,8 +23,16 @@ controller whose lines read ~c).  Each unit remembers the bits its line, pump an
 reuses their outputs while those bits repeat; a next state that copies a bit (a vote's
 shift register) is a bit move, not a table lookup.
 
+Bit-sliced evaluation (``prog.by_words``, :func:`mhpsim.engine.plan.words_mode`: with sensor
+noise, where most outer modules are apart at every step, and pumps per class): every module of
+a live class in a *slot*, 64 a word; each contact, goal and state bit a row of words; the line
+and next-state equations as sums of products on words, the drivers of a line a population
+count; the sensor-noise draws of each slot put straight into the goal rows.  The same trials
+as the class units, bit for bit (the pumps, and so the wrench sums, are the classes' either way).
+
 Sensor and actuation noise use the Boolean kernel's laws and streams (over every module:
-the interior modules' state can be changed by noise too); the motion, contact and goal
+the interior modules' state can be changed by noise too; the bit-sliced evaluation reads
+only the slots' elements, as the others can change nothing); the motion, contact and goal
 steps are the Boolean kernel's.
 """
 from __future__ import annotations
