@@ -314,6 +314,14 @@ def _part(prog, sense, sw, m):
 
 @njit(cache=True, _nrt=False, internal=True)
 def stateful_control(sense, geom, prog, noise, g, key_s, key_a, work, sw, thrust, recording, rec_pumps, rec_d):
+    """:func:`_stateful_control` compiled on its own, for the probes (:func:`stateful_at`); the trial
+    kernel inlines it (a call passes every array of these structures by value: about 260 ns a step on
+    the 10^3 box, more than the noise-free step itself)."""
+    return _stateful_control(sense, geom, prog, noise, g, key_s, key_a, work, sw, thrust, recording, rec_pumps, rec_d)
+
+
+@njit(cache=True, _nrt=False, inline="always")
+def _stateful_control(sense, geom, prog, noise, g, key_s, key_a, work, sw, thrust, recording, rec_pumps, rec_d):
     """Pump wrench (into ``thrust``) of one trial-step; returns (active pumps, line mask).
 
     Every class is one unit (its state ``sw.cst``) standing for its modules, except the modules
@@ -496,8 +504,8 @@ def run_stateful(body, motion, drag, axis_res, geom, sense, prog, noise, work, s
             if _contact_check(body, geom, motion, work, out, seed, trials[b], b, k, True):
                 break
             recording, key_s, key_a = _step_start(noise, work, rec, seed, trials[b], k)
-            n_on, lines = stateful_control(sense, geom, prog, noise, work.g, key_s, key_a, work, sw, work.thrust,
-                                           recording, work.rec_pumps, work.rec_d)
+            n_on, lines = _stateful_control(sense, geom, prog, noise, work.g, key_s, key_a, work, sw, work.thrust,
+                                            recording, work.rec_pumps, work.rec_d)
             if recording:
                 _record_step(rec, work, b, k, lines)
             count += n_on
