@@ -263,3 +263,36 @@ def test_bit_sliced_evaluation_is_the_class_units(monkeypatch, model):
         assert [x["pump_seconds"] for x in a] == [x["pump_seconds"] for x in b]
         for f in ("lines", "pumps", "d", "pos", "quat"):
             assert np.array_equal(getattr(ra, f), getattr(rb, f), equal_nan=f in ("pos", "quat")), f
+
+
+def test_the_bit_sliced_covers_are_their_truth_tables():
+    """plan._cubes (prime implicants chosen greedily, of the ones or of the zeros) against each table
+    entry by entry, evaluated here from the literal lists alone: random tables of 1-9 bits (all-zero and
+    all-one among them) and every equation of the stateful test controllers."""
+    from mhpsim.engine.plan import _cubes
+
+    def check(sup_ptr, sup_pos, tab_ptr, tab):
+        E = len(sup_ptr) - 1
+        cube_ptr, lit_ptr, lit_pos, lit_neg, inv = _cubes(sup_ptr, sup_pos, tab_ptr, tab, list(range(E)))
+        for e in range(E):
+            pos = list(sup_pos[sup_ptr[e]:sup_ptr[e + 1]])
+            t = tab[tab_ptr[e]:tab_ptr[e + 1]]
+            assert inv[e] in (0, -1)
+            for j in range(len(t)):
+                word = {p: (j >> q) & 1 for q, p in enumerate(pos)}
+                val = any(all(word[lit_pos[x]] == (1 if lit_neg[x] == 0 else 0)
+                              for x in range(lit_ptr[c], lit_ptr[c + 1]))
+                          for c in range(cube_ptr[e], cube_ptr[e + 1]))
+                assert int(val) ^ (inv[e] == -1) == t[j], (e, j)
+    rng = np.random.default_rng(4)
+    ptr, pos, tptr, tabs = [0], [], [0], []
+    for k in list(range(1, 10)) * 3:
+        p = rng.choice(40, size=k, replace=False)
+        t = rng.integers(0, 2, size=1 << k) if len(tabs) % 5 else np.full(1 << k, len(tabs) % 2)
+        pos += sorted(p.tolist())
+        ptr.append(len(pos))
+        tabs.append(t)
+        tptr.append(tptr[-1] + len(t))
+    check(np.array(ptr), np.array(pos), np.array(tptr), np.concatenate(tabs).astype(np.uint8))
+    for c in (FILTERED, QUORUM, LATCH, LATCH2D, controllers.get("3d-robust")):
+        check(*[np.asarray(a) for a in c.program])

@@ -769,11 +769,19 @@ MAX_WORD_LITERALS = 512
 MAX_COVER_SUPPORT = 12
 
 
-def _primes(on: np.ndarray, k: int) -> list:
-    """Prime implicants (value, don't-care mask) of the minterms ``on`` over k bits (Quine–McCluskey)."""
+#: Most implicants one round of :func:`_primes` may hold; a table that needs more gets no cover (the
+#: class units evaluate it): a bound on the set-up time of any controller a user writes.
+MAX_IMPLICANTS = 20000
+
+
+def _primes(on: np.ndarray, k: int) -> list | None:
+    """Prime implicants (value, don't-care mask) of the minterms ``on`` over k bits (Quine–McCluskey);
+    None beyond :data:`MAX_IMPLICANTS`."""
     cur = {(int(m), 0) for m in on}
     primes = []
     while cur:
+        if len(cur) > MAX_IMPLICANTS or len(primes) > MAX_IMPLICANTS:
+            return None
         nxt, used = set(), set()
         for v, dc in cur:
             for b in range(k):
@@ -787,25 +795,27 @@ def _primes(on: np.ndarray, k: int) -> list:
     return primes
 
 
-def _cover(t: np.ndarray, k: int) -> list:
+def _cover(t: np.ndarray, k: int) -> list | None:
     """A small sum-of-products cover of a truth table over k bits: primes chosen greedily (most new
-    minterms, then fewest literals), as (value, care mask) cubes."""
+    minterms, then fewest literals), as (value, care mask) cubes; None where :func:`_primes` gives up."""
     on = np.nonzero(t)[0]
     if len(on) == 0:
         return []
     primes = _primes(on, k)
+    if primes is None or len(primes) > MAX_WORD_LITERALS:
+        return None
+    val = np.array([v for v, _ in primes], np.int64)
+    dc = np.array([d for _, d in primes], np.int64)
+    covers = (on[None, :] & ~dc[:, None]) == val[:, None]          # (primes, minterms)
+    free = np.array([bin(int(d)).count("1") for d in dc])            # a prime's don't-cares
     left = np.ones(len(on), bool)
     out = []
     full = (1 << k) - 1
     while left.any():
-        best, gain = None, -1
-        for v, dc in primes:
-            g = int((left & ((on & ~dc) == v)).sum())
-            if g > gain or (g == gain and bin(dc).count("1") > bin(best[1]).count("1")):
-                best, gain = (v, dc), g
-        v, dc = best
-        left &= (on & ~dc) != v
-        out.append((v, full & ~dc))
+        gain = (covers & left).sum(axis=1)
+        best = int(np.lexsort((-free, -gain))[0])                     # most new minterms, then fewest literals
+        left &= ~covers[best]
+        out.append((int(val[best]), full & ~int(dc[best])))
     return out
 
 
@@ -837,7 +847,11 @@ def _build_cubes(sup_ptr, sup_pos, tab_ptr, tab, wanted):
             cube_ptr.append(len(lit_ptr) - 1)
             continue
         ones, zeros = _cover(t, len(pos)), _cover(1 - t, len(pos))
-        size = lambda cv: sum(bin(c).count("1") for _, c in cv) + len(cv)      # noqa: E731
+        if ones is None and zeros is None:
+            inv.append(-2)
+            cube_ptr.append(len(lit_ptr) - 1)
+            continue
+        size = lambda cv: sum(bin(c).count("1") for _, c in cv) + len(cv) if cv is not None else 1 << 62  # noqa: E731
         use_zeros = size(zeros) < size(ones)
         for v, care in (zeros if use_zeros else ones):
             for q, p in enumerate(pos):

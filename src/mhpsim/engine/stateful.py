@@ -41,10 +41,10 @@ import numpy as np
 from mhpsim.engine.jit import njit
 
 from mhpsim.engine import cachestamp, kernels as _kernels
-from mhpsim.engine.kernels import (BURST, HELD, _GOLDEN, _U11, _add_face, _advance, _burst_reset, _burst_sensors, _contact_check, _record_step,
-                                   _start_trial, _step_start, actuation_draws, alias_draw, burst_pass, class_inputs, mix,
-                                   nonzero_list, occlusion_exceptions, plane_ranks, replaced_pump,
-                                   surface_sensor_noise)
+from mhpsim.engine.kernels import (BURST, HELD, _GOLDEN, _U11, _add_face, _advance, _burst_reset, _burst_sensors,
+                                   _contact_check, _record_step, _start_trial, _step_start, actuation_draws, alias_draw,
+                                   burst_pass, class_inputs, mix, nonzero_list, occlusion_exceptions, plane_ranks,
+                                   replaced_pump, surface_sensor_noise)
 
 # these kernels inline kernels.py's helpers: their cache must be rebuilt when that file changes
 cachestamp.depend_on(__file__, _kernels.__file__)
@@ -258,7 +258,7 @@ def _word_drivers(prog, sw):
 
 @njit(cache=True, inline="always")
 def _word_next(prog, sw, lines):
-    """Every slot's next state (copies as bit moves, equations by their minterms), then replace the state."""
+    """Every slot's next state (copies as bit moves, equations by their covers), then replace the state."""
     W, S, M = sw.wd.shape[1], prog.n_state, prog.n_lines
     for j in range(S):
         src = prog.copy_src[j]
