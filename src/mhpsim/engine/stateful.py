@@ -317,11 +317,13 @@ def stateful_control(sense, geom, prog, noise, g, key_s, key_a, work, sw, thrust
     """:func:`_stateful_control` compiled on its own, for the probes (:func:`stateful_at`); the trial
     kernel inlines it (a call passes every array of these structures by value: about 260 ns a step on
     the 10^3 box, more than the noise-free step itself)."""
-    return _stateful_control(sense, geom, prog, noise, g, key_s, key_a, work, sw, thrust, recording, rec_pumps, rec_d)
+    return _stateful_control(sense, geom, prog, noise, g, key_s, key_a, work, sw, thrust, recording, rec_pumps, rec_d,
+                             False)
 
 
 @njit(cache=True, _nrt=False, inline="always")
-def _stateful_control(sense, geom, prog, noise, g, key_s, key_a, work, sw, thrust, recording, rec_pumps, rec_d):
+def _stateful_control(sense, geom, prog, noise, g, key_s, key_a, work, sw, thrust, recording, rec_pumps, rec_d,
+                      words_ok):
     """Pump wrench (into ``thrust``) of one trial-step; returns (active pumps, line mask).
 
     Every class is one unit (its state ``sw.cst``) standing for its modules, except the modules
@@ -338,7 +340,11 @@ def _stateful_control(sense, geom, prog, noise, g, key_s, key_a, work, sw, thrus
         class_inputs(sense, work.ranks, cls_idx)
         work.memo[0] = code
     n_exc = occlusion_exceptions(sense, geom, g, cls_idx, work, 0, code)
-    words = prog.by_words
+    # words_ok: a constant of the caller (False: the probes, which never run bit-sliced; Numba then
+    # drops that code before typing, and compiles less)
+    words = False
+    if words_ok:
+        words = prog.by_words
     word_noise = words and noise.ps > 0.0 and noise.model != BURST
     if noise.ps > 0.0 and not word_noise:
         if noise.model == BURST:
@@ -346,7 +352,7 @@ def _stateful_control(sense, geom, prog, noise, g, key_s, key_a, work, sw, thrus
         else:
             n_exc = surface_sensor_noise(noise, sense, work, key_s, cls_idx, n_exc)
     K = cls_idx.shape[0]
-    if words:                                       # every live module bit-sliced: no unit apart
+    if words_ok and words:                          # every live module bit-sliced: no unit apart
         _word_inputs(prog, sense, work, sw, cls_idx, code, n_exc)
         if word_noise:
             _word_noise(prog, noise, sw, key_s)
@@ -406,7 +412,7 @@ def _stateful_control(sense, geom, prog, noise, g, key_s, key_a, work, sw, thrus
                     t5 += prog.cls_wrench[k, i, 5]
         cm[0], cm[1], cm[2], cm[3] = (1 if still else 0), code, lines, count
         cs[0], cs[1], cs[2], cs[3], cs[4], cs[5] = t0, t1, t2, t3, t4, t5
-    if words:
+    if words_ok and words:
         _word_next(prog, sw, lines)
     for i in range(nd):                             # the modules apart: own state, own pumps (a correction)
         m = sw.div[i]
@@ -464,7 +470,7 @@ def _stateful_control(sense, geom, prog, noise, g, key_s, key_a, work, sw, thrus
                 else:
                     on = replaced_pump(noise, a, cur)
             rec_pumps[f] = on == 1
-            if words:                                   # the readings are in the slots' words
+            if words_ok and words:                      # the readings are in the slots' words
                 sl = prog.slot_of[m]
                 rec_d[f] = (sw.wd[prog.face_bit[f], sl >> 6] >> (sl & 63)) & 1 == 1
             else:
@@ -505,7 +511,7 @@ def run_stateful(body, motion, drag, axis_res, geom, sense, prog, noise, work, s
                 break
             recording, key_s, key_a = _step_start(noise, work, rec, seed, trials[b], k)
             n_on, lines = _stateful_control(sense, geom, prog, noise, work.g, key_s, key_a, work, sw, work.thrust,
-                                            recording, work.rec_pumps, work.rec_d)
+                                            recording, work.rec_pumps, work.rec_d, True)
             if recording:
                 _record_step(rec, work, b, k, lines)
             count += n_on
