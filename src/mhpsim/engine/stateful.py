@@ -41,10 +41,10 @@ import numpy as np
 from mhpsim.engine.jit import njit
 
 from mhpsim.engine import cachestamp, kernels as _kernels
-from mhpsim.engine.kernels import (BURST, HELD, _GOLDEN, _U11, _add_face, _advance, _burst_reset, _burst_sensors,
-                                   _contact_check, _record_step, _start_trial, _step_start, actuation_draws, alias_draw,
-                                   burst_pass, class_inputs, mix, nonzero_list, occlusion_exceptions, plane_ranks,
-                                   replaced_pump, surface_sensor_noise)
+from mhpsim.engine.kernels import (BURST, HELD, _GOLDEN, _add_face, _advance, _burst_reset, _burst_sensors,
+                                   _contact_check, _held_values, _record_step, _start_trial, _step_start,
+                                   actuation_draws, alias_draw, burst_pass, class_inputs, mix, nonzero_list,
+                                   occlusion_exceptions, plane_ranks, replaced_pump, surface_sensor_noise)
 
 # these kernels inline kernels.py's helpers: their cache must be rebuilt when that file changes
 cachestamp.depend_on(__file__, _kernels.__file__)
@@ -233,9 +233,8 @@ def _word_noise(prog, noise, sw, key_s):
     for s in range(n):
         sw.wm[s] = np.int64(alias_draw(noise.alias_word, noise.alias_bits, np.uint64(sw.wm[s])))
     if held:
-        base = key_s + np.uint64(S + 1) * _GOLDEN
         for s in range(n):
-            sw.wv[s] = np.int64(mix(base + np.uint64(prog.slot_noise[s]) * _GOLDEN) >> _U11) & sw.wm[s]
+            sw.wv[s] = _held_values(key_s, S, prog.slot_noise[s], sw.wm[s])
     for i in range(nf):
         for w in range(W):
             e = _slot_bits(sw.wm, i, w, n)
