@@ -1156,25 +1156,18 @@ def _module_idx(ctl, sense, work, code, m, from_table):
 
 
 @njit(cache=True, inline="always")
-def _face_pump(ctl, sense, work, code, f, high, from_table):
-    """Face f's pump as its module's inputs command it this step (0 or 1), before actuation noise;
-    ``high``: the lines shifted above the inputs."""
-    idx = _module_idx(ctl, sense, work, code, ctl.face_mod[f], from_table)
-    return (ctl.pump_table[idx | high] >> ctl.face_bit[f]) & 1
-
-
-@njit(cache=True, inline="always")
 def _class_masks(ctl, work, code, high, from_table, pm):
-    """pm[k] = class k's pump mask this step (the masks :func:`_face_cmd` reads)."""
+    """pm[k] = class k's pump mask this step (the masks :func:`_face_pump` reads)."""
     for k in range(pm.shape[0]):
         idx = ctl.tab_cls_idx[code, k] if from_table else work.cls_idx[k]
         pm[k] = ctl.pump_table[idx | high]
 
 
 @njit(cache=True, inline="always")
-def _face_cmd(ctl, sense, work, f, high, pm):
-    """:func:`_face_pump` with the class masks pm (:func:`_class_masks`) at hand: one lookup fewer for a
-    face of a module that reads as its class."""
+def _face_pump(ctl, sense, work, f, high, pm):
+    """Face f's pump as its module's inputs command it this step (0 or 1), before actuation noise;
+    ``high``: the lines shifted above the inputs; pm: the step's class masks (:func:`_class_masks`),
+    read for a module that reads as its class."""
     m = ctl.face_mod[f]
     mi = work.mod_idx[m]
     p = ctl.pump_table[mi | high] if mi >= 0 else pm[sense.mod_class[m]]
@@ -1736,7 +1729,7 @@ def _float_pumps(sense, ctl, noise, work, code, lines, key_a, from_table, n_exc,
         for f in range(F):
             a = act[f]
             if a > 0:
-                cur = _face_cmd(ctl, sense, work, f, high, work.cls_pmask)
+                cur = _face_pump(ctl, sense, work, f, high, work.cls_pmask)
                 c = (a - 1) - cur
                 count += c
                 t0, t1, t2, t3, t4, t5 = _add_face(t0, t1, t2, t3, t4, t5, ctl.per_face, f, float(c))
@@ -1746,7 +1739,7 @@ def _float_pumps(sense, ctl, noise, work, code, lines, key_a, from_table, n_exc,
         _class_masks(ctl, work, code, high, from_table, work.cls_pmask)
         for i in range(nonzero_list(act, F, hits)):
             f = hits[i]                                 # uniform(key_a, f) < pa: replaced
-            cur = _face_cmd(ctl, sense, work, f, high, work.cls_pmask)
+            cur = _face_pump(ctl, sense, work, f, high, work.cls_pmask)
             c = replaced_pump(noise, act[f], cur) - cur
             count += c
             t0, t1, t2, t3, t4, t5 = _add_face(t0, t1, t2, t3, t4, t5, ctl.per_face, f, float(c))
@@ -1787,18 +1780,19 @@ def _census_pumps(sense, ctl, noise, work, code, lines, key_a, dense, n_exc, thr
     pa = noise.pa
     if pa > 0.0 and not dense:              # (dense: in census_dense)
         hits, act, F = work.hit_list, work.act_draw, ctl.face_mod.shape[0]
+        _class_masks(ctl, work, code, high, False, work.cls_pmask)
         if noise.model == BURST:            # every pump's burst (burst_pass), then the pumps it holds
             burst_pass(noise, work, key_a, F, hits)
             for f in range(F):
                 a = hits[f]
                 if a > 0:
-                    cur = _face_pump(ctl, sense, work, code, f, high, False)
+                    cur = _face_pump(ctl, sense, work, f, high, work.cls_pmask)
                     census_face(census, ctl, f, (a - 1) - cur)
         else:
             actuation_draws(noise, key_a, F, act)
             for h in range(nonzero_list(act, F, hits)):
                 f = hits[h]
-                cur = _face_pump(ctl, sense, work, code, f, high, False)
+                cur = _face_pump(ctl, sense, work, f, high, work.cls_pmask)
                 census_face(census, ctl, f, replaced_pump(noise, act[f], cur) - cur)
     return census_wrench(ctl, census, thrust)
 
