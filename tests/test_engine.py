@@ -272,3 +272,41 @@ def test_the_compile_notice_is_printed_only_before_a_kernel_first_compiles(monke
     assert out.getvalue() == ""
     plan_mod._notice_compile(fresh)
     assert "compiling the engine" in out.getvalue()
+
+
+def test_exact_face_units_give_every_float_sum_of_the_pumps():
+    """plan.exact_face_units: where it says exact, any signed subset of the faces summed in floating
+    point in face order is float(the integer sum) * unit (the engine's vector loop); where a value is
+    no multiple of a power of two it refuses."""
+    g = np.random.default_rng(3)
+    for robot, module_size, exact in [((10, 10, 10), 1.0, True), ((6, 5, 4), 0.5, True), ((7, 3), 1.0, True),
+                                      ((4, 4, 4), 10 / 64 * 16, True), ((3, 3, 3), 10 / 3, False),
+                                      ((3, 4, 5), 0.7, False)]:
+        r = box(robot, module_size=module_size)
+        per_face = face_wrenches(r, Params())
+        ok, ints, unit = plan_mod.exact_face_units(per_face)
+        assert ok == exact, r.name
+        if not ok:
+            continue
+        assert ints.dtype == np.int32 and np.all(np.ldexp(ints.T.astype(float), np.frexp(unit)[1] - 1) == per_face)
+        for _ in range(50):
+            c = g.integers(-1, 2, size=len(per_face))
+            t = np.zeros(6)
+            for f in range(len(per_face)):
+                t = t + float(c[f]) * per_face[f]
+            assert np.array_equal(t, (ints.astype(np.int64) @ c).astype(float) * unit)
+    assert not plan_mod.exact_face_units(np.array([[0.1, 0, 0, 0, 0, 0]]))[0]
+    assert not plan_mod.exact_face_units(np.array([[2.0**60, 0, 0, 0, 0, 0], [1.0, 0, 0, 0, 0, 0]]))[0]
+    assert not plan_mod.exact_face_units(np.array([[np.inf, 0, 0, 0, 0, 0]]))[0]
+    assert plan_mod.exact_face_units(np.zeros((0, 6)))[0]
+
+
+def test_the_paper_robots_take_the_integer_pump_sums():
+    """The actuation-noise studies' 10^3 box sums the replaced pumps in integers (one vector loop):
+    its plans say so for every kernel; a module size that is no power of two keeps the float sums."""
+    for name in ("3d-2sp", "centralized", "3d-robust"):
+        pl = Plan(box((10, 10, 10)), controllers.get(name), Params(actuation_noise=0.5))
+        assert pl.control.exact_sums
+        if name != "centralized":
+            assert pl.control.face_grp.shape[0] == pl.n_faces and pl.control.grp_cls.shape[0] <= 63
+        assert not Plan(box((3, 3, 3), module_size=10 / 3), controllers.get(name), Params()).control.exact_sums

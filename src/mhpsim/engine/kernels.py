@@ -1679,6 +1679,60 @@ def _face_delta(ctl, f, nm, tm):
 
 
 @njit(cache=True, inline="always")
+def _replaced_sums(ctl, sense, work, model, act, F, high, pm):
+    """The pumps actuation noise replaces this step, summed in integers: (change of the pump count,
+    s0..s5) with s_j = sum over the faces f of c_f face_int[j, f], c_f = (the pump after the draw
+    act[f], :func:`replaced_state`; the burst model's act reads as replace's) - (face f's commanded
+    pump, :func:`_face_pump`) in {-1, 0, 1}.  For ``exact_sums`` tables (plan.exact_face_units):
+    s_j face_unit[j] is then the float sum of the same terms in any order."""
+    W = ctl.face_int
+    dc = s0 = s1 = s2 = s3 = s4 = s5 = 0
+    for f in range(F):
+        cur = _face_pump(ctl, sense, work, f, high, pm)
+        c = replaced_state(model, act[f], cur) - cur
+        dc += c
+        s0 += c * W[0, f]
+        s1 += c * W[1, f]
+        s2 += c * W[2, f]
+        s3 += c * W[3, f]
+        s4 += c * W[4, f]
+        s5 += c * W[5, f]
+    return dc, s0, s1, s2, s3, s4, s5
+
+
+@njit(cache=True, inline="always")
+def _group_word(ctl, pm):
+    """The commanded pump of each (class, direction) group (``ctl.face_grp``) as bit g of one word,
+    from the class masks pm (:func:`_class_masks`)."""
+    on = 0
+    for g in range(ctl.grp_cls.shape[0]):
+        on |= ((pm[ctl.grp_cls[g]] >> ctl.grp_bit[g]) & 1) << g
+    return on
+
+
+@njit(cache=True, inline="always")
+def _grouped_sums(ctl, model, act, F, on):
+    """:func:`_replaced_sums` when every module reads as its class (no exception this step) and the
+    faces come in at most 63 (class, direction) groups (``ctl.face_grp``): the commanded pumps of all
+    groups are one word ``on`` (:func:`_group_word`), so the loop has no table lookup and no branch
+    (it vectorizes)."""
+    W, grp = ctl.face_int, ctl.face_grp
+    dc = s0 = s1 = s2 = s3 = s4 = s5 = 0
+    for f in range(np.uint64(F)):
+        cur = np.int64((on >> np.uint64(grp[f])) & np.uint64(1))
+        c = replaced_state(model, act[f], cur) - cur
+        dc += c
+        c32 = np.int32(c)                   # int32 products (|face_int| < 2^31), int64 sums
+        s0 += np.int64(c32 * W[0, f])
+        s1 += np.int64(c32 * W[1, f])
+        s2 += np.int64(c32 * W[2, f])
+        s3 += np.int64(c32 * W[3, f])
+        s4 += np.int64(c32 * W[4, f])
+        s5 += np.int64(c32 * W[5, f])
+    return dc, s0, s1, s2, s3, s4, s5
+
+
+@njit(cache=True, inline="always")
 def _float_pumps(sense, ctl, noise, work, code, lines, key_a, from_table, n_exc, thrust):
     """Pump wrench (into thrust) and count without sensor noise: the class sums (the table or
     ``work.memo_sum``, cached by (rank code, lines): a function of them alone), a correction per exception (a blocked face) and per replaced pump, face by
@@ -1720,7 +1774,30 @@ def _float_pumps(sense, ctl, noise, work, code, lines, key_a, from_table, n_exc,
         es = work.exc_sum
         es[0], es[1], es[2], es[3], es[4], es[5], es[6] = t0, t1, t2, t3, t4, t5, float(dc)
     pa = noise.pa
-    if pa > 0.0 and noise.model == BURST:
+    if pa > 0.0 and ctl.exact_sums:
+        # the pumps' wrenches are integers times a power of two (plan.exact_face_units): every pump's
+        # change summed in integers, one vector loop over the faces, exactly the float sums below
+        F = ctl.face_mod.shape[0]
+        if noise.model == BURST:
+            act = work.hit_list
+            burst_pass(noise, work, key_a, F, act)
+        else:
+            act = work.act_draw
+            actuation_draws(noise, key_a, F, act)
+        memo = work.memo
+        if n_exc == 0 and ctl.face_grp.shape[0] == F:
+            if memo[1] != code or memo[2] != lines:     # the groups' pumps: a function of (code, lines)
+                _class_masks(ctl, work, code, high, from_table, work.cls_pmask)
+                memo[1], memo[2], memo[3] = code, lines, _group_word(ctl, work.cls_pmask)
+            dc, s0, s1, s2, s3, s4, s5 = _grouped_sums(ctl, noise.model, act, F, np.uint64(memo[3]))
+        else:
+            _class_masks(ctl, work, code, high, from_table, work.cls_pmask)
+            dc, s0, s1, s2, s3, s4, s5 = _replaced_sums(ctl, sense, work, noise.model, act, F, high, work.cls_pmask)
+        count += dc
+        u = ctl.face_unit
+        t0, t1, t2 = t0 + float(s0) * u[0], t1 + float(s1) * u[1], t2 + float(s2) * u[2]
+        t3, t4, t5 = t3 + float(s3) * u[3], t4 + float(s4) * u[4], t5 + float(s5) * u[5]
+    elif pa > 0.0 and noise.model == BURST:
         # two passes: every pump's burst without a branch (burst_pass), then the corrections in face
         # order, each face's c in {-1, 0, 1} added without a branch (a 0 adds +-0: the same sums)
         act, F = work.hit_list, ctl.face_mod.shape[0]
@@ -1888,7 +1965,7 @@ def true_readings(sense, geom, ctl_face_mod, ctl_face_bit, g, work, rec_d):
     plane_ranks(sense, g, ranks)
     cls_idx = work.cls_idx
     class_inputs(sense, ranks, cls_idx)
-    work.memo[0] = -1
+    work.memo[0] = work.memo[1] = -1
     n_exc = occlusion_exceptions(sense, geom, g, cls_idx, work, 0, -1)
     for f in range(ctl_face_mod.shape[0]):
         m = ctl_face_mod[f]
@@ -1993,6 +2070,22 @@ def central_control(cent, g, prev, first, dt, key_a, pa, pa_bits, pa_half_bits, 
             pump_on[f] = replaced_state(model, actuation_draw(b, pa_bits, pa_half_bits), pump_on[f])
     # the wrench: the active pumps' rows in face order (the other faces' terms are zeros, which
     # change no sum that starts at +0), listed without a branch into on_list (F,)
+    if cent.exact_sums:                 # integers (plan.exact_face_units): the same sums, a vector loop
+        W, u = cent.face_int, cent.face_unit
+        count = s0 = s1 = s2 = s3 = s4 = s5 = 0
+        for f in range(np.uint64(F)):
+            on = pump_on[f]
+            count += on
+            o32 = np.int32(on)
+            s0 += np.int64(o32 * W[0, f])
+            s1 += np.int64(o32 * W[1, f])
+            s2 += np.int64(o32 * W[2, f])
+            s3 += np.int64(o32 * W[3, f])
+            s4 += np.int64(o32 * W[4, f])
+            s5 += np.int64(o32 * W[5, f])
+        thrust[0], thrust[1], thrust[2] = float(s0) * u[0], float(s1) * u[1], float(s2) * u[2]
+        thrust[3], thrust[4], thrust[5] = float(s3) * u[3], float(s4) * u[4], float(s5) * u[5]
+        return count
     count = nonzero_list(pump_on, F, on_list)
     t0 = t1 = t2 = t3 = t4 = t5 = 0.0
     for i in range(count):

@@ -85,7 +85,8 @@ class); cls_free (K,) each class's modules without one (their readings are alway
 
 BooleanTables = namedtuple("BooleanTables", "nf line_table pump_table cls_nface cls_wrench per_face face_mod "
                                             "face_bit mod_face_ptr mod_faces face_cell cls_csum dir_force dir_torque "
-                                            "cell_size lines_gated n_lines mem_src has_table tab_cls_idx tab_lines tab_wrench tab_count")
+                                            "cell_size lines_gated n_lines mem_src has_table tab_cls_idx tab_lines tab_wrench tab_count "
+                                            "exact_sums face_int face_unit face_grp grp_cls grp_bit")
 BooleanTables.__doc__ = """line_table (2^(2nf),), pump_table (2^(2nf+M),) uint8; cls_nface (K, nf);
 cls_wrench (K, nf, 6); per_face (F, 6); face_mod, face_bit (F,); mod_face_ptr (N + 1,), mod_faces (F,)
 (CSR: each module's actuated faces); the pump census (sensor noise, :func:`pump_census`): face_cell (F, 3)
@@ -97,14 +98,18 @@ turns a line on (:func:`lines_monotone`), so blocked sight lines matter only thr
 n_lines M; mem_src (S,) for a controller whose state bits copy its lines (``line_memory``): the line
 each state bit copies (the state word, the same in every module, is ``Work.mem[0]``; pump_table then
 reads it at bits 2nf + M ..), (0,) otherwise;
-tab_cls_idx (R, K), tab_lines (R,), tab_wrench (R, 2^M, 6), tab_count (R, 2^M) when has_table (else empty)."""
+tab_cls_idx (R, K), tab_lines (R,), tab_wrench (R, 2^M, 6), tab_count (R, 2^M) when has_table (else empty);
+exact_sums, face_int (6, F), face_unit (6,): the pump wrenches as integers (:func:`exact_face_units`);
+face_grp (F,) uint8: each face's (class, direction) group, grp_cls, grp_bit (G,) the groups (G <= 63, so that a step's
+commanded pumps of all groups are one int64 word; (0,) arrays when there are more: :func:`face_groups`)."""
 
 StateTables = namedtuple("StateTables", "nf n_state n_lines sup_ptr sup_pos tab_ptr tab init quorum drive_mask "
                                         "pump_mask state_mask copy_src reg_start reg_len reg_src reg_shift pumps_by_class cls_count "
                                         "cls_live rel_in rel_state "
                                         "cls_lines cls_nface cls_wrench "
                                         "per_face face_mod face_bit mod_face_ptr mod_faces "
-                                        "by_words slot_of cls_slot_ptr slot_c slot_valid slot_noise cube_ptr lit_ptr lit_pos lit_neg eq_inv")
+                                        "by_words slot_of cls_slot_ptr slot_c slot_valid slot_noise cube_ptr lit_ptr lit_pos lit_neg eq_inv "
+                                        "exact_sums face_int face_unit face_grp grp_cls grp_bit")
 StateTables.__doc__ = """A controller with state or quorum lines (:mod:`mhpsim.engine.stateful`): per-equation tables
 sup_ptr (E+1,), sup_pos, tab_ptr (E+1,), tab uint8 (:meth:`BooleanController.program`); init: the initial
 state word; quorum (M,) drivers needed per line (1: wired OR); drive_mask, pump_mask, state_mask: the word
@@ -139,8 +144,10 @@ the wrench), reused while the code and lines repeat and no class state changed; 
 (for the rank code ``wmemo[0]``), ws, ws2 (S, W) the slots' state and next state, wm, wv (64 W,) the slots'
 sensor-noise masks and held values this step; fdelta (F,) the changes of the pumps actuation noise replaces"""
 
-Central = namedtuple("Central", "dim a_pinv b_pinv per_face lam_length tau_t tau_r face_mod face_bit")
-Central.__doc__ = """a_pinv, b_pinv (3, F): the pseudo-inverse allocation (F, 3) transposed; per_face (F, 6); gains."""
+Central = namedtuple("Central", "dim a_pinv b_pinv per_face lam_length tau_t tau_r face_mod face_bit "
+                                "exact_sums face_int face_unit")
+Central.__doc__ = """a_pinv, b_pinv (3, F): the pseudo-inverse allocation (F, 3) transposed; per_face (F, 6); gains;
+exact_sums, face_int (6, F), face_unit (6,): the pump wrenches as integers (:func:`exact_face_units`)."""
 
 Noise = namedtuple("Noise", "model hold ps pa shift alias_bits alias_word surf_mod int_class int_cdf "
                              "pa_bits pa_half_bits dense dense_pos dense_ptr dir_ptr dir_pos "
@@ -171,7 +178,7 @@ Work = namedtuple("Work", "ranks cls_idx cls_pmask exc_list mod_idx exc_count gl
                            "burst_end burst_val burst_act burst_on burst_n burst_k pump_end pump_val memo memo_sum pump_key occ_cand "
                            "occ_cand_ptr drv_cls hit_list census census_memo dense_idx dense_pm held_masks held_key mem drag_memo line_wit exc_prev exc_key exc_sum act_draw")
 Work.__doc__ = """Scratch of one thread: per-class and per-module buffers, the body state and recording rows;
-memo (12,): the rank code that cls_idx holds (memo[1..3] unused), a cache of class pump sums: slot
+memo (12,): the rank code that cls_idx holds (memo[1..3] the (code, lines) whose group word (:func:`mhpsim.engine.kernels._group_word`) memo[3] holds), a cache of class pump sums: slot
 lines % PUMP_SLOTS holds in pump_key (PUMP_SLOTS, 3) the (code, lines) whose class pump sum memo_sum
 (PUMP_SLOTS, 6) holds and its count (-1: empty), the code of the occludable faces listed in occ_cand (O,) (those whose class
 reads the goal, per direction from occ_cand_ptr (7,); occ_cgeo (3, O) their ``Sense.occ_geo`` by place in occ_cand;
@@ -565,6 +572,55 @@ def new_work(robot: Robot, sense: Sense, burst_bits: int = 0, mem_init: int = 0)
 
 
 # ---------------------------------------------------------------- controller structures
+#: the largest sum over the faces of |face_int| (:func:`exact_face_units`): below 2^53 with room for a
+#: face counted twice (an exception's correction and a replaced pump) and for the class sums
+EXACT_SUM_LIMIT = 1 << 50
+
+
+def exact_face_units(per_face: np.ndarray):
+    """(exact_sums, face_int (6, F) int32, face_unit (6,)): whether every wrench component of every
+    pump is an integer multiple face_int[j, f] (below 2^31) of one power of two face_unit[j] with the
+    faces' sum of |face_int[j]| below :data:`EXACT_SUM_LIMIT`.  Then every partial sum of the pump wrench,
+    any faces with any signs in any order, is a multiple of face_unit[j] below 2^53 of it: exactly
+    representable, so each floating-point addition is exact and the face-by-face sum in the
+    oracle's order *is* float(sum of the integers) * face_unit[j] (docs/model.md "Lines and pumps").
+    True for boxes of modules whose size is a power of two (the paper's robots); the engine sums
+    the integers there (a vector loop) and the floats face by face elsewhere.  per_face (F, 6)."""
+    F = per_face.shape[0]
+    ints, unit = np.zeros((6, F), np.int32), np.ones(6)
+    no = (False, ints, unit)
+    for j in range(6):
+        v = np.asarray(per_face[:, j], float)
+        nz = v[v != 0.0]
+        if nz.size == 0:
+            continue
+        if not np.all(np.isfinite(nz)):
+            return no
+        m, e = np.frexp(nz)                     # nz = m 2^e, 1/2 <= |m| < 1: m 2^53 an integer
+        mant = np.abs(np.ldexp(m, 53)).astype(np.int64)
+        low = e.astype(np.int64) - 53 + np.frexp((mant & -mant).astype(float))[1].astype(np.int64) - 1
+        q = int(low.min())
+        if q < -1000:
+            return no
+        k = np.ldexp(v, -q)
+        if (not np.array_equal(np.ldexp(np.round(k), q), v) or np.abs(k).max() >= 2.0**31
+                or np.abs(k).sum() >= EXACT_SUM_LIMIT):
+            return no
+        ints[j], unit[j] = np.round(k).astype(np.int32), np.ldexp(1.0, q)
+    return True, ints, unit
+
+
+def face_groups(face_cls: np.ndarray, face_bit: np.ndarray):
+    """(face_grp (F,), grp_cls (G,), grp_bit (G,)): the faces' (class, direction) pairs numbered in
+    order of their first face (the faces of a group command the same pump whenever their modules read
+    as their class); three (0,) arrays when there are more than 63 groups."""
+    keys = np.asarray(face_cls, np.int64) * 64 + np.asarray(face_bit, np.int64)
+    uniq, first, grp = np.unique(keys, return_index=True, return_inverse=True)
+    if len(uniq) > 63:
+        return np.zeros(0, np.uint8), np.zeros(0, np.int64), np.zeros(0, np.int64)
+    return _c(grp.reshape(-1), np.uint8), _c(uniq // 64, np.int64), _c(uniq % 64, np.int64)
+
+
 def boolean_geometry(robot: Robot, per_face: np.ndarray, sense: Sense):
     """(cls_nface (K, nf), cls_wrench (K, nf, 6), per_face, face_mod, face_bit, mod_face_ptr, mod_faces)."""
     nf = robot.n_faces
@@ -679,7 +735,8 @@ def boolean_tables(robot: Robot, ctl, per_face: np.ndarray, sense: Sense) -> Boo
     census = pump_census(robot, per_face, sense, face_mod, face_bit)
     base = BooleanTables(robot.n_faces, line_table, pump_table, cls_nface, cls_wrench, per_face, face_mod, face_bit,
                          ptr, order, *census, _lines_gated(line_table, pump_table, robot.n_faces),
-                         M, mem_src, False, *empty)
+                         M, mem_src, False, *empty, *exact_face_units(per_face),
+                         *face_groups(sense.mod_class[face_mod], face_bit))
     if R * K > MAX_TABLE or R * (1 << M) * 7 > MAX_TABLE or mem:
         return base
     tabs = (np.zeros((R, K), np.int64), np.zeros(R, np.int64), np.zeros((R, 1 << M, 6)), np.zeros((R, 1 << M), np.int64))
@@ -727,7 +784,8 @@ def state_tables(robot: Robot, ctl, per_face: np.ndarray, sense: Sense) -> State
                        bool(pumps_by_class), _c(sense.cls_count, np.int64), _c(cls_live), rel_in, rel_state, cls_lines,
                        *base, False, *_slots(robot, sense, cls_live),
                        *_cubes(_c(sup_ptr), _c(sup_pos), _c(tab_ptr), _c(tab, np.uint8),
-                               list(range(M)) + [M + j for j in range(S) if copy_src[j] < 0]))
+                               list(range(M)) + [M + j for j in range(S) if copy_src[j] < 0]),
+                       *exact_face_units(base[2]), *face_groups(sense.mod_class[base[3]], base[4]))
 
 
 def _slots(robot: Robot, sense: Sense, cls_live: np.ndarray):
@@ -952,7 +1010,7 @@ def central_tables(robot: Robot, ctl, per_face: np.ndarray) -> Central:
     # the allocation transposed: the kernel's loop over faces reads rows (vector loads)
     return Central(int(ctl.dim), _c(np.asarray(Ap, float).T), _c(np.asarray(Bp, float).T), _c(per_face),
                    L * float(gk["lam"]),
-                   float(gk["tau_t"]), float(gk["tau_r"]), face_mod, face_bit)
+                   float(gk["tau_t"]), float(gk["tau_r"]), face_mod, face_bit, *exact_face_units(per_face))
 
 
 # ---------------------------------------------------------------- noise
