@@ -102,6 +102,28 @@ def test_sigkill_then_resume_equals_uninterrupted(tmp_path, study):
     assert not list(chunk_dir.glob(".*tmp"))                   # no half-written file left behind
 
 
+def test_forked_workers_of_the_command_give_the_serial_table(tmp_path, study):
+    """The ``mhpsim`` command, a process without other threads, starts its workers by fork
+    (runner._start_method): the same table as one process; a process with a thread spawns them."""
+    import threading
+    from mhpsim.studies import runner
+    cmd = [sys.executable, "-m", "mhpsim", "study", "run", str(tmp_path / "small.toml"), "--out",
+           str(tmp_path / "f"), "--workers", "2", "--quiet"]
+    assert subprocess.run(cmd).returncode == 0
+    clean = run_study(study, tmp_path / "clean", workers=1, quiet=True)
+    pd.testing.assert_frame_equal(pd.read_parquet(tmp_path / "f" / "results.parquet"), clean)
+    stop = threading.Event()
+    t = threading.Thread(target=stop.wait)
+    t.start()
+    try:
+        assert runner._start_method() == "spawn"
+    finally:
+        stop.set()
+        t.join()
+    if sys.platform.startswith("linux") and threading.active_count() == 1:
+        assert runner._start_method() == "fork"
+
+
 def test_dask_local_cluster_equals_single_process(tmp_path, study):
     pytest.importorskip("distributed")
     a = run_study(study, tmp_path / "serial", workers=1, quiet=True)

@@ -1,6 +1,4 @@
 """``python -m mhpsim`` is the ``mhpsim`` command."""
-import sys
+from mhpsim.cli import entry
 
-from mhpsim.cli import main
-
-sys.exit(main())
+entry()

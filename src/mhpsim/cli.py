@@ -878,5 +878,19 @@ def main(argv=None) -> int:
         return 2
 
 
+def entry() -> None:
+    """The ``mhpsim`` command (console script and ``python -m mhpsim``): :func:`main`, then a quick
+    exit: the study runner's worker pool stopped and the collector frozen, so that the interpreter's
+    teardown does not walk every object of Numba, Matplotlib and pandas (0.3-0.5 s a process)."""
+    status = main()
+    runner = sys.modules.get("mhpsim.studies.runner")
+    if runner is not None:
+        runner.close_pools()
+    import gc
+    gc.disable()
+    gc.freeze()
+    sys.exit(status)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    entry()

@@ -18,6 +18,11 @@ COLOURS = {"3d-0sp": "#1b9e77", "3d-2sp": "#d95f02", "3d-5sp": "#7570b3", "centr
            "3d-robust": "#222222"}
 
 
+#: the figures' resolution; they are made at it (not only saved), so that the layout and the PNG
+#: measure the text with one renderer
+DPI = 110
+
+
 def _save(fig, paths) -> None:
     """PNG and SVG, each written atomically; the figure is closed."""
     import matplotlib.pyplot as plt
@@ -25,7 +30,7 @@ def _save(fig, paths) -> None:
     try:
         for p in paths:
             with atomic_output(p) as tmp:
-                fig.savefig(tmp, dpi=110, format=p.suffix.lstrip("."))
+                fig.savefig(tmp, dpi=DPI, format=p.suffix.lstrip("."))
     finally:
         plt.close(fig)
 
@@ -68,7 +73,7 @@ def plot_study(df, study, out_dir, stem: str | None = None) -> list[Path]:
     settings = sorted(xmap)
     labels = {int(i): lab for i, lab in df.groupby("setting")["label"].first().items()}
     ctls = [c for c in study.controllers if c in set(df["controller"])]
-    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(10, 7.5), sharex=False,
+    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(10, 7.5), sharex=False, dpi=DPI,
                                    gridspec_kw={"height_ratios": [1.1, 1]})
     n = len(ctls)
     if numeric:
@@ -145,7 +150,7 @@ def plot_goal_speed(df, study, out_dir, stem: str = "fig-moving-goal-speed") -> 
     lin = first[first["goal_motion"].astype(str).str.startswith("linear")]
     summ = summary_table(df[df["setting"].isin(lin.index)])
     f_of = lin["goal_speed_vinf"].to_dict()
-    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4.2))
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4.2), dpi=DPI)
     ctls = [c for c in study.controllers if c in set(summ["controller"])]
     for j, c in enumerate(ctls):
         s = summ[summ["controller"] == c].assign(f=lambda x: x["setting"].map(f_of)).sort_values("f")
@@ -193,7 +198,7 @@ def plot_shapes(df, study, out_dir, stem: str = "fig-shapes-grid") -> Path:
     first = df.groupby("setting")[["label", "dim"]].first()
     panels = [(d, first[first["dim"] == d]) for d in (3, 2) if (first["dim"] == d).any()]
     rows_total = sum(len(p) for _, p in panels)
-    fig = plt.figure(figsize=(9, 0.42 * rows_total + 1.2 * len(panels) + 1.0))
+    fig = plt.figure(figsize=(9, 0.42 * rows_total + 1.2 * len(panels) + 1.0), dpi=DPI)
     top = 1.0 - 0.5 / fig.get_figheight()
     for dim, part in panels:
         ctls = [c for c in study.controllers if c in set(summ[summ["setting"].isin(part.index)]["controller"])]
@@ -242,7 +247,7 @@ def plot_robust_noise(df, study, out_dir, stem: str = "fig-robust-noise-panels")
     first = df.groupby("setting").first()
     summ = summary_table(df)
     models = list(dict.fromkeys(first["noise_model"].astype(str)))
-    fig, axes = plt.subplots(len(models), 2, figsize=(11, 3.6 * len(models)), squeeze=False)
+    fig, axes = plt.subplots(len(models), 2, figsize=(11, 3.6 * len(models)), squeeze=False, dpi=DPI)
     for r, model in enumerate(models):
         for col, (kind, column) in enumerate((("sensor", "sensor_noise"), ("actuation", "actuation_noise"))):
             ax = axes[r, col]
@@ -271,6 +276,6 @@ def plot_robust_noise(df, study, out_dir, stem: str = "fig-robust-noise-panels")
     path = out_dir / f"{stem}.png"
     from mhpsim.fileio import atomic_output
     with atomic_output(path) as tmp:
-        fig.savefig(tmp, dpi=110, format="png")
+        fig.savefig(tmp, dpi=DPI, format="png")
     plt.close(fig)
     return path

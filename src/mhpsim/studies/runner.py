@@ -622,11 +622,31 @@ def worker_pool(workers: int):
     import multiprocessing as mp
     ex = _POOL.get(workers)
     if ex is None:
-        ex = ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn"),
+        ex = ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context(_start_method()),
                                  initializer=_watch_parent, initargs=(os.getpid(),))
         _POOL[workers] = ex
         atexit.register(ex.shutdown, wait=False, cancel_futures=True)
     return ex
+
+
+def _start_method() -> str:
+    """How worker processes start: ``fork`` on Linux when this process runs no other thread (the
+    workers then begin with this process's imports instead of importing NumPy, pandas, Numba and
+    mhpsim again, about 0.6 s of CPU each; forking a process with threads is what is unsafe), else
+    ``spawn`` (the workers import the main script: docs/studies.md)."""
+    import multiprocessing as mp
+    import threading
+    if sys.platform.startswith("linux") and threading.active_count() == 1 and "fork" in mp.get_all_start_methods():
+        return "fork"
+    return "spawn"
+
+
+def close_pools() -> None:
+    """Stop every worker pool of this process now (the ``mhpsim`` command calls it when it is done):
+    the idle workers are terminated instead of being asked to exit, which would have each tear
+    down its interpreter (about 0.4 s, waited for at exit)."""
+    for workers, ex in list(_POOL.items()):
+        _stop_pool(workers, ex)
 
 
 def _watch_parent(parent: int) -> None:
