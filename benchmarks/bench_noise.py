@@ -36,7 +36,12 @@ CASES = [("P=0.1 s+a 3d-2sp", "3d-2sp", dict(sensor_noise=0.1, actuation_noise=0
          ("P=0.05 s held 3d-2sp", "3d-2sp", dict(sensor_noise=0.05, noise_model="held"), 25),
          ("P=0.1 burst 3d-0sp", "3d-0sp", dict(sensor_noise=0.1, actuation_noise=0.1, noise_model="burst",
                                                 noise_hold=5.0), 25),
-         ("P=0.1 a centralized", "centralized", dict(actuation_noise=0.1), 10)]
+         ("P=0.1 a centralized", "centralized", dict(actuation_noise=0.1), 10),
+         ("P=0.9 a 3d-2sp", "3d-2sp", dict(actuation_noise=0.9), 10),
+         ("P=0.9 a centralized", "centralized", dict(actuation_noise=0.9), 10),
+         ("P=0.5 a burst 3d-5sp", "3d-5sp", dict(actuation_noise=0.5, noise_model="burst", noise_hold=10.0), 10),
+         ("P=0.9 a 3d-robust", "3d-robust", dict(actuation_noise=0.9), 10),
+         ("noise-free centralized", "centralized", dict(), 10)]
 
 
 def digest(out) -> str:
