@@ -1710,13 +1710,14 @@ def _group_word(ctl, pm):
     return on
 
 
-@njit(cache=True, inline="always")
-def _grouped_sums(ctl, model, act, F, on):
+@njit(cache=True, _nrt=False, internal=True)
+def grouped_sums(W, grp, model, act, F, on):
     """:func:`_replaced_sums` when every module reads as its class (no exception this step) and the
     faces come in at most 63 (class, direction) groups (``ctl.face_grp``): the commanded pumps of all
     groups are one word ``on`` (:func:`_group_word`), so the loop has no table lookup and no branch
-    (it vectorizes)."""
-    W, grp = ctl.face_int, ctl.face_grp
+    (it vectorizes).  W: ``face_int``, grp: ``face_grp``; a function of its own, given only the arrays
+    it reads, so that the trial kernels stay as they were around it (with it inlined, their sensor-noise
+    steps ran 3-6% slower)."""
     dc = s0 = s1 = s2 = s3 = s4 = s5 = 0
     for f in range(np.uint64(F)):
         cur = np.int64((on >> np.uint64(grp[f])) & np.uint64(1))
@@ -1789,7 +1790,8 @@ def _float_pumps(sense, ctl, noise, work, code, lines, key_a, from_table, n_exc,
             if memo[1] != code or memo[2] != lines:     # the groups' pumps: a function of (code, lines)
                 _class_masks(ctl, work, code, high, from_table, work.cls_pmask)
                 memo[1], memo[2], memo[3] = code, lines, _group_word(ctl, work.cls_pmask)
-            dc, s0, s1, s2, s3, s4, s5 = _grouped_sums(ctl, noise.model, act, F, np.uint64(memo[3]))
+            dc, s0, s1, s2, s3, s4, s5 = grouped_sums(ctl.face_int, ctl.face_grp, noise.model, act, F,
+                                                          np.uint64(memo[3]))
         else:
             _class_masks(ctl, work, code, high, from_table, work.cls_pmask)
             dc, s0, s1, s2, s3, s4, s5 = _replaced_sums(ctl, sense, work, noise.model, act, F, high, work.cls_pmask)
