@@ -18,6 +18,10 @@ CORNER = Robot(np.array([(i, j, k) for i in range(3) for j in range(3) for k in 
 CUP = parse_shape_text("XXX\nXXX\nXXX\n---\nXXX\nX.X\nXXX\n", name="cup")
 TEE = parse_shape_text("XXX\n.X.\n.X.", name="T", module_size=0.8)
 ELL3 = parse_shape_text("XX\nX.\n---\nX.\n..", name="L3")
+#: eight modules: the centre of mass on the half-lattice, so its pump sums are exact (the integer
+#: path), and a notch, so some steps have blocked sight lines (the float path)
+U8 = Robot(np.array([(0, 0, 0), (1, 0, 0), (2, 0, 0), (0, 1, 0), (2, 1, 0), (0, 2, 0), (2, 2, 0), (1, 0, 1)]), dim=3,
+           name="U8")
 
 
 def _compare(a, b):
@@ -53,7 +57,8 @@ def test_closed_form_drag_equals_face_by_face(robot):
                                         ("3d-5sp", box((3, 3, 2))), ("centralized", box((4, 3, 2))),
                                         ("3d-2sp", CORNER), ("3d-5sp", CUP), ("3d-0sp", ELL3), ("centralized", CUP),
                                         ("2d-0sp", box((5, 4))), ("2d-1sp", TEE), ("2d-2sp", box((4, 6))),
-                                        ("2d-centralized", TEE)], ids=lambda x: getattr(x, "name", x))
+                                        ("2d-centralized", TEE), ("3d-0sp", U8), ("centralized", U8)],
+                         ids=lambda x: getattr(x, "name", x))
 @pytest.mark.parametrize("pa", [0.0, 0.2])
 def test_noise_free_and_actuation_noise_trials_identical_to_oracle(name, robot, pa):
     p = Params(distance=10.0, duration=100.0, actuation_noise=pa)
@@ -304,6 +309,7 @@ def test_exact_face_units_give_every_float_sum_of_the_pumps():
 def test_the_paper_robots_take_the_integer_pump_sums():
     """The actuation-noise studies' 10^3 box sums the replaced pumps in integers (one vector loop):
     its plans say so for every kernel; a module size that is no power of two keeps the float sums."""
+    assert Plan(U8, controllers.get("3d-0sp"), Params(distance=10.0)).control.exact_sums
     for name in ("3d-2sp", "centralized", "3d-robust"):
         pl = Plan(box((10, 10, 10)), controllers.get(name), Params(actuation_noise=0.5))
         assert pl.control.exact_sums

@@ -1679,28 +1679,6 @@ def _face_delta(ctl, f, nm, tm):
 
 
 @njit(cache=True, inline="always")
-def _replaced_sums(ctl, sense, work, model, act, F, high, pm):
-    """The pumps actuation noise replaces this step, summed in integers: (change of the pump count,
-    s0..s5) with s_j = sum over the faces f of c_f face_int[j, f], c_f = (the pump after the draw
-    act[f], :func:`replaced_state`; the burst model's act reads as replace's) - (face f's commanded
-    pump, :func:`_face_pump`) in {-1, 0, 1}.  For ``exact_sums`` tables (plan.exact_face_units):
-    s_j face_unit[j] is then the float sum of the same terms in any order."""
-    W = ctl.face_int
-    dc = s0 = s1 = s2 = s3 = s4 = s5 = 0
-    for f in range(F):
-        cur = _face_pump(ctl, sense, work, f, high, pm)
-        c = replaced_state(model, act[f], cur) - cur
-        dc += c
-        s0 += c * W[0, f]
-        s1 += c * W[1, f]
-        s2 += c * W[2, f]
-        s3 += c * W[3, f]
-        s4 += c * W[4, f]
-        s5 += c * W[5, f]
-    return dc, s0, s1, s2, s3, s4, s5
-
-
-@njit(cache=True, inline="always")
 def _group_word(ctl, pm):
     """The commanded pump of each (class, direction) group (``ctl.face_grp``) as bit g of one word,
     from the class masks pm (:func:`_class_masks`)."""
@@ -1712,10 +1690,14 @@ def _group_word(ctl, pm):
 
 @njit(cache=True, _nrt=False, internal=True)
 def grouped_sums(W, grp, model, act, F, on):
-    """:func:`_replaced_sums` when every module reads as its class (no exception this step) and the
-    faces come in at most 63 (class, direction) groups (``ctl.face_grp``): the commanded pumps of all
-    groups are one word ``on`` (:func:`_group_word`), so the loop has no table lookup and no branch
-    (it vectorizes).  W: ``face_int``, grp: ``face_grp``; a function of its own, given only the arrays
+    """The pumps actuation noise replaces this step, summed in integers, when every module reads as
+    its class: (change of the pump count, s0..s5) with s_j = sum over the faces f of c_f W[j, f],
+    c_f = (the pump after the draw act[f], :func:`replaced_state`; the burst model's act reads as
+    replace's) - (face f's commanded pump) in {-1, 0, 1}.  For ``exact_sums`` tables
+    (plan.exact_face_units) s_j face_unit[j] is then the float sum of the same terms in any order.
+    The faces come in at most 63 (class, direction) groups (grp: ``face_grp``), whose commanded pumps
+    are one word ``on`` (:func:`_group_word`), so the loop has no table lookup and no branch (it
+    vectorizes).  W: ``face_int``, grp: ``face_grp``; a function of its own, given only the arrays
     it reads, so that the trial kernels stay as they were around it (with it inlined, their sensor-noise
     steps ran 3-6% slower)."""
     dc = s0 = s1 = s2 = s3 = s4 = s5 = 0
@@ -1737,7 +1719,8 @@ def grouped_sums(W, grp, model, act, F, on):
 def _float_pumps(sense, ctl, noise, work, code, lines, key_a, from_table, n_exc, thrust):
     """Pump wrench (into thrust) and count without sensor noise: the class sums (the table or
     ``work.memo_sum``, cached by (rank code, lines): a function of them alone), a correction per exception (a blocked face) and per replaced pump, face by
-    face in floating point (the oracle's order of the same terms)."""
+    face in floating point (the oracle's order of the same terms), or the replaced pumps summed in
+    integers (:func:`grouped_sums`) where every such sum is exact (``ctl.exact_sums``)."""
     high = lines << (2 * ctl.nf)
     if ctl.has_table:
         for j in range(6):
@@ -1775,10 +1758,11 @@ def _float_pumps(sense, ctl, noise, work, code, lines, key_a, from_table, n_exc,
         es = work.exc_sum
         es[0], es[1], es[2], es[3], es[4], es[5], es[6] = t0, t1, t2, t3, t4, t5, float(dc)
     pa = noise.pa
-    if pa > 0.0 and ctl.exact_sums:
-        # the pumps' wrenches are integers times a power of two (plan.exact_face_units): every pump's
-        # change summed in integers, one vector loop over the faces, exactly the float sums below
-        F = ctl.face_mod.shape[0]
+    F = ctl.face_mod.shape[0]
+    if pa > 0.0 and ctl.exact_sums and n_exc == 0 and ctl.face_grp.shape[0] == F:
+        # the pumps' wrenches are integers times a power of two (plan.exact_face_units) and every module
+        # reads as its class: every pump's change summed in integers, one vector loop over the faces,
+        # exactly the float sums below (which remain for the other robots and steps)
         if noise.model == BURST:
             act = work.hit_list
             burst_pass(noise, work, key_a, F, act)
@@ -1786,15 +1770,10 @@ def _float_pumps(sense, ctl, noise, work, code, lines, key_a, from_table, n_exc,
             act = work.act_draw
             actuation_draws(noise, key_a, F, act)
         memo = work.memo
-        if n_exc == 0 and ctl.face_grp.shape[0] == F:
-            if memo[1] != code or memo[2] != lines:     # the groups' pumps: a function of (code, lines)
-                _class_masks(ctl, work, code, high, from_table, work.cls_pmask)
-                memo[1], memo[2], memo[3] = code, lines, _group_word(ctl, work.cls_pmask)
-            dc, s0, s1, s2, s3, s4, s5 = grouped_sums(ctl.face_int, ctl.face_grp, noise.model, act, F,
-                                                          np.uint64(memo[3]))
-        else:
+        if memo[1] != code or memo[2] != lines:         # the groups' pumps: a function of (code, lines)
             _class_masks(ctl, work, code, high, from_table, work.cls_pmask)
-            dc, s0, s1, s2, s3, s4, s5 = _replaced_sums(ctl, sense, work, noise.model, act, F, high, work.cls_pmask)
+            memo[1], memo[2], memo[3] = code, lines, _group_word(ctl, work.cls_pmask)
+        dc, s0, s1, s2, s3, s4, s5 = grouped_sums(ctl.face_int, ctl.face_grp, noise.model, act, F, np.uint64(memo[3]))
         count += dc
         u = ctl.face_unit
         t0, t1, t2 = t0 + float(s0) * u[0], t1 + float(s1) * u[1], t2 + float(s2) * u[2]
@@ -1802,7 +1781,7 @@ def _float_pumps(sense, ctl, noise, work, code, lines, key_a, from_table, n_exc,
     elif pa > 0.0 and noise.model == BURST:
         # two passes: every pump's burst without a branch (burst_pass), then the corrections in face
         # order, each face's c in {-1, 0, 1} added without a branch (a 0 adds +-0: the same sums)
-        act, F = work.hit_list, ctl.face_mod.shape[0]
+        act = work.hit_list
         burst_pass(noise, work, key_a, F, act)
         _class_masks(ctl, work, code, high, from_table, work.cls_pmask)
         for f in range(F):
@@ -1813,7 +1792,7 @@ def _float_pumps(sense, ctl, noise, work, code, lines, key_a, from_table, n_exc,
                 count += c
                 t0, t1, t2, t3, t4, t5 = _add_face(t0, t1, t2, t3, t4, t5, ctl.per_face, f, float(c))
     elif pa > 0.0:
-        hits, act, F = work.hit_list, work.act_draw, ctl.face_mod.shape[0]
+        hits, act = work.hit_list, work.act_draw
         actuation_draws(noise, key_a, F, act)
         _class_masks(ctl, work, code, high, from_table, work.cls_pmask)
         for i in range(nonzero_list(act, F, hits)):
@@ -2070,8 +2049,6 @@ def central_control(cent, g, prev, first, dt, key_a, pa, pa_bits, pa_half_bits, 
             b = mix(z) >> _U11
             z += _GOLDEN
             pump_on[f] = replaced_state(model, actuation_draw(b, pa_bits, pa_half_bits), pump_on[f])
-    # the wrench: the active pumps' rows in face order (the other faces' terms are zeros, which
-    # change no sum that starts at +0), listed without a branch into on_list (F,)
     if cent.exact_sums:                 # integers (plan.exact_face_units): the same sums, a vector loop
         W, u = cent.face_int, cent.face_unit
         count = s0 = s1 = s2 = s3 = s4 = s5 = 0
@@ -2088,6 +2065,8 @@ def central_control(cent, g, prev, first, dt, key_a, pa, pa_bits, pa_half_bits, 
         thrust[0], thrust[1], thrust[2] = float(s0) * u[0], float(s1) * u[1], float(s2) * u[2]
         thrust[3], thrust[4], thrust[5] = float(s3) * u[3], float(s4) * u[4], float(s5) * u[5]
         return count
+    # else the wrench: the active pumps' rows in face order (the other faces' terms are zeros, which
+    # change no sum that starts at +0), listed without a branch into on_list (F,)
     count = nonzero_list(pump_on, F, on_list)
     t0 = t1 = t2 = t3 = t4 = t5 = 0.0
     for i in range(count):
