@@ -55,12 +55,9 @@ MUTATIONS = {
     "flip-as-replace": ([(K, "    if model == FLIP:\n        return cur ^ np.int64(a != 0)",
                           "    if False:\n        return cur ^ np.int64(a != 0)")],
                         ["tests/test_noise_models.py::test_actuation_noise_models_give_the_oracle_trials"]),
-    "pump-sums-swap": ([(K, "        s3 += np.int64(c32 * W[3, f])\n        s4 += np.int64(c32 * W[4, f])",
-                         "        s3 += np.int64(c32 * W[4, f])\n        s4 += np.int64(c32 * W[3, f])")],
-                       ["tests/test_engine.py::test_noise_free_and_actuation_noise_trials_identical_to_oracle"]),
-    "central-sums-swap": ([(K, "            s3 += np.int64(o32 * W[3, f])\n            s4 += np.int64(o32 * W[4, f])",
-                            "            s3 += np.int64(o32 * W[4, f])\n            s4 += np.int64(o32 * W[3, f])")],
-                          ["tests/test_engine.py::test_noise_free_and_actuation_noise_trials_identical_to_oracle"]),
+    "int-sums-swap": ([(K, "s3 + np.int64(c * face_int[3, f]), s4 + np.int64(c * face_int[4, f])",
+                        "s3 + np.int64(c * face_int[4, f]), s4 + np.int64(c * face_int[3, f])")],
+                      ["tests/test_engine.py::test_noise_free_and_actuation_noise_trials_identical_to_oracle"]),
 }
 
 

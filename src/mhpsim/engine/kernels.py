@@ -886,6 +886,14 @@ def class_pumps(ctl, cls_idx, lines, cls_pmask, thrust):
 
 
 @njit(cache=True, inline="always")
+def _add_face_int(s0, s1, s2, s3, s4, s5, face_int, f, c):
+    """(s0..s5) + c * face_int[:, f] (int64 sums of int32 products: |face_int| < 2^31, c in {-1, 0, 1};
+    the integer twin of :func:`_add_face`, plan.exact_face_units)."""
+    return (s0 + np.int64(c * face_int[0, f]), s1 + np.int64(c * face_int[1, f]), s2 + np.int64(c * face_int[2, f]),
+            s3 + np.int64(c * face_int[3, f]), s4 + np.int64(c * face_int[4, f]), s5 + np.int64(c * face_int[5, f]))
+
+
+@njit(cache=True, inline="always")
 def _add_face(t0, t1, t2, t3, t4, t5, per_face, f, c):
     """(t0..t5) + c * per_face[f] (six scalars, kept out of memory in the callers' loops)."""
     return (t0 + c * per_face[f, 0], t1 + c * per_face[f, 1], t2 + c * per_face[f, 2],
@@ -1705,13 +1713,7 @@ def grouped_sums(W, grp, model, act, F, on):
         cur = np.int64((on >> np.uint64(grp[f])) & np.uint64(1))
         c = replaced_state(model, act[f], cur) - cur
         dc += c
-        c32 = np.int32(c)                   # int32 products (|face_int| < 2^31), int64 sums
-        s0 += np.int64(c32 * W[0, f])
-        s1 += np.int64(c32 * W[1, f])
-        s2 += np.int64(c32 * W[2, f])
-        s3 += np.int64(c32 * W[3, f])
-        s4 += np.int64(c32 * W[4, f])
-        s5 += np.int64(c32 * W[5, f])
+        s0, s1, s2, s3, s4, s5 = _add_face_int(s0, s1, s2, s3, s4, s5, W, f, np.int32(c))
     return dc, s0, s1, s2, s3, s4, s5
 
 
@@ -2055,13 +2057,7 @@ def central_control(cent, g, prev, first, dt, key_a, pa, pa_bits, pa_half_bits, 
         for f in range(np.uint64(F)):
             on = pump_on[f]
             count += on
-            o32 = np.int32(on)
-            s0 += np.int64(o32 * W[0, f])
-            s1 += np.int64(o32 * W[1, f])
-            s2 += np.int64(o32 * W[2, f])
-            s3 += np.int64(o32 * W[3, f])
-            s4 += np.int64(o32 * W[4, f])
-            s5 += np.int64(o32 * W[5, f])
+            s0, s1, s2, s3, s4, s5 = _add_face_int(s0, s1, s2, s3, s4, s5, W, f, np.int32(on))
         thrust[0], thrust[1], thrust[2] = float(s0) * u[0], float(s1) * u[1], float(s2) * u[2]
         thrust[3], thrust[4], thrust[5] = float(s3) * u[3], float(s4) * u[4], float(s5) * u[5]
         return count
