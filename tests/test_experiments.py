@@ -205,3 +205,86 @@ def test_results_equal_the_concatenated_chunk_frames(tmp_path):
     got = load_results(tmp_path / "r")
     pd.testing.assert_frame_equal(got, ref)
     pd.testing.assert_frame_equal(got, df)
+
+
+SHARED = """
+name = "shared"
+controllers = ["3d-0sp", "3d-robust"]
+trials = 6
+seed = 2
+[base]
+size = [3, 3, 3]
+distance = 8.0
+duration = 40.0
+[[settings]]
+label = "a"
+[[settings]]
+label = "b (flip, no noise)"
+noise_model = "flip"
+[[settings]]
+label = "c (actuation 0.2)"
+actuation_noise = 0.2
+[[settings]]
+label = "d (burst, no noise)"
+noise_model = "burst"
+noise_hold = 0.5
+"""
+
+
+def _computed(study, chunk_size):
+    """Every chunk run on the engine (run_chunk), in the runner's row order: the reference for copies."""
+    from mhpsim.studies.runner import rows_frame, run_chunk
+    rows = [r for c in chunks(study, chunk_size) for r in run_chunk(study.as_dict(), (c.setting, c.controller, c.first, c.n))]
+    df = rows_frame(rows)
+    order = {c: i for i, c in enumerate(study.controllers)}
+    df = df.assign(_c=df["controller"].map(order)).sort_values(["setting", "_c", "trial"], kind="stable")
+    df = df.drop(columns="_c").reset_index(drop=True)
+    df["contact_region"] = df["contact_region"].where(df["contact_region"].notna(), None)
+    return df
+
+
+def test_noise_model_without_noise_changes_no_trial():
+    """trial_key leaves the noise model out when no noise is on: every model gives the same trials then
+    (Boolean, stateful and centralized controllers, a box and a shape)."""
+    import mhpsim
+    engine_cols = ["success", "reached", "time", "pump_seconds", "final_distance", "contact_faces", "q0"]
+    for robot in (mhpsim.box((3, 3, 3)), mhpsim.shape("cup")):
+        for ctl in ("3d-0sp", "3d-robust", "centralized"):
+            ref = None
+            for model, hold in (("replace", 0.0), ("flip", 0.0), ("held", 0.0), ("burst", 0.5), ("burst", 30.0)):
+                p = mhpsim.Params(distance=8.0, duration=60.0, noise_model=model, noise_hold=hold)
+                df = mhpsim.run(robot, ctl, p, trials=4, seed=3)[engine_cols]
+                if ref is None:
+                    ref = df
+                pd.testing.assert_frame_equal(df, ref)
+
+
+def test_shared_trials_are_computed_once_and_copied_exactly(tmp_path, monkeypatch):
+    """Chunks with the same trials (settings a, b, d: no noise, so the noise model does not count) are
+    run once and copied with their own labels and parameters; the table equals running every chunk,
+    in one study and across the studies of one run (a shared TrialStore, as reproduce uses)."""
+    from mhpsim.studies import runner
+    p = tmp_path / "shared.toml"
+    p.write_text(SHARED)
+    study = load_toml(p)
+    ran = []
+    real = runner.run_chunk
+    monkeypatch.setattr(runner, "run_chunk", lambda sd, c, threads=None: ran.append(c) or real(sd, c, threads))
+    df = run_study(study, tmp_path / "one", workers=1, quiet=True, chunk_size=3)
+    assert len(ran) == 2 * 2 * 2              # settings a and c, two controllers, two chunks each
+    ref = _computed(study, 3)
+    pd.testing.assert_frame_equal(df, ref)
+    assert set(df[df.setting == 1]["noise_model"]) == {"flip"} and set(df[df.setting == 3]["noise_hold"]) == {0.5}
+    # two studies of one run: the second computes nothing it shares with the first
+    other = study.with_(name="shared-2", settings=study.settings[2:])
+    store = runner.TrialStore()
+    for st in (study, other):
+        store.expect(runner.trial_key(st, c) for c in chunks(st, 3))
+    ran.clear()
+    a = run_study(study, tmp_path / "a", workers=1, quiet=True, chunk_size=3, store=store)
+    b = run_study(other, tmp_path / "b", workers=1, quiet=True, chunk_size=3, store=store)
+    assert len(ran) == 8 and not store.rows
+    pd.testing.assert_frame_equal(a, ref)
+    ran.clear()
+    pd.testing.assert_frame_equal(b, _computed(other, 3))
+    assert set(b["study"]) == {"shared-2"} and list(b["label"].unique()) == ["c (actuation 0.2)", "d (burst, no noise)"]

@@ -18,7 +18,7 @@ from mhpsim.studies.claimbook import CLAIMS, analysis_facts
 from mhpsim.studies.claims import FAILS, HOLDS, MISSING, PARTLY, Claim, grade, relabel
 from mhpsim.studies.figures import plot_study, summary_table
 from mhpsim.studies.render import markdown, page
-from mhpsim.studies.runner import Study, builtin, load_results, run_study
+from mhpsim.studies.runner import Study, TrialStore, builtin, chunks, load_results, run_study, trial_key
 
 __all__ = ["reproduce", "regrade", "grade_tables", "studies", "variant", "NOISE_VARIANTS", "QUICK_LEVELS",
            "HOLDS", "PARTLY", "FAILS", "MISSING"]
@@ -117,8 +117,13 @@ def reproduce(out, quick: bool = False, trials: int | None = None, workers=None,
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
     done = []
-    for st in studies(quick, trials):
-        df = run_study(st, out / st.name, workers=workers, scheduler=scheduler, dask_local=dask_local, quiet=quiet)
+    todo = studies(quick, trials)
+    store = TrialStore()            # trials two studies share are computed once (docs/studies.md)
+    for st in todo:
+        store.expect(trial_key(st, c) for c in chunks(st))
+    for st in todo:
+        df = run_study(st, out / st.name, workers=workers, scheduler=scheduler, dask_local=dask_local, quiet=quiet,
+                       store=store)
         done.append((st, df))
     return _write(out, done, quick, t0)
 

@@ -17,6 +17,7 @@ configuration under an existing directory is refused.
 """
 from __future__ import annotations
 
+import functools
 import hashlib
 import itertools
 import json
@@ -313,10 +314,17 @@ def run_chunk(study_dict: dict, chunk: tuple, threads: int | None = None) -> lis
     from mhpsim.engine.trials import run_trials
     study = Study.from_dict(study_dict)
     i, cname, first, n = chunk
+    robot, params = _resolved(study.settings[i])
+    rows = run_trials(robot, registry.get(cname), params, trials=n, seed=study.seed, first_trial=first,
+                      threads=threads)
+    return _decorated(study, i, rows)
+
+
+def _decorated(study: Study, i: int, rows: list[dict]) -> list[dict]:
+    """The engine's trial rows of setting i with the study's own columns (study, setting, label, the
+    shape's geometry, size, goal speed) and the setting's parameters (:meth:`Params.as_dict`)."""
     setting = study.settings[i]
     robot, params = _resolved(setting)
-    ctl = registry.get(cname)
-    rows = run_trials(robot, ctl, params, trials=n, seed=study.seed, first_trial=first, threads=threads)
     speed = goal_speed(params)
     geometry = {}
     if "shape" in setting:
@@ -328,7 +336,84 @@ def run_chunk(study_dict: dict, chunk: tuple, threads: int | None = None) -> lis
              "size": [int(v) for v in robot.extent[: robot.dim]],
              "modules_per_side": int(robot.extent[0]),
              "goal_speed": speed, "goal_speed_vinf": speed / terminal_speed(params.drag)}
-    return [{**extra, **r} for r in rows]
+    own = params.as_dict()
+    out = []
+    for r in rows:              # a copied row (TrialStore) holds another study's columns: replaced, in place
+        d = {**extra, **r}
+        d.update(extra)
+        d.update(own)
+        out.append(d)
+    return out
+
+
+# ---------------------------------------------------------------- the same trials, computed once
+def trial_key(study: Study, chunk: Chunk) -> str:
+    """What a chunk's trials are a function of (docs/studies.md "The same trials once"): the robot
+    (size or shape, module size), every parameter, the controller (name and definition digest), the
+    seed and the trial indices.  With no sensor and no actuation noise the noise model and hold time
+    change nothing and are left out (``test_noise_model_without_noise_changes_no_trial``)."""
+    from mhpsim import controllers as registry
+    s = _setting_key(json.dumps(study.settings[chunk.setting], sort_keys=True, default=str))
+    ctl = registry.get(chunk.controller)
+    return f"{s}|{chunk.controller}|{_digest_of(ctl)}|{study.seed}|{chunk.first}|{chunk.n}"
+
+
+_DIGESTS: dict = {}
+
+
+def _digest_of(ctl) -> str:
+    """controller_digest, kept per controller object (a registry entry is built once)."""
+    hit = _DIGESTS.get(id(ctl))
+    if hit is None or hit[0] is not ctl:
+        if len(_DIGESTS) >= 256:            # controllers read from files are new objects each time
+            _DIGESTS.clear()
+        hit = _DIGESTS[id(ctl)] = (ctl, controller_digest(ctl))
+    return hit[1]
+
+
+@functools.lru_cache(maxsize=4096)
+def _setting_key(setting_json: str) -> str:
+    from mhpsim.model.params import Params
+    setting = json.loads(setting_json)
+    full = {**DEFAULTS, **{k: v for k, v in setting.items() if k not in ("label", "controllers")}}
+    robot = {"module_size": full.pop("module_size"), "size": list(full.pop("size"))}
+    if "shape" in full:
+        robot = {"module_size": robot["module_size"], "shape": full.pop("shape")}
+    p = Params(**full).as_dict()
+    if not p["actuation_noise"] and not p["sensor_noise"]:
+        del p["noise_model"], p["noise_hold"]
+    return json.dumps([robot, p], sort_keys=True, default=str)
+
+
+class TrialStore:
+    """Rows of finished chunks kept in memory for the chunks still to come with the same
+    :func:`trial_key` (in one study, or in the later studies of ``reproduce``): those are copied
+    (:func:`_decorated` with their own study's columns) instead of run again.  ``expect(keys)``
+    counts the uses to come, so rows are kept only as long as some chunk will read them."""
+
+    def __init__(self):
+        self.uses: dict = {}
+        self.rows: dict = {}
+
+    def expect(self, keys) -> None:
+        for k in keys:
+            self.uses[k] = self.uses.get(k, 0) + 1
+
+    def offer(self, key: str, rows: list[dict]) -> None:
+        """Rows of a chunk just written (the use it was itself counted for is spent)."""
+        left = self.uses.get(key, 1) - 1
+        self.uses[key] = left
+        if left > 0:
+            self.rows[key] = rows
+        else:
+            self.rows.pop(key, None)
+
+    def take(self, key: str):
+        """The rows of an earlier chunk with this key (spending one use), or None."""
+        rows = self.rows.get(key)
+        if rows is not None:
+            self.offer(key, rows)
+        return rows
 
 
 # ---------------------------------------------------------------- run directory
@@ -554,8 +639,13 @@ def _cost(study: Study, chunk: Chunk) -> float:
 
 
 def run_study(study: Study, out, workers: int | None = None, scheduler: str | None = None,
-              dask_local: int | None = None, quiet: bool = False, chunk_size: int = CHUNK):
-    """Run (or resume) a study into directory ``out``; returns the results DataFrame."""
+              dask_local: int | None = None, quiet: bool = False, chunk_size: int = CHUNK,
+              store: TrialStore | None = None):
+    """Run (or resume) a study into directory ``out``; returns the results DataFrame.
+
+    Chunks with the same trials (:func:`trial_key`) are computed once and copied; ``store`` (a
+    :class:`TrialStore` whose ``expect`` has counted them) carries the rows across the studies of
+    one run (``reproduce``), else one is made for this study."""
     if out is None or not str(out).strip():
         raise MhpsimError("run directory: empty path")
     out = Path(out)
@@ -563,16 +653,29 @@ def run_study(study: Study, out, workers: int | None = None, scheduler: str | No
     cfg = config_of(study, chunk_size)
     out.mkdir(parents=True, exist_ok=True)
     with _Lock(out):
-        return _run_locked(study, out, cfg, workers, scheduler, dask_local, quiet, chunk_size)
+        return _run_locked(study, out, cfg, workers, scheduler, dask_local, quiet, chunk_size, store)
 
 
-def _run_locked(study, out, cfg, workers, scheduler, dask_local, quiet, chunk_size):
+def _run_locked(study, out, cfg, workers, scheduler, dask_local, quiet, chunk_size, store):
     _prepare(out, cfg, study)
     for stale in (out / "chunks").glob(".*.tmp"):       # half-written by a killed run: redone below
         stale.unlink(missing_ok=True)
     finished_keys = _done(out, repair=True)
     todo = [c for c in chunks(study, chunk_size) if c.key not in finished_keys]
     todo.sort(key=lambda c: -_cost(study, c))      # longest first: shorter tail in parallel
+    if store is None:
+        store = TrialStore()
+        store.expect(trial_key(study, c) for c in todo)
+    keys = {c: trial_key(study, c) for c in todo}
+    copies: dict = {}                   # the chunks whose trials an earlier chunk of this run computes
+    run, first = [], {}
+    for c in todo:
+        k = keys[c]
+        if k in store.rows or k in first:
+            copies.setdefault(k, []).append(c)
+        else:
+            first[k] = c
+            run.append(c)
     total = study.trials * sum(len(controllers_of(study, i)) for i in range(len(study.settings)))
     done_trials = total - sum(c.n for c in todo)
     bar = _progress(total, quiet)
@@ -581,7 +684,7 @@ def _run_locked(study, out, cfg, workers, scheduler, dask_local, quiet, chunk_si
     t0 = time.perf_counter()
     count = [done_trials]
 
-    def finished(chunk, rows):
+    def written(chunk, rows):
         _write_chunk(out, chunk, rows)
         count[0] += chunk.n
         if bar is not None:
@@ -590,6 +693,19 @@ def _run_locked(study, out, cfg, workers, scheduler, dask_local, quiet, chunk_si
             el = time.perf_counter() - t0
             print(f"[{study.name}] {count[0]}/{total} trials ({chunk.key} done, {el:.0f} s)", file=sys.stderr, flush=True)
 
+    def copy(k):
+        for c in copies.pop(k, ()):
+            written(c, _decorated(study, c.setting, store.take(k)))
+
+    def finished(chunk, rows):
+        written(chunk, rows)
+        k = keys[chunk]
+        store.offer(k, rows)
+        copy(k)
+
+    for k in [k for k in copies if k in store.rows]:   # computed by an earlier study of this run
+        copy(k)
+    todo = run
     sd = study.as_dict()
     if todo:
         if scheduler or dask_local:
