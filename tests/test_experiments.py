@@ -288,3 +288,9 @@ def test_shared_trials_are_computed_once_and_copied_exactly(tmp_path, monkeypatc
     ran.clear()
     pd.testing.assert_frame_equal(b, _computed(other, 3))
     assert set(b["study"]) == {"shared-2"} and list(b["label"].unique()) == ["c (actuation 0.2)", "d (burst, no noise)"]
+    # worker processes, and a resumed run whose chunks' sources are on disk only: the same table
+    monkeypatch.setattr(runner, "run_chunk", real)        # (workers import it by name)
+    pd.testing.assert_frame_equal(run_study(study, tmp_path / "two", workers=2, quiet=True, chunk_size=3), ref)
+    for key in ("s001-3d-0sp-t00000", "s000-3d-robust-t00003"):   # a copy and a computed chunk
+        (tmp_path / "two" / "chunks" / f"{key}.parquet").unlink()
+    pd.testing.assert_frame_equal(run_study(study, tmp_path / "two", workers=1, quiet=True, chunk_size=3), ref)
