@@ -58,6 +58,8 @@ MUTATIONS = {
     "int-sums-swap": ([(K, "s3 + np.int64(c * face_int[3, f]), s4 + np.int64(c * face_int[4, f])",
                         "s3 + np.int64(c * face_int[4, f]), s4 + np.int64(c * face_int[3, f])")],
                       ["tests/test_engine.py::test_noise_free_and_actuation_noise_trials_identical_to_oracle"]),
+    "meets-narrow": ([("engine/visibility.py", "    return lo <= hi\n", "    return lo < hi - 0.1\n")],
+                     ["tests/test_visibility.py::test_table_verdicts_agree_with_the_traversal"]),
 }
 
 

@@ -119,3 +119,24 @@ def test_trials_identical_without_the_tables(name, ctl_name):
     b, _ = blind.run(5, idx, q0, threads=1)
     for field in ("done_step", "reached", "final_dist", "pump_count", "final_g", "status"):
         np.testing.assert_array_equal(getattr(a, field), getattr(b, field), err_msg=field)
+
+
+def test_a_bin_is_met_where_a_point_of_the_cube_looks_through_it_and_not_far_from_it():
+    """visibility._meets against sampled points: wherever a sampled point of the box has its direction
+    in the bin, the bin is met (the marking stays conservative); and a cell beside the plane (depths
+    from 0) far out along +x does not meet a bin of directions along +y (its bounding rectangle does)."""
+    rng = np.random.default_rng(3)
+    edges = np.array([-np.inf, -4.0, -1.0, -0.25, 0.0, 0.3, 1.0, 3.0, 31.0, np.inf])
+    for _ in range(300):
+        x0, y0 = rng.integers(-6, 6, 2) - 0.5
+        z0 = float(rng.choice([0.0, 0.0, 1.0, 3.0]))
+        pts = np.column_stack([rng.uniform(x0, x0 + 1, 4000), rng.uniform(y0, y0 + 1, 4000), rng.uniform(z0, z0 + 1, 4000)])
+        pts = pts[pts[:, 2] > 0]
+        tx, ty = pts[:, 0] / pts[:, 2], pts[:, 1] / pts[:, 2]
+        for i in range(len(edges) - 1):
+            for j in range(len(edges) - 1):
+                seen = ((tx >= edges[i]) & (tx <= edges[i + 1]) & (ty >= edges[j]) & (ty <= edges[j + 1])).any()
+                if seen:
+                    assert visibility._meets(edges[i], edges[i + 1], edges[j], edges[j + 1], x0, x0 + 1, y0, y0 + 1, z0, z0 + 1)
+    assert not visibility._meets(-0.25, 0.3, 3.0, 31.0, 7.5, 8.5, -0.5, 0.5, 0.0, 1.0)
+    assert visibility._meets(7.0, 31.0, -1.0, 1.0, 7.5, 8.5, -0.5, 0.5, 0.0, 1.0)

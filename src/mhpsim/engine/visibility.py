@@ -13,6 +13,13 @@ The marking is conservative, so the readings are exactly those of the traversal:
 * the ratios of the points of a cell (its cube widened by 1e-9 on every side, depth
   clipped to z >= 0) lie in a rectangle: [min x / z, max x / z] x [min y / z, max y / z]
   over the cube; every bin the rectangle touches (widened by 1e-9 in s) is marked;
+* a cell of the layer beside the face's plane (its depths reach 0) has unbounded ratios, and its
+  rectangle spans whole rows and columns of the table, far wider than the directions it covers:
+  there a bin of the rectangle is marked only where some point of the widened cube has its direction
+  in the bin widened by 1e-9 (:func:`_meets`: the ratio bounds are linear conditions on the depth,
+  met by an interval of depths; exact, so still conservative). On ``random-1000-s10`` this leaves 56%
+  of the bins marked instead of 61% and spares about 30 of the 50 traversals a step that found a
+  grazing sight line clear (docs/performance.md);
 * only cells with a part in front of the face's plane are considered (the traversal
   only steps forward along the normal);
 * a bin is also given a depth beyond which it is surely blocked: the deepest point at which
@@ -101,6 +108,35 @@ def _entry_depth(tx, ty, x0, x1, y0, y1, z0, z1):
     return lo if lo < hi else np.inf
 
 
+@njit(cache=True, inline="always")
+def _meets(a, b, c, d, x0, x1, y0, y1, z0, z1):
+    """Whether some point (x, y, z) of the box [x0, x1] x [y0, y1] x [z0, z1] (0 <= z0 <= z1) has its
+    direction in the bin a <= x / z <= b, c <= y / z <= d (bounds may be infinite): each ratio bound is
+    a linear condition on z, so the depths that qualify are an interval; z = 0 stands for its limit
+    (x = y = 0 there).  The bounding rectangle of a cell's ratios (:func:`_ratio_range`) is much wider
+    than the cell's directions for a cell beside the face's plane (its ratios are unbounded); this
+    keeps such a cell from marking every bin of that rectangle."""
+    lo, hi = z0, z1
+    for (p, q, u0, u1) in ((a, b, x0, x1), (c, d, y0, y1)):
+        # p z <= u1: z <= u1 / p (p > 0), z >= u1 / p (p < 0), u1 >= 0 (p = 0); p = -inf: always
+        if p > -np.inf:
+            if p > 0.0:
+                hi = min(hi, u1 / p)
+            elif p < 0.0:
+                lo = max(lo, u1 / p)
+            elif u1 < 0.0:
+                return False
+        # q z >= u0: z >= u0 / q (q > 0), z <= u0 / q (q < 0), u0 <= 0 (q = 0); q = +inf: always
+        if q < np.inf:
+            if q > 0.0:
+                lo = max(lo, u0 / q)
+            elif q < 0.0:
+                hi = min(hi, u0 / q)
+            elif u0 > 0.0:
+                return False
+    return lo <= hi
+
+
 @njit(cache=True)
 def _tables(cells, occ_mod, occ_face, nb, words, marks, depth, order, sure, far):
     """Fill marks and depth; ``order`` (6, N): the cells by depth along each face direction
@@ -140,6 +176,9 @@ def _tables(cells, occ_mod, occ_face, nb, words, marks, depth, order, sure, far)
             by0, by1 = _bin(_squash(ty0) - _EPS, nb), _bin(_squash(ty1) + _EPS, nb)
             for by in range(by0, by1 + 1):
                 for bx in range(bx0, bx1 + 1):
+                    if z0 <= 0.0 and not _meets(edge[bx] - _EPS, edge[bx + 1] + _EPS, edge[by] - _EPS, edge[by + 1] + _EPS,
+                                                x0 - _EPS, x0 + 1.0 + _EPS, y0 - _EPS, y0 + 1.0 + _EPS, z0e, z1e):
+                        continue                        # a cell beside the plane: only the bins its directions reach
                     k = by * nb + bx
                     w = marks[o, k >> 6]
                     bit = one << np.uint64(k & 63)
