@@ -294,3 +294,13 @@ def test_shared_trials_are_computed_once_and_copied_exactly(tmp_path, monkeypatc
     for key in ("s001-3d-0sp-t00000", "s000-3d-robust-t00003"):   # a copy and a computed chunk
         (tmp_path / "two" / "chunks" / f"{key}.parquet").unlink()
     pd.testing.assert_frame_equal(run_study(study, tmp_path / "two", workers=1, quiet=True, chunk_size=3), ref)
+
+
+def test_a_store_that_expected_nothing_still_gives_every_chunk(tmp_path):
+    """A TrialStore passed without ``expect`` keeps no rows: the chunks it cannot copy are run."""
+    from mhpsim.studies import runner
+    p = tmp_path / "shared.toml"
+    p.write_text(SHARED)
+    study = load_toml(p)
+    df = run_study(study, tmp_path / "r", workers=1, quiet=True, chunk_size=3, store=runner.TrialStore())
+    pd.testing.assert_frame_equal(df, _computed(study, 3))

@@ -695,7 +695,9 @@ def _run_locked(study, out, cfg, workers, scheduler, dask_local, quiet, chunk_si
 
     def copy(k):
         for c in copies.pop(k, ()):
-            written(c, _decorated(study, c.setting, store.take(k)))
+            rows = store.take(k)            # (None only from a store that did not expect this chunk: run it)
+            written(c, _decorated(study, c.setting, rows) if rows is not None
+                    else run_chunk(study.as_dict(), (c.setting, c.controller, c.first, c.n)))
 
     def finished(chunk, rows):
         written(chunk, rows)
