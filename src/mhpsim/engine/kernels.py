@@ -1610,6 +1610,8 @@ def _boolean_control(sense, geom, ctl, noise, g, key_s, key_a, work, thrust, rec
             pass                            # every surface module's lines are in already
         elif n_exc == 0 and not int_noisy and ctl.has_table:
             lines = ctl.tab_lines[code]
+        elif ctl.n_lines == 0:
+            lines = 0                       # no line to drive (3D-0SP): the exceptions need no look
         else:
             # only classes whose inputs drive a line can add to the OR: listed once per rank code
             drv = work.drv_cls
