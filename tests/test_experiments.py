@@ -304,3 +304,6 @@ def test_a_store_that_expected_nothing_still_gives_every_chunk(tmp_path):
     study = load_toml(p)
     df = run_study(study, tmp_path / "r", workers=1, quiet=True, chunk_size=3, store=runner.TrialStore())
     pd.testing.assert_frame_equal(df, _computed(study, 3))
+    with pytest.raises(MhpsimError, match="store must be a runner.TrialStore"):
+        run_study(study, tmp_path / "bad", store={"rows": {}})
+    assert not (tmp_path / "bad").exists()                 # refused before the directory is made

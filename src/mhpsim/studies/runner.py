@@ -337,13 +337,8 @@ def _decorated(study: Study, i: int, rows: list[dict]) -> list[dict]:
              "modules_per_side": int(robot.extent[0]),
              "goal_speed": speed, "goal_speed_vinf": speed / terminal_speed(params.drag)}
     own = params.as_dict()
-    out = []
-    for r in rows:              # a copied row (TrialStore) holds another study's columns: replaced, in place
-        d = {**extra, **r}
-        d.update(extra)
-        d.update(own)
-        out.append(d)
-    return out
+    # a copied row (TrialStore) holds another study's columns: replaced in place (a key keeps its first place)
+    return [{**extra, **r, **extra, **own} for r in rows]
 
 
 # ---------------------------------------------------------------- the same trials, computed once
@@ -648,6 +643,8 @@ def run_study(study: Study, out, workers: int | None = None, scheduler: str | No
     one run (``reproduce``), else one is made for this study."""
     if out is None or not str(out).strip():
         raise MhpsimError("run directory: empty path")
+    if store is not None and not isinstance(store, TrialStore):
+        raise MhpsimError(f"store must be a runner.TrialStore or None, got {type(store).__name__} {store!r:.40}")
     out = Path(out)
     validate(study)
     cfg = config_of(study, chunk_size)
@@ -663,10 +660,10 @@ def _run_locked(study, out, cfg, workers, scheduler, dask_local, quiet, chunk_si
     finished_keys = _done(out, repair=True)
     todo = [c for c in chunks(study, chunk_size) if c.key not in finished_keys]
     todo.sort(key=lambda c: -_cost(study, c))      # longest first: shorter tail in parallel
+    keys = {c: trial_key(study, c) for c in todo}
     if store is None:
         store = TrialStore()
-        store.expect(trial_key(study, c) for c in todo)
-    keys = {c: trial_key(study, c) for c in todo}
+        store.expect(keys.values())
     copies: dict = {}                   # the chunks whose trials an earlier chunk of this run computes
     run, first = [], {}
     for c in todo:
