@@ -22,6 +22,7 @@ def _params(model, **kw):
 
 @pytest.mark.parametrize("model,name,robot", [("flip", "3d-2sp", box((3, 2, 3))), ("flip", "centralized", box((3, 3, 2))),
                                               ("held", "3d-0sp", CUP), ("held", "2d-1sp", box((4, 3))),
+                                              ("held", "3d-2sp", box((3, 2, 3))), ("held", "centralized", box((3, 3, 2))),
                                               ("burst", "3d-2sp", box((3, 2, 3))), ("burst", "centralized", box((3, 3, 2))),
                                               ("burst", "2d-1sp", box((4, 3)))],
                          ids=lambda x: getattr(x, "name", x))
@@ -45,7 +46,8 @@ def _z(a, b):
     ("replace", "3d-2sp", box((3, 3, 3)), 0.2, 0.0, False), ("flip", "3d-2sp", box((3, 3, 3)), 0.2, 0.0, False),
     ("held", "3d-2sp", box((3, 3, 3)), 0.2, 0.0, False), ("burst", "3d-2sp", box((3, 3, 3)), 0.2, 0.0, False),
     ("flip", "3d-5sp", CUP, 0.1, 0.2, True), ("held", "3d-5sp", CUP, 0.1, 0.2, True),
-    ("burst", "2d-2sp", box((4, 3)), 0.3, 0.1, False), ("held", "2d-2sp", box((4, 3)), 0.3, 0.1, False)],
+    ("burst", "2d-2sp", box((4, 3)), 0.3, 0.1, False), ("held", "2d-2sp", box((4, 3)), 0.3, 0.1, False),
+    ("replace", "3d-nonconvex", box((3, 3, 3)), 0.3, 0.0, False), ("held", "3d-nonconvex", box((3, 3, 3)), 0.2, 0.1, True)],
     ids=lambda x: getattr(x, "name", x))
 def test_one_step_distribution_matches_the_oracle(model, name, robot, ps, pa, contact):
     ctl = controllers.get(name)
@@ -59,7 +61,9 @@ def test_one_step_distribution_matches_the_oracle(model, name, robot, ps, pa, co
                                    np.uint64(1), np.arange(n, dtype=np.int64), 3, count, lines, wrench, False)
     trials = np.arange(n)
     c, d = oracle.sense(robot, p, np.broadcast_to(g, (n, 3)).copy(), 2, trials, 3)
-    pumps, ref_lines, _ = oracle.boolean_act(robot, ctl, c, d)
+    state = np.broadcast_to(np.array(getattr(ctl, "state_init", ()), bool),
+                            (n, robot.n_modules, len(getattr(ctl, "state_names", ())))).copy()   # its first step
+    pumps, ref_lines, _ = oracle.boolean_act(robot, ctl, c, d, state)
     if pa > 0:
         pumps = oracle._noisy(p, pumps, 2, trials, 3, rng.ACTUATION, rng.HELD_ACTUATION, pumps.shape[1])
     ref_w = pumps.astype(float) @ face_wrenches(robot, p)
@@ -86,6 +90,46 @@ def test_sensor_flip_at_p_is_replace_at_2p():
     assert _z(out["flip"][0].astype(float), out["replace"][0].astype(float)) < 4.5
     for s in range(4):
         assert _z((out["flip"][1] == s).astype(float), (out["replace"][1] == s).astype(float)) < 4.5
+
+
+def _echo():
+    """3D-2SP with one state bit per line, each the line's last value (a line memory), and an extra pump on
+    face 2 in the step where line 1 turns on: its pumps differ between two steps of one rank code."""
+    c = controllers.get("3d-2sp")
+    eqs = {t: c.equations[t].text for t in list(c.line_names) + [f"p{i + 1}" for i in range(c.n_faces)]}
+    eqs["p2"] = f"({eqs['p2']}) | (b1 & ~m1)"
+    from mhpsim.controllers.boolean import from_text
+    return from_text("dim: 3\nstate: m1 m2\nm1' = b1\nm2' = b2\n" + "\n".join(f"{t} = {e}" for t, e in eqs.items())
+                     + "\n", name="echo")
+
+
+@pytest.mark.parametrize("name,robot,ps,pa,contact", [
+    ("3d-2sp", box((4, 3, 3)), 0.02, 0.0, False), ("3d-0sp", box((3, 3, 3)), 0.05, 0.3, True),
+    ("3d-5sp", box((3, 4, 3)), 0.0, 0.4, False), ("3d-nonconvex", box((4, 4, 3)), 0.3, 0.1, False),
+    ("echo", box((3, 3, 4)), 0.0, 0.2, False), ("2d-2sp", box((4, 3)), 0.3, 0.2, False),
+    ("3d-2sp", CUP, 0.2, 0.2, False)],
+    ids=lambda x: getattr(x, "name", x))
+def test_held_draws_made_once_give_the_same_trials(name, robot, ps, pa, contact):
+    """The held model's draws are the trial's, so the engine makes them once and keeps each step's control
+    per (rank code, state) (kernels.held_control, pump_draws, held_pump_sums): the same trials as a
+    recorded run, which computes every step afresh, and as one trial per call (a cache that outlived its
+    trial would give the next trial the last one's pumps)."""
+    p = Params(noise_model="held", sensor_noise=ps, actuation_noise=pa, contact_noise=contact, distance=10.0,
+               duration=80.0)
+    ctl = _echo() if name == "echo" else controllers.get(name)
+    from mhpsim.engine.plan import line_memory_of
+    assert name != "echo" or line_memory_of(ctl)
+    pl = Plan(robot, ctl, p)
+    idx = np.arange(6)
+    from mhpsim.engine.trials import initial_quaternions
+    q0 = initial_quaternions(robot, 4, idx)
+    ref, _ = pl.run(4, idx, q0, threads=1)
+    rec, _ = pl.run(4, idx, q0, threads=1, stride=5)
+    alone = [pl.run(4, idx[i:i + 1], q0[i:i + 1], threads=1)[0] for i in idx]
+    for field, a in zip(ref._fields, ref):
+        assert np.array_equal(a, getattr(rec, field), equal_nan=True), field
+        assert np.array_equal(a, np.concatenate([getattr(o, field) for o in alone]), equal_nan=True), field
+    assert ref.pump_count.sum() > 0 and len(set(ref.final_dist.tolist())) > 1
 
 
 def test_held_faults_stay_all_trial_and_flip_negates():
@@ -188,7 +232,8 @@ def test_actuation_draws_give_the_uniform_comparisons_exactly():
     ("replace", "3d-2sp", box((4, 3, 3)), 0.15, 0.1, False), ("flip", "3d-5sp", CUP, 0.1, 0.0, True),
     ("held", "3d-0sp", CUP, 0.3, 0.2, False), ("replace", "2d-2sp", box((4, 3)), 0.2, 0.0, False),
     ("replace", "3d-5sp", parse_shape_text("XXX\nX.X\n---\nX..\n...\n", name="hook"), 0.4, 0.1, False),
-    ("burst", "3d-0sp", box((3, 3, 3)), 0.2, 0.2, False), ("burst", "3d-2sp", CUP, 0.05, 0.3, True)],
+    ("burst", "3d-0sp", box((3, 3, 3)), 0.2, 0.2, False), ("burst", "3d-2sp", CUP, 0.05, 0.3, True),
+    ("replace", "3d-nonconvex", box((4, 4, 4)), 0.2, 0.1, False), ("flip", "3d-nonconvex", CUP, 0.1, 0.0, False)],
     ids=lambda x: getattr(x, "name", x))
 def test_dense_and_exception_sensor_noise_give_the_same_trials(model, name, robot, ps, pa, contact):
     """Noise.dense (every surface module in turn) and the exception list compute the same exact pump

@@ -107,7 +107,7 @@ def test_quorum_above_the_robot_is_refused_by_run(capsys):
 @pytest.mark.parametrize("ctl,robot", [(FILTERED, box((3, 2, 4))), (QUORUM, box((3, 3, 2))), (LATCH, box((4, 3, 2))),
                                        (FILTERED, CUP), (LATCH, CUP), (LATCH2D, box((4, 3))), (LATCH2D, TEE)],
                          ids=lambda x: x.name)
-@pytest.mark.parametrize("pa,model", [(0.0, "replace"), (0.2, "replace"), (0.3, "burst")])
+@pytest.mark.parametrize("pa,model", [(0.0, "replace"), (0.2, "replace"), (0.3, "burst"), (0.4, "held")])
 def test_trials_identical_to_the_oracle(ctl, robot, pa, model):
     """Noise-free and actuation-noise trials (replaced pumps, and bursts held 1 s): grouped (boxes) and
     per-module (occluding shapes) evaluation."""

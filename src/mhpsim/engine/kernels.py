@@ -1268,11 +1268,53 @@ def actuation_draws(noise, key_a, n, act):
     act[f] is nonzero).  One loop without a branch over contiguous faces: it vectorizes, and the
     element's counter key_a + f golden is carried from face to face (an addition, no multiplication:
     the multiplications of the mix are what this loop costs)."""
+    draws_into(noise.pa_bits, noise.pa_half_bits, key_a, n, act)
+
+
+@njit(cache=True, inline="always")
+def draws_into(pa_bits, pa_half_bits, key_a, n, act):
+    """:func:`actuation_draws` for the thresholds pa_bits, pa_half_bits."""
     z = key_a
     for f in range(np.uint64(n)):
         b = mix(z) >> _U11
-        act[f] = actuation_draw(b, noise.pa_bits, noise.pa_half_bits)
+        act[f] = actuation_draw(b, pa_bits, pa_half_bits)
         z += _GOLDEN
+
+
+@njit(cache=True, inline="always")
+def pump_draws(noise, work, key_a, n, act):
+    """:func:`actuation_draws` into act (``work.act_draw``), except under the held model while act holds
+    the draws of key_a already: its key is the trial's (:func:`_noise_key`), so every step of a trial
+    draws the same values, which are made once (``work.held_key[2:]``).  A new key also empties the
+    trial's cache of replaced-pump sums (:func:`held_pump_sums`)."""
+    if noise.model == HELD:
+        hk = work.held_key
+        if hk[3] == 1 and hk[2] == key_a:
+            return
+        hs = work.held_sums
+        for j in range(hs.shape[0]):
+            hs[j, 0] = 0
+        hk[2], hk[3] = key_a, 1
+    actuation_draws(noise, key_a, n, act)
+
+
+@njit(cache=True, inline="always")
+def held_pump_sums(noise, work, W, grp, act, F, on):
+    """:func:`grouped_sums` of the draws act (:func:`pump_draws`) for the group word ``on``; under the held
+    model the draws are the trial's, so the sums are a function of ``on`` alone, kept per trial in
+    ``work.held_sums`` (a slot per word, by its low bits: the same integers as computing them again)."""
+    if noise.model != HELD:
+        return grouped_sums(W, grp, noise.model, act, F, on)
+    hs = work.held_sums
+    word = np.int64(on)                         # at most 63 groups: the top bit is clear
+    slot = (word ^ (word >> 11) ^ (word >> 29)) & (hs.shape[0] - 1)
+    row = hs[slot]
+    if row[0] == 1 and row[1] == word:
+        return row[2], row[3], row[4], row[5], row[6], row[7], row[8]
+    dc, s0, s1, s2, s3, s4, s5 = grouped_sums(W, grp, noise.model, act, F, on)
+    row[0], row[1], row[2] = 1, word, dc
+    row[3], row[4], row[5], row[6], row[7], row[8] = s0, s1, s2, s3, s4, s5
+    return dc, s0, s1, s2, s3, s4, s5
 
 
 @njit(cache=True, inline="always")
@@ -1656,6 +1698,38 @@ def _boolean_control(sense, geom, ctl, noise, g, key_s, key_a, work, thrust, rec
 
 
 @njit(cache=True, inline="always")
+def held_control(sense, geom, ctl, noise, g, key_s, key_a, work, thrust):
+    """:func:`_boolean_control` under the held noise model on a robot without sight lines to trace (a box),
+    not recording.  Every draw of the held model is the trial's (:func:`_noise_key`), so each module's
+    inputs are a function of the rank code of the goal alone, and the step's lines, pump count and
+    wrench of (rank code, state word): kept in ``work.held_ctl``/``work.held_thrust`` (a slot per
+    pair, by their low bits) while the keys of the draws (key_s, key_a: ``work.held_key[4:6]``) stay
+    the same; they give the same numbers as computing them again."""
+    hk, hc, ht = work.held_key, work.held_ctl, work.held_thrust
+    if hk[6] != 1 or hk[4] != key_s or hk[5] != key_a:     # other draws (a new trial): an empty cache
+        for j in range(hc.shape[0]):
+            hc[j, 0] = 0
+        hk[4], hk[5], hk[6] = key_s, key_a, 1
+    code = plane_ranks(sense, g, work.ranks)
+    mem = work.mem[0]
+    slot = (code ^ (code >> 6) ^ (code >> 12) ^ (mem * 40503)) & (hc.shape[0] - 1)
+    row = hc[slot]
+    if row[0] == 1 and row[1] == code and row[2] == mem:
+        for j in range(6):
+            thrust[j] = ht[slot, j]
+        lines = row[3]
+        if ctl.mem_src.shape[0] > 0:
+            work.mem[0] = line_copies(ctl.mem_src, lines)
+        return row[4], lines
+    count, lines = _boolean_control(sense, geom, ctl, noise, g, key_s, key_a, work, thrust, False,
+                                    work.rec_pumps, work.rec_d)
+    row[0], row[1], row[2], row[3], row[4] = 1, code, mem, lines, count
+    for j in range(6):
+        ht[slot, j] = thrust[j]
+    return count, lines
+
+
+@njit(cache=True, inline="always")
 def _same_exceptions(work, n_exc, code, lines):
     """Whether this step's exceptions (modules in list order and their input indices), rank code
     and lines are the last call's (``work.exc_prev``, ``work.exc_key``): then their pump corrections
@@ -1772,12 +1846,12 @@ def _float_pumps(sense, ctl, noise, work, code, lines, key_a, from_table, n_exc,
             burst_pass(noise, work, key_a, F, act)
         else:
             act = work.act_draw
-            actuation_draws(noise, key_a, F, act)
+            pump_draws(noise, work, key_a, F, act)
         memo = work.memo
         if memo[1] != code or memo[2] != lines:         # the groups' pumps: a function of (code, lines)
             _class_masks(ctl, work, code, high, from_table, work.cls_pmask)
             memo[1], memo[2], memo[3] = code, lines, _group_word(ctl, work.cls_pmask)
-        dc, s0, s1, s2, s3, s4, s5 = grouped_sums(ctl.face_int, ctl.face_grp, noise.model, act, F, np.uint64(memo[3]))
+        dc, s0, s1, s2, s3, s4, s5 = held_pump_sums(noise, work, ctl.face_int, ctl.face_grp, act, F, np.uint64(memo[3]))
         count += dc
         u = ctl.face_unit
         t0, t1, t2 = t0 + float(s0) * u[0], t1 + float(s1) * u[1], t2 + float(s2) * u[2]
@@ -1797,7 +1871,7 @@ def _float_pumps(sense, ctl, noise, work, code, lines, key_a, from_table, n_exc,
                 t0, t1, t2, t3, t4, t5 = _add_face(t0, t1, t2, t3, t4, t5, ctl.per_face, f, float(c))
     elif pa > 0.0:
         hits, act = work.hit_list, work.act_draw
-        actuation_draws(noise, key_a, F, act)
+        pump_draws(noise, work, key_a, F, act)
         _class_masks(ctl, work, code, high, from_table, work.cls_pmask)
         for i in range(nonzero_list(act, F, hits)):
             f = hits[i]                                 # uniform(key_a, f) < pa: replaced
@@ -1851,7 +1925,7 @@ def _census_pumps(sense, ctl, noise, work, code, lines, key_a, dense, n_exc, thr
                     cur = _face_pump(ctl, sense, work, f, high, work.cls_pmask)
                     census_face(census, ctl, f, (a - 1) - cur)
         else:
-            actuation_draws(noise, key_a, F, act)
+            pump_draws(noise, work, key_a, F, act)
             for h in range(nonzero_list(act, F, hits)):
                 f = hits[h]
                 cur = _face_pump(ctl, sense, work, f, high, work.cls_pmask)
@@ -1991,11 +2065,13 @@ def fill_table(sense, ctl, ranks, cls_pmask, thrust, tab_cls_idx, tab_lines, tab
 # ---------------------------------------------------------------- centralized controller
 @njit(cache=True, inline="always")
 def central_control(cent, g, prev, first, dt, key_a, pa, pa_bits, pa_half_bits, thrust, pump_on, on_list, model,
-                    hold, pump_end, pump_val, k):
+                    hold, pump_end, pump_val, k, act, held_key):
     """Centralized pumps for one trial-step (docs/controllers.md "Centralized"), then
     actuation noise per pump (``pa``, with its thresholds ``pa_bits``, ``pa_half_bits``:
     :func:`mhpsim.engine.plan.uniform_threshold`); the wrench goes to ``thrust``, each pump's
-    state to ``pump_on`` (F,) (``on_list`` (F,): scratch).  Returns the number of active pumps."""
+    state to ``pump_on`` (F,) (``on_list`` (F,): scratch).  Returns the number of active pumps.
+    The held model's draws are the trial's: made once into ``act`` (F,) while ``held_key`` (4,)
+    holds their key (as :func:`pump_draws`)."""
     e0, e1, e2 = g[0], g[1], g[2]
     if cent.dim == 2:
         e2 = 0.0
@@ -2047,6 +2123,12 @@ def central_control(cent, g, prev, first, dt, key_a, pa, pa_bits, pa_half_bits, 
             pump_end[f], pump_val[f] = end, val
             on = pump_on[f]
             pump_on[f] = on + np.int64(end > k32) * (val - on)
+    elif pa > 0.0 and model == HELD:
+        if held_key[3] != 1 or held_key[2] != key_a:
+            draws_into(pa_bits, pa_half_bits, key_a, F, act)
+            held_key[2], held_key[3] = key_a, 1
+        for f in range(np.uint64(F)):
+            pump_on[f] = replaced_state(model, act[f], pump_on[f])
     elif pa > 0.0:
         z = key_a
         for f in range(np.uint64(F)):
@@ -2529,6 +2611,8 @@ def run_boolean(body, motion, drag, axis_res, geom, sense, ctl, noise, work, see
     """
     # no exception is possible (a box, no noise): the table alone, without boolean_control's call
     table_only = ctl.has_table and sense.occ_mod.shape[0] == 0 and noise.ps == 0.0 and noise.pa == 0.0
+    # the held model's draws are the trial's: the control of a step a function of (rank code, state)
+    held = noise.model == HELD and (noise.ps > 0.0 or noise.pa > 0.0) and sense.occ_mod.shape[0] == 0
     for b in range(trials.shape[0]):
         _start_trial(motion, body, work, seed, trials, q0, b, out, True)
         if noise.model == BURST:
@@ -2540,6 +2624,8 @@ def run_boolean(body, motion, drag, axis_res, geom, sense, ctl, noise, work, see
             recording, key_s, key_a = _step_start(noise, work, rec, seed, trials[b], k)
             if table_only and not recording:
                 n_on, lines = table_control(sense, ctl, work.g, work.ranks, work.thrust)
+            elif held and not recording:
+                n_on, lines = held_control(sense, geom, ctl, noise, work.g, key_s, key_a, work, work.thrust)
             else:
                 n_on, lines = _boolean_control(sense, geom, ctl, noise, work.g, key_s, key_a, work, work.thrust,
                                                recording, work.rec_pumps, work.rec_d)
@@ -2608,7 +2694,8 @@ def run_central(body, motion, drag, axis_res, geom, sense, cent, noise, work, se
                 key_a = _noise_key(noise, seed, trials[b], k, ACTUATION, HELD_ACTUATION)
             count += central_control(cent, g, prev, k == 0, body.dt, key_a, noise.pa, noise.pa_bits,
                                      noise.pa_half_bits, thrust, pump_on, work.hit_list,
-                                     noise.model, noise.hold, work.pump_end, work.pump_val, k)
+                                     noise.model, noise.hold, work.pump_end, work.pump_val, k, work.act_draw,
+                                     work.held_key)
             if rec.stride > 0 and k % rec.stride == 0:
                 j = k // rec.stride
                 _record_state(rec, b, j, x, v, q, w, work.goal_w)
@@ -2677,7 +2764,7 @@ def central_at(sense, geom, cent, work, goals, dt, wrench_out, count_out, pumps_
         work.occ_witness[:] = -1
         count_out[b] = central_control(cent, goals[b], prev, True, dt, np.uint64(0), 0.0, np.uint64(0),
                                        np.uint64(0), wrench_out[b], on, work.hit_list, REPLACE, 0, work.pump_end,
-                                       work.pump_val, 0)
+                                       work.pump_val, 0, work.act_draw, work.held_key)
         for f in range(F):
             pumps_out[b, f] = on[f] == 1
         true_readings(sense, geom, cent.face_mod, cent.face_bit, goals[b], work, d_out[b])

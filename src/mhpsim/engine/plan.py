@@ -176,7 +176,7 @@ offset from the step's key, :func:`mhpsim.engine.kernels.uniform`, without a mul
 Work = namedtuple("Work", "ranks cls_idx cls_pmask exc_list mod_idx exc_count gl R g rel thrust x v w q rec_pumps "
                            "rec_d pump_on prev qs_cache qs_n qs_ws qs_wm occ_witness occ_cgeo occ_z occ_bin occ_look goal_w goal_u goal_i goal_key "
                            "burst_end burst_val burst_act burst_on burst_n burst_k pump_end pump_val memo memo_sum pump_key occ_cand "
-                           "occ_cand_ptr drv_cls hit_list census census_memo dense_idx dense_pm held_masks held_key mem drag_memo line_wit exc_prev exc_key exc_sum act_draw")
+                           "occ_cand_ptr drv_cls hit_list census census_memo dense_idx dense_pm held_masks held_key mem drag_memo line_wit exc_prev exc_key exc_sum act_draw held_sums held_ctl held_thrust")
 Work.__doc__ = """Scratch of one thread: per-class and per-module buffers, the body state and recording rows;
 memo (12,): the rank code that cls_idx holds (memo[1..3] the (code, lines) whose group word (:func:`mhpsim.engine.kernels._group_word`) memo[3] holds), a cache of class pump sums: slot
 lines % PUMP_SLOTS holds in pump_key (PUMP_SLOTS, 3) the (code, lines) whose class pump sum memo_sum
@@ -191,8 +191,13 @@ depends on the code alone); hit_list (max(N, F),): the modules or faces a noise 
 int64 the pump census (per direction: active pumps, their cells' sum), census_memo (nf, 4) the class
 part of it for the (code, lines) in memo[7], memo[8]; dense_idx, dense_pm (N,): each surface module's
 inputs and pump mask this step (``Noise.dense``); held_masks (N,) the held model's masks and values
-of the trial whose sensor key is held_key[0] (held_key (2,) uint64; [1] = 1 once drawn; the draws are
-once per trial).; burst_end (bits, N) int32 (step numbers below 2 MAX_STEPS + 2 < 2^31: 8 to a vector), burst_val (N,), burst_act, burst_on (N,), burst_n (1,): the burst model's
+of the trial whose sensor key is held_key[0] (held_key (7,) uint64; [1] = 1 once drawn; the draws are
+once per trial; held_key[2] the actuation key of the trial whose draws act_draw holds, [3] = 1 once drawn);
+held_sums (HELD_SLOTS, 9) int64 the held model's replaced-pump sums of that trial (:func:`mhpsim.engine.kernels.held_pump_sums`):
+per slot 1 (filled), the group word, the count change and the six integer sums; held_ctl (HELD_CONTROL_SLOTS, 5)
+int64 and held_thrust (HELD_CONTROL_SLOTS, 6) the held model's control steps of the trial whose sensor key is
+held_key[4] and actuation key held_key[5] ([6] = 1 once set; :func:`mhpsim.engine.kernels.held_control`): per slot 1 (filled), the rank code,
+the state word, the lines and the pump count, and the wrench; burst_end (bits, N) int32 (step numbers below 2 MAX_STEPS + 2 < 2^31: 8 to a vector), burst_val (N,), burst_act, burst_on (N,), burst_n (1,): the burst model's
 state per sensor, by place in surf_mod (every module), and its list of modules in a burst (the
 exception path); burst_k (1,) the step; pump_end, pump_val (F,) int32 the pumps' bursts (as burst_end); mem (2,): the state word
 of a controller whose state copies its lines (``BooleanTables.mem_src``) and its initial value; drag_memo the drag
@@ -202,7 +207,8 @@ exc_prev (2N,) the last step's exceptions (module, input index) in list order, e
 lines and number of exceptions, exc_sum (7,) their pump corrections (wrench, count): reused while the
 three agree (:func:`mhpsim.engine.kernels._same_exceptions`); act_draw (F,) each actuated face's
 actuation-noise draw this step where the pumps are not replaced inside the dense census
-(:func:`mhpsim.engine.kernels.actuation_draws`; not for burst)"""
+(:func:`mhpsim.engine.kernels.actuation_draws`; not for burst; under the held model the trial's draws, made
+once: :func:`mhpsim.engine.kernels.pump_draws`)"""
 
 #: the part of :data:`Work` that the table kernel (:func:`mhpsim.engine.kernels.run_table`) reads: each
 #: array of a kernel's arguments costs compile time (its Python wrapper unboxes every one), and this
@@ -544,6 +550,12 @@ def faces_of(robot: Robot):
     return _c(robot.ext_module[act], np.int64), _c(robot.ext_face[act], np.int64)
 
 
+#: slots of the held model's cache of replaced-pump sums (``Work.held_sums``; a power of two)
+HELD_SLOTS = 8
+#: slots of the held model's cache of control steps (``Work.held_ctl``; a power of two)
+HELD_CONTROL_SLOTS = 64
+
+
 def new_work(robot: Robot, sense: Sense, burst_bits: int = 0, mem_init: int = 0) -> Work:
     """Scratch of one thread; ``burst_bits`` > 0 (the burst noise model: sensor bits per module)
     adds the per-sensor and per-pump burst state; ``mem_init``: the initial state word of a
@@ -565,10 +577,11 @@ def new_work(robot: Robot, sense: Sense, burst_bits: int = 0, mem_init: int = 0)
                 np.zeros(F if burst_bits else 0, np.int32), np.full(12, -1, np.int64), np.zeros((PUMP_SLOTS, 6)),
                 np.full((PUMP_SLOTS, 3), -1, np.int64), np.zeros(len(sense.occ_mod), np.int64), np.zeros(7, np.int64), np.zeros(K, np.int64),
                 np.zeros(max(N, F), np.int64), np.zeros((sense.nf, 4), np.int64), np.zeros((sense.nf, 4), np.int64),
-                np.zeros(N, np.int64), np.zeros(N, np.int64), np.zeros(N, np.int64), np.zeros(2, np.uint64),
+                np.zeros(N, np.int64), np.zeros(N, np.int64), np.zeros(N, np.int64), np.zeros(7, np.uint64),
                 np.array([mem_init, mem_init], np.int64), new_drag_memo(drag_rectangles(robot)),
                 np.full(MAX_LINES, -1, np.int64), np.zeros(2 * max(N, 1), np.int64), np.full(3, -1, np.int64),
-                np.zeros(7), np.zeros(F, np.int64))
+                np.zeros(7), np.zeros(F, np.int64), np.zeros((HELD_SLOTS, 9), np.int64),
+                np.zeros((HELD_CONTROL_SLOTS, 5), np.int64), np.zeros((HELD_CONTROL_SLOTS, 6)))
 
 
 # ---------------------------------------------------------------- controller structures
@@ -1164,7 +1177,8 @@ def noise_tables(robot: Robot, ctl, params, sense: Sense, every_module: bool = F
     if int_class >= 0:
         q = np.zeros(1 << ctl.num_lines)
         code = int(sense.cls_code[int_class])          # interior faces never see the goal: d = 0
-        lt = ctl.line_table
+        # the lines over (c, d): a controller whose state copies its lines has them apart
+        lt = ctl.memory_tables[0] if line_memory_of(ctl) else ctl.line_table
         for e, pe in enumerate(int_probs):
             q[int(lt[code ^ (e << shift)])] += pe
         int_cdf = _cdf(or_power(q, int(sense.cls_count[int_class])))

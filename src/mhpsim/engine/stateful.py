@@ -41,10 +41,10 @@ import numpy as np
 from mhpsim.engine.jit import njit
 
 from mhpsim.engine import cachestamp, kernels as _kernels
-from mhpsim.engine.kernels import (BURST, HELD, _GOLDEN, _add_face, _advance, _burst_reset, _burst_sensors, _group_word, grouped_sums,
+from mhpsim.engine.kernels import (BURST, HELD, _GOLDEN, _add_face, _advance, _burst_reset, _burst_sensors, _group_word,
                                    _contact_check, _held_values, _record_step, _start_trial, _step_start,
-                                   actuation_draws, alias_draw, burst_pass, class_inputs, mix, nonzero_list,
-                                   occlusion_exceptions, plane_ranks, replaced_pump, surface_sensor_noise)
+                                   alias_draw, burst_pass, class_inputs, held_pump_sums, mix, nonzero_list,
+                                   occlusion_exceptions, plane_ranks, pump_draws, replaced_pump, surface_sensor_noise)
 
 # these kernels inline kernels.py's helpers: their cache must be rebuilt when that file changes
 cachestamp.depend_on(__file__, _kernels.__file__)
@@ -444,12 +444,12 @@ def _stateful_control(sense, geom, prog, noise, g, key_s, key_a, work, sw, thrus
         if burst:
             burst_pass(noise, work, key_a, F, act)
         else:
-            actuation_draws(noise, key_a, F, act)       # one vector loop
+            pump_draws(noise, work, key_a, F, act)      # one vector loop (held: once per trial)
     if pa > 0.0 and prog.exact_sums and prog.face_grp.shape[0] == F and (prog.pumps_by_class or nd == 0):
         # every face commands its class's pump and the pump wrenches are integers (plan.exact_face_units):
         # the changes summed in integers, one vector loop (exactly the float sums in face order below)
-        dn, s0, s1, s2, s3, s4, s5 = grouped_sums(prog.face_int, prog.face_grp, noise.model, act, F,
-                                                   _group_word(prog, sw.cpm))
+        dn, s0, s1, s2, s3, s4, s5 = held_pump_sums(noise, work, prog.face_int, prog.face_grp, act, F,
+                                                     _group_word(prog, sw.cpm))
         count += dn
         u = prog.face_unit
         t0, t1, t2 = t0 + float(s0) * u[0], t1 + float(s1) * u[1], t2 + float(s2) * u[2]
