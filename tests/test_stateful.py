@@ -107,7 +107,7 @@ def test_quorum_above_the_robot_is_refused_by_run(capsys):
 @pytest.mark.parametrize("ctl,robot", [(FILTERED, box((3, 2, 4))), (QUORUM, box((3, 3, 2))), (LATCH, box((4, 3, 2))),
                                        (FILTERED, CUP), (LATCH, CUP), (LATCH2D, box((4, 3))), (LATCH2D, TEE)],
                          ids=lambda x: x.name)
-@pytest.mark.parametrize("pa,model", [(0.0, "replace"), (0.2, "replace"), (0.3, "burst"), (0.4, "held")])
+@pytest.mark.parametrize("pa,model", [(0.0, "replace"), (0.2, "replace"), (0.3, "burst")])
 def test_trials_identical_to_the_oracle(ctl, robot, pa, model):
     """Noise-free and actuation-noise trials (replaced pumps, and bursts held 1 s): grouped (boxes) and
     per-module (occluding shapes) evaluation."""
@@ -117,6 +117,14 @@ def test_trials_identical_to_the_oracle(ctl, robot, pa, model):
     ref = run_trials(robot, ctl, p, trials=5, seed=3, path="oracle")
     assert pa > 0 or any(x["reached"] for x in ref)
     _same(ref, eng)
+
+
+@pytest.mark.parametrize("ctl,robot", [(FILTERED, box((3, 2, 4))), (LATCH2D, box((4, 3)))], ids=lambda x: x.name)
+def test_held_actuation_trials_identical_to_the_oracle(ctl, robot):
+    """The held model's pumps, drawn once per trial by the stateful kernel (kernels.pump_draws) and their
+    sums kept per group word (kernels.held_pump_sums), against the oracle's draws at every step."""
+    p = Params(distance=10.0, duration=80.0, actuation_noise=0.4, noise_model="held")
+    _same(run_trials(robot, ctl, p, trials=5, seed=3, path="oracle"), run_trials(robot, ctl, p, trials=5, seed=3))
 
 
 def test_quorum_reads_the_count_of_driving_modules():

@@ -2070,8 +2070,8 @@ def central_control(cent, g, prev, first, dt, key_a, pa, pa_bits, pa_half_bits, 
     actuation noise per pump (``pa``, with its thresholds ``pa_bits``, ``pa_half_bits``:
     :func:`mhpsim.engine.plan.uniform_threshold`); the wrench goes to ``thrust``, each pump's
     state to ``pump_on`` (F,) (``on_list`` (F,): scratch).  Returns the number of active pumps.
-    The held model's draws are the trial's: made once into ``act`` (F,) while ``held_key`` (4,)
-    holds their key (as :func:`pump_draws`)."""
+    The held model's draws are the trial's: made once into ``act`` (F,) while ``held_key[2]``
+    holds their key (``held_key[3]`` = 1; as :func:`pump_draws`)."""
     e0, e1, e2 = g[0], g[1], g[2]
     if cent.dim == 2:
         e2 = 0.0
