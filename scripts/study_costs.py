@@ -32,6 +32,10 @@ def main(argv=None):
     a = ap.parse_args(argv)
     if a.trials < 1:
         ap.error(f"--trials must be >= 1, got {a.trials}")
+    known = [st.name for st in report.studies(False)]
+    for name in a.studies:
+        if name not in known:
+            ap.error(f"unknown study {name!r} (the full reproduction's: {', '.join(known)})")
     load0 = os.getloadavg()
     cpu, steps = collections.Counter(), collections.Counter()
     scale = 100.0 / a.trials
