@@ -1287,15 +1287,23 @@ def pump_draws(noise, work, key_a, n, act):
     the draws of key_a already: its key is the trial's (:func:`_noise_key`), so every step of a trial
     draws the same values, which are made once (``work.held_key[2:]``).  A new key also empties the
     trial's cache of replaced-pump sums (:func:`held_pump_sums`)."""
-    if noise.model == HELD:
-        hk = work.held_key
-        if hk[3] == 1 and hk[2] == key_a:
-            return
+    if noise.model != HELD:
+        actuation_draws(noise, key_a, n, act)
+    elif held_draws_into(noise.pa_bits, noise.pa_half_bits, work.held_key, key_a, n, act):
         hs = work.held_sums
         for j in range(hs.shape[0]):
             hs[j, 0] = 0
-        hk[2], hk[3] = key_a, 1
-    actuation_draws(noise, key_a, n, act)
+
+
+@njit(cache=True, inline="always")
+def held_draws_into(pa_bits, pa_half_bits, held_key, key_a, n, act):
+    """:func:`draws_into` unless act holds the draws of key_a already (``held_key[2]``, ``held_key[3]`` = 1:
+    the held model's, whose key is the trial's); True if it drew them now."""
+    if held_key[3] == 1 and held_key[2] == key_a:
+        return False
+    draws_into(pa_bits, pa_half_bits, key_a, n, act)
+    held_key[2], held_key[3] = key_a, 1
+    return True
 
 
 @njit(cache=True, inline="always")
@@ -2124,9 +2132,7 @@ def central_control(cent, g, prev, first, dt, key_a, pa, pa_bits, pa_half_bits, 
             on = pump_on[f]
             pump_on[f] = on + np.int64(end > k32) * (val - on)
     elif pa > 0.0 and model == HELD:
-        if held_key[3] != 1 or held_key[2] != key_a:
-            draws_into(pa_bits, pa_half_bits, key_a, F, act)
-            held_key[2], held_key[3] = key_a, 1
+        held_draws_into(pa_bits, pa_half_bits, held_key, key_a, F, act)
         for f in range(np.uint64(F)):
             pump_on[f] = replaced_state(model, act[f], pump_on[f])
     elif pa > 0.0:
