@@ -138,3 +138,21 @@ def test_unwritable_output_is_a_clean_error(capsys):
     rc = main(["study", "run", "drag", "--trials", "1", "--out", "/proc/forbidden/run"])
     err = capsys.readouterr().err
     assert rc == 2 and err.startswith("mhpsim: error:") and "Traceback" not in err
+
+
+@pytest.mark.parametrize("argv, bad", [(["--jobs", "0"], "'0'"), (["--jobs", "x"], "'x'"),
+                                       (["--mode", "nope"], "'nope'")])
+def test_compile_refuses_bad_input_with_one_line(capsys, argv, bad):
+    rc, out, err = run_cli(capsys, "compile", *argv)
+    assert rc == 2 and bad in err and len(err.strip().splitlines()) == 1 and "Traceback" not in err
+
+
+def test_compile_loads_or_compiles_a_mode(capsys):
+    from mhpsim.engine.warm import compile_all
+    from mhpsim.errors import MhpsimError
+    times = compile_all(jobs=1, modes=["table"], quiet=True)     # a process of its own (spawned)
+    assert list(times) == ["table"] and times["table"] >= 0.0
+    with pytest.raises(MhpsimError, match="jobs"):
+        compile_all(jobs=True)
+    rc, out, err = run_cli(capsys, "compile", "--jobs", "1", "--mode", "table_moving")
+    assert rc == 0 and "1 kernel modes" in out and "table_moving" in err

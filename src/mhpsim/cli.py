@@ -244,6 +244,13 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--quick", action="store_true", help="fewer trials and levels (a few minutes)")
     _run_dir_options(rep, trials_default=None)
 
+    cp = sub.add_parser("compile", help="compile every engine kernel now (Numba's cache), instead of at first use")
+    cp.set_defaults(func=_cmd_compile)
+    cp.add_argument("--jobs", type=_int(1, hi=64), default=None, metavar="N",
+                    help="processes compiling at once (default: the CPU count)")
+    cp.add_argument("--mode", action="append", metavar="MODE", help="only this mode (repeatable; "
+                    "boolean, stateful, probes, central, envs, table, table_moving, graph)")
+
     rg = sub.add_parser("report", help="grade the finished studies in a directory and write its report (runs no study)")
     rg.set_defaults(func=_cmd_report)
     rg.add_argument("dir", help="a directory written by mhpsim reproduce (or holding mhpsim study run folders)")
@@ -788,6 +795,14 @@ def _cmd_calibrate(a) -> int:
     g, sc = result["gains"], result["score"]
     print(f"best gains: lam = {g['lam']:g}, tau_t = {g['tau_t']:g} s, tau_r = {g['tau_r']:g} s "
           f"({sc['success']}/{sc['of']} successful, mean time {sc['mean_time']:.1f} s); written to {a.out}")
+    return 0
+
+
+def _cmd_compile(a) -> int:
+    import os
+    from mhpsim.engine.warm import compile_all
+    times = compile_all(a.jobs or os.cpu_count() or 1, modes=a.mode)
+    print(f"compiled or loaded {len(times)} kernel modes")
     return 0
 
 
