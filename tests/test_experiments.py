@@ -307,3 +307,23 @@ def test_a_store_that_expected_nothing_still_gives_every_chunk(tmp_path):
     with pytest.raises(MhpsimError, match="store must be a runner.TrialStore"):
         run_study(study, tmp_path / "bad", store={"rows": {}})
     assert not (tmp_path / "bad").exists()                 # refused before the directory is made
+
+
+def test_chunk_files_are_the_bytes_pandas_writes(tmp_path):
+    """A chunk is written through Arrow directly (runner._write_chunk): the same bytes as pandas'
+    ``to_parquet(index=False)`` of the chunk's frame, and the table it returns is the file's."""
+    import pyarrow.parquet as pq
+    from mhpsim.studies.runner import Chunk, _write_chunk, rows_frame, run_chunk
+    p = tmp_path / "mixed.toml"
+    p.write_text(TOML.replace("drag = [10.0, 20.0]", "duration = [5.0, 60.0]"))
+    sd = load_toml(p).as_dict()
+    (tmp_path / "chunks").mkdir()
+    for setting in (0, 1):                       # 5 s: no trial reaches the goal (a column all missing)
+        rows = run_chunk(sd, (setting, "3d-2sp", 0, 3))
+        ch = Chunk(setting, "3d-2sp", 0, 3)
+        table = _write_chunk(tmp_path, ch, rows)
+        rows_frame(rows).to_parquet(tmp_path / "ref.parquet", index=False)
+        got = (tmp_path / "chunks" / f"{ch.key}.parquet").read_bytes()
+        assert got == (tmp_path / "ref.parquet").read_bytes()
+        assert table.equals(pq.read_table(tmp_path / "chunks" / f"{ch.key}.parquet"))
+        assert table.schema.metadata == pq.read_table(tmp_path / "chunks" / f"{ch.key}.parquet").schema.metadata

@@ -575,13 +575,21 @@ def rows_frame(rows: list[dict]):
     return df
 
 
-def _write_chunk(out: Path, chunk: Chunk, rows: list[dict]) -> None:
+def _write_chunk(out: Path, chunk: Chunk, rows: list[dict]):
+    """Write a chunk's rows to ``chunks/<key>.parquet`` (atomically, synced); returns the Arrow
+    table written, which is what reading the file gives back.  The same bytes as
+    ``rows_frame(rows).to_parquet(path, index=False)`` (pandas' own conversion and compression,
+    tested), without pandas' writer's per-call cost."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
     final = out / "chunks" / f"{chunk.key}.parquet"
     tmp = final.with_name(f".{final.name}.{os.getpid()}.tmp")
-    rows_frame(rows).to_parquet(tmp, index=False)
+    table = pa.Table.from_pandas(rows_frame(rows), preserve_index=False)
+    pq.write_table(table, str(tmp), compression="snappy")
     with open(tmp, "rb") as fh:
         os.fsync(fh.fileno())
     os.replace(tmp, final)
+    return table
 
 
 def _chunk_ok(path: Path) -> bool:
@@ -680,9 +688,10 @@ def _run_locked(study, out, cfg, workers, scheduler, dask_local, quiet, chunk_si
         bar.update(done_trials)
     t0 = time.perf_counter()
     count = [done_trials]
+    tables = {}                         # chunk file name -> the Arrow table written this run
 
     def written(chunk, rows):
-        _write_chunk(out, chunk, rows)
+        tables[f"{chunk.key}.parquet"] = _write_chunk(out, chunk, rows)
         count[0] += chunk.n
         if bar is not None:
             bar.update(chunk.n)
@@ -716,7 +725,7 @@ def _run_locked(study, out, cfg, workers, scheduler, dask_local, quiet, chunk_si
                 finished(c, run_chunk(sd, (c.setting, c.controller, c.first, c.n)))
     if bar is not None:
         bar.close()
-    df = load_results(out)
+    df = load_results(out, tables)
     manifest = json.loads((out / "manifest.json").read_text())
     manifest["runs"][-1]["ended"] = _now()
     manifest["complete"] = len(_done(out)) == len(chunks(study, chunk_size))
@@ -824,8 +833,10 @@ def _run_dask(sd, todo, finished, scheduler, dask_local):
             cluster.close()
 
 
-def load_results(out):
-    """All finished chunks of a run directory as one DataFrame, in a canonical order."""
+def load_results(out, written: dict | None = None):
+    """All finished chunks of a run directory as one DataFrame, in a canonical order.
+    ``written``: {chunk file name: Arrow table} of chunks this process has just written (what
+    reading those files gives), used instead of reading them again."""
     import pyarrow as pa
     import pyarrow.parquet as pq
     out = Path(out)
@@ -836,6 +847,8 @@ def load_results(out):
         raise MhpsimError(f"{out} holds no results (no chunks/*.parquet)")
 
     def read(f):
+        if written and f.name in written and f.parent.name == "chunks":
+            return written[f.name]
         try:
             if not _chunk_ok(f):
                 raise ValueError("not a complete Parquet file")
