@@ -248,8 +248,9 @@ def build_parser() -> argparse.ArgumentParser:
     cp.set_defaults(func=_cmd_compile)
     cp.add_argument("--jobs", type=_int(1, hi=64), default=None, metavar="N",
                     help="processes compiling at once (default: the CPU count)")
-    cp.add_argument("--mode", action="append", metavar="MODE", help="only this mode (repeatable; "
-                    "boolean, stateful, probes, central, envs, table, table_moving, graph)")
+    from mhpsim.engine.warm import MODES
+    cp.add_argument("--mode", action="append", metavar="MODE",
+                    help=f"only this mode (repeatable; {', '.join(MODES)})")
 
     rg = sub.add_parser("report", help="grade the finished studies in a directory and write its report (runs no study)")
     rg.set_defaults(func=_cmd_report)
