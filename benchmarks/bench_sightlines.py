@@ -1,0 +1,145 @@
+"""Where a non-box robot's step goes: the sight-line pass (``kernels.occlusion_exceptions``) alone.
+
+For one setting of the shapes study and one controller, the trials are recorded at every step
+(``mhpsim.rollout``, stride 1), each step's body-frame goal is recovered from the recording, and
+three things are timed on one thread over exactly those goals:
+
+* the engine's whole step (``plan.run`` of the same trials: contact, sensing, lines, pumps, drag,
+  integration);
+* ``occlusion_exceptions`` alone (each step's class inputs, then the blocked faces and their
+  exceptions, as the engine computes them);
+* ``candidate_bins`` alone (its first, vectorised pass).
+
+Then per step, means and medians: the candidate faces (those whose class reads the goal in the
+face's direction), the marked ones (a cell of the robot might block their bin), those the direction
+tables cannot decide (traced: the last blocker's slab test, else a voxel traversal), and the traced
+ones that are clear (a full traversal every step).  The harness is compiled like the engine, without
+reference counting (``_nrt=False``): with it the same loop ran 18x slower.  Usage::
+
+    python benchmarks/bench_sightlines.py [--trials 2] [LABEL [CONTROLLER]]
+
+LABEL: a setting label of the shapes study (default random-900-s9); CONTROLLER default 3d-0sp.
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import time
+
+import numba
+import numpy as np
+
+import mhpsim
+from mhpsim.engine import kernels as K
+from mhpsim.engine.trials import initial_quaternions, plan_for
+from mhpsim.studies import catalog
+
+
+@numba.njit(_nrt=False)
+def _occlusion_loop(sense, geom, work, goals):
+    for b in range(goals.shape[0]):
+        g = goals[b]
+        code = K.plane_ranks(sense, g, work.ranks)
+        K.class_inputs(sense, work.ranks, work.cls_idx)
+        n = K.occlusion_exceptions(sense, geom, g, work.cls_idx, work, 0, code)
+        for i in range(n):
+            m = work.exc_list[i]
+            work.mod_idx[m] = -1
+            work.exc_count[sense.mod_class[m]] = 0
+
+
+@numba.njit(_nrt=False)
+def _bins_loop(sense, geom, work, goals):
+    nb = K._table_bins(sense)
+    for b in range(goals.shape[0]):
+        K._lattice_goal(geom, goals[b], work.gl)
+        K.candidate_bins(work.occ_cgeo, work.occ_cand_ptr, work.gl, work.occ_z, work.occ_bin, nb, sense.nf)
+
+
+@numba.njit(_nrt=False)
+def _counts(sense, geom, work, goals, out):
+    """out[b] = (candidates, marked, traced, traced and clear, exceptions) at goal b."""
+    nf = sense.nf
+    nb = K._table_bins(sense)
+    for b in range(goals.shape[0]):
+        g = goals[b]
+        code = K.plane_ranks(sense, g, work.ranks)
+        K.class_inputs(sense, work.ranks, work.cls_idx)
+        n = K.occlusion_exceptions(sense, geom, g, work.cls_idx, work, 0, code)
+        for i in range(n):
+            m = work.exc_list[i]
+            work.mod_idx[m] = -1
+            work.exc_count[sense.mod_class[m]] = 0
+        gl, cptr, geo = work.gl, work.occ_cand_ptr, sense.occ_geo
+        marked = traced = clear = 0
+        for f in range(nf):
+            ax = f >> 1
+            for i in range(cptr[f], cptr[f + 1]):
+                o = work.occ_cand[i]
+                z = gl[ax] - geo[o, 0] if f & 1 else geo[o, 0] - gl[ax]
+                if not z > 0.0 or nb == 0:
+                    continue
+                k = K._dir_bin(gl[(ax + 1) % 3] - geo[o, 1], gl[(ax + 2) % 3] - geo[o, 2], z, nb)
+                if (sense.occ_bins[o, k >> 6] >> np.uint64(k & 63)) & np.uint64(1):
+                    marked += 1
+                    if K._marked_verdict(sense, o, z, k) == K.UNDECIDED:
+                        traced += 1
+                        if K.sight_blocked(geom.grid, sense.cells[sense.occ_mod[o]], f, gl) < 0:
+                            clear += 1
+        out[b, 0], out[b, 1], out[b, 2], out[b, 3], out[b, 4] = cptr[nf], marked, traced, clear, n
+
+
+def body_goals(ro) -> np.ndarray:
+    """(steps, 3) body-frame goals of every valid recorded step of a stride-1 rollout."""
+    out = []
+    for t in range(ro.valid.shape[0]):
+        v = ro.valid[t]
+        rel = ro.goal[t][v] - ro.pos[t][v]
+        w, x, y, z = ro.quat[t][v].T
+        R = np.stack([np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], -1),
+                      np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], -1),
+                      np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], -1)], -2)
+        out.append(np.einsum("nji,nj->ni", R, rel))          # R^T (goal - centre)
+    return np.ascontiguousarray(np.concatenate(out))
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("label", nargs="?", default="random-900-s9")
+    ap.add_argument("controller", nargs="?", default="3d-0sp")
+    ap.add_argument("--trials", type=int, default=2)
+    a = ap.parse_args(argv)
+    found = [s for s in catalog.settings("shapes") if s["label"] == a.label]
+    if not found:
+        ap.error(f"no shapes-study setting labelled {a.label!r}")
+    robot, params = catalog.resolve(found[0])
+    ctl = mhpsim.controller(a.controller)
+    load0 = os.getloadavg()[0]
+    ro = mhpsim.rollout(robot, ctl, params, trials=a.trials, seed=7, stride=1)
+    goals = body_goals(ro)
+    plan = plan_for(robot, ctl, params)
+    idx = np.arange(a.trials)
+    q0 = initial_quaternions(robot, 7, idx)
+    plan.run(7, idx[:1], q0[:1], threads=1)
+    c = time.process_time()
+    out, _ = plan.run(7, idx, q0, threads=1)
+    engine = (time.process_time() - c) / out.done_step.sum() * 1e9
+    work = plan.new_works()[0]
+    res = {}
+    for name, fn in (("occlusion_exceptions", _occlusion_loop), ("candidate_bins", _bins_loop)):
+        fn(plan.sense, plan.geometry, work, goals[:4])                # compile
+        c = time.process_time()
+        fn(plan.sense, plan.geometry, work, goals)
+        res[name] = (time.process_time() - c) / len(goals) * 1e9
+    cnt = np.zeros((len(goals), 5), np.int64)
+    _counts(plan.sense, plan.geometry, work, goals, cnt)
+    print(f"{a.label} ({robot.n_modules} modules, {plan.sense.occ_mod.shape[0]} occludable faces), {a.controller}, "
+          f"{a.trials} trials, {len(goals)} steps; load average {load0:.2f} -> {os.getloadavg()[0]:.2f}")
+    print(f"  engine step {engine:8.0f} ns; occlusion_exceptions {res['occlusion_exceptions']:8.0f} ns; "
+          f"candidate_bins {res['candidate_bins']:6.0f} ns (CPU of one thread per step)")
+    for j, what in enumerate(("candidates", "marked", "traced", "traced and clear", "exceptions")):
+        print(f"  {what:18s} mean {cnt[:, j].mean():7.1f}  median {np.median(cnt[:, j]):6.0f} per step")
+
+
+if __name__ == "__main__":
+    main()
