@@ -32,20 +32,28 @@ import numpy as np
 import mhpsim
 from mhpsim.engine import kernels as K
 from mhpsim.engine.trials import initial_quaternions, plan_for
+from mhpsim.model import rotation
 from mhpsim.studies import catalog
+
+
+@numba.njit(_nrt=False, inline="always")
+def _sight_pass(sense, geom, work, g):
+    """The class inputs at body-frame goal g, then the blocked faces' exceptions (cleared again
+    after, as the engine's step does); returns their number."""
+    code = K.plane_ranks(sense, g, work.ranks)
+    K.class_inputs(sense, work.ranks, work.cls_idx)
+    n = K.occlusion_exceptions(sense, geom, g, work.cls_idx, work, 0, code)
+    for i in range(n):
+        m = work.exc_list[i]
+        work.mod_idx[m] = -1
+        work.exc_count[sense.mod_class[m]] = 0
+    return n
 
 
 @numba.njit(_nrt=False)
 def _occlusion_loop(sense, geom, work, goals):
     for b in range(goals.shape[0]):
-        g = goals[b]
-        code = K.plane_ranks(sense, g, work.ranks)
-        K.class_inputs(sense, work.ranks, work.cls_idx)
-        n = K.occlusion_exceptions(sense, geom, g, work.cls_idx, work, 0, code)
-        for i in range(n):
-            m = work.exc_list[i]
-            work.mod_idx[m] = -1
-            work.exc_count[sense.mod_class[m]] = 0
+        _sight_pass(sense, geom, work, goals[b])
 
 
 @numba.njit(_nrt=False)
@@ -62,14 +70,7 @@ def _counts(sense, geom, work, goals, out):
     nf = sense.nf
     nb = K._table_bins(sense)
     for b in range(goals.shape[0]):
-        g = goals[b]
-        code = K.plane_ranks(sense, g, work.ranks)
-        K.class_inputs(sense, work.ranks, work.cls_idx)
-        n = K.occlusion_exceptions(sense, geom, g, work.cls_idx, work, 0, code)
-        for i in range(n):
-            m = work.exc_list[i]
-            work.mod_idx[m] = -1
-            work.exc_count[sense.mod_class[m]] = 0
+        n = _sight_pass(sense, geom, work, goals[b])
         gl, cptr, geo = work.gl, work.occ_cand_ptr, sense.occ_geo
         marked = traced = clear = 0
         for f in range(nf):
@@ -94,12 +95,7 @@ def body_goals(ro) -> np.ndarray:
     out = []
     for t in range(ro.valid.shape[0]):
         v = ro.valid[t]
-        rel = ro.goal[t][v] - ro.pos[t][v]
-        w, x, y, z = ro.quat[t][v].T
-        R = np.stack([np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], -1),
-                      np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], -1),
-                      np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], -1)], -2)
-        out.append(np.einsum("nji,nj->ni", R, rel))          # R^T (goal - centre)
+        out.append(rotation.apply_t(rotation.matrix(ro.quat[t][v]), ro.goal[t][v] - ro.pos[t][v]))
     return np.ascontiguousarray(np.concatenate(out))
 
 
