@@ -154,5 +154,8 @@ def test_compile_loads_or_compiles_a_mode(capsys):
     assert list(times) == ["table"] and times["table"] >= 0.0
     with pytest.raises(MhpsimError, match="jobs"):
         compile_all(jobs=True)
+    with pytest.raises(MhpsimError, match="'tab'"):
+        compile_all(jobs=1, modes="tab")
+    assert compile_all(jobs=1, modes=[]) == {}
     rc, out, err = run_cli(capsys, "compile", "--jobs", "1", "--mode", "table_moving")
     assert rc == 0 and "1 kernel modes" in out and "table_moving" in err

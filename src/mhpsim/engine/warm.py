@@ -111,17 +111,19 @@ def _compile_one(name: str):
 
 
 def compile_all(jobs: int = 1, modes=None, quiet: bool = False) -> dict:
-    """Compile ``modes`` (default: every one of :data:`MODES`), ``jobs`` processes at a time;
-    returns {mode: seconds}.  ``jobs`` >= 1."""
+    """Compile ``modes`` (a name or names of :data:`MODES`; default: every one), ``jobs``
+    processes at a time; returns {mode: seconds}.  ``jobs`` >= 1."""
     if isinstance(jobs, bool) or not isinstance(jobs, (int, np.integer)) or jobs < 1:
         from mhpsim.errors import MhpsimError
         raise MhpsimError(f"jobs must be an integer >= 1, got {jobs!r}")
-    names = list(MODES) if modes is None else list(modes)
+    names = list(MODES) if modes is None else [modes] if isinstance(modes, str) else list(modes)
     for n in names:
         if n not in MODES:
             from mhpsim.errors import MhpsimError
             raise MhpsimError(f"unknown mode {n!r} (modes: {', '.join(MODES)})")
     out = {}
+    if not names:
+        return out
     ctx = multiprocessing.get_context("spawn")     # fresh interpreters: no forked Numba state
     with ctx.Pool(min(jobs, len(names))) as pool:
         for name, secs, note in pool.imap_unordered(_compile_one, names, chunksize=1):
