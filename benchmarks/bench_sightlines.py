@@ -13,7 +13,8 @@ three things are timed on one thread over exactly those goals:
 Then per step, means and medians: the candidate faces (those whose class reads the goal in the
 face's direction), the marked ones (a cell of the robot might block their bin), those the direction
 tables cannot decide (traced: the last blocker's slab test, else a voxel traversal), and the traced
-ones that are clear (a full traversal every step).  The harness is compiled like the engine, without
+ones that are clear (a full traversal every step), the exceptions, and how many of those had the
+same inputs at the step before.  The harness is compiled like the engine, without
 reference counting (``_nrt=False``): with it the same loop ran 18x slower.  Usage::
 
     python benchmarks/bench_sightlines.py [--trials 2] [LABEL [CONTROLLER]]
@@ -37,27 +38,33 @@ from mhpsim.studies import catalog
 
 
 @numba.njit(_nrt=False, inline="always")
-def _sight_pass(sense, geom, work, g):
+def _sight_pass(sense, geom, work, g, step, inputs, since):
     """The class inputs at body-frame goal g, then the blocked faces' exceptions (cleared again
-    after, as the engine's step does); returns their number."""
+    after, as the engine's step does); returns (their number, how many of them are exceptions with
+    the same inputs as at the step before).  ``inputs``, ``since`` (N,): each module's exception
+    inputs and the step it last was one (-2, -2 to start: step < 0 keeps no record)."""
     code = K.plane_ranks(sense, g, work.ranks)
     K.class_inputs(sense, work.ranks, work.cls_idx)
     n = K.occlusion_exceptions(sense, geom, g, work.cls_idx, work, 0, code)
+    same = 0
     for i in range(n):
         m = work.exc_list[i]
+        if step >= 0:
+            same += since[m] == step - 1 and inputs[m] == work.mod_idx[m]
+            inputs[m], since[m] = work.mod_idx[m], step
         work.mod_idx[m] = -1
         work.exc_count[sense.mod_class[m]] = 0
-    return n
+    return n, same
 
 
 @numba.njit(_nrt=False)
-def _occlusion_loop(sense, geom, work, goals):
+def _occlusion_loop(sense, geom, work, goals, none):
     for b in range(goals.shape[0]):
-        _sight_pass(sense, geom, work, goals[b])
+        _sight_pass(sense, geom, work, goals[b], -1, none, none)
 
 
 @numba.njit(_nrt=False)
-def _bins_loop(sense, geom, work, goals):
+def _bins_loop(sense, geom, work, goals, none):
     nb = K._table_bins(sense)
     for b in range(goals.shape[0]):
         K._lattice_goal(geom, goals[b], work.gl)
@@ -65,12 +72,17 @@ def _bins_loop(sense, geom, work, goals):
 
 
 @numba.njit(_nrt=False)
-def _counts(sense, geom, work, goals, out):
-    """out[b] = (candidates, marked, traced, traced and clear, exceptions) at goal b."""
+def _counts(sense, geom, work, goals, first, inputs, since, out):
+    """out[b] = (candidates, marked, traced, traced and clear, exceptions, exceptions as at the
+    step before) at goal b; ``first`` (B,): b starts a trial."""
     nf = sense.nf
     nb = K._table_bins(sense)
     for b in range(goals.shape[0]):
-        n = _sight_pass(sense, geom, work, goals[b])
+        if first[b]:
+            for m in range(since.shape[0]):
+                since[m] = -2
+        n, same = _sight_pass(sense, geom, work, goals[b], b, inputs, since)
+        out[b, 5] = same
         gl, cptr, geo = work.gl, work.occ_cand_ptr, sense.occ_geo
         marked = traced = clear = 0
         for f in range(nf):
@@ -123,17 +135,24 @@ def main(argv=None):
     work = plan.new_works()[0]
     res = {}
     for name, fn in (("occlusion_exceptions", _occlusion_loop), ("candidate_bins", _bins_loop)):
-        fn(plan.sense, plan.geometry, work, goals[:4])                # compile
+        none = np.zeros(0, np.int64)
+        fn(plan.sense, plan.geometry, work, goals[:4], none)          # compile
         c = time.process_time()
-        fn(plan.sense, plan.geometry, work, goals)
+        fn(plan.sense, plan.geometry, work, goals, none)
         res[name] = (time.process_time() - c) / len(goals) * 1e9
-    cnt = np.zeros((len(goals), 5), np.int64)
-    _counts(plan.sense, plan.geometry, work, goals, cnt)
+    cnt = np.zeros((len(goals), 6), np.int64)
+    first = np.zeros(len(goals), bool)
+    first[np.cumsum(ro.valid.sum(1))[:-1]] = True
+    first[0] = True
+    n_mod = robot.n_modules
+    _counts(plan.sense, plan.geometry, work, goals, first, np.full(n_mod, -2, np.int64), np.full(n_mod, -2, np.int64),
+            cnt)
     print(f"{a.label} ({robot.n_modules} modules, {plan.sense.occ_mod.shape[0]} occludable faces), {a.controller}, "
           f"{a.trials} trials, {len(goals)} steps; load average {load0:.2f} -> {os.getloadavg()[0]:.2f}")
     print(f"  engine step {engine:8.0f} ns; occlusion_exceptions {res['occlusion_exceptions']:8.0f} ns; "
           f"candidate_bins {res['candidate_bins']:6.0f} ns (CPU of one thread per step)")
-    for j, what in enumerate(("candidates", "marked", "traced", "traced and clear", "exceptions")):
+    for j, what in enumerate(("candidates", "marked", "traced", "traced and clear", "exceptions",
+                              "same as step before")):
         print(f"  {what:18s} mean {cnt[:, j].mean():7.1f}  median {np.median(cnt[:, j]):6.0f} per step")
 
 
