@@ -440,10 +440,19 @@ def test_class_representatives_do_not_depend_on_string_hashing():
             "c, _ = sy.sat_search(3, 2, reversal=True, diagonal=True, max_path=5, by_class=True, own_goal=True); "
             "print(len(c), hashlib.sha256(''.join(sorted(x.to_ctl('x') for x in c)).encode()).hexdigest())")
     code = code.replace("synthesis as sy, hashlib", "synthesis as sy; import hashlib")
-    outs = {subprocess.run([sys.executable, "-c", code], env={**os.environ, "PYTHONHASHSEED": str(h)},
-                           capture_output=True, text=True, check=True).stdout for h in (1, 2)}
-    assert len(outs) == 1
-    lines = outs.pop().splitlines()
+    # this process's string hashing against a subprocess's with another seed (a different one for sure)
+    import contextlib
+    import io
+    here = io.StringIO()
+    with contextlib.redirect_stdout(here):
+        exec(code, {})
+    own = os.environ.get("PYTHONHASHSEED", "")
+    other = str(int(own) + 1) if own.isdigit() else "1"
+    assert sys.flags.hash_randomization or own.isdigit()
+    sub = subprocess.run([sys.executable, "-c", code], env={**os.environ, "PYTHONHASHSEED": other},
+                         capture_output=True, text=True, check=True).stdout
+    assert sub == here.getvalue()
+    lines = sub.splitlines()
     assert lines[0].startswith("1150 ") and lines[1].startswith("580 ")
 
 
