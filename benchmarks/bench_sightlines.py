@@ -117,6 +117,8 @@ def main(argv=None):
     ap.add_argument("controller", nargs="?", default="3d-0sp")
     ap.add_argument("--trials", type=int, default=2)
     a = ap.parse_args(argv)
+    if a.trials < 1:
+        ap.error(f"--trials must be at least 1, got {a.trials}")
     found = [s for s in catalog.settings("shapes") if s["label"] == a.label]
     if not found:
         ap.error(f"no shapes-study setting labelled {a.label!r}")
