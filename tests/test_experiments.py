@@ -5,6 +5,7 @@ import subprocess
 import sys
 import time
 
+import numpy as np
 import pandas as pd
 import pytest
 
@@ -327,3 +328,67 @@ def test_chunk_files_are_the_bytes_pandas_writes(tmp_path):
         assert got == (tmp_path / "ref.parquet").read_bytes()
         assert table.equals(pq.read_table(tmp_path / "chunks" / f"{ch.key}.parquet"))
         assert table.schema.metadata == pq.read_table(tmp_path / "chunks" / f"{ch.key}.parquet").schema.metadata
+    # the second chunk of the same kinds of rows is built from the first one's schema: still pandas' bytes
+    rows = run_chunk(sd, (1, "3d-2sp", 3, 6))
+    assert runner_kinds(rows) in runner_schemas()
+    _write_chunk(tmp_path, Chunk(1, "3d-2sp", 3, 6), rows)
+    rows_frame(rows).to_parquet(tmp_path / "ref.parquet", index=False)
+    assert (tmp_path / "chunks" / f"{Chunk(1, '3d-2sp', 3, 6).key}.parquet").read_bytes() == (tmp_path / "ref.parquet").read_bytes()
+
+
+def runner_kinds(rows):
+    from mhpsim.studies.runner import _row_kinds
+    return _row_kinds(rows)
+
+
+def runner_schemas():
+    from mhpsim.studies.runner import _CHUNK_SCHEMAS
+    return _CHUNK_SCHEMAS
+
+
+COLUMN_VALUES = [
+    [1.5, float("nan"), 2.0],                      # a float column with NaN (missing, as pandas makes it)
+    [1.5, None, 2.0],                              # ... with None
+    [1, 2, 3],                                     # integers
+    [1, None, 3],                                  # integers with a gap (pandas: float64)
+    [True, False, True],
+    [True, None, False],                           # booleans with a gap (pandas: object)
+    ["a", None, "c"],                              # strings with a gap
+    [None, None, None],                            # entirely missing
+    [[1.0, float("nan")], [], None],               # lists, with NaN inside and a missing list
+    [[1, 2], [3], [4]],                            # lists of integers
+    [[1.5, 2.0], [3.0], [4.0]],                    # lists of floats
+    [np.float64(2.0), np.float64("nan"), np.float64(1.0)],   # NumPy scalars
+    [np.array([1, 2]), np.array([3]), None],       # arrays (pandas: lists)
+    [1, 2.5, 3],                                   # integers and floats mixed
+]
+
+
+def test_chunk_tables_from_a_remembered_schema_are_pandas_bytes():
+    """:func:`runner.chunk_table` reuses the schema pandas gave earlier rows of the same kinds:
+    for every ordered pair of the kinds of column a trial row can have, the tables of the first
+    rows and of the second (built from a remembered schema where their kinds are equal, from
+    pandas where they differ) are pandas' own, byte for byte once written."""
+    import io
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+    from mhpsim.studies.runner import _CHUNK_SCHEMAS, chunk_table, rows_frame
+
+    def rows_of(vals, k):
+        return [{"time": float(i + k), "x": v, "contact_region": None, "label": f"s{k}"} for i, v in enumerate(vals)]
+
+    def written(table):
+        b = io.BytesIO()
+        pq.write_table(table, b, compression="snappy")
+        return b.getvalue()
+
+    reused = 0
+    for a in COLUMN_VALUES:
+        for b in COLUMN_VALUES:
+            _CHUNK_SCHEMAS.clear()
+            for rows in (rows_of(a, 0), rows_of(b[::-1], 7)):
+                n = len(_CHUNK_SCHEMAS)
+                got = written(chunk_table(rows))
+                reused += len(_CHUNK_SCHEMAS) == n
+                assert got == written(pa.Table.from_pandas(rows_frame(rows), preserve_index=False)), (a, b)
+    assert reused >= len(COLUMN_VALUES)          # each list with itself (reversed) at least

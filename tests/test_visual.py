@@ -83,3 +83,39 @@ def test_the_goal_is_always_drawn_at_contact_and_when_far(dim):
         labels = labels or names
         assert names == labels
         plt.close(ax.figure)
+
+
+def test_box_plots_mark_each_samples_quartiles_median_whiskers_and_outliers():
+    """The study figures' box plots (``figures.box_plot``, collections instead of Matplotlib's
+    ``boxplot`` artists) against NumPy's percentiles and Tukey's 1.5-IQR rule written out here."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.collections import LineCollection, PolyCollection
+    from mhpsim.studies.figures import box_plot
+    rng = np.random.default_rng(3)
+    data = [rng.normal(10, 2, 40), np.r_[rng.normal(5, 1, 30), 30.0, -20.0], np.array([7.0])]
+    pos, width = [0.0, 1.2, 2.0], 0.4
+    fig, ax = plt.subplots()
+    box_plot(ax, data, pos, width, ["#1b9e77", "#d95f02", "#7570b3"])
+    boxes = [c for c in ax.collections if isinstance(c, PolyCollection)][0]
+    lines = [c for c in ax.collections if isinstance(c, LineCollection)]
+    whisk, meds = lines[0].get_segments(), lines[1].get_segments()
+    out_x, out_y = [], []
+    for i, (x, d) in enumerate(zip(pos, data)):
+        q1, med, q3 = np.percentile(d, [25, 50, 75])
+        verts = boxes.get_paths()[i].vertices
+        assert np.allclose(sorted(set(np.round(verts[:, 1], 12))), sorted({round(q1, 12), round(q3, 12)}))
+        assert np.isclose(verts[:, 0].min(), x - width / 2) and np.isclose(verts[:, 0].max(), x + width / 2)
+        assert np.allclose(meds[i][:, 1], med)
+        inside = d[(d >= q1 - 1.5 * (q3 - q1)) & (d <= q3 + 1.5 * (q3 - q1))]
+        w = whisk[4 * i: 4 * i + 4]
+        assert np.isclose(w[0][1, 1], inside.min()) and np.isclose(w[1][1, 1], inside.max())
+        assert np.allclose(w[2][:, 1], inside.min()) and np.isclose(np.ptp(w[2][:, 0]), width / 2)
+        beyond = d[(d < inside.min()) | (d > inside.max())]
+        out_x += [x] * len(beyond)
+        out_y += list(beyond)
+    fx, fy = ax.lines[0].get_data()
+    assert {-20.0, 30.0} <= set(fy) and sorted(zip(fx, fy)) == sorted(zip(out_x, out_y))
+    assert ax.get_xlim() == (-0.5, 2.5)
+    plt.close(fig)

@@ -60,6 +60,41 @@ def _x_values(df, study):
     return {i: i for i in per.index}, False
 
 
+def box_plot(ax, data, positions, width, colours) -> None:
+    """Box plots of the samples ``data`` (a list of 1-D arrays) at x ``positions``, as Matplotlib's
+    ``boxplot`` draws them (quartile box filled in the sample's colour at alpha 0.6, median line,
+    whiskers to the furthest sample within 1.5 interquartile ranges, caps half the box's width,
+    the samples beyond as fliers, x limits half a unit beyond the outermost boxes), with one
+    collection per kind of mark instead of six artists per box: the figures with the most boxes
+    drew about four hundred artists, twice (PNG and SVG).  The statistics are
+    ``matplotlib.cbook.boxplot_stats``'s, so the marks are Matplotlib's own."""
+    from matplotlib import cbook
+    from matplotlib.collections import LineCollection, PolyCollection
+    from matplotlib.colors import to_rgba
+    stats = cbook.boxplot_stats(data)
+    h = 0.5 * width
+    boxes, whiskers, medians, fx, fy = [], [], [], [], []
+    for x, st in zip(positions, stats):
+        q1, q3 = st["q1"], st["q3"]
+        boxes.append([(x - h, q1), (x + h, q1), (x + h, q3), (x - h, q3)])
+        medians.append([(x - h, st["med"]), (x + h, st["med"])])
+        whiskers += [[(x, q1), (x, st["whislo"])], [(x, q3), (x, st["whishi"])],
+                     [(x - 0.5 * h, st["whislo"]), (x + 0.5 * h, st["whislo"])],
+                     [(x - 0.5 * h, st["whishi"]), (x + 0.5 * h, st["whishi"])]]
+        fx += [x] * len(st["fliers"])
+        fy += list(st["fliers"])
+    ax.add_collection(PolyCollection(boxes, facecolors=[to_rgba(c, 0.6) for c in colours],
+                                     edgecolors=to_rgba("black", 0.6), linewidths=1.0, zorder=2),
+                      autolim=True)
+    ax.add_collection(LineCollection(whiskers, colors="black", linewidths=1.0, zorder=2), autolim=True)
+    ax.add_collection(LineCollection(medians, colors="C1", linewidths=1.0, zorder=2.1), autolim=True)
+    if fx:
+        ax.plot(fx, fy, linestyle="none", marker="o", markersize=2, markerfacecolor="none",
+                markeredgecolor="black", zorder=2)
+    ax.autoscale_view()
+    ax.set_xlim(min(positions) - 0.5, max(positions) + 0.5)
+
+
 def plot_study(df, study, out_dir, stem: str | None = None) -> list[Path]:
     import matplotlib
     matplotlib.use("Agg")
@@ -113,11 +148,7 @@ def plot_study(df, study, out_dir, stem: str | None = None) -> list[Path]:
                 data_all.append(t)
                 col_all.append(COLOURS.get(c, "#888888"))
     if data_all:
-        bp = ax2.boxplot(data_all, positions=pos_all, widths=0.6 / max(n, 1), patch_artist=True,
-                         showfliers=True, flierprops={"markersize": 2})
-        for patch, colr in zip(bp["boxes"], col_all):
-            patch.set_facecolor(colr)
-            patch.set_alpha(0.6)
+        box_plot(ax2, data_all, pos_all, 0.6 / max(n, 1), col_all)
     ax2.set_xticks(range(len(settings)))
     ax2.set_xticklabels([labels[i] for i in settings], rotation=60, ha="right", fontsize=7)
     ax2.set_ylabel("completion time (s), successful trials")

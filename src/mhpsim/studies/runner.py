@@ -575,16 +575,62 @@ def rows_frame(rows: list[dict]):
     return df
 
 
+#: the Arrow schema (types and pandas metadata) that pandas' conversion gives rows of one
+#: :func:`_row_kinds`, so that later chunks of the same kinds skip the DataFrame
+_CHUNK_SCHEMAS: dict = {}
+
+
+def _row_kinds(rows: list[dict]):
+    """The column names and, per column, the set of its values' Python types (of a list's or an
+    array's elements too): everything pandas' type inference in :func:`rows_frame` looks at.
+    None where the rows do not all have the same columns in the same order."""
+    import numpy as np
+    names = tuple(rows[0])
+    kinds = []
+    for c in names:
+        seen = set()
+        for r in rows:
+            v = r[c]
+            t = type(v)
+            if t is list or t is tuple:
+                seen.add((t, frozenset(map(type, v))))
+            elif t is np.ndarray:
+                seen.add((t, v.dtype.str, v.ndim))
+            else:
+                seen.add(t)
+        kinds.append(frozenset(seen))
+    if any(len(r) != len(names) or tuple(r) != names for r in rows):
+        return None
+    return names, tuple(kinds)
+
+
+def chunk_table(rows: list[dict]):
+    """The Arrow table of ``rows_frame(rows)`` as pandas converts it (``Table.from_pandas``,
+    no index), built column by column from the rows with the schema pandas gave the first
+    chunk of the same :func:`_row_kinds` (``from_pandas=True``: NaN is a missing value, as
+    pandas' conversion makes it): the same table, without a DataFrame for every chunk
+    (tested byte for byte against pandas)."""
+    import pyarrow as pa
+    key = _row_kinds(rows) if rows else None
+    schema = _CHUNK_SCHEMAS.get(key) if key is not None else None
+    if schema is None:
+        table = pa.Table.from_pandas(rows_frame(rows), preserve_index=False)
+        if key is not None and len(_CHUNK_SCHEMAS) < 256:
+            _CHUNK_SCHEMAS[key] = table.schema
+        return table
+    cols = [pa.array([r[f.name] for r in rows], type=f.type, from_pandas=True) for f in schema]
+    return pa.Table.from_arrays(cols, schema=schema)
+
+
 def _write_chunk(out: Path, chunk: Chunk, rows: list[dict]):
     """Write a chunk's rows to ``chunks/<key>.parquet`` (atomically, synced); returns the Arrow
     table written, which is what reading the file gives back.  The same bytes as
     ``rows_frame(rows).to_parquet(path, index=False)`` (pandas' own conversion and compression,
-    tested), without pandas' writer's per-call cost."""
-    import pyarrow as pa
+    tested), without pandas' writer's per-call cost (:func:`chunk_table`)."""
     import pyarrow.parquet as pq
     final = out / "chunks" / f"{chunk.key}.parquet"
     tmp = final.with_name(f".{final.name}.{os.getpid()}.tmp")
-    table = pa.Table.from_pandas(rows_frame(rows), preserve_index=False)
+    table = chunk_table(rows)
     pq.write_table(table, str(tmp), compression="snappy")
     with open(tmp, "rb") as fh:
         os.fsync(fh.fileno())
