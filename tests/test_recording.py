@@ -43,3 +43,39 @@ def test_cli_record(tmp_path, capsys):
     assert load(f)["pos"].shape == (2, 101, 3)
     assert main(["run", "--record", str(tmp_path / "no" / "dir.npz"), "--size", "3", "3", "3", "--distance", "8",
                  "--duration", "2", "--trials", "1"]) == 2
+
+
+@pytest.mark.parametrize("shape,name,kw", [
+    ((4, 3, 5), "3d-2sp", {}),                                          # the table path when unrecorded
+    ((4, 3, 5), "3d-0sp", {"sensor_noise": 0.3}),                       # dense sensor noise
+    ((4, 3, 5), "3d-5sp", {"sensor_noise": 0.05, "noise_model": "held"}),
+    ((4, 3, 5), "centralized", {"actuation_noise": 0.1}),
+    ((4, 3, 5), "3d-robust", {"sensor_noise": 0.1}),                    # with state and quorum lines
+    ("cup", "3d-nonconvex", {}),                                        # sight lines
+])
+def test_a_recording_of_poses_only_is_the_full_recording_less_the_faces(shape, name, kw):
+    """``rollout(..., faces=False)``: the same trials and the same poses, lines and goal at every
+    recorded step as a recording of every face, with no face columns."""
+    import mhpsim
+    robot = mhpsim.shape(shape) if isinstance(shape, str) else mhpsim.box(shape)
+    p = Params(distance=12.0, duration=150.0, **kw)
+    full = mhpsim.rollout(robot, name, p, trials=3, seed=5, stride=1)
+    poses = mhpsim.rollout(robot, name, p, trials=3, seed=5, stride=1, faces=False)
+    assert poses.pumps.shape == full.pumps.shape[:2] + (0,) and poses.d.shape == poses.pumps.shape
+    assert full.pumps.shape[2] > 0
+    for k in ("valid", "pos", "quat", "vel", "omega", "lines", "goal", "success", "time", "pump_seconds"):
+        np.testing.assert_array_equal(getattr(poses, k), getattr(full, k), err_msg=k)
+    assert poses.records.equals(full.records)
+    assert poses.records.equals(mhpsim.run(robot, name, p, trials=3, seed=5))
+
+
+def test_a_recording_of_poses_only_refuses_a_non_bool_and_the_viewer():
+    import mhpsim
+    from mhpsim.errors import MhpsimError
+    robot, p = mhpsim.box((3, 3, 3)), Params(distance=8.0, duration=5.0)
+    with pytest.raises(MhpsimError, match="faces"):
+        mhpsim.rollout(robot, "3d-2sp", p, faces="no")
+    ro = mhpsim.rollout(robot, "3d-2sp", p, faces=False)
+    from mhpsim.viz.viewer import _from_rollout
+    with pytest.raises(MhpsimError, match="poses only"):
+        _from_rollout(ro, robot)

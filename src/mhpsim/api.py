@@ -151,7 +151,7 @@ class Rollout:
     step, s; valid (n, T) the trial was still running (control applied); pos (n, T, 3)
     world frame, cm; quat (n, T, 4) body -> world (w, x, y, z); vel (n, T, 3) world, cm/s;
     omega (n, T, 3) body, rad/s; pumps (n, T, F), d (n, T, F), lines (n, T, M) bool (after
-    noise); goal (n, T, 3) the goal's position, world frame, cm; success, reached (n,) bool; time (n,) contact time, NaN if not reached;
+    noise; F = 0 in a rollout of poses only, ``faces=False``); goal (n, T, 3) the goal's position, world frame, cm; success, reached (n,) bool; time (n,) contact time, NaN if not reached;
     pump_seconds, final_distance (n,).  ``records`` is :func:`run`'s DataFrame for the
     same trials (identical to it) and ``stride`` the recording stride; neither is a field.
     """
@@ -185,16 +185,21 @@ class Rollout:
 
 def rollout(robot: Robot, controller, params: Params | None = None, *, trials: int = 1, seed: int = 0,
             stride: int = 10, orientations=None, first_trial: int = 0, threads: int | None = None,
-            max_bytes: int | None = None) -> Rollout:
+            max_bytes: int | None = None, faces: bool = True) -> Rollout:
     """Run trials on the engine and keep every ``stride``-th control step (:class:`Rollout`);
-    refused before running when the arrays would exceed ``max_bytes`` (default 2 GiB)."""
+    refused before running when the arrays would exceed ``max_bytes`` (default 2 GiB).
+    ``faces=False`` records poses only (``pumps`` and ``d`` then have no columns, F = 0): the same
+    trials at the cost per step of an unrecorded run, for analyses of the motion alone."""
     from mhpsim.engine.trials import rollout as _rollout
     ctl, params = _check_call(robot, controller, params)
     if isinstance(stride, bool) or not isinstance(stride, (int, np.integer)) or not 1 <= stride <= params.n_steps + 1:
         raise ArgumentError("stride", f"must be an integer in [1, {params.n_steps + 1}], got {stride!r}")
+    if not isinstance(faces, (bool, np.bool_)):
+        raise ArgumentError("faces", f"must be True or False, got {faces!r}")
     what = _check_run_args(robot, seed, threads, orientations, first_trial)
     rows, rec = _wrap(what, _rollout, robot, ctl, params, trials=trials, seed=seed, stride=int(stride),
-                      orientations=orientations, first_trial=first_trial, threads=threads, max_bytes=max_bytes)
+                      orientations=orientations, first_trial=first_trial, threads=threads, max_bytes=max_bytes,
+                      faces=bool(faces))
     n, T = rec.valid.shape
     t = np.broadcast_to(np.arange(T) * stride * params.dt, (n, T))
     col = lambda k, dt: np.array([r[k] for r in rows], dtype=dt)

@@ -2593,10 +2593,11 @@ def _step_start(noise, work, rec, seed, trial, k):
 
 @njit(cache=True, inline="always")
 def _record_step(rec, work, b, k, lines):
-    """Step k of trial b into the recording: the body, the pumps and readings of ``work``, the lines."""
+    """Step k of trial b into the recording: the body, the pumps and readings of ``work`` (unless the
+    recording has no face columns: poses only), the lines."""
     j = k // rec.stride
     _record_state(rec, b, j, work.x, work.v, work.q, work.w, work.goal_w)
-    for f in range(work.rec_pumps.shape[0]):
+    for f in range(rec.pumps.shape[2]):         # none in a recording of poses only
         rec.pumps[b, j, f] = work.rec_pumps[f]
         rec.d[b, j, f] = work.rec_d[f]
     for ln in range(rec.lines.shape[2]):
@@ -2609,7 +2610,9 @@ def run_boolean(body, motion, drag, axis_res, geom, sense, ctl, noise, work, see
 
     Writes ``out`` (per trial: done_step, reached, final_dist, pump_count, final_g,
     status) and, when ``rec.stride > 0``, every ``rec.stride``-th control step into
-    ``rec`` (its first axis is the trial).  ``motion``: how the goal moves
+    ``rec`` (its first axis is the trial; the faces' pumps and readings only where ``rec.pumps``
+    has a column per face, not in a recording of poses only, whose steps then take the paths of an
+    unrecorded run: the same trials either way).  ``motion``: how the goal moves
     (:class:`mhpsim.engine.plan.Motion`).  ``work``: all scratch (:func:`mhpsim.engine.plan.new_work`),
     so the loop allocates nothing and is compiled without reference counting.
     With ``body.quasi_static`` the robot moves at the terminal twist of each step's
@@ -2628,13 +2631,14 @@ def run_boolean(body, motion, drag, axis_res, geom, sense, ctl, noise, work, see
             if _contact_check(body, geom, motion, work, out, seed, trials[b], b, k, True):
                 break
             recording, key_s, key_a = _step_start(noise, work, rec, seed, trials[b], k)
-            if table_only and not recording:
+            faces = recording and rec.pumps.shape[2] > 0    # each face's pump and reading too
+            if table_only and not faces:
                 n_on, lines = table_control(sense, ctl, work.g, work.ranks, work.thrust)
-            elif held and not recording:
+            elif held and not faces:
                 n_on, lines = held_control(sense, geom, ctl, noise, work.g, key_s, key_a, work, work.thrust)
             else:
                 n_on, lines = _boolean_control(sense, geom, ctl, noise, work.g, key_s, key_a, work, work.thrust,
-                                               recording, work.rec_pumps, work.rec_d)
+                                               faces, work.rec_pumps, work.rec_d)
             if recording:
                 _record_step(rec, work, b, k, lines)
             count += n_on
@@ -2705,10 +2709,11 @@ def run_central(body, motion, drag, axis_res, geom, sense, cent, noise, work, se
             if rec.stride > 0 and k % rec.stride == 0:
                 j = k // rec.stride
                 _record_state(rec, b, j, x, v, q, w, work.goal_w)
-                true_readings(sense, geom, cent.face_mod, cent.face_bit, g, work, rd)
-                for f in range(F):
-                    rec.pumps[b, j, f] = pump_on[f] == 1
-                    rec.d[b, j, f] = rd[f]
+                if rec.pumps.shape[2] > 0:          # not a recording of poses only
+                    true_readings(sense, geom, cent.face_mod, cent.face_bit, g, work, rd)
+                    for f in range(F):
+                        rec.pumps[b, j, f] = pump_on[f] == 1
+                        rec.d[b, j, f] = rd[f]
             if not _advance(body, drag, axis_res, thrust, work, out, b, k):
                 break
         out.pump_count[b] = count

@@ -240,7 +240,8 @@ unless the goal follows waypoints)."""
 Rec = namedtuple("Rec", "stride valid pos quat vel omega pumps d lines goal")
 Rec.__doc__ = """Recording, first axis the trial: valid (B, T), pos (B, T, 3), quat (B, T, 4), vel (B, T, 3),
 omega (B, T, 3), pumps (B, T, F), d (B, T, F), lines (B, T, M), goal (B, T, 3) the goal's position
-(world frame); stride 0: nothing recorded."""
+(world frame); stride 0: nothing recorded.  F = 0 (pumps and d with no columns): a recording of
+poses only, whose steps take the paths of an unrecorded run (the kernels check the shape)."""
 
 _MAX_THREADS_ENV = "MHPSIM_THREADS"
 
@@ -1315,22 +1316,26 @@ class Plan(Physics):
         return (w, new_state_work(self.robot, self.sense, self.controller, self.control)) \
             if self.kind == "stateful" else (w,)
 
-    def new_rec(self, B: int, stride: int) -> Rec:
+    def new_rec(self, B: int, stride: int, faces: bool = True) -> Rec:
+        """The recording arrays for B trials every ``stride`` steps (0: none); without ``faces``,
+        pumps and d have no columns (poses only)."""
         if stride <= 0:
             z = np.zeros((0, 0), np.bool_)
             return Rec(0, z, np.zeros((0, 0, 3)), np.zeros((0, 0, 4)), np.zeros((0, 0, 3)), np.zeros((0, 0, 3)),
                        np.zeros((0, 0, 0), np.bool_), np.zeros((0, 0, 0), np.bool_), np.zeros((0, 0, 0), np.bool_),
                        np.zeros((0, 0, 3)))
         T = self.params.n_steps // stride + 1
-        F, M = self.n_faces, self.controller.num_lines
+        F, M = (self.n_faces if faces else 0), self.controller.num_lines
         return Rec(int(stride), np.zeros((B, T), np.bool_), np.full((B, T, 3), np.nan), np.full((B, T, 4), np.nan),
                    np.full((B, T, 3), np.nan), np.full((B, T, 3), np.nan), np.zeros((B, T, F), np.bool_),
                    np.zeros((B, T, F), np.bool_), np.zeros((B, T, M), np.bool_), np.full((B, T, 3), np.nan))
 
-    def run(self, seed: int, trials: np.ndarray, q0: np.ndarray, threads: int | None = None, stride: int = 0):
-        """(Out, Rec) for the trials (indices (B,), initial quaternions (B, 4))."""
+    def run(self, seed: int, trials: np.ndarray, q0: np.ndarray, threads: int | None = None, stride: int = 0,
+            faces: bool = True):
+        """(Out, Rec) for the trials (indices (B,), initial quaternions (B, 4)), recorded every
+        ``stride`` steps (0: not), each face's pump and reading too with ``faces``."""
         B = len(trials)
-        out, rec = self.new_out(B), self.new_rec(B, stride)
+        out, rec = self.new_out(B), self.new_rec(B, stride, faces)
         trials = np.array(trials, dtype=np.int64, order="C", copy=True)
         q0 = np.array(q0, dtype=float, order="C", copy=True)
         kernel = self.kernel_for(stride)

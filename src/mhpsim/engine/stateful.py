@@ -519,8 +519,9 @@ def run_stateful(body, motion, drag, axis_res, geom, sense, prog, noise, work, s
             if _contact_check(body, geom, motion, work, out, seed, trials[b], b, k, True):
                 break
             recording, key_s, key_a = _step_start(noise, work, rec, seed, trials[b], k)
+            faces = recording and rec.pumps.shape[2] > 0    # not a recording of poses only
             n_on, lines = _stateful_control(sense, geom, prog, noise, work.g, key_s, key_a, work, sw, work.thrust,
-                                            recording, work.rec_pumps, work.rec_d, True)
+                                            faces, work.rec_pumps, work.rec_d, True)
             if recording:
                 _record_step(rec, work, b, k, lines)
             count += n_on

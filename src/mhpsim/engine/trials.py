@@ -127,15 +127,16 @@ def _which_path(params: Params, path: str) -> str:
 
 
 def simulate(robot: Robot, controller, params: Params, seed: int, idx: np.ndarray, q0: np.ndarray,
-             threads: int | None = None, stride: int = 0, path: str = "engine"):
-    """(outcome arrays dict, recording or None, path used) for trials ``idx`` from ``q0``."""
+             threads: int | None = None, stride: int = 0, path: str = "engine", faces: bool = True):
+    """(outcome arrays dict, recording or None, path used) for trials ``idx`` from ``q0``; a
+    recording (``stride`` > 0) has each face's pump and reading only with ``faces``."""
     path = _which_path(params, path)
     if path == "oracle":
         if stride:
             raise MhpsimError("recordings come from the engine (path 'engine')")
         return oracle.run(robot, controller, params, seed, idx, q0), None, path
     plan = plan_for(robot, controller, params)
-    out, rec = plan.run(seed, idx, q0, threads, stride)
+    out, rec = plan.run(seed, idx, q0, threads, stride, faces)
     if (out.status == 2).any():
         raise MhpsimError("quasi-static motion: the terminal twist did not converge")
     if out.status.any():
@@ -232,14 +233,16 @@ def recording_bytes(n_trials: int, n_steps: int, stride: int, n_faces: int, n_li
 
 def rollout(robot: Robot, controller, params: Params | None = None, trials: int = 1, seed: int = 0,
             stride: int = 10, orientations=None, first_trial: int = 0, threads: int | None = None,
-            max_bytes: int | None = None):
+            max_bytes: int | None = None, faces: bool = True):
     """Run trials on the engine and keep every ``stride``-th control step.
 
     Returns ``(rows, rec)``: one record per trial and the recording
     (:class:`mhpsim.engine.plan.Rec`: ``valid (n, T)``, ``pos (n, T, 3)``, ``quat (n, T, 4)``,
     ``vel (n, T, 3)``, ``omega (n, T, 3)``, ``pumps (n, T, F)``, ``d (n, T, F)``,
     ``lines (n, T, M)``; T = n_steps // stride + 1).  The records are identical to
-    :func:`run_trials`' for the same arguments.  A recording larger than ``max_bytes``
+    :func:`run_trials`' for the same arguments.  Without ``faces`` the recording is of poses only
+    (F = 0: ``pumps`` and ``d`` have no columns), and costs what an unrecorded run costs per step
+    (a recording of every face evaluates each face every recorded step).  A recording larger than ``max_bytes``
     (default :data:`MAX_RECORDING_BYTES`, 2 GiB) is refused before anything runs.
     """
     params = params or Params()
@@ -248,12 +251,13 @@ def rollout(robot: Robot, controller, params: Params | None = None, trials: int 
     seed, idx, q0 = _start(robot, params, seed, trials, orientations, first_trial)
     threads = check_threads(threads)
     limit = MAX_RECORDING_BYTES if max_bytes is None else max_bytes
-    need = recording_bytes(len(idx), params.n_steps, int(stride), int(robot.ext_active.sum()), controller.num_lines)
+    need = recording_bytes(len(idx), params.n_steps, int(stride), int(robot.ext_active.sum()) if faces else 0,
+                           controller.num_lines)
     if need > limit:
         raise MhpsimError(f"the recording would take {need / 2**30:.3g} GiB ({len(idx)} trials x "
                           f"{params.n_steps // stride + 1} steps); the limit is {limit / 2**30:.3g} GiB "
                           "(max_bytes): record fewer trials or every K-th step (--record-stride K)")
-    res, rec, used = simulate(robot, controller, params, seed, idx, q0, threads, int(stride))
+    res, rec, used = simulate(robot, controller, params, seed, idx, q0, threads, int(stride), faces=bool(faces))
     plan = plan_for(robot, controller, params)
     return _records(robot, controller, params, seed, idx, q0, res, used, plan.substeps), rec
 

@@ -71,7 +71,8 @@ def rerun_signatures(study: str, rows, controller: str) -> list[set[str]]:
     out = []
     for r in rows.itertuples():
         robot, params = resolve(settings[int(r.setting)])
-        ro = mhpsim.rollout(robot, ctl, params, trials=1, seed=int(r.seed), first_trial=int(r.trial), stride=1)
+        ro = mhpsim.rollout(robot, ctl, params, trials=1, seed=int(r.seed), first_trial=int(r.trial), stride=1,
+                            faces=False)            # the signature reads the motion only
         if bool(ro.success[0]) != bool(r.success) or bool(ro.reached[0]) != bool(r.reached):
             raise RuntimeError(f"the rerun of {study} setting {r.setting} trial {r.trial} ({controller}) "
                                "does not reproduce the table's outcome")

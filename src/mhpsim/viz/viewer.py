@@ -198,6 +198,9 @@ def _from_rollout(ro, robot):
     robot = robot if robot is not None else ro.__dict__.get("_robot")
     if robot is None:
         raise MhpsimError("this Rollout does not know its robot: pass robot=")
+    if ro.pumps.shape[-1] == 0 and int(np.sum(robot.ext_active)) > 0:
+        raise MhpsimError("this Rollout has poses only (rollout(..., faces=False)); the viewer draws each "
+                          "face's pump and reading: record with faces=True")
     ctl = ro.__dict__.get("_controller", "")
     params = ro.__dict__.get("_params")
     rows = ro.records.to_dict("records")
