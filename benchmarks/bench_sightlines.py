@@ -13,8 +13,9 @@ three things are timed on one thread over exactly those goals:
 Then per step, means and medians: the candidate faces (those whose class reads the goal in the
 face's direction), the marked ones (a cell of the robot might block their bin), those the direction
 tables cannot decide (traced: the last blocker's slab test, else a voxel traversal), and the traced
-ones that are clear (a full traversal every step), the exceptions, and how many of those had the
-same inputs at the step before.  The harness is compiled like the engine, without
+ones that are clear (a full traversal every step), the exceptions, how many of those had the
+same inputs at the step before, and the candidates in front of their face whose table bin changed
+since their last look (the engine reads a bin's table entries only then: ``kernels.table_entries``).  The harness is compiled like the engine, without
 reference counting (``_nrt=False``): with it the same loop ran 18x slower.  Usage::
 
     python benchmarks/bench_sightlines.py [--trials 2] [LABEL [CONTROLLER]]
@@ -72,9 +73,10 @@ def _bins_loop(sense, geom, work, goals, none):
 
 
 @numba.njit(_nrt=False)
-def _counts(sense, geom, work, goals, first, inputs, since, out):
+def _counts(sense, geom, work, goals, first, inputs, since, prevk, out):
     """out[b] = (candidates, marked, traced, traced and clear, exceptions, exceptions as at the
-    step before) at goal b; ``first`` (B,): b starts a trial."""
+    step before, candidates in front whose table bin is not the one they were in at their last
+    look) at goal b; ``first`` (B,): b starts a trial; ``prevk`` (O,) each face's last bin (-1)."""
     nf = sense.nf
     nb = K._table_bins(sense)
     for b in range(goals.shape[0]):
@@ -93,6 +95,8 @@ def _counts(sense, geom, work, goals, first, inputs, since, out):
                 if not z > 0.0 or nb == 0:
                     continue
                 k = K._dir_bin(gl[(ax + 1) % 3] - geo[o, 1], gl[(ax + 2) % 3] - geo[o, 2], z, nb)
+                out[b, 6] += prevk[o] != k
+                prevk[o] = k
                 if (sense.occ_bins[o, k >> 6] >> np.uint64(k & 63)) & np.uint64(1):
                     marked += 1
                     if K._marked_verdict(sense, o, z, k) == K.UNDECIDED:
@@ -142,19 +146,19 @@ def main(argv=None):
         c = time.process_time()
         fn(plan.sense, plan.geometry, work, goals, none)
         res[name] = (time.process_time() - c) / len(goals) * 1e9
-    cnt = np.zeros((len(goals), 6), np.int64)
+    cnt = np.zeros((len(goals), 7), np.int64)
     first = np.zeros(len(goals), bool)
     first[np.cumsum(ro.valid.sum(1))[:-1]] = True
     first[0] = True
     n_mod = robot.n_modules
     _counts(plan.sense, plan.geometry, work, goals, first, np.full(n_mod, -2, np.int64), np.full(n_mod, -2, np.int64),
-            cnt)
+            np.full(plan.sense.occ_mod.shape[0], -1, np.int64), cnt)
     print(f"{a.label} ({robot.n_modules} modules, {plan.sense.occ_mod.shape[0]} occludable faces), {a.controller}, "
           f"{a.trials} trials, {len(goals)} steps; load average {load0:.2f} -> {os.getloadavg()[0]:.2f}")
     print(f"  engine step {engine:8.0f} ns; occlusion_exceptions {res['occlusion_exceptions']:8.0f} ns; "
           f"candidate_bins {res['candidate_bins']:6.0f} ns (CPU of one thread per step)")
     for j, what in enumerate(("candidates", "marked", "traced", "traced and clear", "exceptions",
-                              "same as step before")):
+                              "same as step before", "bins changed")):
         print(f"  {what:18s} mean {cnt[:, j].mean():7.1f}  median {np.median(cnt[:, j]):6.0f} per step")
 
 

@@ -140,3 +140,50 @@ def test_a_bin_is_met_where_a_point_of_the_cube_looks_through_it_and_not_far_fro
                     assert visibility._meets(edges[i], edges[i + 1], edges[j], edges[j + 1], x0, x0 + 1, y0, y0 + 1, z0, z0 + 1)
     assert not visibility._meets(-0.25, 0.3, 3.0, 31.0, 7.5, 8.5, -0.5, 0.5, 0.0, 1.0)
     assert visibility._meets(7.0, 31.0, -1.0, 1.0, 7.5, 8.5, -0.5, 0.5, 0.0, 1.0)
+
+
+@njit(cache=False, _nrt=False)
+def _inputs_along(sense, geom, work, goals, fresh, inputs, codes):
+    """inputs[b, m]: module m's input index (its class's unless a blocked sight line makes it an
+    exception) at body-frame goal b, from ``kernels.occlusion_exceptions`` called goal after goal
+    as a trial's steps call it: with the rank code, so that the candidate list and the direction
+    tables' entries carry over from step to step, or (``fresh``) with -1 and no entry known, every
+    list and entry anew.  codes[b]: the rank code at goal b."""
+    for b in range(goals.shape[0]):
+        code = kernels.plane_ranks(sense, goals[b], work.ranks)
+        codes[b] = code
+        kernels.class_inputs(sense, work.ranks, work.cls_idx)
+        if fresh:
+            for o in range(work.occ_kbin.shape[1]):
+                work.occ_kbin[0, o] = -1            # no table entry known
+        n = kernels.occlusion_exceptions(sense, geom, goals[b], work.cls_idx, work, 0, -1 if fresh else code)
+        for m in range(inputs.shape[1]):
+            mi = work.mod_idx[m]
+            inputs[b, m] = mi if mi >= 0 else work.cls_idx[sense.mod_class[m]]
+        for i in range(n):
+            m = work.exc_list[i]
+            work.mod_idx[m] = -1
+            work.exc_count[sense.mod_class[m]] = 0
+
+
+@pytest.mark.parametrize("name", ["random-300-s7", "cup"])
+def test_sight_lines_step_after_step_equal_those_computed_afresh(name):
+    """The table entries kept from one step to the next (``kernels.table_entries``) and the candidate
+    list kept while the rank code stays give every module the inputs that a fresh evaluation gives,
+    along a goal that turns slowly around the robot (the candidate list changes with the rank code
+    many times on the way: a kept entry must never be read for another face)."""
+    from mhpsim.engine.plan import new_work
+    from mhpsim.model import rotation
+    robot = random_polycube(300, seed=7) if name.startswith("random") else library.load(name)
+    plan = Plan(robot, controllers.get("3d-0sp"), Params())
+    axis = np.array([0.3, 0.8, 0.52]) / np.linalg.norm([0.3, 0.8, 0.52])
+    ang = np.radians(0.25) * np.arange(4000)
+    quat = np.column_stack([np.cos(ang / 2), np.sin(ang / 2)[:, None] * axis])
+    goals = np.ascontiguousarray(rotation.apply_t(rotation.matrix(quat), np.tile([85.5, 0.0, 0.0], (len(ang), 1))))
+    kept, fresh = (np.zeros((len(goals), robot.n_modules), np.int64) for _ in range(2))
+    codes = np.zeros(len(goals), np.int64)
+    _inputs_along(plan.sense, plan.geometry, new_work(robot, plan.sense), goals, False, kept, codes)
+    _inputs_along(plan.sense, plan.geometry, new_work(robot, plan.sense), goals, True, fresh, codes)
+    assert (np.diff(codes) != 0).sum() > 10         # the rank code (and the candidate list) changes on the way
+    assert (kept != kept[:, :1]).any()              # not trivially equal: inputs differ between modules
+    np.testing.assert_array_equal(kept, fresh)

@@ -782,11 +782,43 @@ def _bin_verdict(sense, o, z, k):
 def _marked_verdict(sense, o, z, k):
     """BLOCKED or UNDECIDED for face o, a goal at depth z > 0 in its bin k, a marked bin: beyond
     the face's far depth the bin's sure bit decides, nearer the bin's own depth."""
-    if z > sense.occ_far[o]:
-        return BLOCKED if (sense.occ_sure[o, k >> 6] >> np.uint64(k & 63)) & np.uint64(1) else UNDECIDED
-    if z > sense.occ_depth[o, k] + 1e-9:
+    sure = (sense.occ_sure[o, k >> 6] >> np.uint64(k & 63)) & np.uint64(1) == 1
+    return _depth_verdict(z, sense.occ_far[o], sure, sense.occ_depth[o, k])
+
+
+@njit(cache=True, inline="always")
+def _depth_verdict(z, far, sure, depth):
+    """:func:`_marked_verdict` from the entries it reads: the face's far depth, the bin's sure bit
+    and its depth."""
+    if z > far:
+        return BLOCKED if sure else UNDECIDED
+    if z > depth + 1e-9:
         return BLOCKED
     return UNDECIDED
+
+
+@njit(cache=True, inline="always")
+def table_entries(sense, cand, ks, kbin, kdep, n):
+    """The direction-table entries of the n candidate faces ``cand`` (occludable-face indices o) in
+    their bins ``ks`` (by place in ``cand``) this step, into ``kbin`` (2, O) (by face: row 0 the bin,
+    row 1 its mark | sure << 1) and ``kdep`` (O,) (its depth), looked up only where a face's bin is not
+    the one it was in at its last look (row 0 -1: none yet).  An entry is a function of (face, bin)
+    alone, so one kept is never stale.  The tables hold 64 x 64 bins a face (17 KB: megabytes for a
+    robot of a thousand modules) and the goal's direction moves little from one step to the next:
+    most bins stay (on the shapes study's random-900-s9 with 3D-0SP, 4 of 462 candidates a step
+    change bin).  The same entries as reading the tables (:func:`_marked_verdict` reads them
+    directly)."""
+    one = np.uint64(1)
+    for c in range(n):
+        k = ks[c]
+        o = cand[c]
+        if kbin[0, o] != k:
+            sh = np.uint64(k & 63)
+            mark = (sense.occ_bins[o, k >> 6] >> sh) & one
+            sure = (sense.occ_sure[o, k >> 6] >> sh) & one
+            kbin[0, o] = k
+            kbin[1, o] = np.int64(mark | (sure << one))
+            kdep[o] = sense.occ_depth[o, k]
 
 
 @njit(cache=True, inline="always")
@@ -1008,13 +1040,15 @@ def occlusion_exceptions(sense, geom, g, cls_idx, work, n_exc, code):
                     n += 1
         cptr[nf] = n
         work.memo[4] = code
-    one = np.uint64(1)
-    # 1. depth z and table bin of each candidate
+    kbin, kdep = work.occ_kbin, work.occ_kdep
+    # 1. depth z and table bin of each candidate, and the bins' table entries
     candidate_bins(cgeo, cptr, gl, work.occ_z, work.occ_bin, nb, nf)
+    if nb > 0:
+        table_entries(sense, cand, work.occ_bin, kbin, kdep, cptr[nf])
     for f in range(nf):                     # the occludable faces come grouped by direction
         bit = 1 << (nf + f)
         c0, c1 = cptr[f], cptr[f + 1]
-        zs, ks = work.occ_z[c0:c1], work.occ_bin[c0:c1]
+        zs = work.occ_z[c0:c1]
         # 2. those a cell might block (the bin's mark), or that the table cannot judge
         look = work.occ_look
         nl = 0
@@ -1024,15 +1058,15 @@ def occlusion_exceptions(sense, geom, g, cls_idx, work, n_exc, code):
             nl = c1 - c0
         else:
             for i in range(c1 - c0):
-                k = ks[i]
                 look[nl] = i
-                nl += ((sense.occ_bins[cand[c0 + i], k >> 6] >> np.uint64(k & 63)) & one) | (zs[i] < 0.0)
+                nl += (kbin[1, cand[c0 + i]] & 1) | (zs[i] < 0.0)
         # 3. in candidate order: surely blocked, else traced; the blocked faces' modules become exceptions
         for j in range(nl):
             i = look[j]
             o = cand[c0 + i]
             z = zs[i]
-            vis = UNDECIDED if nb == 0 or not z > 0.0 else _marked_verdict(sense, o, z, ks[i])
+            vis = UNDECIDED if nb == 0 or not z > 0.0 else \
+                _depth_verdict(z, sense.occ_far[o], kbin[1, o] >> 1 == 1, kdep[o])
             m = sense.occ_mod[o]
             if vis == UNDECIDED:
                 vis = _traced(sense, geom, work, o, m, f, gl)

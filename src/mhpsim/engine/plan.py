@@ -176,7 +176,8 @@ offset from the step's key, :func:`mhpsim.engine.kernels.uniform`, without a mul
 Work = namedtuple("Work", "ranks cls_idx cls_pmask exc_list mod_idx exc_count gl R g rel thrust x v w q rec_pumps "
                            "rec_d pump_on prev qs_cache qs_n qs_ws qs_wm occ_witness occ_cgeo occ_z occ_bin occ_look goal_w goal_u goal_i goal_key "
                            "burst_end burst_val burst_act burst_on burst_n burst_k pump_end pump_val memo memo_sum pump_key occ_cand "
-                           "occ_cand_ptr drv_cls hit_list census census_memo dense_idx dense_pm held_masks held_key mem drag_memo line_wit exc_prev exc_key exc_sum act_draw held_sums held_ctl held_thrust")
+                           "occ_cand_ptr drv_cls hit_list census census_memo dense_idx dense_pm held_masks held_key mem drag_memo line_wit exc_prev exc_key exc_sum act_draw held_sums held_ctl held_thrust "
+                           "occ_kbin occ_kdep")
 Work.__doc__ = """Scratch of one thread: per-class and per-module buffers, the body state and recording rows;
 memo (12,): the rank code that cls_idx holds (memo[1..3] the (code, lines) whose group word (:func:`mhpsim.engine.kernels._group_word`) memo[3] holds), a cache of class pump sums: slot
 lines % PUMP_SLOTS holds in pump_key (PUMP_SLOTS, 3) the (code, lines) whose class pump sum memo_sum
@@ -208,7 +209,9 @@ lines and number of exceptions, exc_sum (7,) their pump corrections (wrench, cou
 three agree (:func:`mhpsim.engine.kernels._same_exceptions`); act_draw (F,) each actuated face's
 actuation-noise draw this step where the pumps are not replaced inside the dense census
 (:func:`mhpsim.engine.kernels.actuation_draws`; not for burst; under the held model the trial's draws, made
-once: :func:`mhpsim.engine.kernels.pump_draws`)"""
+once: :func:`mhpsim.engine.kernels.pump_draws`); occ_kbin (2, O) int64 and occ_kdep (O,), by occludable
+face: the direction-table bin it was last looked up in (-1: none yet), that bin's mark and sure bits
+(row 1: mark | sure << 1) and its depth (:func:`mhpsim.engine.kernels.table_entries`)"""
 
 #: the part of :data:`Work` that the table kernel (:func:`mhpsim.engine.kernels.run_table`) reads: each
 #: array of a kernel's arguments costs compile time (its Python wrapper unboxes every one), and this
@@ -582,7 +585,8 @@ def new_work(robot: Robot, sense: Sense, burst_bits: int = 0, mem_init: int = 0)
                 np.array([mem_init, mem_init], np.int64), new_drag_memo(drag_rectangles(robot)),
                 np.full(MAX_LINES, -1, np.int64), np.zeros(2 * max(N, 1), np.int64), np.full(3, -1, np.int64),
                 np.zeros(7), np.zeros(F, np.int64), np.zeros((HELD_SLOTS, 9), np.int64),
-                np.zeros((HELD_CONTROL_SLOTS, 5), np.int64), np.zeros((HELD_CONTROL_SLOTS, 6)))
+                np.zeros((HELD_CONTROL_SLOTS, 5), np.int64), np.zeros((HELD_CONTROL_SLOTS, 6)),
+                np.full((2, len(sense.occ_mod)), -1, np.int64), np.zeros(len(sense.occ_mod)))
 
 
 # ---------------------------------------------------------------- controller structures
