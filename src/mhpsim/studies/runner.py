@@ -586,6 +586,8 @@ def _row_kinds(rows: list[dict]):
     None where the rows do not all have the same columns in the same order."""
     import numpy as np
     names = tuple(rows[0])
+    if any(len(r) != len(names) or tuple(r) != names for r in rows):
+        return None
     kinds = []
     for c in names:
         seen = set()
@@ -599,8 +601,6 @@ def _row_kinds(rows: list[dict]):
             else:
                 seen.add(t)
         kinds.append(frozenset(seen))
-    if any(len(r) != len(names) or tuple(r) != names for r in rows):
-        return None
     return names, tuple(kinds)
 
 
