@@ -6,8 +6,10 @@ three things are timed on one thread over exactly those goals:
 
 * the engine's whole step (``plan.run`` of the same trials: contact, sensing, lines, pumps, drag,
   integration);
-* ``occlusion_exceptions`` alone (each step's class inputs, then the blocked faces and their
-  exceptions, as the engine computes them);
+* ``occlusion_exceptions`` alone (each step's plane ranks, the class inputs where the rank code
+  changed, then the blocked faces and their exceptions, as the engine computes them; before
+  2026-12-25 the class inputs were computed at every step, which the engine does not do: about
+  0.7-0.8 µs of the 5.5-6.2 µs then reported on random-900-s9);
 * ``candidate_bins`` alone (its first, vectorised pass).
 
 Then per step, means and medians: the candidate faces (those whose class reads the goal in the
@@ -40,12 +42,15 @@ from mhpsim.studies import catalog
 
 @numba.njit(_nrt=False, inline="always")
 def _sight_pass(sense, geom, work, g, step, inputs, since):
-    """The class inputs at body-frame goal g, then the blocked faces' exceptions (cleared again
-    after, as the engine's step does); returns (their number, how many of them are exceptions with
-    the same inputs as at the step before).  ``inputs``, ``since`` (N,): each module's exception
-    inputs and the step it last was one (-2, -2 to start: step < 0 keeps no record)."""
+    """The plane ranks at body-frame goal g and, where the rank code changed, the class inputs (as
+    the engine's step: ``work.memo[0]``), then the blocked faces' exceptions (cleared again after, as
+    the engine's step does); returns (their number, how many of them are exceptions with the same
+    inputs as at the step before).  ``inputs``, ``since`` (N,): each module's exception inputs and
+    the step it last was one (-2, -2 to start: step < 0 keeps no record)."""
     code = K.plane_ranks(sense, g, work.ranks)
-    K.class_inputs(sense, work.ranks, work.cls_idx)
+    if work.memo[0] != code:
+        K.class_inputs(sense, work.ranks, work.cls_idx)
+        work.memo[0] = code
     n = K.occlusion_exceptions(sense, geom, g, work.cls_idx, work, 0, code)
     same = 0
     for i in range(n):
