@@ -1,4 +1,5 @@
 import json
+import os
 import subprocess
 import sys
 
@@ -159,3 +160,29 @@ def test_compile_loads_or_compiles_a_mode(capsys):
     assert compile_all(jobs=1, modes=[]) == {}
     rc, out, err = run_cli(capsys, "compile", "--jobs", "1", "--mode", "table_moving")
     assert rc == 0 and "1 kernel modes" in out and "table_moving" in err
+
+
+def test_cold_kernels_reads_the_cache_and_a_cold_reproduction_compiles_first(tmp_path, monkeypatch):
+    """``warm.cold_kernels`` names the trial kernels with nothing cached (an empty cache directory,
+    in a subprocess: nothing is compiled to find out) and none once the cache is filled (this
+    session's, filled by the controller before the workers or by earlier tests); ``reproduce``
+    compiles every mode it runs first when one is cold and it has two or more workers, else not."""
+    import subprocess
+    from mhpsim.engine import warm
+    from mhpsim.studies import report
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "empty"))
+    out = subprocess.run([sys.executable, "-c", "from mhpsim.engine import warm; print(warm.cold_kernels())"],
+                         env=env, capture_output=True, text=True, timeout=120)
+    assert out.stdout.strip() == "['run_boolean', 'run_stateful', 'run_central']", out.stderr
+    warm.compile_all(jobs=1, modes=["boolean", "stateful", "central"], quiet=True)
+    assert warm.cold_kernels() == []
+    calls = []
+    monkeypatch.setattr(warm, "compile_all", lambda **kw: calls.append(kw))
+    monkeypatch.setattr(warm, "cold_kernels", lambda: ["run_boolean"])
+    report._compile_if_cold(2, True)
+    assert calls == [{"jobs": 2, "modes": list(warm.REPRODUCE_MODES), "quiet": True}]
+    assert "envs" not in warm.REPRODUCE_MODES and "boolean" in warm.REPRODUCE_MODES
+    report._compile_if_cold(1, True)                  # one worker: nothing compiles twice
+    monkeypatch.setattr(warm, "cold_kernels", lambda: [])
+    report._compile_if_cold(2, True)
+    assert len(calls) == 1

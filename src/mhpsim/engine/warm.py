@@ -133,6 +133,27 @@ def compile_all(jobs: int = 1, modes=None, quiet: bool = False) -> dict:
     return out
 
 
+def cold_kernels() -> list:
+    """The names of the longest-compiling kernels (the Boolean, stateful and centralized trial
+    kernels) that have no machine code cached for their present source: their cache indexes are
+    read, nothing is compiled or loaded.  Empty where this Numba's cache cannot be read so (the
+    kernels then compile at first use, as without this check)."""
+    try:
+        from mhpsim.engine import kernels, stateful
+        found = []
+        for name, fn in (("run_boolean", kernels.run_boolean), ("run_stateful", stateful.run_stateful),
+                         ("run_central", kernels.run_central)):
+            if not fn._cache._cache_file._load_index():
+                found.append(name)
+        return found
+    except Exception:           # another Numba's cache layout, or no cache: no opinion
+        return []
+
+
+#: the modes a reproduction runs (the learning environments are not among them)
+REPRODUCE_MODES = tuple(m for m in MODES if m != "envs")
+
+
 def main(argv=None) -> int:
     import argparse
     ap = argparse.ArgumentParser(prog="python -m mhpsim.engine.warm", description=__doc__.splitlines()[0])

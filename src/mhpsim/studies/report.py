@@ -116,6 +116,8 @@ def reproduce(out, quick: bool = False, trials: int | None = None, workers=None,
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
+    if scheduler is None and dask_local is None:
+        _compile_if_cold(workers, quiet)
     done = []
     todo = studies(quick, trials)
     store = TrialStore()            # trials two studies share are computed once (docs/studies.md)
@@ -126,6 +128,27 @@ def reproduce(out, quick: bool = False, trials: int | None = None, workers=None,
                        store=store)
         done.append((st, df))
     return _write(out, done, quick, t0)
+
+
+def _compile_if_cold(workers, quiet: bool) -> None:
+    """On a first run after an install or an update (a trial kernel with nothing cached), compile
+    the engine once, every mode a reproduction runs in ``workers`` processes, the longest first
+    (:func:`mhpsim.engine.warm.compile_all`), before the studies start: otherwise each of the
+    study workers compiles the kernels it first needs, both the same ones at the same time.  The
+    same machine code either way; nothing when the kernels are cached (their cache indexes read)."""
+    import os
+    import sys
+    from mhpsim.engine import warm
+    n = workers or os.cpu_count() or 1
+    if n < 2:
+        return
+    cold = warm.cold_kernels()
+    if not cold:
+        return
+    if not quiet:
+        print(f"mhpsim: compiling the engine once for this install ({', '.join(cold)} not cached; a few "
+              f"minutes in {n} processes; `mhpsim compile` does this ahead of time)", file=sys.stderr, flush=True)
+    warm.compile_all(jobs=n, modes=list(warm.REPRODUCE_MODES), quiet=True)
 
 
 def regrade(out, quick: bool = False) -> Path:
