@@ -136,10 +136,10 @@ def _compile_if_cold(workers, quiet: bool) -> None:
     (:func:`mhpsim.engine.warm.compile_all`), before the studies start: otherwise each of the
     study workers compiles the kernels it first needs, both the same ones at the same time.  The
     same machine code either way; nothing when the kernels are cached (their cache indexes read)."""
-    import os
     import sys
     from mhpsim.engine import warm
-    n = workers or os.cpu_count() or 1
+    from mhpsim.studies.runner import worker_count
+    n = worker_count(workers)
     if n < 2:
         return
     cold = warm.cold_kernels()

@@ -764,8 +764,8 @@ def _run_locked(study, out, cfg, workers, scheduler, dask_local, quiet, chunk_si
     if todo:
         if scheduler or dask_local:
             _run_dask(sd, todo, finished, scheduler, dask_local)
-        elif (workers or os.cpu_count() or 1) > 1 and len(todo) > 1:
-            _run_processes(sd, todo, finished, workers or os.cpu_count() or 1)
+        elif worker_count(workers) > 1 and len(todo) > 1:
+            _run_processes(sd, todo, finished, worker_count(workers))
         else:
             for c in todo:
                 finished(c, run_chunk(sd, (c.setting, c.controller, c.first, c.n)))
@@ -782,6 +782,11 @@ def _run_locked(study, out, cfg, workers, scheduler, dask_local, quiet, chunk_si
 
 
 _POOL: dict = {}
+
+
+def worker_count(workers: int | None) -> int:
+    """The worker processes a study runs on: ``workers``, or every CPU when it is None (or 0)."""
+    return workers or os.cpu_count() or 1
 
 
 def worker_pool(workers: int):
