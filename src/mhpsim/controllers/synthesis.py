@@ -34,6 +34,8 @@ rules are a model; the analysis is the check).
 """
 from __future__ import annotations
 
+import copy
+import functools
 import itertools
 from dataclasses import dataclass, field
 
@@ -186,6 +188,13 @@ class Realisation:
 
 
 def realisations(dim: int, diagonal: bool = False) -> dict:
+    """motion class -> Realisation: every assignment of a rule to each face, classified
+    (:func:`_realisations`; this returns a copy, the searches share one computed table)."""
+    return copy.deepcopy(_realisations(dim, bool(diagonal)))
+
+
+@functools.lru_cache(maxsize=None)
+def _realisations(dim: int, diagonal: bool) -> dict:
     """motion class -> Realisation: every assignment of a rule to each face, classified
     (with ``diagonal``, the two-row rules and the two-axis rotations too; a two-axis turn's
     strength is the smaller of its two torque components on the 10^3 box, so the most
@@ -517,7 +526,7 @@ def search(dim: int, n_lines: int, progress=None) -> tuple[list[Candidate], dict
         raise MhpsimError(f"--dim must be 2 or 3, got {dim!r}")
     if isinstance(n_lines, bool) or not isinstance(n_lines, (int, np.integer)) or not 0 <= n_lines <= MAX_LINES[dim]:
         raise MhpsimError(f"--lines must be 0..{MAX_LINES[dim]} in {dim}D, got {n_lines!r}")
-    real = realisations(dim)
+    real = _realisations(dim, False)
     motions = sorted(real, key=str)
     sts = states(dim)
     ns, nm = len(sts), len(motions)
@@ -582,12 +591,21 @@ def symmetries(dim: int) -> list[tuple]:
     return out
 
 
+@functools.lru_cache(maxsize=None)
 def _map_face(f, perm, flips):
     a, s = axis(f), sign(f)
     b, t = perm[a], s * flips[a]
     return 2 * b + (0 if t < 0 else 1)
 
 
+def _signed_permutation_det(perm, flips) -> int:
+    """The determinant of the signed permutation matrix P[perm[j], j] = flips[j]: the
+    permutation's parity (its number of inversions) times the product of the signs."""
+    inversions = sum(perm[i] > perm[j] for i in range(len(perm)) for j in range(i + 1, len(perm)))
+    return (-1) ** inversions * int(np.prod(flips))
+
+
+@functools.lru_cache(maxsize=None)
 def _map_motion(m, perm, flips, dim):
     if m[0] == "idle":
         return m
@@ -595,10 +613,7 @@ def _map_motion(m, perm, flips, dim):
         return ("translate", perm[m[1]], m[2] * flips[m[1]])
     full_perm = list(perm) + [2] * (3 - dim)
     full_flips = list(flips) + [1] * (3 - dim)
-    P = np.zeros((3, 3))
-    for j in range(3):
-        P[full_perm[j], j] = full_flips[j]
-    det = round(np.linalg.det(P))
+    det = _signed_permutation_det(full_perm, full_flips)   # a rotation axis is a pseudovector
     if m[0] == "rotate2":
         (a, sa), (b, sb) = sorted(((full_perm[m[1]], m[2] * full_flips[m[1]] * det),
                                    (full_perm[m[3]], m[4] * full_flips[m[3]] * det)))
@@ -1317,7 +1332,7 @@ def sat_search(dim: int, n_lines: int, limit: int = 10_000, budget: float | None
         from pysat.solvers import Solver
     except ImportError:
         raise MhpsimError("the SAT search needs python-sat (pip install python-sat)") from None
-    real = realisations(dim, diagonal)
+    real = _realisations(dim, bool(diagonal))
     motions = sorted(real, key=str)
     sts = states(dim)
     nf, M, R = 2 * dim, n_lines, len(sts)
