@@ -1740,13 +1740,14 @@ def _boolean_control(sense, geom, ctl, noise, g, key_s, key_a, work, thrust, rec
 
 
 @njit(cache=True, inline="always")
-def held_control(sense, geom, ctl, noise, g, key_s, key_a, work, thrust):
+def held_control(sense, geom, ctl, noise, g, key_s, key_a, work, thrust, recording):
     """:func:`_boolean_control` under the held noise model on a robot without sight lines to trace (a box),
     not recording.  Every draw of the held model is the trial's (:func:`_noise_key`), so each module's
     inputs are a function of the rank code of the goal alone, and the step's lines, pump count and
     wrench of (rank code, state word): kept in ``work.held_ctl``/``work.held_thrust`` (a slot per
     pair, by their low bits) while the keys of the draws (key_s, key_a: ``work.held_key[4:6]``) stay
-    the same; they give the same numbers as computing them again."""
+    the same; they give the same numbers as computing them again.  ``recording``: False, the caller's
+    run-time bool (a literal False would be a type of its own, and compile ``boolean_control`` twice)."""
     hk, hc, ht = work.held_key, work.held_ctl, work.held_thrust
     if hk[6] != 1 or hk[4] != key_s or hk[5] != key_a:     # other draws (a new trial): an empty cache
         for j in range(hc.shape[0]):
@@ -1763,8 +1764,10 @@ def held_control(sense, geom, ctl, noise, g, key_s, key_a, work, thrust):
         if ctl.mem_src.shape[0] > 0:
             work.mem[0] = line_copies(ctl.mem_src, lines)
         return row[4], lines
-    count, lines = _boolean_control(sense, geom, ctl, noise, g, key_s, key_a, work, thrust, False,
-                                    work.rec_pumps, work.rec_d)
+    # a miss (a rank code and state not seen this trial) calls the control compiled once, not a second
+    # inlined copy of it in run_boolean (about half of the kernel's compile time); the probes call it too
+    count, lines = boolean_control(sense, geom, ctl, noise, g, key_s, key_a, work, thrust, recording,
+                                   work.rec_pumps, work.rec_d)
     row[0], row[1], row[2], row[3], row[4] = 1, code, mem, lines, count
     for j in range(6):
         ht[slot, j] = thrust[j]
@@ -2669,7 +2672,7 @@ def run_boolean(body, motion, drag, axis_res, geom, sense, ctl, noise, work, see
             if table_only and not faces:
                 n_on, lines = table_control(sense, ctl, work.g, work.ranks, work.thrust)
             elif held and not faces:
-                n_on, lines = held_control(sense, geom, ctl, noise, work.g, key_s, key_a, work, work.thrust)
+                n_on, lines = held_control(sense, geom, ctl, noise, work.g, key_s, key_a, work, work.thrust, faces)
             else:
                 n_on, lines = _boolean_control(sense, geom, ctl, noise, work.g, key_s, key_a, work, work.thrust,
                                                faces, work.rec_pumps, work.rec_d)
