@@ -120,24 +120,30 @@ def stiffness(robot: Robot, params: Params) -> float:
     dirs = [FACE_NORMALS[i].astype(float) for i in range(2 * robot.dim)]
     if robot.dim == 3:
         dirs += [np.array([a, b, c]) / math.sqrt(3) for a in (-1, 1) for b in (-1, 1) for c in (-1, 1)]
-    worst = 0.0
-    zero = np.zeros((1, 3))
+    motions = []                                       # (direction, kind, thrust) the pumps can drive
     for e in dirs:
         for kind in ("lin", "ang"):
             if kind == "ang" and robot.dim == 2 and abs(e[2]) < 1:
                 continue
             contrib = (lin if kind == "lin" else ang) @ e
             thrust = contrib[contrib > 0].sum()
-            if thrust <= 0:
-                continue
-            unit = e[None]
-            dw = drag_wrench(robot, params.drag, unit if kind == "lin" else zero, zero if kind == "lin" else unit)[0]
-            resist = -(dw[:3] if kind == "lin" else dw[3:]) @ e        # drag at unit speed
-            if resist <= 0:
-                continue
-            speed = math.sqrt(thrust / resist)
-            inertia = robot.mass if kind == "lin" else float(e @ robot.inertia @ e)
-            worst = max(worst, params.dt * 2.0 * resist * speed / inertia)
+            if thrust > 0:
+                motions.append((e, kind, thrust))
+    if not motions:
+        return 0.0
+    # the drag at unit speed of every such motion, in one call (each row its own evaluation)
+    zero = np.zeros(3)
+    v = np.array([e if kind == "lin" else zero for e, kind, _ in motions])
+    omega = np.array([zero if kind == "lin" else e for e, kind, _ in motions])
+    dws = drag_wrench(robot, params.drag, v, omega)
+    worst = 0.0
+    for (e, kind, thrust), dw in zip(motions, dws):
+        resist = -(dw[:3] if kind == "lin" else dw[3:]) @ e        # drag at unit speed
+        if resist <= 0:
+            continue
+        speed = math.sqrt(thrust / resist)
+        inertia = robot.mass if kind == "lin" else float(e @ robot.inertia @ e)
+        worst = max(worst, params.dt * 2.0 * resist * speed / inertia)
     return worst
 
 
