@@ -72,6 +72,14 @@ def test_realisation_counts_cover_every_rule_assignment():
     assert all(wide[m].rules == pure[m].rules for m in pure if m[0] == "rotate")
     # the strongest two-axis turn: both couples at 171 (two rows per face less their corner) on 10^3
     assert {r.strength for m, r in wide.items() if m[0] == "rotate2"} == {171.0}
+    # the table is computed once per process: each call hands out its own copy
+    first = next(iter(wide))
+    n_ties = len(wide[first].ties)
+    sy.realisations(3, True)[first].ties.append("changed")
+    assert len(sy.realisations(3, True)[first].ties) == n_ties
+    for bad in (4, [3], "3", True):
+        with pytest.raises(mhpsim.MhpsimError, match="dim must be 2 or 3"):
+            sy.realisations(bad)
 
 
 @pytest.mark.parametrize("name", ["2d-1sp", "3d-2sp"])

@@ -190,7 +190,9 @@ class Realisation:
 def realisations(dim: int, diagonal: bool = False) -> dict:
     """motion class -> Realisation: every assignment of a rule to each face, classified
     (:func:`_realisations`; this returns a copy, the searches share one computed table)."""
-    return copy.deepcopy(_realisations(dim, bool(diagonal)))
+    if isinstance(dim, bool) or dim not in (2, 3):
+        raise MhpsimError(f"dim must be 2 or 3, got {dim!r}")
+    return copy.deepcopy(_realisations(int(dim), bool(diagonal)))
 
 
 @functools.lru_cache(maxsize=None)
