@@ -67,6 +67,8 @@ CASES = [
     (["run", "--duration", "100000", "--record-stride", "1", "--record", "{tmp}/r.npz", "--trials", "1000"], "GiB"),
     (["run", "--record", "{tmp}/r.txt", *FAST], ".npz"),
     (["run", "--record", "{tmp}/no/such/dir/r.npz", *FAST], "does not exist"),
+    (["run", "--path", "oracle", "--size", "30", "30", "30", "--trials", "1"], "at most 4096 modules"),
+    (["run", "--path", "oracle", "--size", "10", "10", "10", "--trials", "6000"], "trial-faces"),
     (["analyze", "3d-2sp", "--size", "1000", "1000", "1000"], "modules"),
     (["analyze", "3d-2sp", "--size", "3", "3", "3", "--png", "{tmp}/g.txt"], ".png"),
     (["states", "3d-2sp", "--size", "1000", "1000", "1000"], "modules"),
@@ -205,6 +207,8 @@ def test_python_api_errors_name_the_argument():
                       (lambda: mhpsim.run("box", "3d-2sp"), "robot"),
                       (lambda: mhpsim.run(r, "2d-0sp"), "controller"),
                       (lambda: mhpsim.rollout(r, "3d-2sp", stride=0), "stride"),
+                      (lambda: mhpsim.run(mhpsim.box((17, 17, 17)), "3d-2sp", trials=1, path="oracle"), "path"),
+                      (lambda: mhpsim.run(mhpsim.box((10, 10, 10)), "3d-2sp", trials=6000, path="oracle"), "path"),
                       (lambda: mhpsim.box("3x3"), "size")]:
         with pytest.raises(ArgumentError) as e:
             call()

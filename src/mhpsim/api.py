@@ -115,6 +115,9 @@ def run(robot: Robot, controller, params: Params | None = None, *, trials: int =
     from mhpsim.engine.trials import run_trials
     ctl, params = _check_call(robot, controller, params)
     what = _check_run_args(robot, seed, threads, orientations, first_trial)
+    if path == "oracle" and isinstance(trials, int) and not isinstance(trials, bool) and trials > 0:
+        from mhpsim.engine import oracle
+        _wrap("path", oracle.check_size, robot, trials)            # its limits, before anything runs
     rows = _wrap(what, run_trials, robot, ctl, params, trials=trials, seed=seed, orientations=orientations,
                  first_trial=first_trial, threads=threads, path=path)
     return _frame(rows)

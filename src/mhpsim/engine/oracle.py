@@ -212,6 +212,23 @@ class GoalPath:
         return self.pos
 
 
+#: the oracle's limits (docs/model.md "Limits"): its sight lines test every segment against every cube
+#: (modules^2 x faces work a trial-step), and it keeps arrays of trials x modules x faces
+MAX_MODULES = 4096
+MAX_TRIAL_FACES = 1 << 25
+
+
+def check_size(robot: Robot, n_trials: int) -> None:
+    """Refuse a run the oracle cannot do within its limits, with one line naming the value."""
+    if robot.n_modules > MAX_MODULES:
+        raise MhpsimError(f"the oracle (path 'oracle') takes robots of at most {MAX_MODULES} modules, got "
+                          f"{robot.n_modules} ({robot.name}); the engine runs it")
+    if n_trials * robot.n_modules * robot.n_faces > MAX_TRIAL_FACES:
+        raise MhpsimError(f"the oracle (path 'oracle') holds at most {MAX_TRIAL_FACES} trial-faces at once "
+                          f"(trials x modules x faces), got {n_trials} x {robot.n_modules} x {robot.n_faces}: "
+                          f"run fewer trials")
+
+
 def run(robot: Robot, controller, params: Params, seed: int, trials: np.ndarray, q0: np.ndarray,
         capture=None) -> dict:
     """Run the trials to the end; arrays ``done_step, reached, final_dist, pump_count, final_g``.
@@ -221,9 +238,10 @@ def run(robot: Robot, controller, params: Params, seed: int, trials: np.ndarray,
     """
     if controller.dim != robot.dim:
         raise MhpsimError(f"controller {controller.name} is {controller.dim}D but the robot {robot.name} is {robot.dim}D")
+    trials = np.asarray(trials, dtype=np.int64)
+    check_size(robot, len(trials))
     params.check_distance(robot)
     params.check_step(robot)
-    trials = np.asarray(trials, dtype=np.int64)
     B = len(trials)
     n_sub = auto_substeps(robot, params)
     per_face = face_wrenches(robot, params)

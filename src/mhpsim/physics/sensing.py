@@ -36,8 +36,9 @@ def visible_bruteforce(robot: Robot, g: np.ndarray) -> np.ndarray:
 
     The segment is ``p0 + t (g - p0)`` for ``t`` in (0, 1] (``t = 0``, the sensor point
     itself, is excluded); it meets cube ``[lo, lo + 1]^3`` iff the slab intervals overlap
-    somewhere in (0, 1].  Vectorised over trials x sensors x cubes, a few trials at a time
-    (about 2^16 slab intervals per array, which keeps the arrays in cache).
+    somewhere in (0, 1].  Vectorised over trials x sensors x cubes, a few sensor modules and
+    trials at a time (about 2^16 slab intervals per array, which keeps the arrays in cache and
+    their size independent of the robot's: one module's 2*dim x N x 3 at least).
     """
     B, N, nf = len(g), robot.n_modules, robot.n_faces
     out = np.zeros((B, N, nf), dtype=bool)
@@ -45,20 +46,23 @@ def visible_bruteforce(robot: Robot, g: np.ndarray) -> np.ndarray:
     lo = robot.cells.astype(float)[None, None, :, :]                  # (1, 1, N, 3) cubes
     hi = lo + 1.0
     p0 = (robot.cells[:, None, :] + 0.5 + 0.5 * FACE_NORMALS[None, :nf, :])[:, :, None, :]  # (N, nf, 1, 3)
-    to_lo, to_hi = lo - p0, hi - p0                                   # (N, nf, N, 3)
-    inslab = (p0 >= lo) & (p0 <= hi)                                  # where a direction is 0
-    flat_lo, flat_hi = np.where(inslab, -np.inf, np.inf), np.where(inslab, np.inf, -np.inf)
-    per_trial = N * nf * N * 3
-    chunk = max(1, min(B, (1 << 16) // per_trial))
+    per_module = nf * N * 3
+    mods = max(1, min(N, (1 << 16) // per_module))
     with np.errstate(divide="ignore", invalid="ignore"):
-        for s in range(0, B, chunk):
-            dirv = (gl[s:s + chunk, None, None, :] - p0[None, :, :, 0, :])[:, :, :, None, :]  # (C, N, nf, 1, 3)
-            t1, t2 = to_lo / dirv, to_hi / dirv
-            moving = dirv != 0
-            tlo = np.where(moving, np.minimum(t1, t2), flat_lo)       # (C, N, nf, N, 3)
-            thi = np.where(moving, np.maximum(t1, t2), flat_hi)
-            enter = np.maximum(np.maximum(tlo[..., 0], tlo[..., 1]), tlo[..., 2])   # (C, N, nf, N)
-            leave = np.minimum(np.minimum(thi[..., 0], thi[..., 1]), thi[..., 2])
-            meets = ((enter <= leave) & (leave > 0) & (enter <= 1)).any(axis=-1)
-            out[s:s + chunk] = ~meets & ~robot.contact
+        for m in range(0, N, mods):
+            pm = p0[m:m + mods]                                           # (M, nf, 1, 3) sensor points
+            to_lo, to_hi = lo - pm, hi - pm                               # (M, nf, N, 3)
+            inslab = (pm >= lo) & (pm <= hi)                              # where a direction is 0
+            flat_lo, flat_hi = np.where(inslab, -np.inf, np.inf), np.where(inslab, np.inf, -np.inf)
+            chunk = max(1, min(B, (1 << 16) // (len(pm) * per_module)))
+            for s in range(0, B, chunk):
+                dirv = (gl[s:s + chunk, None, None, :] - pm[None, :, :, 0, :])[:, :, :, None, :]  # (C, M, nf, 1, 3)
+                t1, t2 = to_lo / dirv, to_hi / dirv
+                moving = dirv != 0
+                tlo = np.where(moving, np.minimum(t1, t2), flat_lo)       # (C, M, nf, N, 3)
+                thi = np.where(moving, np.maximum(t1, t2), flat_hi)
+                enter = np.maximum(np.maximum(tlo[..., 0], tlo[..., 1]), tlo[..., 2])   # (C, M, nf, N)
+                leave = np.minimum(np.minimum(thi[..., 0], thi[..., 1]), thi[..., 2])
+                meets = ((enter <= leave) & (leave > 0) & (enter <= 1)).any(axis=-1)
+                out[s:s + chunk, m:m + mods] = ~meets & ~robot.contact[m:m + mods]
     return out
