@@ -213,6 +213,10 @@ def test_python_api_errors_name_the_argument():
         with pytest.raises(ArgumentError) as e:
             call()
         assert e.value.argument == arg
+    # the oracle's limit counts the trials that run: given orientations, ``trials`` is ignored
+    one = mhpsim.run(r, "3d-2sp", mhpsim.Params(distance=8.0, duration=2.0), trials=10 ** 7,
+                     orientations=[[1.0, 0.0, 0.0, 0.0]], path="oracle")
+    assert len(one) == 1
     for bad in (dict(quasi_static="no"), dict(contact_noise=1), dict(drag=1e300), dict(goal_motion=5)):
         with pytest.raises(MhpsimError):
             mhpsim.Params(**bad)

@@ -79,16 +79,19 @@ def controller(name_or_path: str):
     return _wrap("name_or_path", controllers.get, name_or_path)
 
 
-def _check_run_args(robot, seed, threads, orientations, first_trial):
+def _check_run_args(robot, seed, threads, orientations, first_trial, trials):
+    """(the argument that sets the number of trials, that number): ``orientations`` where given
+    (then ``trials`` is ignored), else ``trials``."""
     from mhpsim.engine import rng
-    from mhpsim.engine.trials import check_orientations, check_threads
+    from mhpsim.engine.trials import _count, check_orientations, check_threads
     _wrap("seed", rng.check_seed, seed)
     _wrap("threads", check_threads, threads)
-    if orientations is not None:
-        _wrap("orientations", check_orientations, robot, orientations)
+    q0 = None if orientations is None else _wrap("orientations", check_orientations, robot, orientations)
     if isinstance(first_trial, bool) or not isinstance(first_trial, (int, np.integer)) or not 0 <= first_trial < 2**62:
         raise ArgumentError("first_trial", f"must be a non-negative integer, got {first_trial!r}")
-    return "orientations" if orientations is not None else "trials"
+    if q0 is not None:
+        return "orientations", len(q0)
+    return "trials", _wrap("trials", _count, "trials", trials)
 
 
 def _check_call(robot, ctl, params):
@@ -114,10 +117,10 @@ def run(robot: Robot, controller, params: Params | None = None, *, trials: int =
     when the goal was not reached.  The rows do not depend on ``threads``."""
     from mhpsim.engine.trials import run_trials
     ctl, params = _check_call(robot, controller, params)
-    what = _check_run_args(robot, seed, threads, orientations, first_trial)
-    if path == "oracle" and isinstance(trials, int) and not isinstance(trials, bool) and trials > 0:
+    what, n = _check_run_args(robot, seed, threads, orientations, first_trial, trials)
+    if path == "oracle":
         from mhpsim.engine import oracle
-        _wrap("path", oracle.check_size, robot, trials)            # its limits, before anything runs
+        _wrap("path", oracle.check_size, robot, n)                  # its limits, before anything runs
     rows = _wrap(what, run_trials, robot, ctl, params, trials=trials, seed=seed, orientations=orientations,
                  first_trial=first_trial, threads=threads, path=path)
     return _frame(rows)
@@ -199,7 +202,7 @@ def rollout(robot: Robot, controller, params: Params | None = None, *, trials: i
         raise ArgumentError("stride", f"must be an integer in [1, {params.n_steps + 1}], got {stride!r}")
     if not isinstance(faces, (bool, np.bool_)):
         raise ArgumentError("faces", f"must be True or False, got {faces!r}")
-    what = _check_run_args(robot, seed, threads, orientations, first_trial)
+    what, _ = _check_run_args(robot, seed, threads, orientations, first_trial, trials)
     rows, rec = _wrap(what, _rollout, robot, ctl, params, trials=trials, seed=seed, stride=int(stride),
                       orientations=orientations, first_trial=first_trial, threads=threads, max_bytes=max_bytes,
                       faces=bool(faces))
