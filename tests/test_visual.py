@@ -119,3 +119,16 @@ def test_box_plots_mark_each_samples_quartiles_median_whiskers_and_outliers():
     assert {-20.0, 30.0} <= set(fy) and sorted(zip(fx, fy)) == sorted(zip(out_x, out_y))
     assert ax.get_xlim() == (-0.5, 2.5)
     plt.close(fig)
+
+
+@pytest.mark.parametrize("suffix", [".svg", ".pdf", ".png"])
+def test_the_same_picture_is_the_same_bytes(tmp_path, suffix):
+    """`mhpsim render` of one pose twice: byte-identical files (no date in an SVG or a PDF, SVG ids
+    from a fixed salt; mhpsim.viz.files.save_figure)."""
+    import time
+    outs = [tmp_path / f"a{suffix}", tmp_path / f"b{suffix}"]
+    for out in outs:
+        assert main(["render", "--out", str(out), "--orientation=0.9,0.1,0.3,0.3", "--size", "3", "3", "3"]) == 0
+        if suffix == ".pdf":
+            time.sleep(1.1)                 # a PDF date has whole seconds
+    assert outs[0].read_bytes() == outs[1].read_bytes()

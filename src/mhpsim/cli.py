@@ -840,6 +840,7 @@ def _cmd_shapes(a) -> int:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     from mhpsim.fileio import atomic_output
+    from mhpsim.viz.files import save_figure
     from mhpsim.viz.pictures import shape_picture
     fig = plt.figure(figsize=(5, 5))
     ax = fig.add_subplot(projection="3d") if robot.dim == 3 else fig.add_subplot()
@@ -847,7 +848,7 @@ def _cmd_shapes(a) -> int:
     fig.tight_layout()
     try:
         with atomic_output(a.out) as tmp:
-            fig.savefig(tmp, dpi=110, format=a.out.rsplit(".", 1)[-1].lower())
+            save_figure(fig, tmp, 110, a.out.rsplit(".", 1)[-1])
     finally:
         plt.close(fig)
     print(a.out)

@@ -141,11 +141,12 @@ def snapshot(robot: Robot, pos, quat, goal, pumps=None, d=None, title: str = "",
         ax.legend(handles=handles, loc="upper left", fontsize=6.5, framealpha=0.85)
     if own and out is not None:
         from mhpsim.fileio import atomic_output
+        from mhpsim.viz.files import save_figure
         fig = ax.figure
         fig.tight_layout()
         try:
             with atomic_output(out) as tmp:
-                fig.savefig(tmp, dpi=110, format=Path(out).suffix.lstrip(".").lower() or "png")
+                save_figure(fig, tmp, 110, Path(out).suffix.lstrip(".").lower() or "png")
         except ValueError as e:
             raise MhpsimError(f"cannot write {str(out)!r}: {e}") from None
         finally:
