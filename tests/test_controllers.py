@@ -111,3 +111,53 @@ def test_describe_counts():
     # p2 = b1 ~c2 ~c4 | ~b1 ~c2: on for b1=1 (1/4 of c2,c4) + b1=0 (1/2 of c2) of 2^9 inputs
     assert counts["p2"] == 2**9 * (0.5 * 0.25 + 0.5 * 0.5)
     assert "p2 = b1 ~c2 ~c4 | ~b1 ~c2" in ctl.describe()
+
+
+def _random_expr(rng, names, depth):
+    r = rng.random()
+    if depth == 0 or r < 0.25:
+        return ("var", names[rng.integers(len(names))]) if rng.random() < 0.9 else ("const", bool(rng.random() < 0.5))
+    if r < 0.4:
+        return ("not", _random_expr(rng, names, depth - 1))
+    parts = tuple(_random_expr(rng, names, depth - 1) for _ in range(rng.integers(1, 5)))
+    if r < 0.6:
+        return ("atleast", int(rng.integers(-1, len(parts) + 2)), parts)
+    return ("and" if r < 0.8 else "or", parts)
+
+
+def test_packed_truth_tables_equal_the_boolean_arrays():
+    """evaluate_words (64 inputs a word) against evaluate_array (one bool per input) on random
+    expression trees of 1..9 variables, atleast() with k from -1 to past its count included."""
+    from mhpsim.controllers.boolexpr import evaluate_array, evaluate_words, input_words, unpack_words
+    rng = np.random.default_rng(3)
+    for n_bits in range(1, 10):
+        names = [f"v{i}" for i in range(n_bits)]
+        idx = np.arange(2**n_bits)
+        arrays = {n: (idx >> i) & 1 == 1 for i, n in enumerate(names)}
+        words = input_words(n_bits)
+        env = dict(zip(names, words))
+        for _ in range(40):
+            e = _random_expr(rng, names, 4)
+            want = evaluate_array(e, arrays, idx.shape)
+            got = unpack_words(evaluate_words(e, env, len(words[0])), n_bits)
+            assert got.shape == want.shape and np.array_equal(got.astype(bool), want), e
+
+
+def test_memory_tables_equal_direct_evaluation():
+    """The line and pump tables of a controller whose state copies its lines (3d-nonconvex: 21
+    input bits) against evaluate() input by input, on sampled inputs."""
+    ctl = controllers.get("3d-nonconvex")
+    lt, pt = ctl.memory_tables
+    nf, M, S = ctl.n_faces, ctl.num_lines, ctl.num_state
+    assert pt.shape == (2 ** (2 * nf + M + S),) and lt.shape == (2 ** (2 * nf),)
+    rng = np.random.default_rng(0)
+    for row in rng.integers(0, len(pt), 1500):
+        bit = lambda k: bool((int(row) >> k) & 1)
+        env = {f"c{i + 1}": bit(i) for i in range(nf)} | {f"d{i + 1}": bit(nf + i) for i in range(nf)}
+        env |= {ln: bit(2 * nf + k) for k, ln in enumerate(ctl.line_names)}
+        env |= {nm: bit(2 * nf + M + j) for j, nm in enumerate(ctl.state_names)}
+        for i in range(nf):
+            assert bool((pt[row] >> i) & 1) == evaluate(ctl.equations[f"p{i + 1}"].expr, env)
+        r = int(row) & (len(lt) - 1)
+        for k, ln in enumerate(ctl.line_names):
+            assert bool((lt[r] >> k) & 1) == evaluate(ctl.equations[ln].expr, env)

@@ -23,8 +23,8 @@ from pathlib import Path
 
 import numpy as np
 
-from mhpsim.controllers.boolexpr import (Equation, ParseError, evaluate, evaluate_array, names_in,
-                                         parse_controller_text, state_declaration)
+from mhpsim.controllers.boolexpr import (Equation, ParseError, evaluate, evaluate_array, evaluate_words, input_words,
+                                         names_in, parse_controller_text, state_declaration, unpack_words)
 from mhpsim.errors import MhpsimError
 
 MAX_LINES = 8
@@ -106,16 +106,18 @@ class BooleanController:
         return True
 
     # ---------------------------------------------------------------- tables
-    def _input_env(self, n_bits: int) -> dict:
-        idx = np.arange(2**n_bits, dtype=np.int64)
+    def _input_env(self, n_bits: int) -> tuple:
+        """The packed truth-table inputs (:func:`input_words`) by name: c_i at bit i - 1, d_i at
+        nf + i - 1, line k at 2 nf + k."""
+        words = input_words(n_bits)
         nf = self.n_faces
         env = {}
         for i in range(nf):
-            env[f"c{i + 1}"] = (idx >> i) & 1 == 1
-            env[f"d{i + 1}"] = (idx >> (nf + i)) & 1 == 1
-        for k, ln in enumerate(self.line_names):
-            env[ln] = (idx >> (2 * nf + k)) & 1 == 1
-        return env
+            env[f"c{i + 1}"] = words[i]
+            env[f"d{i + 1}"] = words[nf + i]
+        for k, ln in enumerate(self.line_names):       # (a table without the lines: they read 0)
+            env[ln] = words[2 * nf + k] if 2 * nf + k < n_bits else np.zeros_like(words[0])
+        return env, words
 
     def _reactive_only(self, what):
         if not self.reactive:
@@ -125,14 +127,13 @@ class BooleanController:
     def _bit_table(self, targets, n_bits: int, state: bool = False) -> np.ndarray:
         """(2^n_bits,) uint8: bit j = equation targets[j] over the inputs (c, d, lines and, with
         ``state``, the state bits at 2nf + M + j)."""
-        env = self._input_env(n_bits)
+        env, words = self._input_env(n_bits)
         if state:
-            idx = np.arange(2**n_bits, dtype=np.int64)
             for j, nm in enumerate(self.state_names):
-                env[nm] = (idx >> (self.n_cd_bits + self.num_lines + j)) & 1 == 1
+                env[nm] = words[self.n_cd_bits + self.num_lines + j]
         out = np.zeros(2**n_bits, dtype=np.uint8)
         for j, t in enumerate(targets):
-            out |= evaluate_array(self.equations[t].expr, env, (2**n_bits,)).astype(np.uint8) << j
+            out |= unpack_words(evaluate_words(self.equations[t].expr, env, len(words[0])), n_bits) << j
         out.setflags(write=False)
         return out
 

@@ -312,6 +312,63 @@ def evaluate_array(expr, env: dict, shape) -> np.ndarray:
     return out
 
 
+#: every bit of a packed word set
+_ALL = np.uint64(0xFFFFFFFFFFFFFFFF)
+
+
+def input_words(n_bits: int) -> list:
+    """The truth-table inputs of ``n_bits`` variables, packed: entry v is a (W,) uint64 array,
+    W = max(1, 2^n_bits / 64), whose bit i & 63 of word i >> 6 is bit v of input i (for
+    n_bits < 6 one word, of which the first 2^n_bits bits count)."""
+    n_words = max(1, (1 << n_bits) >> 6)
+    w = np.arange(n_words, dtype=np.uint64)
+    out = []
+    for v in range(n_bits):
+        if v < 6:
+            mask = sum(1 << i for i in range(64) if (i >> v) & 1)
+            out.append(np.full(n_words, mask, dtype=np.uint64))
+        else:
+            out.append(np.where((w >> np.uint64(v - 6)) & np.uint64(1), _ALL, np.uint64(0)))
+    return out
+
+
+def unpack_words(words: np.ndarray, n_bits: int) -> np.ndarray:
+    """(2^n_bits,) uint8 0/1: the truth table of packed words (:func:`input_words`' layout)."""
+    return np.unpackbits(np.ascontiguousarray(words, dtype="<u8").view(np.uint8), bitorder="little")[: 1 << n_bits]
+
+
+def evaluate_words(expr, env: dict, n_words: int) -> np.ndarray:
+    """Evaluate an expression tree on packed bits, 64 inputs a word: ``env`` maps each name to a
+    (n_words,) uint64 array (:func:`input_words`); returns (n_words,) uint64.  The same truth
+    table as :func:`evaluate_array` on the unpacked inputs, with a 64th of the memory traffic;
+    ``atleast(k: ...)`` by the recurrence "at least r of the first j" (r = 0..k)."""
+    tag = expr[0]
+    if tag == "var":
+        return env[expr[1]]
+    if tag == "const":
+        return np.full(n_words, _ALL if expr[1] else np.uint64(0), dtype=np.uint64)
+    if tag == "not":
+        return ~evaluate_words(expr[1], env, n_words)
+    if tag == "atleast":
+        k = expr[1]
+        reach = [np.full(n_words, _ALL, dtype=np.uint64)] + [np.zeros(n_words, np.uint64) for _ in range(max(k, 0))]
+        for e in expr[2]:
+            p = evaluate_words(e, env, n_words)
+            for r in range(len(reach) - 1, 0, -1):
+                reach[r] = reach[r] | (reach[r - 1] & p)
+        return reach[max(k, 0)]
+    if tag not in ("and", "or"):
+        raise MhpsimError(f"cannot tabulate a {tag!r} expression")
+    parts = [evaluate_words(e, env, n_words) for e in expr[1]]
+    out = parts[0].copy()
+    for p in parts[1:]:
+        if tag == "and":
+            out &= p
+        else:
+            out |= p
+    return out
+
+
 def to_text(expr) -> str:
     """Canonical text of an expression tree (round-trips through the parser)."""
     tag = expr[0]
