@@ -189,6 +189,18 @@ def test_stiffness_and_substeps():
     assert all(np.isfinite(row["final_distance"]) for row in rows)
 
 
+def test_remembered_stiffness_is_the_computed_one():
+    """stiffness() remembers its value per (robot, drag, dt): every pair, in any order, on a robot
+    asked before, gives what a fresh robot computes."""
+    from mhpsim.physics.dynamics import _stiffness
+    r = box((3, 2, 1), module_size=0.1)
+    pairs = [(200.0, 0.1), (200.0, 0.05), (20.0, 0.1), (200.0, 0.1), (20.0, 0.05), (1.0, 0.1)]
+    for drag, dt in pairs + pairs[::-1]:
+        fresh = box((3, 2, 1), module_size=0.1)
+        assert stiffness(r, Params(drag=drag, dt=dt)) == _stiffness(fresh, Params(drag=drag, dt=dt))
+    assert len({stiffness(r, Params(drag=d, dt=t)) for d, t in pairs}) == 5
+
+
 def test_drag_of_vanishing_twists_terminates_and_matches_the_faces():
     # denormal angular velocities (a symmetric robot's spin decays into them) make the row
     # searches' boundary estimate 0 * inf; the search must still end, with the faces' answer.

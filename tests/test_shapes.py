@@ -76,6 +76,12 @@ def test_geometry_against_hand_values_and_brute_force():
 def test_random_polycubes_are_reproducible_connected_and_orthoconvex_when_asked():
     a, b = random_cells(300, 11), random_cells(300, 11)
     assert np.array_equal(a, b) and not np.array_equal(a, random_cells(300, 12))
+    # remembered per process: read-only, and the arguments that make the shape are all in the key
+    from mhpsim.model import polycube
+    assert not a.flags.writeable
+    for args in ((300, 11, 3, False), (300, 11, 2, False), (300, 11, 3, True), (299, 11, 3, False)):
+        got = random_cells(args[0], args[1], dim=args[2], orthoconvex=args[3])
+        assert np.array_equal(got, polycube._grow(*args)) and not got.flags.writeable
     for dim in (2, 3):
         for oc in (False, True):
             for seed in range(4):

@@ -8,6 +8,8 @@ seed alone (no NumPy generator, so a seed gives the same shape on every NumPy ve
 """
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 from mhpsim.errors import MhpsimError
@@ -27,7 +29,8 @@ def _splitmix(seed: int):
 
 
 def random_cells(n: int, seed: int, dim: int = 3, orthoconvex: bool = False) -> np.ndarray:
-    """(n, dim) integer cells of a random face-connected shape (module docstring)."""
+    """(n, dim) integer cells of a random face-connected shape (module docstring), read-only
+    (the same seed's shape is grown once per process, up to ``_KEPT_MODULES`` modules)."""
     if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or not 1 <= n <= MAX_MODULES:
         raise MhpsimError(f"modules must be an integer in [1, {MAX_MODULES:,}], got {n!r}")
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or not 0 <= seed < 2**64:
@@ -35,6 +38,23 @@ def random_cells(n: int, seed: int, dim: int = 3, orthoconvex: bool = False) -> 
     if dim not in (2, 3):
         raise MhpsimError(f"dim must be 2 or 3, got {dim!r}")
     n, seed = int(n), int(seed)
+    if n <= _KEPT_MODULES:
+        return _kept_cells(n, seed, dim, bool(orthoconvex))
+    return _grow(n, seed, dim, bool(orthoconvex))
+
+
+#: shapes of at most this many modules are remembered (read-only arrays, the last ``_KEPT`` asked)
+_KEPT_MODULES = 10_000
+_KEPT = 32
+
+
+@functools.lru_cache(maxsize=_KEPT)
+def _kept_cells(n: int, seed: int, dim: int, orthoconvex: bool) -> np.ndarray:
+    return _grow(n, seed, dim, orthoconvex)
+
+
+def _grow(n: int, seed: int, dim: int, orthoconvex: bool) -> np.ndarray:
+    """The cells of :func:`random_cells` (checked arguments), read-only."""
     steps = [(1, 0, 0), (-1, 0, 0), (0, 1, 0), (0, -1, 0), (0, 0, 1), (0, 0, -1)][: 2 * dim]
     nd = len(steps)
     cells = [(0, 0, 0)]
@@ -69,8 +89,9 @@ def random_cells(n: int, seed: int, dim: int = 3, orthoconvex: bool = False) -> 
                 seg[0], seg[1] = min(seg[0], new[a]), max(seg[1], new[a])
         occ.add(new)
         cells.append(new)
-    arr = np.array(cells, dtype=np.int64)
-    return arr[:, :dim]
+    arr = np.ascontiguousarray(np.array(cells, dtype=np.int64)[:, :dim])
+    arr.setflags(write=False)
+    return arr
 
 
 def random_polycube(n: int, seed: int, dim: int = 3, orthoconvex: bool = False, module_size: float = 1.0) -> Robot:

@@ -109,9 +109,29 @@ def stiffness(robot: Robot, params: Params) -> float:
     each axis, the speed is the terminal speed under the largest thrust the external
     pumps can produce in that direction; the drag there is quadratic, so its derivative
     is 2 * drag / speed.  Explicit Euler on dv/dt = -k v is monotone for dt k <= 1.
+
+    A function of the robot, the drag coefficient and dt alone: remembered on the (immutable)
+    robot per (drag, dt), up to ``_STIFFNESS_KEPT`` pairs (a study's noise levels share one).
     """
     if params.drag == 0:
         return 0.0
+    memo = robot.__dict__.setdefault("_stiffness", {})
+    key = (float(params.drag), float(params.dt))
+    hit = memo.get(key)
+    if hit is None:
+        hit = _stiffness(robot, params)
+        if len(memo) >= _STIFFNESS_KEPT:
+            memo.pop(next(iter(memo)))
+        memo[key] = hit
+    return hit
+
+
+#: (drag, dt) pairs whose stiffness a robot remembers
+_STIFFNESS_KEPT = 64
+
+
+def _stiffness(robot: Robot, params: Params) -> float:
+    """:func:`stiffness`, computed."""
     act = robot.ext_active
     n, r = robot.ext_normal[act], robot.ext_centre[act]
     fp = params.thrust(robot)
