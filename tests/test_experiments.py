@@ -392,3 +392,46 @@ def test_chunk_tables_from_a_remembered_schema_are_pandas_bytes():
                 reused += len(_CHUNK_SCHEMAS) == n
                 assert got == written(pa.Table.from_pandas(rows_frame(rows), preserve_index=False)), (a, b)
     assert reused >= len(COLUMN_VALUES)          # each list with itself (reversed) at least
+
+
+def _summary_by_pandas(df):
+    """The summary table as plain pandas selections, one per group (the reference)."""
+    from mhpsim.engine.trials import wilson
+    rows = []
+    for (i, label, ctl), g in df.groupby(["setting", "label", "controller"], sort=False):
+        n, k = len(g), int(g["success"].sum())
+        lo, hi = wilson(k, n)
+        t = g.loc[g["success"], "time"]
+        rows.append({"setting": int(i), "label": label, "controller": ctl, "trials": n, "success": k,
+                     "success_rate": k / n, "ci_low": lo, "ci_high": hi, "reached": int(g["reached"].sum()),
+                     "median_time": float(t.median()) if len(t) else float("nan"),
+                     "mean_pump_seconds": float(g["pump_seconds"].mean())})
+    return pd.DataFrame(rows).sort_values(["setting"], kind="stable").reset_index(drop=True)
+
+
+def test_summary_table_equals_pandas_selections():
+    """The one-grouping summary table (figures and report) against a pandas selection per group, on
+    trials in shuffled order with ties, even and odd group sizes, failures, NaN times and pump
+    times, a group with no success and a row with no label (in no group): equal to the bit."""
+    from mhpsim.studies.figures import success_times, summary_table
+    rng = np.random.default_rng(5)
+    n = 400
+    setting = rng.integers(0, 7, n)
+    success = rng.random(n) < 0.6
+    success[setting == 3] = False
+    time = np.round(rng.random(n) * 100, 1)
+    time[~success & (rng.random(n) < 0.5)] = np.nan
+    pump = rng.random(n) * 1e3
+    pump[rng.random(n) < 0.05] = np.nan
+    label = np.array([f"L{s}" for s in setting], dtype=object)
+    label[17] = None
+    df = pd.DataFrame({"setting": setting, "label": label, "controller": rng.choice(["a", "bb", "c"], n),
+                       "success": success, "reached": success | (rng.random(n) < 0.2), "time": time,
+                       "pump_seconds": pump})
+    got, want = summary_table(df), _summary_by_pandas(df)
+    pd.testing.assert_frame_equal(got, want, check_exact=True)
+    times = success_times(df)
+    for (c, i), t in times.items():
+        sel = df[(df["setting"] == i) & (df["controller"] == c) & df["success"]]["time"].to_numpy()
+        assert np.array_equal(t, sel, equal_nan=True)
+    assert sum(len(t) for t in times.values()) == int(success.sum())

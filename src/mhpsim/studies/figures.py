@@ -24,30 +24,60 @@ DPI = 110
 
 
 def _save(fig, paths) -> None:
-    """PNG and SVG, each written atomically; the figure is closed."""
+    """PNG and SVG, each written atomically; the figure is closed.  The same data give the same
+    bytes: the SVG carries no date and its element ids come from a fixed salt (Matplotlib's
+    ``svg.hashsalt``) instead of a random one (:func:`mhpsim.viz.files.save_figure`)."""
     import matplotlib.pyplot as plt
     from mhpsim.fileio import atomic_output
+    from mhpsim.viz.files import save_figure
     try:
         for p in paths:
             with atomic_output(p) as tmp:
-                fig.savefig(tmp, dpi=DPI, format=p.suffix.lstrip("."))
+                save_figure(fig, tmp, DPI, p.suffix.lstrip("."))
     finally:
         plt.close(fig)
 
 
 def summary_table(df):
-    """Per (setting, controller): trials, successes, rate, Wilson CI, reached, median time."""
+    """Per (setting, label, controller), in the order of first appearance, sorted by setting
+    (stable): trials, successes, rate, Wilson CI, reached, the median completion time of the
+    successful trials and the mean pump time.  Each group's numbers are NumPy's on its rows
+    (the median and mean as pandas' ``Series.median``/``mean`` compute them, NaN left out: the
+    mean sums the group with NaN as 0, as pandas does; tested against them), one grouping for the whole table instead of a pandas selection per group."""
     import pandas as pd
+    gb = df.groupby(["setting", "label", "controller"], sort=False)
+    codes = gb.ngroup().to_numpy()
+    order = np.argsort(codes, kind="stable")
+    order = order[codes[order] >= 0]                 # rows of a key with no value belong to no group
+    bounds = np.searchsorted(codes[order], np.arange(gb.ngroups + 1))
+    success = df["success"].to_numpy(dtype=bool)
+    reached = df["reached"].to_numpy()
+    time = df["time"].to_numpy(dtype=float)
+    pump = df["pump_seconds"].to_numpy(dtype=float)
+    key_of = df[["setting", "label", "controller"]]
     rows = []
-    for (i, label, ctl), g in df.groupby(["setting", "label", "controller"], sort=False):
-        n, k = len(g), int(g["success"].sum())
+    for g in range(gb.ngroups):
+        idx = order[bounds[g]:bounds[g + 1]]
+        i, label, ctl = key_of.iloc[idx[0]]
+        ok = success[idx]
+        n, k = len(idx), int(ok.sum())
         lo, hi = wilson(k, n)
-        t = g.loc[g["success"], "time"]
+        t = time[idx][ok]
+        t = t[~np.isnan(t)]
+        p = pump[idx]
+        counted = int((~np.isnan(p)).sum())
         rows.append({"setting": int(i), "label": label, "controller": ctl, "trials": n, "success": k,
-                     "success_rate": k / n, "ci_low": lo, "ci_high": hi, "reached": int(g["reached"].sum()),
-                     "median_time": float(t.median()) if len(t) else float("nan"),
-                     "mean_pump_seconds": float(g["pump_seconds"].mean())})
+                     "success_rate": k / n, "ci_low": lo, "ci_high": hi, "reached": int(reached[idx].sum()),
+                     "median_time": float(np.median(t)) if len(t) else float("nan"),
+                     "mean_pump_seconds": float(np.where(np.isnan(p), 0.0, p).sum() / counted) if counted
+                     else float("nan")})
     return pd.DataFrame(rows).sort_values(["setting"], kind="stable").reset_index(drop=True)
+
+
+def success_times(df) -> dict:
+    """{(controller, setting): completion times of the successful trials, in row order}."""
+    ok = df.loc[df["success"].to_numpy(dtype=bool), ["controller", "setting", "time"]]
+    return {(c, int(i)): g["time"].to_numpy() for (c, i), g in ok.groupby(["controller", "setting"], sort=False)}
 
 
 def _x_values(df, study):
@@ -140,9 +170,10 @@ def plot_study(df, study, out_dir, stem: str | None = None) -> list[Path]:
                  f"bars: 95% Wilson intervals", fontsize=10)
     # box plots of completion times (successful trials)
     pos_all, data_all, col_all = [], [], []
+    times = success_times(df)
     for j, c in enumerate(ctls):
         for k, i in enumerate(settings):
-            t = df[(df["setting"] == i) & (df["controller"] == c) & df["success"]]["time"].to_numpy()
+            t = times.get((c, int(i)), ())
             if len(t):
                 pos_all.append(k + (j - (n - 1) / 2) * (0.8 / max(n, 1)))
                 data_all.append(t)
@@ -305,8 +336,5 @@ def plot_robust_noise(df, study, out_dir, stem: str = "fig-robust-noise-panels")
                  "per point", fontsize=10)
     fig.tight_layout()
     path = out_dir / f"{stem}.png"
-    from mhpsim.fileio import atomic_output
-    with atomic_output(path) as tmp:
-        fig.savefig(tmp, dpi=DPI, format="png")
-    plt.close(fig)
+    _save(fig, [path])
     return path

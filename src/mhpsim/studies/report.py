@@ -116,18 +116,32 @@ def reproduce(out, quick: bool = False, trials: int | None = None, workers=None,
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
+    facts = None
     if scheduler is None and dask_local is None:
         _compile_if_cold(workers, quiet)
+        from mhpsim.studies.runner import worker_count, worker_pool
+        if worker_count(workers) > 1:       # the analysis facts computed by a worker while the studies start
+            facts = worker_pool(worker_count(workers)).submit(analysis_facts, quick)
     done = []
     todo = studies(quick, trials)
     store = TrialStore()            # trials two studies share are computed once (docs/studies.md)
     for st in todo:
         store.expect(trial_key(st, c) for c in chunks(st))
+    figures = {}
     for st in todo:
         df = run_study(st, out / st.name, workers=workers, scheduler=scheduler, dask_local=dask_local, quiet=quiet,
                        store=store)
         done.append((st, df))
-    return _write(out, done, quick, t0)
+        pool = _pool()
+        if pool is not None:        # drawn by a worker while the next studies run (the same files)
+            figures[st.name] = pool.submit(study_figures, df, st, out / st.name)
+    return _write(out, done, quick, t0, figures, facts)
+
+
+def _pool():
+    """The worker pool the studies of this process ran on (None: they ran here or on Dask)."""
+    from mhpsim.studies import runner
+    return next(iter(runner._POOL.values()), None)
 
 
 def _compile_if_cold(workers, quiet: bool) -> None:
@@ -192,22 +206,26 @@ def study_figures(df, st: Study, out_dir: Path) -> dict:
     return figs
 
 
-def _write(out: Path, done, quick: bool, t0: float) -> Path:
+def _write(out: Path, done, quick: bool, t0: float, figures: dict | None = None, facts=None) -> Path:
+    """Grade and write the report of the finished studies ``done`` ([(study, trials)]).
+    ``figures``: {study name: future of its :func:`study_figures`} for the studies whose figures
+    a worker process is drawing (:func:`reproduce` submits each as its study ends, so they are
+    drawn while the later studies run and while this process grades the claims); the others are
+    drawn here.  ``facts``: the future of :func:`analysis_facts` where a worker computes them
+    (:func:`reproduce` submits it first, beside the studies), else they are computed here.  The
+    same files either way."""
     from mhpsim.fileio import atomic_output
-    from mhpsim.studies import runner
-    sections, figs, tables = [], {}, {}
-    # the figures are drawn by the studies' worker processes where a pool is still up (reproduce),
-    # while this process grades the claims; the same files either way
-    pool = next(iter(runner._POOL.values()), None)
-    jobs = [pool.submit(study_figures, df, st, out / st.name) for st, df in done] if pool else []
+    sections, drawn, tables = [], {}, {}
+    figures = figures or {}
     for st, df in done:
-        if not pool:
-            figs.update(study_figures(df, st, out / st.name))
+        if st.name not in figures:
+            drawn[st.name] = study_figures(df, st, out / st.name)
         sections.append((st, df, summary_table(df)))
         tables[st.name] = df
-    claims = grade_tables(tables, quick, analysis_facts(quick))
-    for j in jobs:
-        figs.update(j.result())
+    claims = grade_tables(tables, quick, facts.result() if facts is not None else analysis_facts(quick))
+    figs = {}
+    for st, _df in done:
+        figs.update(drawn[st.name] if st.name in drawn else figures[st.name].result())
     md = markdown(sections, claims, figs, quick, QUICK_TRIALS, time.perf_counter() - t0)
     for name, text in (("report.md", md), ("report.html", page(md, out)), ("claims.json", _claims_json(claims))):
         with atomic_output(out / name) as tmp:
