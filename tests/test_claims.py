@@ -4,6 +4,7 @@ A synthetic "paper world" (tables in which every sentence of the paper is true) 
 every claim holds.  Then each clause of each claim is made false in turn by a hand-written
 change to the tables; the clause must read false and the claim must no longer hold.
 """
+import json
 import dataclasses
 
 import numpy as np
@@ -379,3 +380,50 @@ def test_the_synthesized_study_is_issue_15s_target_grid_and_its_claim_reads_it()
     m = (bad["label"] == "c_d=1.2^26") & (bad["trial"] < 6)
     bad.loc[m, "success"] = False                        # 94% at the highest drag
     assert grade(BY_ID["synth-95"], {"synthesized": bad}).verdict == FAILS
+
+
+def test_claims_graded_as_their_tables_arrive_equal_grading_at_the_end():
+    """report.Grading (reproduce grades each claim once the tables it reads are in) gives the claims
+    of grade_tables on the same tables, clause by clause, also with the studies added in another
+    order; on the full reproduction's tables."""
+    import json
+    from dataclasses import asdict
+    from pathlib import Path
+    from mhpsim.studies.report import Grading, grade_tables, studies
+    root = Path(__file__).resolve().parents[1] / "docs/reproduction/full"
+    tables = {st.name: pd.read_parquet(root / st.name / "results.parquet") for st in studies(False)}
+    facts = {"graph:reach": True, "qs:2d-1sp:6x4": (50, 50), "corollary-torque": 0.0}
+    dump = lambda cs: json.dumps([{**asdict(c), "sens": {k: asdict(v) for k, v in c.sensitivity.items()}}
+                                  for c in cs], default=str)
+    for order in (list(tables), list(reversed(tables))):
+        g = Grading(order)
+        early = []
+        for name in order:
+            g.add(name, tables[name])
+            early.append(len(g.early))
+        assert early[-1] >= 20                             # most claims graded before the end
+        assert early[0] > 0 or order[0] != "drag"          # the drag claims once drag is in
+        want = grade_tables({n: tables[n] for n in order}, False, facts)
+        assert dump(g.finish(facts)) == dump(want)
+
+
+def test_reproduce_on_workers_equals_its_regrade_here(tmp_path):
+    """reproduce with two workers (the figures and the analysis facts on the workers, most claims
+    graded by a thread while the later studies run) against regrade of its folder (everything in
+    this process, claims graded at the end): the same claims.json and byte-identical figures."""
+    from mhpsim.studies import runner
+    from mhpsim.studies.report import regrade, reproduce
+    out = tmp_path / "r"
+    try:
+        reproduce(out, quick=True, trials=1, workers=2, quiet=True)
+    finally:
+        runner.close_pools()
+    figs = {p: p.read_bytes() for p in out.rglob("fig-*")}
+    assert len(figs) >= 25 and {p.suffix for p in figs} == {".png", ".svg"}
+    claims = (out / "claims.json").read_text()
+    assert len(json.loads(claims)) >= 30
+    for p in figs:
+        p.unlink()
+    regrade(out, quick=True)
+    assert (out / "claims.json").read_text() == claims
+    assert {p: p.read_bytes() for p in out.rglob("fig-*")} == figs

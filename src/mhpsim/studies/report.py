@@ -15,7 +15,9 @@ from pathlib import Path
 
 from mhpsim.errors import MhpsimError
 from mhpsim.studies.claimbook import CLAIMS, analysis_facts
-from mhpsim.studies.claims import FAILS, HOLDS, MISSING, PARTLY, Claim, grade, relabel
+from mhpsim.studies.causes import Cause
+from mhpsim.studies.claims import (FAILS, HOLDS, MISSING, PARTLY, Change, Claim, Fastest, Rate, Versus, grade,
+                                   relabel)
 from mhpsim.studies.figures import plot_study, summary_table
 from mhpsim.studies.render import markdown, page
 from mhpsim.studies.runner import Study, TrialStore, builtin, chunks, load_results, run_study, trial_key
@@ -75,6 +77,10 @@ def _base_study(name: str) -> str:
 
 
 # ---------------------------------------------------------------- grading
+#: the clause kinds that read only the table of their own ``study`` (the others may read any table)
+_TABLE_CLAUSES = (Rate, Change, Versus, Fastest, Cause)
+
+
 def grade_tables(tables: dict, quick: bool = False, facts: dict | None = None) -> list[Claim]:
     """Grade every claim whose study is in ``tables`` ({study name: trial DataFrame}); the analysis
     claims too when ``facts`` (:func:`mhpsim.studies.claimbook.analysis_facts`) is given.
@@ -84,18 +90,61 @@ def grade_tables(tables: dict, quick: bool = False, facts: dict | None = None) -
     t = dict(tables)
     if facts is not None:
         t["analysis"] = facts
-    out = []
-    for spec in CLAIMS:
-        if spec.study == "analysis" and facts is None or spec.study != "analysis" and t.get(spec.study) is None:
-            continue
-        c = grade(spec, t)
-        sens = {}
-        for name in tables:
-            if name != spec.study and _base_study(name) == spec.study:
-                sens[name[len(spec.study) + 1:]] = grade(spec, relabel(t, spec.study, name))
-        c.sensitivity = sens
-        out.append(c)
-    return out
+    return [_grade_spec(spec, t, list(tables)) for spec in CLAIMS if _graded_here(spec, t, facts)]
+
+
+def _graded_here(spec, t: dict, facts) -> bool:
+    """Whether :func:`grade_tables` grades ``spec`` (its study's table, or the facts, are there)."""
+    return facts is not None if spec.study == "analysis" else t.get(spec.study) is not None
+
+
+def _grade_spec(spec, t: dict, names: list) -> Claim:
+    """One claim graded on the tables ``t``, with its sensitivity to each noise-model variant among
+    the study names ``names``."""
+    c = grade(spec, t)
+    c.sensitivity = {name[len(spec.study) + 1:]: grade(spec, relabel(t, spec.study, name))
+                     for name in names if name != spec.study and _base_study(name) == spec.study}
+    return c
+
+
+class Grading:
+    """The claims of a run graded as the tables they read arrive: :meth:`add` each study's table
+    as it is done, and a claim whose clauses all read tables of named studies (:data:`_TABLE_CLAUSES`)
+    is graded as soon as those tables and its study's noise-model variants among ``names`` (the
+    run's studies) are in; :meth:`finish` grades the rest (the analysis claims, and those with a
+    clause of its own code, which may read any table) and returns exactly what
+    :func:`grade_tables` gives for the same tables added in the same order (tested).  So
+    :func:`reproduce` grades most claims while its later studies run."""
+
+    def __init__(self, names):
+        self.names = list(names)
+        self.tables: dict = {}
+        self.early: dict = {}               # index in CLAIMS -> Claim
+        self.causes: dict = {}              # the failure reruns' signatures, shared as grade_tables shares them
+
+    def _needs(self, spec):
+        need = {spec.study} | {n for n in self.names if n != spec.study and _base_study(n) == spec.study}
+        for c in spec.clauses:
+            if not isinstance(c, _TABLE_CLAUSES):
+                return None
+            need.add(c.study)
+        return need
+
+    def add(self, name: str, df) -> None:
+        self.tables[name] = df
+        for i, spec in enumerate(CLAIMS):
+            if i in self.early or spec.study == "analysis":
+                continue
+            need = self._needs(spec)
+            if need is not None and need <= self.tables.keys():
+                self.early[i] = _grade_spec(spec, {**self.tables, "_causes": self.causes}, list(self.tables))
+
+    def finish(self, facts: dict | None) -> list[Claim]:
+        t = {**self.tables, "_causes": self.causes}
+        if facts is not None:
+            t["analysis"] = facts
+        return [self.early[i] if i in self.early else _grade_spec(spec, t, list(self.tables))
+                for i, spec in enumerate(CLAIMS) if _graded_here(spec, t, facts)]
 
 
 def _claims_json(claims) -> str:
@@ -128,14 +177,23 @@ def reproduce(out, quick: bool = False, trials: int | None = None, workers=None,
     for st in todo:
         store.expect(trial_key(st, c) for c in chunks(st))
     figures = {}
-    for st in todo:
-        df = run_study(st, out / st.name, workers=workers, scheduler=scheduler, dask_local=dask_local, quiet=quiet,
-                       store=store)
-        done.append((st, df))
-        pool = _pool()
-        if pool is not None:        # drawn by a worker while the next studies run (the same files)
-            figures[st.name] = pool.submit(study_figures, df, st, out / st.name)
-    return _write(out, done, quick, t0, figures, facts)
+    grading = Grading(st.name for st in todo)
+    # the claims whose tables are all in are graded by a thread of this process, one study after
+    # another, while the next study runs (not between two studies, when the workers wait)
+    from concurrent.futures import ThreadPoolExecutor
+    with ThreadPoolExecutor(1, thread_name_prefix="mhpsim-grading") as grader:
+        graded = []
+        for st in todo:
+            df = run_study(st, out / st.name, workers=workers, scheduler=scheduler, dask_local=dask_local,
+                           quiet=quiet, store=store)
+            done.append((st, df))
+            pool = _pool()
+            if pool is not None:        # drawn by a worker while the next studies run (the same files)
+                figures[st.name] = pool.submit(study_figures, df, st, out / st.name)
+            graded.append(grader.submit(grading.add, st.name, df))
+        for g in graded:
+            g.result()                  # (an error in grading is raised here)
+    return _write(out, done, quick, t0, figures, facts, grading)
 
 
 def _pool():
@@ -206,14 +264,16 @@ def study_figures(df, st: Study, out_dir: Path) -> dict:
     return figs
 
 
-def _write(out: Path, done, quick: bool, t0: float, figures: dict | None = None, facts=None) -> Path:
+def _write(out: Path, done, quick: bool, t0: float, figures: dict | None = None, facts=None,
+           grading: Grading | None = None) -> Path:
     """Grade and write the report of the finished studies ``done`` ([(study, trials)]).
     ``figures``: {study name: future of its :func:`study_figures`} for the studies whose figures
     a worker process is drawing (:func:`reproduce` submits each as its study ends, so they are
     drawn while the later studies run and while this process grades the claims); the others are
     drawn here.  ``facts``: the future of :func:`analysis_facts` where a worker computes them
-    (:func:`reproduce` submits it first, beside the studies), else they are computed here.  The
-    same files either way."""
+    (:func:`reproduce` submits it first, beside the studies), else they are computed here.
+    ``grading``: the :class:`Grading` the tables of ``done`` were added to (most claims already
+    graded), else they are graded here (:func:`grade_tables`).  The same files either way."""
     from mhpsim.fileio import atomic_output
     sections, drawn, tables = [], {}, {}
     figures = figures or {}
@@ -222,7 +282,8 @@ def _write(out: Path, done, quick: bool, t0: float, figures: dict | None = None,
             drawn[st.name] = study_figures(df, st, out / st.name)
         sections.append((st, df, summary_table(df)))
         tables[st.name] = df
-    claims = grade_tables(tables, quick, facts.result() if facts is not None else analysis_facts(quick))
+    facts = facts.result() if facts is not None else analysis_facts(quick)
+    claims = grading.finish(facts) if grading is not None else grade_tables(tables, quick, facts)
     figs = {}
     for st, _df in done:
         figs.update(drawn[st.name] if st.name in drawn else figures[st.name].result())
