@@ -316,3 +316,25 @@ def test_the_paper_robots_take_the_integer_pump_sums():
         if name != "centralized":
             assert pl.control.face_grp.shape[0] == pl.n_faces and pl.control.grp_cls.shape[0] <= 63
         assert not Plan(box((3, 3, 3), module_size=10 / 3), controllers.get(name), Params()).control.exact_sums
+
+
+@pytest.mark.parametrize("name,kw", [("3d-2sp", {"sensor_noise": 0.2}), ("3d-nonconvex", {"actuation_noise": 0.2}),
+                                     ("3d-robust", {"contact_noise": True, "sensor_noise": 0.1}),
+                                     ("centralized", {"actuation_noise": 0.3})])
+def test_kept_controller_tables_give_the_trials_of_fresh_ones(name, kw):
+    """The controller tables kept per (robot, controller) across plans of other drags and noise
+    (plan.controller_tables): a plan that finds them kept runs the trials of one that builds them."""
+    from mhpsim.engine import trials as trials_mod
+    from mhpsim.model.library import load
+    ctl = controllers.get(name)
+    robot = load("cup") if name == "3d-nonconvex" else box((3, 4, 2))
+    first, second = Params(distance=8.0, duration=30.0, drag=5.0), Params(distance=8.0, duration=30.0, **kw)
+    plan_mod._CONTROL.clear()
+    trials_mod._PLANS.clear()
+    run_trials(robot, ctl, first, trials=3, seed=2)
+    assert len(plan_mod._CONTROL) == 1
+    kept = run_trials(robot, ctl, second, trials=6, seed=4)
+    assert len(plan_mod._CONTROL) == 1                     # found, not built again
+    plan_mod._CONTROL.clear()
+    trials_mod._PLANS.clear()
+    assert run_trials(robot, ctl, second, trials=6, seed=4) == kept

@@ -763,6 +763,30 @@ def boolean_tables(robot: Robot, ctl, per_face: np.ndarray, sense: Sense) -> Boo
     return base._replace(has_table=True, tab_cls_idx=tabs[0], tab_lines=tabs[1], tab_wrench=tabs[2], tab_count=tabs[3])
 
 
+_CONTROL: dict = {}
+#: (robot, controller) pairs whose controller tables are kept
+CONTROL_KEPT = 16
+
+
+def controller_tables(build, robot: Robot, ctl, per_face: np.ndarray, *rest):
+    """``build(robot, ctl, per_face, *rest)`` (:func:`boolean_tables`, :func:`state_tables`,
+    :func:`central_tables`), kept for the last ``CONTROL_KEPT`` (builder, robot, controller, pump
+    wrenches): they depend on the robot and the controller alone (``rest`` is the robot's own
+    :func:`sense_tables`), not on the drag, noise or goal of a plan, and a study builds a plan for
+    each of its settings.  The wrenches are in the key by their bytes, the robot and the controller
+    by identity (checked on a hit, as :func:`mhpsim.engine.trials.plan_for` does).  The kernels only
+    read the tables."""
+    key = (build.__name__, id(robot), id(ctl), per_face.tobytes())
+    hit = _CONTROL.get(key)
+    if hit is not None and hit[0] is robot and hit[1] is ctl:
+        return hit[2]
+    tables = build(robot, ctl, per_face, *rest)
+    if len(_CONTROL) >= CONTROL_KEPT:
+        _CONTROL.pop(next(iter(_CONTROL)))
+    _CONTROL[key] = (robot, ctl, tables)
+    return tables
+
+
 def state_tables(robot: Robot, ctl, per_face: np.ndarray, sense: Sense) -> StateTables:
     base = boolean_geometry(robot, per_face, sense)
     sup_ptr, sup_pos, tab_ptr, tab = ctl.program
@@ -1274,9 +1298,9 @@ class Plan(Physics):
             self.kind = "stateful"
         self.noise = noise_tables(robot, controller, params, self.sense, every_module=self.kind == "stateful")
         if self.kind == "boolean":
-            self.control = boolean_tables(robot, controller, per_face, self.sense)
+            self.control = controller_tables(boolean_tables, robot, controller, per_face, self.sense)
         elif self.kind == "stateful":
-            self.control = state_tables(robot, controller, per_face, self.sense)
+            self.control = controller_tables(state_tables, robot, controller, per_face, self.sense)
             if params.contact_noise:                # noisy contact bits: every class can drive every line
                 c = self.control
                 self.control = c._replace(cls_live=np.ones_like(c.cls_live), pumps_by_class=False,
@@ -1286,7 +1310,7 @@ class Plan(Physics):
             c = self.control
             self.control = c._replace(by_words=words_mode(c, params), slot_noise=self.noise.dense_pos[c.slot_noise])
         else:
-            self.control = central_tables(robot, controller, per_face)
+            self.control = controller_tables(central_tables, robot, controller, per_face)
         self.burst_bits = (2 * robot.n_faces if params.contact_noise else robot.n_faces) \
             if params.noise_model == "burst" else 0
 
