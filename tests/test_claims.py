@@ -4,8 +4,8 @@ A synthetic "paper world" (tables in which every sentence of the paper is true) 
 every claim holds.  Then each clause of each claim is made false in turn by a hand-written
 change to the tables; the clause must read false and the claim must no longer hold.
 """
-import json
 import dataclasses
+import json
 
 import numpy as np
 import pandas as pd

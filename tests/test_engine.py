@@ -83,6 +83,7 @@ def test_table_and_class_evaluation_agree(monkeypatch):
     assert Plan(r, ctl, p).control.has_table
     with_table = run_trials(r, ctl, p, trials=8, seed=1)
     monkeypatch.setattr(plan_mod, "MAX_TABLE", 0)
+    monkeypatch.setattr(plan_mod, "_CONTROL", {})       # the kept tables were built with a table
     from mhpsim.engine import trials as trials_mod
     trials_mod._PLANS.clear()
     assert not Plan(r, ctl, p).control.has_table

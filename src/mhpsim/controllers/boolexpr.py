@@ -19,7 +19,8 @@ Syntax (docs/controllers.md has the full description)::
 Nothing is ever passed to ``eval``: the text is tokenised and parsed by recursive
 descent into a tiny expression tree, which is then either evaluated directly
 (:func:`evaluate`, the slow reference) or compiled over every input into a truth
-table (:func:`evaluate_array`).
+table: :func:`evaluate_words` on packed bits, 64 inputs a word (the controllers' tables),
+or :func:`evaluate_array` on one bool per input (the oracle's and the checks' evaluation).
 """
 from __future__ import annotations
 

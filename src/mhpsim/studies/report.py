@@ -170,7 +170,9 @@ def reproduce(out, quick: bool = False, trials: int | None = None, workers=None,
         _compile_if_cold(workers, quiet)
         from mhpsim.studies.runner import worker_count, worker_pool
         if worker_count(workers) > 1:       # the analysis facts computed by a worker while the studies start
-            facts = worker_pool(worker_count(workers)).submit(analysis_facts, quick)
+            pool = worker_pool(worker_count(workers))
+            facts = pool.submit(analysis_facts, quick)
+            pool.submit(_ready_to_draw)     # the other worker, idle until the first study's chunks come
     done = []
     todo = studies(quick, trials)
     store = TrialStore()            # trials two studies share are computed once (docs/studies.md)
@@ -194,6 +196,17 @@ def reproduce(out, quick: bool = False, trials: int | None = None, workers=None,
         for g in graded:
             g.result()                  # (an error in grading is raised here)
     return _write(out, done, quick, t0, figures, facts, grading)
+
+
+def _ready_to_draw() -> None:
+    """Import Matplotlib (Agg) and read its font list in a worker, as its first figure would (about
+    half a second of CPU): :func:`reproduce` has a worker do it while it waits for the first study's
+    chunks instead of before its first figure.  Draws nothing."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot  # noqa: F401
+    from matplotlib import font_manager
+    font_manager.fontManager.get_default_size()
 
 
 def _pool():
