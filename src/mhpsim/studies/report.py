@@ -166,6 +166,7 @@ def reproduce(out, quick: bool = False, trials: int | None = None, workers=None,
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
     facts = None
+    todo = studies(quick, trials)   # (before the workers fork: they begin with its robots)
     if scheduler is None and dask_local is None:
         _compile_if_cold(workers, quiet)
         from mhpsim.studies.runner import worker_count, worker_pool
@@ -174,7 +175,6 @@ def reproduce(out, quick: bool = False, trials: int | None = None, workers=None,
             facts = pool.submit(analysis_facts, quick)
             pool.submit(_ready_to_draw)     # the other worker, idle until the first study's chunks come
     done = []
-    todo = studies(quick, trials)
     store = TrialStore()            # trials two studies share are computed once (docs/studies.md)
     for st in todo:
         store.expect(trial_key(st, c) for c in chunks(st))
