@@ -183,7 +183,8 @@ def reproduce(out, quick: bool = False, trials: int | None = None, workers=None,
     # the claims whose tables are all in are graded by a thread of this process, one study after
     # another, while the next study runs (not between two studies, when the workers wait)
     from concurrent.futures import ThreadPoolExecutor
-    with ThreadPoolExecutor(1, thread_name_prefix="mhpsim-grading") as grader:
+    grader = ThreadPoolExecutor(1, thread_name_prefix="mhpsim-grading")
+    try:
         graded = []
         for st in todo:
             df = run_study(st, out / st.name, workers=workers, scheduler=scheduler, dask_local=dask_local,
@@ -195,6 +196,8 @@ def reproduce(out, quick: bool = False, trials: int | None = None, workers=None,
             graded.append(grader.submit(grading.add, st.name, df))
         for g in graded:
             g.result()                  # (an error in grading is raised here)
+    finally:                            # (interrupted: the queued gradings are dropped, not waited for)
+        grader.shutdown(wait=False, cancel_futures=True)
     return _write(out, done, quick, t0, figures, facts, grading)
 
 
