@@ -303,7 +303,11 @@ def evaluate_array(expr, env: dict, shape) -> np.ndarray:
     if tag == "atleast":
         n = sum(evaluate_array(e, env, shape).astype(np.int64) for e in expr[2])
         return np.asarray(n >= expr[1], dtype=bool) & np.ones(shape, bool)
-    parts = [evaluate_array(e, env, shape) for e in expr[1]]
+    return _fold(tag, [evaluate_array(e, env, shape) for e in expr[1]])
+
+
+def _fold(tag: str, parts: list) -> np.ndarray:
+    """The AND (``tag`` "and") or OR of arrays of bits, bools or packed words alike (a new array)."""
     out = parts[0].copy()
     for p in parts[1:]:
         if tag == "and":
@@ -360,14 +364,7 @@ def evaluate_words(expr, env: dict, n_words: int) -> np.ndarray:
         return reach[max(k, 0)]
     if tag not in ("and", "or"):
         raise MhpsimError(f"cannot tabulate a {tag!r} expression")
-    parts = [evaluate_words(e, env, n_words) for e in expr[1]]
-    out = parts[0].copy()
-    for p in parts[1:]:
-        if tag == "and":
-            out &= p
-        else:
-            out |= p
-    return out
+    return _fold(tag, [evaluate_words(e, env, n_words) for e in expr[1]])
 
 
 def to_text(expr) -> str:

@@ -773,10 +773,12 @@ def controller_tables(build, robot: Robot, ctl, per_face: np.ndarray, *rest):
     :func:`central_tables`), kept for the last ``CONTROL_KEPT`` (builder, robot, controller, pump
     wrenches): they depend on the robot and the controller alone (``rest`` is the robot's own
     :func:`sense_tables`), not on the drag, noise or goal of a plan, and a study builds a plan for
-    each of its settings.  The wrenches are in the key by their bytes, the robot and the controller
-    by identity (checked on a hit, as :func:`mhpsim.engine.trials.plan_for` does).  The kernels only
-    read the tables."""
-    key = (build.__name__, id(robot), id(ctl), per_face.tobytes())
+    each of its settings.  The wrenches are in the key by a digest of their bytes, the robot and the
+    controller by identity (checked on a hit, as :func:`mhpsim.engine.trials.plan_for` does).  The
+    kernels only read the tables."""
+    import hashlib
+    digest = hashlib.blake2b(np.ascontiguousarray(per_face, np.float64).data, digest_size=16).digest()
+    key = (build.__name__, id(robot), id(ctl), digest)
     hit = _CONTROL.get(key)
     if hit is not None and hit[0] is robot and hit[1] is ctl:
         return hit[2]
