@@ -129,3 +129,35 @@ def test_initial_orientations_are_uniform_on_so3():
     h = initial_quaternions(box((2, 2)), 0, np.arange(40000))
     heading = rot.heading(h)
     assert abs(heading.mean()) < 0.05 and abs((heading < 0).mean() - 0.5) < 0.01
+
+
+def test_remember_keeps_the_newest_and_survives_threads():
+    """mhpsim.memo.remember: at most ``limit`` entries, the oldest dropped first; eight threads
+    storing into one small cache at once never raise and leave it within its limit (the plan,
+    controller-table and robot caches use it)."""
+    import threading
+    from mhpsim.memo import remember
+    c = {}
+    for k in range(10):
+        assert remember(c, k, -k, 4) == -k
+    assert list(c) == [6, 7, 8, 9]
+    errors, shared = [], {}
+
+    def fill(t):
+        try:
+            for k in range(20_000):
+                remember(shared, (t, k), k, 3)
+        except Exception as e:          # noqa: BLE001 (any error is the failure)
+            errors.append(e)
+    import sys
+    interval = sys.getswitchinterval()
+    sys.setswitchinterval(1e-6)             # threads switch between almost any two steps
+    try:
+        threads = [threading.Thread(target=fill, args=(t,)) for t in range(8)]
+        for th in threads:
+            th.start()
+        for th in threads:
+            th.join()
+    finally:
+        sys.setswitchinterval(interval)
+    assert not errors and len(shared) <= 3 + 8

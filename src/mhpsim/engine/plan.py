@@ -33,6 +33,7 @@ from mhpsim.controllers.boolean import MAX_LINES
 from mhpsim.engine.rng import GOLDEN
 from mhpsim.engine.visibility import visibility_tables
 from mhpsim.errors import MhpsimError
+from mhpsim.memo import remember
 from mhpsim.model.robot import FACE_AXIS, FACE_SIGN, RHO, Robot
 from mhpsim.physics.actuation import face_wrenches
 from mhpsim.physics.dynamics import auto_substeps
@@ -782,11 +783,7 @@ def controller_tables(build, robot: Robot, ctl, per_face: np.ndarray, *rest):
     hit = _CONTROL.get(key)
     if hit is not None and hit[0] is robot and hit[1] is ctl:
         return hit[2]
-    tables = build(robot, ctl, per_face, *rest)
-    if len(_CONTROL) >= CONTROL_KEPT:
-        _CONTROL.pop(next(iter(_CONTROL)))
-    _CONTROL[key] = (robot, ctl, tables)
-    return tables
+    return remember(_CONTROL, key, (robot, ctl, build(robot, ctl, per_face, *rest)), CONTROL_KEPT)[2]
 
 
 def state_tables(robot: Robot, ctl, per_face: np.ndarray, sense: Sense) -> StateTables:
@@ -933,9 +930,7 @@ def _cubes(sup_ptr, sup_pos, tab_ptr, tab, wanted):
     key = (sup_ptr.tobytes(), sup_pos.tobytes(), tab.tobytes(), tuple(wanted))
     hit = _CUBES.get(key)
     if hit is None:
-        hit = _CUBES[key] = _build_cubes(sup_ptr, sup_pos, tab_ptr, tab, set(wanted))
-        if len(_CUBES) > 64:
-            _CUBES.pop(next(iter(_CUBES)))
+        hit = remember(_CUBES, key, _build_cubes(sup_ptr, sup_pos, tab_ptr, tab, set(wanted)), 64)
     return hit
 
 

@@ -23,6 +23,7 @@ from mhpsim import __version__
 from mhpsim.engine import oracle, rng
 from mhpsim.engine.plan import Plan
 from mhpsim.errors import MhpsimError
+from mhpsim.memo import remember
 from mhpsim.model import rotation as rot
 from mhpsim.model.params import Params
 from mhpsim.model.robot import Robot
@@ -113,11 +114,7 @@ def plan_for(robot: Robot, controller, params: Params) -> Plan:
     hit = _PLANS.get(key)
     if hit is not None and hit.robot is robot and hit.controller is controller:
         return hit
-    plan = Plan(robot, controller, params)
-    if len(_PLANS) >= 16:
-        _PLANS.pop(next(iter(_PLANS)))
-    _PLANS[key] = plan
-    return plan
+    return remember(_PLANS, key, Plan(robot, controller, params), 16)
 
 
 def _which_path(params: Params, path: str) -> str:

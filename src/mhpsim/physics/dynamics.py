@@ -22,6 +22,7 @@ import numpy as np
 from mhpsim.model import rotation as rot
 from mhpsim.physics.drag import drag_wrench, drag_wrench_reference
 from mhpsim.errors import MhpsimError
+from mhpsim.memo import remember
 from mhpsim.model.robot import FACE_NORMALS, Robot
 from mhpsim.model.params import MAX_SUBSTEPS, Params
 
@@ -119,10 +120,7 @@ def stiffness(robot: Robot, params: Params) -> float:
     key = (float(params.drag), float(params.dt))
     hit = memo.get(key)
     if hit is None:
-        hit = _stiffness(robot, params)
-        if len(memo) >= _STIFFNESS_KEPT:
-            memo.pop(next(iter(memo)))
-        memo[key] = hit
+        hit = remember(memo, key, _stiffness(robot, params), _STIFFNESS_KEPT)
     return hit
 
 

@@ -29,6 +29,7 @@ from pathlib import Path
 
 from mhpsim import __version__
 from mhpsim.errors import MhpsimError
+from mhpsim.memo import remember
 from mhpsim.model.goal import terminal_speed
 from mhpsim.studies.catalog import CONTROLLERS, DEFAULTS, STUDIES, goal_speed, resolve, settings as paper_settings
 
@@ -298,10 +299,7 @@ def _resolved(setting: dict):
     key = json.dumps(setting, sort_keys=True, default=str)
     hit = _RESOLVED.get(key)
     if hit is None:
-        hit = resolve_setting(setting)
-        if len(_RESOLVED) >= 64:
-            _RESOLVED.pop(next(iter(_RESOLVED)))
-        _RESOLVED[key] = hit
+        hit = remember(_RESOLVED, key, resolve_setting(setting), 64)
     return hit
 
 
