@@ -161,3 +161,22 @@ def test_remember_keeps_the_newest_and_survives_threads():
     finally:
         sys.setswitchinterval(interval)
     assert not errors and len(shared) <= 3 + 8
+
+
+def test_runs_from_several_threads_at_once_equal_the_serial_runs():
+    """mhpsim.run called from four threads at once, on shared robots and controllers with more
+    parameter sets than the plan cache holds: every table equals the serial run's."""
+    from concurrent.futures import ThreadPoolExecutor
+    import pandas as pd
+    import mhpsim
+    from mhpsim.engine import trials as trials_mod
+    robots = [mhpsim.box((3, 3, 3)), mhpsim.shape("cup")]
+    jobs = [(r, c, mhpsim.Params(distance=8.0, duration=20.0, drag=2.0 + k, sensor_noise=0.05 * (k % 3)))
+            for k in range(12) for r in robots for c in ("3d-2sp", "centralized")]
+    ctl = {n: mhpsim.controller(n) for n in ("3d-2sp", "centralized")}
+    serial = [mhpsim.run(r, ctl[c], p, trials=3, seed=1, threads=1) for r, c, p in jobs]
+    trials_mod._PLANS.clear()
+    with ThreadPoolExecutor(4) as ex:
+        both = list(ex.map(lambda j: mhpsim.run(j[0], ctl[j[1]], j[2], trials=3, seed=1, threads=1), jobs))
+    for a, b in zip(serial, both):
+        pd.testing.assert_frame_equal(a, b)
