@@ -41,9 +41,10 @@ def _save(fig, paths) -> None:
 def summary_table(df):
     """Per (setting, label, controller), in the order of first appearance, sorted by setting
     (stable): trials, successes, rate, Wilson CI, reached, the median completion time of the
-    successful trials and the mean pump time.  Each group's numbers are NumPy's on its rows
-    (the median and mean as pandas' ``Series.median``/``mean`` compute them, NaN left out: the
-    mean sums the group with NaN as 0, as pandas does; tested against them), one grouping for the whole table instead of a pandas selection per group."""
+    successful trials and the mean pump time.  Each group's numbers are NumPy's on its rows (the
+    median and mean as pandas' ``Series.median``/``mean`` compute them, NaN left out: the mean sums
+    the group with NaN as 0, as pandas does; tested against them): one grouping for the whole
+    table instead of a pandas selection per group."""
     import pandas as pd
     gb = df.groupby(["setting", "label", "controller"], sort=False)
     codes = gb.ngroup().to_numpy()

@@ -121,6 +121,8 @@ class Grading:
         self.tables: dict = {}
         self.early: dict = {}               # index in CLAIMS -> Claim
         self.causes: dict = {}              # the failure reruns' signatures, shared as grade_tables shares them
+        # per claim: the study tables it waits for (None: the end); the analysis claims wait for the facts
+        self.needs = {i: self._needs(spec) for i, spec in enumerate(CLAIMS) if spec.study != "analysis"}
 
     def _needs(self, spec):
         need = {spec.study} | {n for n in self.names if n != spec.study and _base_study(n) == spec.study}
@@ -132,12 +134,9 @@ class Grading:
 
     def add(self, name: str, df) -> None:
         self.tables[name] = df
-        for i, spec in enumerate(CLAIMS):
-            if i in self.early or spec.study == "analysis":
-                continue
-            need = self._needs(spec)
-            if need is not None and need <= self.tables.keys():
-                self.early[i] = _grade_spec(spec, {**self.tables, "_causes": self.causes}, list(self.tables))
+        for i, need in self.needs.items():
+            if i not in self.early and need is not None and need <= self.tables.keys():
+                self.early[i] = _grade_spec(CLAIMS[i], {**self.tables, "_causes": self.causes}, list(self.tables))
 
     def finish(self, facts: dict | None) -> list[Claim]:
         t = {**self.tables, "_causes": self.causes}
