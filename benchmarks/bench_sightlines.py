@@ -49,7 +49,7 @@ def _sight_pass(sense, geom, work, g, step, inputs, since):
     the step it last was one (-2, -2 to start: step < 0 keeps no record)."""
     code = K.plane_ranks(sense, g, work.ranks)
     if work.memo[0] != code:
-        K.class_inputs(sense, work.ranks, work.cls_idx)
+        K.kept_class_inputs(sense, work, code)
         work.memo[0] = code
     n = K.occlusion_exceptions(sense, geom, g, work.cls_idx, work, 0, code)
     same = 0
@@ -63,6 +63,17 @@ def _sight_pass(sense, geom, work, g, step, inputs, since):
     return n, same
 
 
+@numba.njit(_nrt=False, inline="always")
+def _last_slot(work):
+    """The slot of the candidate list that the last occlusion pass used (:func:`K.code_slot`)."""
+    lru = work.cand_lru
+    s = 0
+    for i in range(lru.shape[1] - 1):
+        if lru[1, i] > lru[1, s]:
+            s = i
+    return s
+
+
 @numba.njit(_nrt=False)
 def _occlusion_loop(sense, geom, work, goals, none):
     for b in range(goals.shape[0]):
@@ -74,7 +85,8 @@ def _bins_loop(sense, geom, work, goals, none):
     nb = K._table_bins(sense)
     for b in range(goals.shape[0]):
         K._lattice_goal(geom, goals[b], work.gl)
-        K.candidate_bins(work.occ_cgeo, work.occ_cand_ptr, work.gl, work.occ_z, work.occ_bin, nb, sense.nf)
+        s = _last_slot(work)
+        K.candidate_bins(work.occ_cgeo[s], work.occ_cand_ptr[s], work.gl, work.occ_z, work.occ_bin, nb, sense.nf)
 
 
 @numba.njit(_nrt=False)
@@ -90,12 +102,13 @@ def _counts(sense, geom, work, goals, first, inputs, since, prevk, out):
                 since[m] = -2
         n, same = _sight_pass(sense, geom, work, goals[b], b, inputs, since)
         out[b, 5] = same
-        gl, cptr, geo = work.gl, work.occ_cand_ptr, sense.occ_geo
+        s = _last_slot(work)
+        gl, cptr, geo, cand = work.gl, work.occ_cand_ptr[s], sense.occ_geo, work.occ_cand[s]
         marked = traced = clear = 0
         for f in range(nf):
             ax = f >> 1
             for i in range(cptr[f], cptr[f + 1]):
-                o = work.occ_cand[i]
+                o = cand[i]
                 z = gl[ax] - geo[o, 0] if f & 1 else geo[o, 0] - gl[ax]
                 if not z > 0.0 or nb == 0:
                     continue

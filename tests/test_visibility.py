@@ -154,8 +154,9 @@ def _inputs_along(sense, geom, work, goals, fresh, inputs, codes):
         codes[b] = code
         kernels.class_inputs(sense, work.ranks, work.cls_idx)
         if fresh:
-            for o in range(work.occ_kbin.shape[1]):
-                work.occ_kbin[0, o] = -1            # no table entry known
+            for s in range(work.occ_kbin.shape[0]):
+                for o in range(work.occ_kbin.shape[2]):
+                    work.occ_kbin[s, 0, o] = -1     # no table entry known
         n = kernels.occlusion_exceptions(sense, geom, goals[b], work.cls_idx, work, 0, -1 if fresh else code)
         for m in range(inputs.shape[1]):
             mi = work.mod_idx[m]

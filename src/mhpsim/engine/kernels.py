@@ -800,25 +800,26 @@ def _depth_verdict(z, far, sure, depth):
 @njit(cache=True, inline="always")
 def table_entries(sense, cand, ks, kbin, kdep, n):
     """The direction-table entries of the n candidate faces ``cand`` (occludable-face indices o) in
-    their bins ``ks`` (by place in ``cand``) this step, into ``kbin`` (2, O) (by face: row 0 the bin,
-    row 1 its mark | sure << 1) and ``kdep`` (O,) (its depth), looked up only where a face's bin is not
+    their bins ``ks`` this step, into ``kbin`` (2, n) (row 0 the bin, row 1 its mark | sure << 1) and
+    ``kdep`` (n,) (its depth), all by place in ``cand``, looked up only where a candidate's bin is not
     the one it was in at its last look (row 0 -1: none yet).  An entry is a function of (face, bin)
     alone, so one kept is never stale.  The tables hold 64 x 64 bins a face (17 KB: megabytes for a
     robot of a thousand modules) and the goal's direction moves little from one step to the next:
     most bins stay (on the shapes study's random-900-s9 with 3D-0SP, 4 of 462 candidates a step
-    change bin).  The same entries as reading the tables (:func:`_marked_verdict` reads them
-    directly)."""
+    change bin).  Kept by place in the candidate list of the step's rank code (a slot of
+    :func:`code_slot`), the entries are read in order, not gathered by face.  The same entries as
+    reading the tables (:func:`_marked_verdict` reads them directly)."""
     one = np.uint64(1)
     for c in range(n):
         k = ks[c]
-        o = cand[c]
-        if kbin[0, o] != k:
+        if kbin[0, c] != k:
+            o = cand[c]
             sh = np.uint64(k & 63)
             mark = (sense.occ_bins[o, k >> 6] >> sh) & one
             sure = (sense.occ_sure[o, k >> 6] >> sh) & one
-            kbin[0, o] = k
-            kbin[1, o] = np.int64(mark | (sure << one))
-            kdep[o] = sense.occ_depth[o, k]
+            kbin[0, c] = k
+            kbin[1, c] = np.int64(mark | (sure << one))
+            kdep[c] = sense.occ_depth[o, k]
 
 
 @njit(cache=True, inline="always")
@@ -892,6 +893,46 @@ def class_inputs(sense, ranks, cls_idx):
             if sense.cls_plane[k, i] < ranks[i]:
                 d |= 1 << i
         cls_idx[k] = sense.cls_code[k] | (d << nf)
+
+
+@njit(cache=True, inline="always")
+def code_slot(lru, code):
+    """(slot, hit): the slot of a small least-recently-used cache keyed by rank code that holds
+    ``code``, or (hit False) the least recently used slot, now keyed by ``code`` for the caller to
+    fill (``code`` < 0: filled but never found).  ``lru`` (2, S + 1) int64: row 0 each slot's code
+    (-1: empty), row 1 its last use, ``lru[1, S]`` the clock.  The rank code of a robot heading for
+    its goal flickers between a few values as the goal's lateral coordinates cross the robot's face
+    planes: on the shapes study's random-1000-s10 with 3D-0SP, 28% of the steps change the code, and
+    4 slots miss 72 of its 7,163 changes (docs/performance.md)."""
+    S = lru.shape[1] - 1
+    t = lru[1, S] + 1
+    lru[1, S] = t
+    old = 0
+    for s in range(S):
+        if code >= 0 and lru[0, s] == code:
+            lru[1, s] = t
+            return s, True
+        if lru[1, s] < lru[1, old]:
+            old = s
+    lru[0, old] = code
+    lru[1, old] = t
+    return old, False
+
+
+@njit(cache=True, inline="always")
+def kept_class_inputs(sense, work, code):
+    """:func:`class_inputs` into ``work.cls_idx`` for the rank code ``code`` of ``work.ranks``, kept
+    for the last few codes (``work.cls_keep`` (S, K) by :func:`code_slot` of ``work.cls_lru``): a
+    function of the code alone."""
+    s, hit = code_slot(work.cls_lru, code)
+    keep, cls_idx = work.cls_keep[s], work.cls_idx
+    if hit:
+        for k in range(cls_idx.shape[0]):
+            cls_idx[k] = keep[k]
+    else:
+        class_inputs(sense, work.ranks, cls_idx)
+        for k in range(cls_idx.shape[0]):
+            keep[k] = cls_idx[k]
 
 
 @njit(cache=True, inline="always")
@@ -1012,8 +1053,8 @@ def occlusion_exceptions(sense, geom, g, cls_idx, work, n_exc, code):
     ``work.exc_count`` counts it in its class.  Returns the new number of exceptions.
     Only the faces whose class reads the goal can be blocked: their list
     (``work.occ_cand``, per direction from ``work.occ_cand_ptr``, with their geometry in
-    ``work.occ_cgeo``) is a function of the rank code, kept while ``code`` (>= 0; -1: rebuild)
-    stays the same.
+    ``work.occ_cgeo``) is a function of the rank code, kept for the last few codes (a slot each,
+    :func:`code_slot` of ``work.cand_lru``; ``code`` -1: built anew).
 
     Three passes: every candidate's table bin (:func:`candidate_bins`, all directions), then per
     direction the list of those whose bin is marked (branch-free), then those in candidate order: the table's verdict for a marked bin
@@ -1027,8 +1068,10 @@ def occlusion_exceptions(sense, geom, g, cls_idx, work, n_exc, code):
     gl = work.gl
     _lattice_goal(geom, g, gl)
     nb = _table_bins(sense)
-    cand, cptr, cgeo = work.occ_cand, work.occ_cand_ptr, work.occ_cgeo
-    if code < 0 or work.memo[4] != code:
+    s, kept = code_slot(work.cand_lru, code)
+    cand, cptr, cgeo = work.occ_cand[s], work.occ_cand_ptr[s], work.occ_cgeo[s]
+    kbin, kdep = work.occ_kbin[s], work.occ_kdep[s]
+    if not kept:
         n = 0
         for f in range(nf):
             cptr[f] = n
@@ -1037,10 +1080,9 @@ def occlusion_exceptions(sense, geom, g, cls_idx, work, n_exc, code):
                 if cls_idx[sense.mod_class[sense.occ_mod[o]]] & bit:
                     cand[n] = o
                     cgeo[0, n], cgeo[1, n], cgeo[2, n] = sense.occ_geo[o, 0], sense.occ_geo[o, 1], sense.occ_geo[o, 2]
+                    kbin[0, n] = -1                 # no table entry known
                     n += 1
         cptr[nf] = n
-        work.memo[4] = code
-    kbin, kdep = work.occ_kbin, work.occ_kdep
     # 1. depth z and table bin of each candidate, and the bins' table entries
     candidate_bins(cgeo, cptr, gl, work.occ_z, work.occ_bin, nb, nf)
     if nb > 0:
@@ -1059,14 +1101,14 @@ def occlusion_exceptions(sense, geom, g, cls_idx, work, n_exc, code):
         else:
             for i in range(c1 - c0):
                 look[nl] = i
-                nl += (kbin[1, cand[c0 + i]] & 1) | (zs[i] < 0.0)
+                nl += (kbin[1, c0 + i] & 1) | (zs[i] < 0.0)
         # 3. in candidate order: surely blocked, else traced; the blocked faces' modules become exceptions
         for j in range(nl):
             i = look[j]
             o = cand[c0 + i]
             z = zs[i]
             vis = UNDECIDED if nb == 0 or not z > 0.0 else \
-                _depth_verdict(z, sense.occ_far[o], kbin[1, o] >> 1 == 1, kdep[o])
+                _depth_verdict(z, sense.occ_far[o], kbin[1, c0 + i] >> 1 == 1, kdep[c0 + i])
             m = sense.occ_mod[o]
             if vis == UNDECIDED:
                 vis = _traced(sense, geom, work, o, m, f, gl)
@@ -1665,7 +1707,7 @@ def _boolean_control(sense, geom, ctl, noise, g, key_s, key_a, work, thrust, rec
                 for k in range(K):
                     cls_idx[k] = ctl.tab_cls_idx[code, k]
             else:
-                class_inputs(sense, work.ranks, cls_idx)
+                kept_class_inputs(sense, work, code)
             work.memo[0] = code
         # noise-free, pumps that read no goal bit, monotone lines: sight lines only as far as
         # the lines need them (a recording, which writes every face's reading, lists them all)
@@ -1776,10 +1818,13 @@ def held_control(sense, geom, ctl, noise, g, key_s, key_a, work, thrust, recordi
 
 @njit(cache=True, inline="always")
 def _same_exceptions(work, n_exc, code, lines):
-    """Whether this step's exceptions (modules in list order and their input indices), rank code
-    and lines are the last call's (``work.exc_prev``, ``work.exc_key``): then their pump corrections
-    are the same sums of the same terms (``work.exc_sum``).  Stores this step's for the next call."""
-    prev, key = work.exc_prev, work.exc_key
+    """(same, slot): whether this step's exceptions (modules in list order and their input indices)
+    and lines are those of the last call with this rank code (kept for the last few codes, slot
+    ``slot`` by :func:`code_slot` of ``work.exc_lru``: ``work.exc_prev[slot]``, ``work.exc_key[slot]``):
+    then their pump corrections are the same sums of the same terms (``work.exc_sum[slot]``).  Stores
+    this step's in the slot for the next call with this code."""
+    slot, _ = code_slot(work.exc_lru, code)
+    prev, key = work.exc_prev[slot], work.exc_key[slot]
     same = key[0] == code and key[1] == lines and key[2] == n_exc
     for i in range(n_exc):
         m = work.exc_list[i]
@@ -1788,7 +1833,7 @@ def _same_exceptions(work, n_exc, code, lines):
             same = False
         prev[2 * i], prev[2 * i + 1] = m, mi
     key[0], key[1], key[2] = code, lines, n_exc
-    return same
+    return same, slot
 
 
 @njit(cache=True, inline="always")
@@ -1839,6 +1884,17 @@ def grouped_sums(W, grp, model, act, F, on):
 
 
 @njit(cache=True, inline="always")
+def _sum_slot(code, lines, slots):
+    """The slot of the class pump sums' cache (``work.pump_key``, ``slots`` a power of two) for
+    (rank code, lines): the top bits of a multiplicative hash of both.  The rank code of a robot
+    heading for its goal flickers between a few values as the goal's lateral coordinates cross the
+    robot's face planes (on the shapes study's random-1000-s10 with 3D-0SP, 28% of the steps change
+    the code, among 4 codes at a time), and a slot by the lines alone held only the last code's sums."""
+    h = (np.uint64(code) * np.uint64(0x9E3779B97F4A7C15)) ^ (np.uint64(lines) * np.uint64(0xC2B2AE3D27D4EB4F))
+    return np.int64((h >> np.uint64(40)) & np.uint64(slots - 1))
+
+
+@njit(cache=True, inline="always")
 def _float_pumps(sense, ctl, noise, work, code, lines, key_a, from_table, n_exc, thrust):
     """Pump wrench (into thrust) and count without sensor noise: the class sums (the table or
     ``work.memo_sum``, cached by (rank code, lines): a function of them alone), a correction per exception (a blocked face) and per replaced pump, face by
@@ -1850,7 +1906,7 @@ def _float_pumps(sense, ctl, noise, work, code, lines, key_a, from_table, n_exc,
             thrust[j] = ctl.tab_wrench[code, lines, j]
         count = ctl.tab_count[code, lines]
     else:                                   # the class sums, kept per (code, lines) in a small cache
-        slot = lines & (work.pump_key.shape[0] - 1)
+        slot = _sum_slot(code, lines, work.pump_key.shape[0])
         key = work.pump_key[slot]
         if key[0] == code and key[1] == lines:
             for j in range(6):
@@ -1862,8 +1918,9 @@ def _float_pumps(sense, ctl, noise, work, code, lines, key_a, from_table, n_exc,
                 work.memo_sum[slot, j] = thrust[j]
             key[0], key[1], key[2] = code, lines, count
     t0 = t1 = t2 = t3 = t4 = t5 = 0.0
-    if n_exc > 0 and _same_exceptions(work, n_exc, code, lines):
-        es = work.exc_sum                   # the corrections of the last step: the same terms
+    same, slot = _same_exceptions(work, n_exc, code, lines) if n_exc > 0 else (False, 0)
+    if same:
+        es = work.exc_sum[slot]             # the corrections of the last step: the same terms
         t0, t1, t2, t3, t4, t5 = es[0], es[1], es[2], es[3], es[4], es[5]
         count += int(es[6])
     elif n_exc > 0:
@@ -1878,7 +1935,7 @@ def _float_pumps(sense, ctl, noise, work, code, lines, key_a, from_table, n_exc,
                 dc += c
                 t0, t1, t2, t3, t4, t5 = _add_face(t0, t1, t2, t3, t4, t5, ctl.per_face, f, float(c))
         count += dc
-        es = work.exc_sum
+        es = work.exc_sum[slot]
         es[0], es[1], es[2], es[3], es[4], es[5], es[6] = t0, t1, t2, t3, t4, t5, float(dc)
     pa = noise.pa
     F = ctl.face_mod.shape[0]

@@ -178,12 +178,13 @@ Work = namedtuple("Work", "ranks cls_idx cls_pmask exc_list mod_idx exc_count gl
                            "rec_d pump_on prev qs_cache qs_n qs_ws qs_wm occ_witness occ_cgeo occ_z occ_bin occ_look goal_w goal_u goal_i goal_key "
                            "burst_end burst_val burst_act burst_on burst_n burst_k pump_end pump_val memo memo_sum pump_key occ_cand "
                            "occ_cand_ptr drv_cls hit_list census census_memo dense_idx dense_pm held_masks held_key mem drag_memo line_wit exc_prev exc_key exc_sum act_draw held_sums held_ctl held_thrust "
-                           "occ_kbin occ_kdep")
+                           "occ_kbin occ_kdep cls_lru cls_keep cand_lru exc_lru")
 Work.__doc__ = """Scratch of one thread: per-class and per-module buffers, the body state and recording rows;
 memo (12,): the rank code that cls_idx holds (memo[1..3] the (code, lines) whose group word (:func:`mhpsim.engine.kernels._group_word`) memo[3] holds), a cache of class pump sums: slot
 lines % PUMP_SLOTS holds in pump_key (PUMP_SLOTS, 3) the (code, lines) whose class pump sum memo_sum
-(PUMP_SLOTS, 6) holds and its count (-1: empty), the code of the occludable faces listed in occ_cand (O,) (those whose class
-reads the goal, per direction from occ_cand_ptr (7,); occ_cgeo (3, O) their ``Sense.occ_geo`` by place in occ_cand;
+(PUMP_SLOTS, 6) holds and its count (-1: empty); for the last S = ``code_slots(O)`` rank codes (slot s by
+:func:`mhpsim.engine.kernels.code_slot` of cand_lru (2, S + 1)) the occludable faces listed in occ_cand[s] (O,) (those whose class
+reads the goal, per direction from occ_cand_ptr[s] (7,); occ_cgeo[s] (3, O) their ``Sense.occ_geo`` by place in occ_cand;
 occ_z, occ_bin (O,) their depths and table bins this step, occ_look (O,) those to look at:
 :func:`mhpsim.engine.kernels.occlusion_exceptions`), and the code and number (memo[5], memo[6]) of
 the classes listed in drv_cls (K,) (those whose inputs drive a line), and the code (memo[9]) whose
@@ -205,14 +206,32 @@ exception path); burst_k (1,) the step; pump_end, pump_val (F,) int32 the pumps'
 of a controller whose state copies its lines (``BooleanTables.mem_src``) and its initial value; drag_memo the drag
 kernel's scratch (:func:`new_drag_memo`); line_wit (MAX_LINES,) per line the module that drove it when
 :func:`mhpsim.engine.kernels.gated_lines` last settled it (-1: none yet; a hint that changes no result);
-exc_prev (2N,) the last step's exceptions (module, input index) in list order, exc_key (3,) its rank code,
-lines and number of exceptions, exc_sum (7,) their pump corrections (wrench, count): reused while the
-three agree (:func:`mhpsim.engine.kernels._same_exceptions`); act_draw (F,) each actuated face's
+exc_prev (S, 2N) the exceptions (module, input index) in list order of the last step with each of the last S rank
+codes (slot by exc_lru (2, S + 1)), exc_key (S, 3) its rank code, lines and number of exceptions, exc_sum (S, 7) their
+pump corrections (wrench, count): reused while the three agree (:func:`mhpsim.engine.kernels._same_exceptions`); act_draw (F,) each actuated face's
 actuation-noise draw this step where the pumps are not replaced inside the dense census
 (:func:`mhpsim.engine.kernels.actuation_draws`; not for burst; under the held model the trial's draws, made
-once: :func:`mhpsim.engine.kernels.pump_draws`); occ_kbin (2, O) int64 and occ_kdep (O,), by occludable
-face: the direction-table bin it was last looked up in (-1: none yet), that bin's mark and sure bits
-(row 1: mark | sure << 1) and its depth (:func:`mhpsim.engine.kernels.table_entries`)"""
+once: :func:`mhpsim.engine.kernels.pump_draws`); occ_kbin (S, 2, O) int64 and occ_kdep (S, O), by place in
+occ_cand[s]: the direction-table bin the candidate was last looked up in (-1: none yet), that bin's mark and sure bits
+(row 1: mark | sure << 1) and its depth (:func:`mhpsim.engine.kernels.table_entries`); cls_keep (CODE_SLOTS, K) the class
+inputs of the last CODE_SLOTS rank codes, slot by cls_lru (2, CODE_SLOTS + 1)
+(:func:`mhpsim.engine.kernels.kept_class_inputs`)"""
+
+#: rank codes whose class inputs, candidate faces and exception corrections a work keeps
+#: (:func:`mhpsim.engine.kernels.code_slot`)
+CODE_SLOTS = 4
+#: ... but one only where the candidate lists and exception records of CODE_SLOTS codes would exceed
+#: this many bytes a work
+CODE_SLOT_BYTES = 16 * 2**20
+
+
+def code_slots(occludable: int, modules: int) -> int:
+    """Slots of a work's candidate lists and exception records for a robot of ``occludable``
+    occludable faces and ``modules`` modules (56 bytes a face and 16 a module, a slot): CODE_SLOTS
+    where they fit in CODE_SLOT_BYTES and some face is occludable (else no exception without
+    sensor noise: one)."""
+    fits = CODE_SLOTS * (56 * occludable + 16 * modules) <= CODE_SLOT_BYTES
+    return CODE_SLOTS if fits and occludable > 0 else 1
 
 #: the part of :data:`Work` that the table kernel (:func:`mhpsim.engine.kernels.run_table`) reads: each
 #: array of a kernel's arguments costs compile time (its Python wrapper unboxes every one), and this
@@ -567,27 +586,37 @@ def new_work(robot: Robot, sense: Sense, burst_bits: int = 0, mem_init: int = 0)
     controller whose state copies its lines (:func:`memory_init`)."""
     K, N = len(sense.cls_code), robot.n_modules
     F = int(robot.ext_active.sum())
+    O = len(sense.occ_mod)
+    S = code_slots(O, N)
     nb, fb = (N, F) if burst_bits else (0, 0)
     z3 = [np.zeros(3) for _ in range(6)]
     return Work(np.zeros(sense.nf, np.int64), np.zeros(K, np.int64), np.zeros(K, np.int64),
                 np.zeros(N, np.int64), np.full(N, -1, np.int64), np.zeros(K, np.int64), z3[0], np.zeros((3, 3)),
                 z3[1], z3[2], np.zeros(6), z3[3], z3[4], z3[5], np.zeros(4), np.zeros(F, np.bool_), np.zeros(F, np.bool_),
                 np.zeros(F, np.int64), np.zeros(6), np.zeros((64, 12)), np.zeros(1, np.int64), np.zeros(64),
-                np.zeros((12, 6)), np.full(len(sense.occ_mod), -1, np.int64), np.zeros((3, len(sense.occ_mod))), np.zeros(len(sense.occ_mod)),
+                np.zeros((12, 6)), np.full(len(sense.occ_mod), -1, np.int64), np.zeros((S, 3, O)), np.zeros(O),
                 np.zeros(len(sense.occ_mod), np.int64), np.zeros(len(sense.occ_mod), np.int64), np.zeros(3), np.zeros(3),
                 np.zeros(1, np.int64), np.zeros(1, np.uint64),
                 np.zeros((max(burst_bits, 1), nb), np.int32), np.zeros(nb, np.int64), np.zeros(nb, np.int64),
                 np.zeros(nb, np.bool_), np.zeros(1, np.int64), np.zeros(1, np.int64), np.zeros(F if burst_bits else 0,
                                                                                              np.int32),
                 np.zeros(F if burst_bits else 0, np.int32), np.full(12, -1, np.int64), np.zeros((PUMP_SLOTS, 6)),
-                np.full((PUMP_SLOTS, 3), -1, np.int64), np.zeros(len(sense.occ_mod), np.int64), np.zeros(7, np.int64), np.zeros(K, np.int64),
+                np.full((PUMP_SLOTS, 3), -1, np.int64), np.zeros((S, O), np.int64), np.zeros((S, 7), np.int64), np.zeros(K, np.int64),
                 np.zeros(max(N, F), np.int64), np.zeros((sense.nf, 4), np.int64), np.zeros((sense.nf, 4), np.int64),
                 np.zeros(N, np.int64), np.zeros(N, np.int64), np.zeros(N, np.int64), np.zeros(7, np.uint64),
                 np.array([mem_init, mem_init], np.int64), new_drag_memo(drag_rectangles(robot)),
-                np.full(MAX_LINES, -1, np.int64), np.zeros(2 * max(N, 1), np.int64), np.full(3, -1, np.int64),
-                np.zeros(7), np.zeros(F, np.int64), np.zeros((HELD_SLOTS, 9), np.int64),
+                np.full(MAX_LINES, -1, np.int64), np.zeros((S, 2 * max(N, 1)), np.int64), np.full((S, 3), -1, np.int64),
+                np.zeros((S, 7)), np.zeros(F, np.int64), np.zeros((HELD_SLOTS, 9), np.int64),
                 np.zeros((HELD_CONTROL_SLOTS, 5), np.int64), np.zeros((HELD_CONTROL_SLOTS, 6)),
-                np.full((2, len(sense.occ_mod)), -1, np.int64), np.zeros(len(sense.occ_mod)))
+                np.full((S, 2, O), -1, np.int64), np.zeros((S, O)), _lru(CODE_SLOTS), np.zeros((CODE_SLOTS, K), np.int64),
+                _lru(S), _lru(S))
+
+
+def _lru(slots: int) -> np.ndarray:
+    """An empty :func:`mhpsim.engine.kernels.code_slot` cache of ``slots`` slots."""
+    lru = np.zeros((2, slots + 1), np.int64)
+    lru[0, :slots] = -1
+    return lru
 
 
 # ---------------------------------------------------------------- controller structures

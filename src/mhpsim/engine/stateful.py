@@ -43,7 +43,7 @@ from mhpsim.engine.jit import njit
 from mhpsim.engine import cachestamp, kernels as _kernels
 from mhpsim.engine.kernels import (BURST, HELD, _GOLDEN, _add_face, _advance, _burst_reset, _burst_sensors, _group_word,
                                    _contact_check, _held_values, _record_step, _start_trial, _step_start,
-                                   alias_draw, burst_pass, class_inputs, held_pump_sums, mix, nonzero_list,
+                                   alias_draw, burst_pass, held_pump_sums, kept_class_inputs, mix, nonzero_list,
                                    occlusion_exceptions, plane_ranks, pump_draws, replaced_pump, surface_sensor_noise)
 
 # these kernels inline kernels.py's helpers: their cache must be rebuilt when that file changes
@@ -336,7 +336,7 @@ def _stateful_control(sense, geom, prog, noise, g, key_s, key_a, work, sw, thrus
     code = plane_ranks(sense, g, work.ranks)
     cls_idx = work.cls_idx
     if work.memo[0] != code:            # the class inputs are a function of the rank code
-        class_inputs(sense, work.ranks, cls_idx)
+        kept_class_inputs(sense, work, code)
         work.memo[0] = code
     n_exc = occlusion_exceptions(sense, geom, g, cls_idx, work, 0, code)
     # words_ok: a constant of the caller (False: the probes, which never run bit-sliced; Numba then
