@@ -237,19 +237,29 @@ def _refind_columns(drag, buf, d, A, B, C, scale):
     changed side): which columns of direction d have u.n > 0, their integer sums and moments."""
     cols = drag.cols
     cp, cq = cols[0], cols[1]
-    changed = False
     least = np.inf
     si = _M_ISUM + _NM * d
-    for i in range(drag.col_ptr[d], drag.col_ptr[d + 1]):
+    lo, hi = drag.col_ptr[d], drag.col_ptr[d + 1]
+    # two passes: the sides and the least |u.n| without a store or a branch, then (only where some
+    # column changed side, and only those columns) the sums: the same sums (integers, exact)
+    flips = 0
+    for i in range(lo, hi):
         un = A + B * cq[i] + C * cp[i]
-        now = un > 0.0
-        if now != (buf[_M_IN + i] != 0.0):
-            buf[_M_IN + i] = 1.0 if now else 0.0
-            changed = True
-            sg = 1.0 if now else -1.0
-            for j in range(_NM):
-                buf[si + j] += sg * cols[_C_W + j, i]
-        least = min(least, abs(un))
+        flips += (un > 0.0) != (buf[_M_IN + i] != 0.0)
+        au = abs(un)
+        least = au if au < least else least
+    changed = flips > 0
+    if changed:
+        for i in range(lo, hi):
+            now = A + B * cq[i] + C * cp[i] > 0.0
+            if now != (buf[_M_IN + i] != 0.0):
+                buf[_M_IN + i] = 1.0 if now else 0.0
+                sg = 1.0 if now else -1.0
+                for j in range(_NM):
+                    buf[si + j] += sg * cols[_C_W + j, i]
+                flips -= 1
+                if flips == 0:
+                    break                       # every column that changed side is in
     r = _M_REF + 4 * d
     buf[r], buf[r + 1], buf[r + 2] = A, B, C
     buf[r + 3] = least - 1e-9 * scale
