@@ -2175,15 +2175,110 @@ def fill_table(sense, ctl, ranks, cls_pmask, thrust, tab_cls_idx, tab_lines, tab
 
 
 # ---------------------------------------------------------------- centralized controller
+@njit(cache=True, _nrt=False, internal=True)
+def central_row_sums(rows, xt0, xt1, xt2, xr0, xr1, xr2):
+    """(count, s0..s5): the number of faces whose centralized command (the per-face sum of
+    :func:`central_control`, xt0 a0[f] + xt1 a1[f] + xt2 a2[f] + xr0 b0[f] + xr1 b1[f] + xr2 b2[f], in
+    floating point, here from ``rows.row_alloc``) is > 0, and the integer sums of their ``face_int``, by rows (``rows``:
+    :class:`mhpsim.engine.plan.CentralRows`); count -1 where a term is not finite (the caller then
+    takes every face).
+
+    On each row the command is, up to a bound B, the affine function a + b t of the face's place t
+    (the side's fitted allocation: within ``dev`` of each entry; the command's own rounding is below
+    1e-12 of the entries, which ``dev`` includes, and the fit's evaluation below 1e-12 of the sum of
+    its terms' sizes).
+    So only the faces where |a + b t| <= 2 B (and one or two more on each side) can differ in sign from it:
+    those are computed exactly, face by face, as the per-face loop computes them; the faces beyond are
+    on where b (t - t*) > 0 (t* = -a / b), summed at once from the prefix sums ``rows.pre``.  The same
+    set of faces as the per-face loop, so the same integers."""
+    X = (xt0, xt1, xt2, xr0, xr1, xr2)
+    count = s0 = s1 = s2 = s3 = s4 = s5 = 0
+    pre, al6, in6 = rows.pre, rows.row_alloc, rows.row_int
+    for sd in range(rows.side_ptr.shape[0] - 1):
+        fit, dev = rows.fit[sd], rows.dev[sd]
+        al = bi = bj = B = sa = sb = 0.0
+        for c in range(6):
+            al += X[c] * fit[0, c]
+            bi += X[c] * fit[1, c]
+            bj += X[c] * fit[2, c]
+            B += abs(X[c]) * dev[c]
+            sa += abs(X[c] * fit[0, c])
+            sb += abs(X[c] * fit[1, c]) + abs(X[c] * fit[2, c])
+        r0, r1 = rows.side_ptr[sd], rows.side_ptr[sd + 1]
+        top = abs(rows.row_ij[r0, 0]) + abs(rows.row_ij[r1 - 1, 0]) + abs(rows.row_ij[r0, 1]) + \
+            (rows.row_ptr[r0 + 1] - rows.row_ptr[r0])
+        # the fit's evaluation in floating point: below 1e-12 of the sums of its terms' sizes
+        B += 1e-12 * (sa + sb * top)
+        if not (math.isfinite(al) and math.isfinite(bi) and math.isfinite(bj) and math.isfinite(B)):
+            return -1, 0, 0, 0, 0, 0, 0
+        ib = 1.0 / bj if bj != 0.0 else 0.0
+        for r in range(r0, r1):
+            p0, p1 = rows.row_ptr[r], rows.row_ptr[r + 1]
+            n = p1 - p0
+            a = al + bi * rows.row_ij[r, 0] + bj * rows.row_ij[r, 1]      # at t = 0
+            # [lo, hi): the faces taken one by one; before lo and from hi on, the sign of b (t - t*);
+            # the window's ends (-a -+ 2 B) / b by the reciprocal (their rounding, far below a face,
+            # is covered by the one or two faces more on each side)
+            if bj == 0.0:
+                lo, hi = (n, n) if abs(a) > 2.0 * B else (0, n)
+                up = a > 0.0                                              # the whole row's sign
+            else:
+                e0, e1 = (-a - 2.0 * B) * ib, (-a + 2.0 * B) * ib
+                if e0 > e1:
+                    e0, e1 = e1, e0
+                lo = 0 if not e0 > 0.0 else (n if e0 >= n else int(e0) - 1)
+                hi = n if not e1 < n else (0 if e1 < 0.0 else int(e1) + 2)
+                lo, hi = max(lo, 0), min(max(hi, lo), n)
+                up = bj > 0.0                                             # on beyond the window
+            if bj == 0.0:
+                if up and lo == n:                                        # all on
+                    q0, q1 = p0, p1
+                else:
+                    q0, q1 = p1, p1
+                if q1 > q0:
+                    count += q1 - q0
+                    s0 += pre[q1, 0] - pre[q0, 0]
+                    s1 += pre[q1, 1] - pre[q0, 1]
+                    s2 += pre[q1, 2] - pre[q0, 2]
+                    s3 += pre[q1, 3] - pre[q0, 3]
+                    s4 += pre[q1, 4] - pre[q0, 4]
+                    s5 += pre[q1, 5] - pre[q0, 5]
+            else:
+                q0, q1 = (p0 + hi, p1) if up else (p0, p0 + lo)
+                if q1 > q0:
+                    count += q1 - q0
+                    s0 += pre[q1, 0] - pre[q0, 0]
+                    s1 += pre[q1, 1] - pre[q0, 1]
+                    s2 += pre[q1, 2] - pre[q0, 2]
+                    s3 += pre[q1, 3] - pre[q0, 3]
+                    s4 += pre[q1, 4] - pre[q0, 4]
+                    s5 += pre[q1, 5] - pre[q0, 5]
+            for t in range(p0 + lo, p0 + hi):
+                e = al6[t]                  # face row_face[t]'s allocation: the per-face loop's terms
+                cmd = (xt0 * e[0] + xt1 * e[1] + xt2 * e[2]
+                       + xr0 * e[3] + xr1 * e[4] + xr2 * e[5])
+                if cmd > 0:
+                    count += 1
+                    s0 += in6[t, 0]
+                    s1 += in6[t, 1]
+                    s2 += in6[t, 2]
+                    s3 += in6[t, 3]
+                    s4 += in6[t, 4]
+                    s5 += in6[t, 5]
+    return count, s0, s1, s2, s3, s4, s5
+
+
 @njit(cache=True, inline="always")
 def central_control(cent, g, prev, first, dt, key_a, pa, pa_bits, pa_half_bits, thrust, pump_on, on_list, model,
-                    hold, pump_end, pump_val, k, act, held_key):
+                    hold, pump_end, pump_val, k, act, held_key, faces=True):
     """Centralized pumps for one trial-step (docs/controllers.md "Centralized"), then
     actuation noise per pump (``pa``, with its thresholds ``pa_bits``, ``pa_half_bits``:
     :func:`mhpsim.engine.plan.uniform_threshold`); the wrench goes to ``thrust``, each pump's
     state to ``pump_on`` (F,) (``on_list`` (F,): scratch).  Returns the number of active pumps.
     The held model's draws are the trial's: made once into ``act`` (F,) while ``held_key[2]``
-    holds their key (``held_key[3]`` = 1; as :func:`pump_draws`)."""
+    holds their key (``held_key[3]`` = 1; as :func:`pump_draws`).  ``faces`` False: ``pump_on``
+    is not needed, and a large box without actuation noise takes its pumps by rows
+    (:func:`central_row_sums`: the same pumps, so the same count and wrench)."""
     e0, e1, e2 = g[0], g[1], g[2]
     if cent.dim == 2:
         e2 = 0.0
@@ -2220,6 +2315,13 @@ def central_control(cent, g, prev, first, dt, key_a, pa, pa_bits, pa_half_bits, 
     Ap, Bp = cent.a_pinv, cent.b_pinv
     F = Ap.shape[1]
     a0, a1, a2, b0, b1, b2 = Ap[0], Ap[1], Ap[2], Bp[0], Bp[1], Bp[2]
+    if not faces and pa == 0.0 and cent.exact_sums and cent.rows.row_face.shape[0] > 0:
+        count, s0, s1, s2, s3, s4, s5 = central_row_sums(cent.rows, xt0, xt1, xt2, xr0, xr1, xr2)
+        if count >= 0:
+            u = cent.face_unit
+            thrust[0], thrust[1], thrust[2] = float(s0) * u[0], float(s1) * u[1], float(s2) * u[2]
+            thrust[3], thrust[4], thrust[5] = float(s3) * u[3], float(s4) * u[4], float(s5) * u[5]
+            return count
     for f in range(np.uint64(F)):
         cmd = (xt0 * a0[f] + xt1 * a1[f] + xt2 * a2[f]
                + xr0 * b0[f] + xr1 * b1[f] + xr2 * b2[f])
@@ -2806,10 +2908,11 @@ def run_central(body, motion, drag, axis_res, geom, sense, cent, noise, work, se
                 break
             if noise.pa > 0.0:
                 key_a = _noise_key(noise, seed, trials[b], k, ACTUATION, HELD_ACTUATION)
+            faces = rec.stride > 0 and k % rec.stride == 0 and rec.pumps.shape[2] > 0   # each pump's state recorded
             count += central_control(cent, g, prev, k == 0, body.dt, key_a, noise.pa, noise.pa_bits,
                                      noise.pa_half_bits, thrust, pump_on, work.hit_list,
                                      noise.model, noise.hold, work.pump_end, work.pump_val, k, work.act_draw,
-                                     work.held_key)
+                                     work.held_key, faces)
             if rec.stride > 0 and k % rec.stride == 0:
                 j = k // rec.stride
                 _record_state(rec, b, j, x, v, q, w, work.goal_w)

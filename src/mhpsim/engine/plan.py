@@ -146,9 +146,25 @@ the wrench), reused while the code and lines repeat and no class state changed; 
 sensor-noise masks and held values this step; fdelta (F,) the changes of the pumps actuation noise replaces"""
 
 Central = namedtuple("Central", "dim a_pinv b_pinv per_face lam_length tau_t tau_r face_mod face_bit "
-                                "exact_sums face_int face_unit")
+                                "exact_sums face_int face_unit rows")
 Central.__doc__ = """a_pinv, b_pinv (3, F): the pseudo-inverse allocation (F, 3) transposed; per_face (F, 6); gains;
-exact_sums, face_int (6, F), face_unit (6,): the pump wrenches as integers (:func:`exact_face_units`)."""
+exact_sums, face_int (6, F), face_unit (6,): the pump wrenches as integers (:func:`exact_face_units`);
+rows: the faces in rows (:class:`CentralRows`, :func:`central_rows`; no rows: the commands face by face)."""
+
+CentralRows = namedtuple("CentralRows", "side_ptr row_ptr row_face row_ij fit dev pre row_alloc row_int")
+CentralRows.__doc__ = """A large box's faces as rows, for the centralized controller's pumps without a pass
+over every face (:func:`mhpsim.engine.kernels.central_control`, docs/controllers.md "Centralized").
+Per side s (direction and plane; S sides), its rows side_ptr[s]:side_ptr[s + 1] (side_ptr (S + 1,));
+per row r, its faces row_face[row_ptr[r]:row_ptr[r + 1]] (row_ptr (R + 1,), row_face (F,): face indices)
+at lateral lattice coordinates (i, j0 + t), t = 0, 1, ... (row_ij (R, 2): i, j0); fit (S, 3, 6): each of
+the six allocation rows (a_pinv, then b_pinv) fitted as k0 + ki i + kj j over the side's faces;
+dev (S, 6): a bound on |allocation - fit| there (twice the largest residual plus 1e-12 of the largest
+entry); pre (F + 1, 6) int64: prefix sums of face_int in row_face order; row_alloc (F, 6), row_int (F, 6)
+int64: each face's allocation (a_pinv, then b_pinv) and face_int in row_face order (one cache line a face)."""
+
+#: the centralized controller takes a box's pumps by rows (:class:`CentralRows`) from this many faces
+#: (a 32^3 box has 6,144; below, the vector loop over every face was as fast or faster: docs/performance.md)
+CENTRAL_ROWS_MIN = 6144
 
 Noise = namedtuple("Noise", "model hold ps pa shift alias_bits alias_word surf_mod int_class int_cdf "
                              "pa_bits pa_half_bits dense dense_pos dense_ptr dir_ptr dir_pos "
@@ -1076,9 +1092,62 @@ def central_tables(robot: Robot, ctl, per_face: np.ndarray) -> Central:
     L = float(robot.extent.max() * robot.module_size)
     face_mod, face_bit = faces_of(robot)
     # the allocation transposed: the kernel's loop over faces reads rows (vector loads)
-    return Central(int(ctl.dim), _c(np.asarray(Ap, float).T), _c(np.asarray(Bp, float).T), _c(per_face),
+    a_pinv, b_pinv = _c(np.asarray(Ap, float).T), _c(np.asarray(Bp, float).T)
+    exact = exact_face_units(per_face)
+    return Central(int(ctl.dim), a_pinv, b_pinv, _c(per_face),
                    L * float(gk["lam"]),
-                   float(gk["tau_t"]), float(gk["tau_r"]), face_mod, face_bit, *exact_face_units(per_face))
+                   float(gk["tau_t"]), float(gk["tau_r"]), face_mod, face_bit, *exact,
+                   central_rows(robot, face_mod, face_bit, np.vstack([a_pinv, b_pinv]), exact[0], exact[1]))
+
+
+def _no_rows() -> CentralRows:
+    z = np.zeros(1, np.int64)
+    return CentralRows(z, z.copy(), np.zeros(0, np.int64), np.zeros((0, 2)), np.zeros((0, 3, 6)), np.zeros((0, 6)),
+                       np.zeros((1, 6), np.int64), np.zeros((0, 6)), np.zeros((0, 6), np.int64))
+
+
+def central_rows(robot: Robot, face_mod: np.ndarray, face_bit: np.ndarray, alloc: np.ndarray, exact: bool,
+                 face_int: np.ndarray) -> CentralRows:
+    """The faces of a 3D box of at least :data:`CENTRAL_ROWS_MIN` faces with integer pump wrenches
+    (``exact``) as rows (:class:`CentralRows`); no rows otherwise (the kernel then takes every face's
+    command).  alloc (6, F): a_pinv and b_pinv stacked.  On a box each side's allocation is an affine
+    function of the face's lateral coordinates up to rounding (the pseudo-inverse of pump wrenches
+    that are affine in them), which the fit's residual bound ``dev`` covers."""
+    F = len(face_mod)
+    if not (robot.is_box and robot.dim == 3 and exact and F >= CENTRAL_ROWS_MIN and np.all(np.isfinite(alloc))):
+        return _no_rows()
+    cells = np.asarray(robot.cells, np.int64)[face_mod]
+    sides, rows, faces, ij, fits, devs = [0], [0], [], [], [], []
+    for d in range(6):
+        a, lx, ly = d >> 1, ((d >> 1) + 1) % 3, ((d >> 1) + 2) % 3
+        for plane in np.unique(cells[face_bit == d, a]):
+            sel = np.flatnonzero((face_bit == d) & (cells[:, a] == plane))
+            i, j = cells[sel, lx].astype(float), cells[sel, ly].astype(float)
+            X = np.column_stack([np.ones(len(sel)), i, j])
+            coef, *_ = np.linalg.lstsq(X, alloc[:, sel].T, rcond=None)          # (3, 6)
+            res = np.abs(X @ coef - alloc[:, sel].T).max(axis=0)
+            fits.append(coef)
+            devs.append(2.0 * res + 1e-12 * np.abs(alloc[:, sel]).max(axis=1))
+            order = np.lexsort((cells[sel, ly], cells[sel, lx]))
+            sel = sel[order]
+            for ri in np.unique(cells[sel, lx]):
+                row = sel[cells[sel, lx] == ri]
+                jj = cells[row, ly]
+                if not np.array_equal(jj, np.arange(jj[0], jj[0] + len(jj))):
+                    return _no_rows()                                           # not a full row
+                faces.extend(row.tolist())
+                ij.append((float(ri), float(jj[0])))
+                rows.append(len(faces))
+            sides.append(len(rows) - 1)
+    row_face = np.asarray(faces, np.int64)
+    if len(row_face) != F:
+        return _no_rows()
+    ints = np.asarray(face_int, np.int64)[:, row_face].T
+    pre = np.zeros((F + 1, 6), np.int64)
+    pre[1:] = np.cumsum(ints, axis=0)
+    return CentralRows(np.asarray(sides, np.int64), np.asarray(rows, np.int64), row_face, _c(np.asarray(ij, float)),
+                       _c(np.asarray(fits, float)), _c(np.asarray(devs, float)), pre, _c(alloc[:, row_face].T),
+                       _c(ints))
 
 
 # ---------------------------------------------------------------- noise
