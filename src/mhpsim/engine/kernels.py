@@ -2230,29 +2230,19 @@ def central_row_sums(rows, xt0, xt1, xt2, xr0, xr1, xr2):
                 hi = n if not e1 < n else (0 if e1 < 0.0 else int(e1) + 2)
                 lo, hi = max(lo, 0), min(max(hi, lo), n)
                 up = bj > 0.0                                             # on beyond the window
+            # [q0, q1): the faces surely on, summed from the prefix sums
             if bj == 0.0:
-                if up and lo == n:                                        # all on
-                    q0, q1 = p0, p1
-                else:
-                    q0, q1 = p1, p1
-                if q1 > q0:
-                    count += q1 - q0
-                    s0 += pre[q1, 0] - pre[q0, 0]
-                    s1 += pre[q1, 1] - pre[q0, 1]
-                    s2 += pre[q1, 2] - pre[q0, 2]
-                    s3 += pre[q1, 3] - pre[q0, 3]
-                    s4 += pre[q1, 4] - pre[q0, 4]
-                    s5 += pre[q1, 5] - pre[q0, 5]
+                q0, q1 = (p0, p1) if up and lo == n else (p1, p1)         # all on, or none surely
             else:
                 q0, q1 = (p0 + hi, p1) if up else (p0, p0 + lo)
-                if q1 > q0:
-                    count += q1 - q0
-                    s0 += pre[q1, 0] - pre[q0, 0]
-                    s1 += pre[q1, 1] - pre[q0, 1]
-                    s2 += pre[q1, 2] - pre[q0, 2]
-                    s3 += pre[q1, 3] - pre[q0, 3]
-                    s4 += pre[q1, 4] - pre[q0, 4]
-                    s5 += pre[q1, 5] - pre[q0, 5]
+            if q1 > q0:
+                count += q1 - q0
+                s0 += pre[q1, 0] - pre[q0, 0]
+                s1 += pre[q1, 1] - pre[q0, 1]
+                s2 += pre[q1, 2] - pre[q0, 2]
+                s3 += pre[q1, 3] - pre[q0, 3]
+                s4 += pre[q1, 4] - pre[q0, 4]
+                s5 += pre[q1, 5] - pre[q0, 5]
             for t in range(p0 + lo, p0 + hi):
                 e = al6[t]                  # face row_face[t]'s allocation: the per-face loop's terms
                 cmd = (xt0 * e[0] + xt1 * e[1] + xt2 * e[2]
