@@ -65,15 +65,21 @@ def test_cli_sensor_noise_note(capsys):
     assert rc == 0 and "has no sensors" in err
 
 
-def _row_sums(rows, X):
-    """``kernels.central_row_sums`` (compiled code calls it only) called from compiled code."""
-    from numba import njit
-    from mhpsim.engine.kernels import central_row_sums
+_ROW_SUMS = []
 
-    @njit(cache=False, _nrt=False)
-    def call(rows, x0, x1, x2, x3, x4, x5):
-        return central_row_sums(rows, x0, x1, x2, x3, x4, x5)
-    return call(rows, *[float(v) for v in X])
+
+def _row_sums(rows, X):
+    """``kernels.central_row_sums`` (compiled code calls it only) called from compiled code (one
+    compiled caller for the module)."""
+    if not _ROW_SUMS:
+        from numba import njit
+        from mhpsim.engine.kernels import central_row_sums
+
+        @njit(cache=False, _nrt=False)
+        def call(rows, x0, x1, x2, x3, x4, x5):
+            return central_row_sums(rows, x0, x1, x2, x3, x4, x5)
+        _ROW_SUMS.append(call)
+    return _ROW_SUMS[0](rows, *[float(v) for v in X])
 
 
 def _every_face(cent, X):
