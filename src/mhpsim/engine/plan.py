@@ -197,8 +197,8 @@ Work = namedtuple("Work", "ranks cls_idx cls_pmask exc_list mod_idx exc_count gl
                            "occ_kbin occ_kdep cls_lru cls_keep cand_lru exc_lru")
 Work.__doc__ = """Scratch of one thread: per-class and per-module buffers, the body state and recording rows;
 memo (12,): the rank code that cls_idx holds (memo[1..3] the (code, lines) whose group word (:func:`mhpsim.engine.kernels._group_word`) memo[3] holds), a cache of class pump sums: slot
-lines % PUMP_SLOTS holds in pump_key (PUMP_SLOTS, 3) the (code, lines) whose class pump sum memo_sum
-(PUMP_SLOTS, 6) holds and its count (-1: empty); for the last S = ``code_slots(O)`` rank codes (slot s by
+:func:`mhpsim.engine.kernels._sum_slot` of (code, lines) holds in pump_key (PUMP_SLOTS, 3) the (code, lines) whose class pump sum memo_sum
+(PUMP_SLOTS, 6) holds and its count (-1: empty); for the last S = ``code_slots(O, N)`` rank codes (slot s by
 :func:`mhpsim.engine.kernels.code_slot` of cand_lru (2, S + 1)) the occludable faces listed in occ_cand[s] (O,) (those whose class
 reads the goal, per direction from occ_cand_ptr[s] (7,); occ_cgeo[s] (3, O) their ``Sense.occ_geo`` by place in occ_cand;
 occ_z, occ_bin (O,) their depths and table bins this step, occ_look (O,) those to look at:
