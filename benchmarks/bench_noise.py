@@ -45,7 +45,8 @@ CASES = [("P=0.1 s+a 3d-2sp", "3d-2sp", dict(sensor_noise=0.1, actuation_noise=0
          ("P=0.5 a held 3d-2sp", "3d-2sp", dict(actuation_noise=0.5, noise_model="held"), 25),
          ("P=0.5 a held centralized", "centralized", dict(actuation_noise=0.5, noise_model="held"), 10),
          ("P=0.5 a held 3d-robust", "3d-robust", dict(actuation_noise=0.5, noise_model="held"), 10),
-         ("P=0.3 s held 3d-0sp", "3d-0sp", dict(sensor_noise=0.3, noise_model="held"), 25)]
+         ("P=0.3 s held 3d-0sp", "3d-0sp", dict(sensor_noise=0.3, noise_model="held"), 25),
+         ("P=0.1 s 3d-robust", "3d-robust", dict(sensor_noise=0.1), 10)]
 
 
 def digest(out) -> str:

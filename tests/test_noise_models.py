@@ -295,10 +295,14 @@ def test_alias_words_draw_each_mask_with_its_probability_exactly():
             got[w & (n - 1)] += (1 - keep) / n
         np.testing.assert_allclose(got, prob, rtol=0, atol=1e-15 + 4 * 2.0**-low * n)
         # and the compiled draw agrees with that reading of the table
-        x = np.random.default_rng(bits).integers(0, 2**63, 2000, dtype=np.uint64) * np.uint64(2)
-        for xi in x[:200]:
-            xi = np.uint64(xi)
-            c = int(xi >> np.uint64(low))
+        x = np.random.default_rng(bits).integers(0, 2**63, 2 * n + 2000, dtype=np.uint64) * np.uint64(2)
+        x[:n] = np.arange(n, dtype=np.uint64) << np.uint64(low)             # every column's first word
+        x[n:2 * n] = (np.arange(n, dtype=np.uint64) << np.uint64(low)) | np.uint64((1 << low) - 1)  # and last
+        got = x.view(np.int64).copy()
+        kernels.alias_masks(words, bits, got, np.zeros_like(got), len(got) - 7)          # the last 7 untouched
+        for xi, gi in zip(x[:-7], got[:-7]):
+            c = int(xi) >> low
             w = int(words[c])
             want = c if int(xi) & ((1 << low) - 1) < (w >> bits) else w & (n - 1)
-            assert int(kernels.alias_draw(words, bits, xi)) == want
+            assert int(gi) == want
+        assert np.array_equal(got[-7:], x[-7:].view(np.int64))

@@ -1281,32 +1281,41 @@ def _exception(work, m, k, cls_idx, n_exc):
 
 
 @njit(cache=True, inline="always")
-def alias_draw(words, bits, x):
-    """Walker alias draw from a 64-bit random word x and the table ``words``
-    (:func:`mhpsim.engine.plan.alias_words`): one load, no branch; unsigned indices (no
-    wraparound test: it kept the loop from being vectorized, about 5 ns an element)."""
+def alias_masks(words, bits, x, tmp, n):
+    """Walker alias draws from the table ``words`` (:func:`mhpsim.engine.plan.alias_words`, ``bits``
+    bits an outcome): x[j] for j < n, a 64-bit random word, becomes its outcome in place: its top
+    ``bits`` bits c if its low 64 - bits bits are below the threshold ``words[c] >> bits``, else the
+    alias ``words[c]`` & (2^bits - 1).  tmp (n,) scratch; unsigned indices (no wraparound test).  Two
+    loops: each word's table entry into tmp (the loads alone), then the comparison and the choice.
+    One loop that loads and chooses was not vectorized (LLVM's cost of a gather) and ran at about
+    2.8 cycles an element; split, the loads run at about one a cycle and the choice vectorizes
+    (docs/performance.md "Sensor masks in two passes").  The same loads and comparisons: the same
+    masks."""
     b = np.uint64(bits)
-    col = x >> (np.uint64(64) - b)
-    w = words[col]
-    keep = (x & ((np.uint64(1) << (np.uint64(64) - b)) - np.uint64(1))) < (w >> b)
-    return col if keep else w & ((np.uint64(1) << b) - np.uint64(1))
+    sh = np.uint64(64) - b
+    low = (np.uint64(1) << sh) - np.uint64(1)
+    am = (np.uint64(1) << b) - np.uint64(1)
+    for j in range(np.uint64(n)):
+        tmp[j] = np.int64(words[np.uint64(x[j]) >> sh])
+    for j in range(np.uint64(n)):
+        v, w = np.uint64(x[j]), np.uint64(tmp[j])
+        x[j] = np.int64(v >> sh if (v & low) < (w >> b) else w & am)
 
 
 @njit(cache=True, inline="always")
-def sensor_masks(noise, key_s, n, masks):
+def sensor_masks(noise, key_s, n, masks, tmp):
     """masks[j] (j < n) = the sensor mask of module j this step: the 64 bits of element j of the
     step's stream through the alias table of every mask (0: the module is not changed; its law in
-    ``noise.alias_word``, :func:`mhpsim.engine.plan.alias_words`).  One mix and one table load an
-    element, no branch; unsigned indices (no wraparound test, which kept the loop from vectorizing).
-    Two loops: the mixes alone (the stream's counter carried from element to element: no
-    multiplication by the index; this loop vectorizes), then the table (its loads kept the mixes
-    from vectorizing when they shared a loop)."""
+    ``noise.alias_word``, :func:`mhpsim.engine.plan.alias_words`); tmp (n,) scratch.  One mix and one
+    table load an element, no branch; unsigned indices (no wraparound test, which kept the loop from
+    vectorizing).  The mixes alone in one loop (the stream's counter carried from element to element:
+    no multiplication by the index; this loop vectorizes), then the table (:func:`alias_masks`; its
+    loads kept the mixes from vectorizing when they shared a loop)."""
     z = key_s
     for j in range(np.uint64(n)):
         masks[j] = np.int64(mix(z))
         z += _GOLDEN
-    for j in range(np.uint64(n)):
-        masks[j] = np.int64(alias_draw(noise.alias_word, noise.alias_bits, np.uint64(masks[j])))
+    alias_masks(noise.alias_word, noise.alias_bits, masks, tmp, n)
 
 
 @njit(cache=True, inline="always")
@@ -1451,7 +1460,7 @@ def surface_sensor_noise(noise, sense, work, key_s, cls_idx, n_exc):
     listed without a branch) become exceptions (``work.mod_idx``); returns the number of exceptions."""
     S = noise.surf_mod.shape[0]
     masks, hits = work.dense_pm, work.hit_list
-    sensor_masks(noise, key_s, S, masks)
+    sensor_masks(noise, key_s, S, masks, work.dense_idx)
     for i in range(nonzero_list(masks, S, hits)):
         j = hits[i]
         m = noise.surf_mod[j]
@@ -1481,7 +1490,7 @@ def dense_sensor_noise(noise, sense, ctl, work, key_s, cls_idx):
         # a sensor in a burst reads its value (the state of :func:`_burst_sensors`, kept per place
         # j in surf_mod, which holds every module, interior ones too);
         # then masks[j] = active bits | their values << 32
-        sensor_masks(noise, key_s, S, masks)
+        sensor_masks(noise, key_s, S, masks, work.dense_idx)
         kk = work.burst_k[0]
         act = work.dense_idx                # scratch here: pass A below overwrites it
         for j in range(S):
@@ -1509,13 +1518,13 @@ def dense_sensor_noise(noise, sense, ctl, work, key_s, cls_idx):
         # trial's), so they are kept while the key stays the same
         masks = work.held_masks
         if work.held_key[0] != key_s or work.held_key[1] == 0:
-            sensor_masks(noise, key_s, S, masks)
+            sensor_masks(noise, key_s, S, masks, work.dense_idx)
             for j in range(S):
                 u = np.uint64(j)            # unsigned: no wraparound test, so the loop vectorizes
                 masks[u] |= _held_values(key_s, S, j, masks[u]) << 32     # (masks have at most 12 bits)
             work.held_key[0], work.held_key[1] = key_s, 1
     else:
-        sensor_masks(noise, key_s, S, masks)
+        sensor_masks(noise, key_s, S, masks, work.dense_idx)
     occluded = sense.occ_mod.shape[0] > 0
     all_lines = (1 << ctl.n_lines) - 1
     look = all_lines != 0               # the OR of the lines: nothing to add once every line is on
@@ -2082,7 +2091,7 @@ def _burst_sensors(noise, sense, work, key_s, cls_idx, n_exc):
     N = noise.surf_mod.shape[0]
     bits = work.burst_end.shape[0]
     masks, hits = work.dense_pm, work.hit_list
-    sensor_masks(noise, key_s, N, masks)
+    sensor_masks(noise, key_s, N, masks, work.dense_idx)
     for h in range(nonzero_list(masks, N, hits)):
         j = hits[h]                                     # the sensors e of the module at j are hit
         e = masks[j]

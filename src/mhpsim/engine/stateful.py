@@ -43,7 +43,7 @@ from mhpsim.engine.jit import njit
 from mhpsim.engine import cachestamp, kernels as _kernels
 from mhpsim.engine.kernels import (BURST, HELD, _GOLDEN, _add_face, _advance, _burst_reset, _burst_sensors, _group_word,
                                    _contact_check, _held_values, _record_step, _start_trial, _step_start,
-                                   alias_draw, burst_pass, held_pump_sums, kept_class_inputs, mix, nonzero_list,
+                                   alias_masks, burst_pass, held_pump_sums, kept_class_inputs, mix, nonzero_list,
                                    occlusion_exceptions, plane_ranks, pump_draws, replaced_pump, surface_sensor_noise)
 
 # these kernels inline kernels.py's helpers: their cache must be rebuilt when that file changes
@@ -230,8 +230,7 @@ def _word_noise(prog, noise, sw, key_s):
     held = noise.model == HELD
     for s in range(n):                  # the slots' elements of the stream (those of the other modules: unread)
         sw.wm[s] = np.int64(mix(key_s + np.uint64(prog.slot_noise[s]) * _GOLDEN))
-    for s in range(n):
-        sw.wm[s] = np.int64(alias_draw(noise.alias_word, noise.alias_bits, np.uint64(sw.wm[s])))
+    alias_masks(noise.alias_word, noise.alias_bits, sw.wm, sw.wv, n)     # (wv: scratch until the held values)
     if held:
         for s in range(n):
             sw.wv[s] = _held_values(key_s, S, prog.slot_noise[s], sw.wm[s])
