@@ -154,16 +154,43 @@ def _word_bit(prog, sw, p, w, lines):
 
 
 @njit(cache=True, inline="always")
-def _word_eq(prog, sw, e, w, lines):
-    """Equation e on word w of the slots: the OR of its cover's products (complemented for a cover of
-    its zeros)."""
-    r = np.int64(0)
+def _and_bit_row(prog, sw, p, neg, lines, term):
+    """term[w] &= (word w of module-word bit p, :func:`_word_bit`) ^ neg for every word w: the row is
+    chosen once, then one loop over the words (it vectorizes)."""
+    nf, S = prog.nf, prog.n_state
+    if p >= 2 * nf + S:                 # a line: the same in every slot
+        v = -((lines >> (p - 2 * nf - S)) & 1) ^ neg
+        for w in range(term.shape[0]):
+            term[w] &= v
+        return
+    if p < nf:
+        row = prog.slot_c[p]
+    elif p < 2 * nf:
+        row = sw.wd[p - nf]
+    else:
+        row = sw.ws[p - 2 * nf]
+    for w in range(term.shape[0]):
+        term[w] &= row[w] ^ neg
+
+
+@njit(cache=True, inline="always")
+def _words_eq(prog, sw, e, lines, out, term):
+    """Equation e on every word of the slots into out (W,): the OR of its cover's products
+    (complemented for a cover of its zeros), each product over all words at once (term (W,) scratch):
+    a literal's row is chosen once, not once a word."""
+    W = out.shape[0]
+    for w in range(W):
+        out[w] = 0
     for c in range(prog.cube_ptr[e], prog.cube_ptr[e + 1]):
-        term = np.int64(-1)
+        for w in range(W):
+            term[w] = -1
         for t in range(prog.lit_ptr[c], prog.lit_ptr[c + 1]):
-            term &= _word_bit(prog, sw, prog.lit_pos[t], w, lines) ^ prog.lit_neg[t]
-        r |= term
-    return r ^ prog.eq_inv[e]
+            _and_bit_row(prog, sw, prog.lit_pos[t], prog.lit_neg[t], lines, term)
+        for w in range(W):
+            out[w] |= term[w]
+    inv = prog.eq_inv[e]
+    for w in range(W):
+        out[w] ^= inv
 
 
 @njit(cache=True, inline="always")
@@ -246,11 +273,12 @@ def _word_noise(prog, noise, sw, key_s):
 @njit(cache=True, inline="always")
 def _word_drivers(prog, sw):
     """drivers[ln]: the slots whose line equation ln is true."""
-    W = sw.wd.shape[1]
+    out, term = sw.wt[0], sw.wt[1]
     for ln in range(prog.n_lines):
+        _words_eq(prog, sw, ln, 0, out, term)
         n = 0
-        for w in range(W):
-            n += _popcount(_word_eq(prog, sw, ln, w, 0) & prog.slot_valid[w])
+        for w in range(out.shape[0]):
+            n += _popcount(out[w] & prog.slot_valid[w])
         sw.drivers[ln] = n
 
 
@@ -260,8 +288,11 @@ def _word_next(prog, sw, lines):
     W, S, M = sw.wd.shape[1], prog.n_state, prog.n_lines
     for j in range(S):
         src = prog.copy_src[j]
-        for w in range(W):
-            sw.ws2[j, w] = _word_bit(prog, sw, src, w, lines) if src >= 0 else _word_eq(prog, sw, M + j, w, lines)
+        if src >= 0:
+            for w in range(W):
+                sw.ws2[j, w] = _word_bit(prog, sw, src, w, lines)
+        else:
+            _words_eq(prog, sw, M + j, lines, sw.ws2[j], sw.wt[1])
     for j in range(S):
         for w in range(W):
             sw.ws[j, w] = sw.ws2[j, w]
