@@ -60,6 +60,11 @@ MUTATIONS = {
                       ["tests/test_engine.py::test_noise_free_and_actuation_noise_trials_identical_to_oracle"]),
     "meets-narrow": ([("engine/visibility.py", "    return lo <= hi\n", "    return lo < hi - 0.1\n")],
                      ["tests/test_visibility.py::test_table_verdicts_agree_with_the_traversal"]),
+    "alias-threshold": ([(K, "x[j] = np.int64(v >> sh if (v & low) < (w >> b) else w & am)",
+                          "x[j] = np.int64(v >> sh if (v & low) <= (w >> b) else w & am)")],
+                        ["tests/test_noise_models.py::test_alias_words_draw_each_mask_with_its_probability_exactly"]),
+    "word-literal-sign": ([("engine/stateful.py", "        term[w] &= row[w] ^ neg", "        term[w] &= row[w]")],
+                          ["tests/test_stateful.py::test_bit_sliced_evaluation_is_the_class_units"]),
 }
 
 
