@@ -13,7 +13,9 @@ the same trials bit for bit.  Usage::
 
     python benchmarks/bench_ab.py --old /tmp/old/src [--rounds 7] [CASE ...]
 
-CASE: substrings of bench_noise.py's case labels (default: all).
+CASE: substrings of bench_noise.py's case labels (default: all), or ``shape:LABEL:CONTROLLER``: a setting
+of the shapes study (``catalog.shape_setting``: its distance and time limit) and one controller, e.g.
+``shape:random-1000-s10:3d-0sp`` (``--shape-trials`` trials a run, seed 7).
 """
 from __future__ import annotations
 
@@ -26,24 +28,39 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 
 
-def serve() -> None:
-    """The worker: reads case labels, one a line; runs each (B // 5 trials, at least 4) and prints
+def _case_plan(label: str, shape_trials: int):
+    """(plan, trial indices) of a case label: bench_noise.py's (its 10^3 box, B // 5 trials, at least 4)
+    or ``shape:LABEL:CONTROLLER`` (``shape_trials`` trials)."""
+    import numpy as np
+
+    import mhpsim
+    from mhpsim.engine.trials import plan_for
+    if label.startswith("shape:"):
+        from mhpsim.studies import catalog
+        _, name, ctl = label.split(":")
+        robot, params = catalog.resolve(dict(catalog.shape_setting(name), controllers=[ctl]))
+        return plan_for(robot, mhpsim.controller(ctl), params), np.arange(shape_trials)
+    from bench_noise import CASES
+    _, ctl, kw, B = next(c for c in CASES if c[0] == label)
+    plan = plan_for(mhpsim.box((10, 10, 10)), mhpsim.controller(ctl), mhpsim.Params(**kw))
+    return plan, np.arange(max(4, B // 5))
+
+
+def serve(shape_trials: int) -> None:
+    """The worker: reads case labels, one a line; runs each (:func:`_case_plan`) and prints
     'ns_per_trial_step digest'."""
     import time
 
     import numpy as np
 
-    import mhpsim
-    from mhpsim.engine.trials import initial_quaternions, plan_for
+    from mhpsim.engine.trials import initial_quaternions
     sys.path.insert(0, str(HERE))
-    from bench_noise import CASES, digest
+    from bench_noise import digest
     plans = {}
     for line in sys.stdin:
         label = line.strip()
         if label not in plans:
-            _, ctl, kw, B = next(c for c in CASES if c[0] == label)
-            plan = plan_for(mhpsim.box((10, 10, 10)), mhpsim.controller(ctl), mhpsim.Params(**kw))
-            idx = np.arange(max(4, B // 5))
+            plan, idx = _case_plan(label, shape_trials)
             q0 = initial_quaternions(plan.robot, 7, idx)
             plan.run(7, idx[:1], q0[:1], threads=1)
             plans[label] = (plan, idx, q0)
@@ -58,22 +75,36 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--old", required=True, help="the other tree's src directory (its kernels compiled)")
     ap.add_argument("--rounds", type=int, default=7)
+    ap.add_argument("--shape-trials", type=int, default=4, help="trials a run of a shape: case (default 4)")
     ap.add_argument("cases", nargs="*")
     a = ap.parse_args(argv)
-    if a.rounds < 1:
-        ap.error(f"--rounds must be >= 1, got {a.rounds}")
+    if a.rounds < 1 or a.shape_trials < 1:
+        ap.error(f"--rounds and --shape-trials must be >= 1, got {a.rounds} and {a.shape_trials}")
     if not (Path(a.old) / "mhpsim" / "__init__.py").is_file():
         ap.error(f"--old {a.old!r} is not a source tree (no mhpsim/__init__.py in it)")
     sys.path.insert(0, str(HERE))
     from bench_noise import CASES
-    labels = [c[0] for c in CASES if not a.cases or any(w in c[0] for w in a.cases)]
+    labels = [c[0] for c in CASES if not a.cases or any(w in c[0] for w in a.cases if not w.startswith("shape:"))]
+    shapes = [w for w in a.cases if w.startswith("shape:")]
+    if shapes and not [w for w in a.cases if not w.startswith("shape:")]:
+        labels = []
+    for w in shapes:
+        parts = w.split(":")
+        if len(parts) != 3:
+            ap.error(f"case {w!r}: a shape case is shape:LABEL:CONTROLLER")
+        from mhpsim.studies import catalog
+        try:
+            catalog.shape_setting(parts[1])
+        except Exception as e:      # noqa: BLE001 (the library's one-line reason)
+            ap.error(f"case {w!r}: {e}")
+        labels.append(w)
     if not labels:
         ap.error(f"no case matches {a.cases}")
     import numpy as np
 
     def start(src):
         env = dict(os.environ, PYTHONPATH=str(src))
-        return subprocess.Popen([sys.executable, __file__, "--serve"], stdin=subprocess.PIPE,
+        return subprocess.Popen([sys.executable, __file__, "--serve", str(a.shape_trials)], stdin=subprocess.PIPE,
                                 stdout=subprocess.PIPE, text=True, env=env)
 
     old, new = start(Path(a.old).resolve()), start(HERE.parent / "src")
@@ -97,7 +128,7 @@ def main(argv=None) -> int:
             tn.append(y)
             d0 |= {dx, dy}
         ratio = float(np.median(np.array(tn) / np.array(to)))
-        print(f"{label:28s} old {np.median(to):7.0f}  new {np.median(tn):7.0f} ns/trial-step  ratio {ratio:.3f}  "
+        print(f"{label:36s} old {np.median(to):7.0f}  new {np.median(tn):7.0f} ns/trial-step  ratio {ratio:.3f}  "
               f"{'same trials' if len(d0) == 1 else 'DIFFERENT TRIALS'}", flush=True)
     print(f"load average after {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
     for p in (old, new):
@@ -107,7 +138,7 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    if sys.argv[1:] == ["--serve"]:
-        serve()
+    if sys.argv[1:2] == ["--serve"]:
+        serve(int(sys.argv[2]))
     else:
         sys.exit(main())

@@ -188,3 +188,64 @@ def test_sight_lines_step_after_step_equal_those_computed_afresh(name):
     assert (np.diff(codes) != 0).sum() > 10         # the rank code (and the candidate list) changes on the way
     assert (kept != kept[:, :1]).any()              # not trivially equal: inputs differ between modules
     np.testing.assert_array_equal(kept, fresh)
+
+
+@njit(cache=False)
+def _slab_tests(cells, faces, gls, boxes, out):
+    """out[i] = kernels.segment_meets_cell of case i, its cell given as kernels.cell_word."""
+    for i in range(cells.shape[0]):
+        w = kernels.cell_word(boxes[i, 0], boxes[i, 1], boxes[i, 2])
+        out[i] = kernels.segment_meets_cell(cells[i], faces[i], gls[i], w)
+
+
+def _meets_exactly(cell, face, gl, box):
+    """Whether the segment from the sensor of (cell, face) to gl, t in (0, 1], meets the closed unit cube at
+    box, in exact rational arithmetic (None: within 1e-9 of grazing it, where rounding may decide)."""
+    from fractions import Fraction as Fr
+    p = [Fr(int(c)) + Fr(1, 2) for c in cell]
+    p[face >> 1] += Fr(1, 2) if face & 1 else Fr(-1, 2)
+    lo, hi = Fr(0), Fr(1)
+    for j in range(3):
+        d = Fr(float(gl[j])) - p[j]
+        a, b = Fr(int(box[j])), Fr(int(box[j])) + 1
+        if d == 0:
+            if not a <= p[j] <= b:
+                return False
+            continue
+        t1, t2 = sorted(((a - p[j]) / d, (b - p[j]) / d))
+        lo, hi = max(lo, t1), min(hi, t2)
+    if abs(hi - lo) < Fr(1, 10**9) or abs(hi) < Fr(1, 10**9):
+        return None
+    return lo <= hi and hi > 0
+
+
+def test_the_witness_slab_test_reads_its_cell_back_from_the_cell_word():
+    """``segment_meets_cell`` of a cell given as ``cell_word`` (the traversal's witness, kept from step to
+    step) is the exact segment-cube test of that cell, for coordinates up to 2^21 - 1 (every field of
+    the word): a cell read back wrong would keep a sight line blocked by a cell that is not there."""
+    rng = np.random.default_rng(5)
+    n = 4000
+    top = (1 << kernels.CELL_BITS) - 1
+    base = rng.integers(0, top - 8, (n, 3))
+    base[: n // 4] = top - 8                    # the top of every field
+    cells = base + rng.integers(0, 3, (n, 3))
+    boxes = base + rng.integers(0, 4, (n, 3))
+    faces = rng.integers(0, 6, n)
+    gls = (base + rng.uniform(-4.0, 8.0, (n, 3))).astype(np.float64)
+    # half of them aimed through (or near) the cube: the goal beyond a point about its centre
+    sensor = cells + 0.5
+    sensor[np.arange(n), faces >> 1] += np.where(faces & 1, 0.5, -0.5)
+    aim = boxes + 0.5 + rng.uniform(-0.8, 0.8, (n, 3))
+    half = np.arange(n) % 2 == 0
+    gls[half] = (sensor + (aim - sensor) * rng.uniform(0.8, 3.0, (n, 1)))[half]
+    out = np.zeros(n, np.bool_)
+    _slab_tests(cells, faces, gls, boxes, out)
+    checked = met = 0
+    for i in range(n):
+        want = _meets_exactly(cells[i], faces[i], gls[i], boxes[i])
+        if want is None:
+            continue
+        assert out[i] == want, (cells[i], faces[i], gls[i], boxes[i])
+        checked += 1
+        met += want
+    assert checked > 0.9 * n and 0.1 * checked < met < 0.9 * checked

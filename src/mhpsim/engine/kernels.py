@@ -730,12 +730,25 @@ def _axis_start(c, n, gl):
     return cur, 0, np.inf, np.inf
 
 
+#: bits of each coordinate in a cell word (:func:`cell_word`): the grid of a robot of at most
+#: ``MAX_MODULES`` (10^6) modules is under 2^21 cells along every axis
+CELL_BITS = 21
+
+
+@njit(cache=True, inline="always")
+def cell_word(a, b, c):
+    """The grid cell (a, b, c) (each in [0, 2^21)) as one word a << 42 | b << 21 | c: the witness that
+    :func:`segment_meets_cell` reads back by shifts (a flat index took two integer divisions)."""
+    return (np.int64(a) << 42) | (np.int64(b) << 21) | np.int64(c)
+
+
 @njit(cache=True, _nrt=False)
 def sight_blocked(grid, cell, face, gl):
-    """The first occupied cell (flat index a e1 e2 + b e2 + c) of the occupancy ``grid``
-    (``Geometry.grid``) that the segment from the sensor of (cell (3,), face 0..5) to the goal
-    gl (3,), lattice units, meets, or -1: a voxel traversal (Amanatides & Woo 1987) from the cell
-    the face opens onto.  Given the grid alone: a call passes every word of its arguments."""
+    """The first occupied cell (a, b, c) of the occupancy ``grid`` (``Geometry.grid``) that the
+    segment from the sensor of (cell (3,), face 0..5) to the goal gl (3,), lattice units, meets, as
+    one word a << 42 | b << 21 | c (:func:`cell_word`), or -1: a voxel traversal (Amanatides & Woo
+    1987) from the cell the face opens onto.  Given the grid alone: a call passes every word of its
+    arguments."""
     ax_f = face >> 1
     sgn = 1 if face & 1 else -1
     c0, s0, i0, t0 = _axis_start(cell[0], sgn if ax_f == 0 else 0, gl[0])
@@ -746,7 +759,7 @@ def sight_blocked(grid, cell, face, gl):
         if not (0 <= c0 < e0 and 0 <= c1 < e1 and 0 <= c2 < e2):
             return -1
         if grid[c0, c1, c2]:
-            return (c0 * e1 + c1) * e2 + c2
+            return cell_word(c0, c1, c2)
         # step along the axis whose boundary comes first (ties: the lowest axis)
         if t0 <= t1 and t0 <= t2:
             if t0 > 1.0:
@@ -847,15 +860,14 @@ def _dir_bin(rx, ry, z, nb):
 
 
 @njit(cache=True, inline="always")
-def segment_meets_cell(geom, cell, face, gl, flat):
+def segment_meets_cell(cell, face, gl, word):
     """Whether the segment from the sensor of (cell, face) to gl (t in (0, 1]) meets the
-    closed cube of the cell with flat index ``flat`` >= 0 (the slab test).  Inlined (a call
-    passed every array of ``geom``), the cell's coordinates by unsigned division (two divisions
-    where the signed floor division and modulo took four, each with its sign correction:
-    about a tenth of a 1,000-module tree's step with 3D-0SP)."""
-    u, e1, e2 = np.uint64(flat), np.uint64(geom.grid.shape[1]), np.uint64(geom.grid.shape[2])
-    q = u // e2
-    lo = (np.int64(q // e1), np.int64(q % e1), np.int64(u - q * e2))
+    closed cube of the grid cell ``word`` >= 0 (:func:`cell_word`; the slab test).  Inlined;
+    the cell's coordinates by shifts (from a flat index they took two unsigned integer divisions,
+    and before that four signed ones: about a tenth of a 1,000-module tree's step with 3D-0SP,
+    docs/performance.md "The last blocker's slab test")."""
+    u, mask = np.uint64(word), np.uint64((1 << CELL_BITS) - 1)
+    lo = (np.int64(u >> np.uint64(2 * CELL_BITS)), np.int64((u >> np.uint64(CELL_BITS)) & mask), np.int64(u & mask))
     ax_f = face >> 1
     sgn = 1 if face & 1 else -1
     enter, leave = -np.inf, np.inf
@@ -1006,7 +1018,7 @@ def _traced(sense, geom, work, o, m, f, gl):
     lattice goal gl (3,): the cell that blocked this face last time (a slab test), else the
     traversal (which remembers the cell it finds in ``work.occ_witness``)."""
     wc = work.occ_witness[o]
-    if not (wc >= 0 and segment_meets_cell(geom, sense.cells[m], f, gl, wc)):
+    if not (wc >= 0 and segment_meets_cell(sense.cells[m], f, gl, wc)):
         wc = sight_blocked(geom.grid, sense.cells[m], f, gl)
         work.occ_witness[o] = wc
     return BLOCKED if wc >= 0 else CLEAR
