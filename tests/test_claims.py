@@ -11,6 +11,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from mhpsim.errors import MhpsimError
 from mhpsim.studies import causes
 from mhpsim.studies.claimbook import CLAIMS, BY_ID
 from mhpsim.studies.claims import (FAILS, HOLDS, MISSING, PARTLY, ClauseResult, Rate, Where, grade,
@@ -427,3 +428,32 @@ def test_reproduce_on_workers_equals_its_regrade_here(tmp_path):
     regrade(out, quick=True)
     assert (out / "claims.json").read_text() == claims
     assert {p: p.read_bytes() for p in out.rglob("fig-*")} == figs
+
+
+def test_reproduce_runs_and_grades_only_the_studies_asked_for(tmp_path, capsys):
+    """``reproduce(only=...)`` (``mhpsim reproduce --studies``): just those studies' folders, their
+    claims and the analysis claims, graded as regrade grades the same folders; an unknown name is a
+    one-line error that names it, before anything is written."""
+    from mhpsim.cli import main
+    from mhpsim.studies import runner
+    from mhpsim.studies.report import regrade, reproduce, study_selection
+    assert study_selection("paper") == ("drag", "distance", "resolution", "actuation-noise", "sensor-noise")
+    assert study_selection("synthesized, distance,paper")[:2] == ("drag", "distance")
+    out = tmp_path / "r"
+    try:
+        reproduce(out, quick=True, trials=1, workers=1, quiet=True, only="synthesized,distance")
+    finally:
+        runner.close_pools()
+    assert sorted(p.name for p in out.iterdir() if p.is_dir()) == ["distance", "synthesized"]
+    claims = json.loads((out / "claims.json").read_text())
+    assert {c["study"] for c in claims} == {"distance", "synthesized", "analysis"}
+    text = (out / "claims.json").read_text()
+    regrade(out, quick=True)
+    assert (out / "claims.json").read_text() == text
+    bad = tmp_path / "bad"
+    assert main(["reproduce", "--quick", "--studies", "distance,nope", "--out", str(bad)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "'nope'" in err and "--studies" in err and not bad.exists()
+    with pytest.raises(MhpsimError, match="only: unknown study 'x'"):
+        reproduce(bad, quick=True, only="x")
+    assert not bad.exists()

@@ -69,6 +69,15 @@ def _int(lo: int, what: str = "integer", hi: int | None = None):
     return conv
 
 
+def _study_names(text: str) -> tuple:
+    """``--studies``: comma-separated study names of the reproduction (``paper``: the paper's five)."""
+    from mhpsim.studies.report import study_selection
+    try:
+        return study_selection(text, arg=None)
+    except MhpsimError as e:
+        raise argparse.ArgumentTypeError(str(e)) from None
+
+
 def _out(*suffixes: str):
     """An output file: checked when the arguments are parsed, before any work."""
     def conv(text: str) -> str:
@@ -239,9 +248,12 @@ def build_parser() -> argparse.ArgumentParser:
     rsum.add_argument("dir")
     rsum.add_argument("--csv", type=_out(".csv"), metavar="FILE", help="also write the summary as CSV")
 
-    rep = sub.add_parser("reproduce", help="run the paper's five studies and write the report")
+    rep = sub.add_parser("reproduce", help="run every study (the paper's five and those beyond it) and write the report")
     rep.set_defaults(func=_cmd_reproduce)
     rep.add_argument("--quick", action="store_true", help="fewer trials and levels (a few minutes)")
+    rep.add_argument("--studies", type=_study_names, default=None, metavar="NAMES",
+                     help="only these studies, comma-separated ('paper': the paper's five; default: every study, "
+                          "docs/studies.md)")
     _run_dir_options(rep, trials_default=None)
 
     cp = sub.add_parser("compile", help="compile every engine kernel now (Numba's cache), instead of at first use")
@@ -671,7 +683,7 @@ def _cmd_results(a) -> int:
 def _cmd_reproduce(a) -> int:
     from mhpsim.studies.report import reproduce
     path = reproduce(a.out, quick=a.quick, trials=a.trials, workers=a.workers, scheduler=a.scheduler,
-                     dask_local=a.dask_local, quiet=a.quiet)
+                     dask_local=a.dask_local, quiet=a.quiet, only=a.studies)
     print(f"report: {path} (and {path.with_suffix('.html')})")
     return 0
 

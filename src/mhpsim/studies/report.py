@@ -68,6 +68,31 @@ def studies(quick: bool, trials: int | None = None) -> list[Study]:
     return out
 
 
+def study_names() -> tuple:
+    """The names of the reproduction's studies, in its order (:func:`studies`)."""
+    return tuple(QUICK_LEVELS) + tuple(f"{name}-{model}" for name, model, _ in NOISE_VARIANTS)
+
+
+def study_selection(text: str, arg: str | None = "only") -> tuple:
+    """The studies named by ``text``, comma-separated (``paper``: the paper's five,
+    :data:`mhpsim.studies.catalog.PAPER_STUDIES`), in the reproduction's order; a one-line
+    :class:`MhpsimError` naming an unknown one (and the argument ``arg``, where given)."""
+    from mhpsim.studies.catalog import PAPER_STUDIES
+    pre = f"{arg}: " if arg else ""
+    if not isinstance(text, str) or len(text) > 2000:
+        raise MhpsimError(f"{pre}expected comma-separated study names, got {str(text)[:60]!r}")
+    known = study_names()
+    want = set()
+    for w in (x.strip() for x in text.split(",")):
+        if w == "paper":
+            want.update(PAPER_STUDIES)
+        elif w in known:
+            want.add(w)
+        else:
+            raise MhpsimError(f"{pre}unknown study {w[:60]!r} (known: paper, {', '.join(known)})")
+    return tuple(n for n in known if n in want)
+
+
 def _base_study(name: str) -> str:
     """The study a noise-model variant derives from (``actuation-noise-flip`` -> ``actuation-noise``)."""
     for b in ("actuation-noise", "sensor-noise"):
@@ -159,13 +184,19 @@ def _claims_json(claims) -> str:
 
 # ---------------------------------------------------------------- report
 def reproduce(out, quick: bool = False, trials: int | None = None, workers=None, scheduler=None,
-              dask_local=None, quiet=False) -> Path:
-    """Run (or resume) every study of :func:`studies` into ``out/<study>/`` and write the report."""
+              dask_local=None, quiet=False, only=None) -> Path:
+    """Run (or resume) every study of :func:`studies` into ``out/<study>/`` and write the report.
+    ``only``: the names of the studies to run (:func:`study_selection`), the others neither run nor
+    graded (the report grades the claims of the studies run, and the analysis claims); default all."""
+    if only is not None:
+        only = study_selection(",".join(only)) if isinstance(only, (list, tuple)) else study_selection(only)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
     facts = None
     todo = studies(quick, trials)   # (before the workers fork: they begin with its robots)
+    if only is not None:
+        todo = [st for st in todo if st.name in only]
     if scheduler is None and dask_local is None:
         _compile_if_cold(workers, quiet)
         from mhpsim.studies.runner import worker_count, worker_pool
