@@ -65,6 +65,9 @@ MUTATIONS = {
                         ["tests/test_noise_models.py::test_alias_words_draw_each_mask_with_its_probability_exactly"]),
     "word-literal-sign": ([("engine/stateful.py", "        term[w] &= row[w] ^ neg", "        term[w] &= row[w]")],
                           ["tests/test_stateful.py::test_bit_sliced_evaluation_is_the_class_units"]),
+    "column-block-tail": ([(K, "    while base < hi:\n        end = min(base + np.uint64(64), hi)",
+                            "    while base + np.uint64(64) <= hi:\n        end = min(base + np.uint64(64), hi)")],
+                          ["tests/test_physics.py::test_column_drag_equals_the_faces"]),
     "witness-word": ([(K, "np.int64((u >> np.uint64(CELL_BITS)) & mask)", "np.int64((u >> np.uint64(CELL_BITS + 1)) & mask)")],
                      ["tests/test_visibility.py::test_the_witness_slab_test_reads_its_cell_back_from_the_cell_word"]),
 }

@@ -225,9 +225,9 @@ print("ok")
     assert out.returncode == 0 and out.stdout.strip() == "ok", out.stderr[-2000:]
 
 
-def _column_drag_case():
+def _column_drag_case(n=300, seed=11):
     from mhpsim.model.polycube import random_polycube
-    r = random_polycube(300, 11)
+    r = random_polycube(n, seed)
     rng = np.random.default_rng(5)
     # a slowly turning twist (the case the scratch spares work on), jumps, pure rotations, zero
     base = rng.normal(size=(1, 6)) * [1, 1, 1, 0.2, 0.2, 0.2]
@@ -316,14 +316,20 @@ def test_a_2d_robots_faces_across_its_plane_never_refind_columns():
         assert tables.col_ptr[d + 1] > tables.col_ptr[d]
 
 
-def test_column_drag_is_a_function_of_the_twist_alone():
+@pytest.mark.parametrize("n, seed", [(300, 11), (1000, 3)])
+def test_column_drag_is_a_function_of_the_twist_alone(n, seed):
     # the drag kernel's scratch changes no result: each twist gives the same bits after any history
-    # (fresh scratch, after the walk, after the walk backwards), so trials cannot depend on it
+    # (fresh scratch, after the walk, after the walk backwards), so trials cannot depend on it.  The
+    # kernel finds the columns that changed side 64 at a time: 64-84 columns a direction here (one
+    # block exactly full, and two blocks), 153-181 on the larger robot (three blocks)
     from mhpsim.engine import kernels
     from mhpsim.engine.plan import drag_rectangles, new_drag_memo
-    r, tw = _column_drag_case()
+    r, tw = _column_drag_case(n, seed)
     drag = drag_rectangles(r)._replace(dcoef=-0.5)
     assert drag.col_direct == 0                 # the kept sets
+    sizes = np.diff(drag.col_ptr)
+    assert (64 in sizes and sizes.max() > 64) if n == 300 else sizes.min() > 128
+    assert np.array_equal(drag.col_w, drag.cols[kernels._C_W:kernels._C_MOM].T)
     warm = new_drag_memo(drag)
     for i in range(len(tw)):
         kept = kernels.drag_wrench(drag, warm, *tw[i])

@@ -31,7 +31,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from mhpsim.engine.jit import njit
+from mhpsim.engine.jit import bits_float, float_bits, njit, trailing_zeros
 
 from mhpsim.engine import inline_copy
 from mhpsim.engine.rng import ACTUATION, GOAL, HELD_ACTUATION, HELD_SENSOR_GROUPED, SENSOR_GROUPED
@@ -237,29 +237,43 @@ def _refind_columns(drag, buf, d, A, B, C, scale):
     changed side): which columns of direction d have u.n > 0, their integer sums and moments."""
     cols = drag.cols
     cp, cq = cols[0], cols[1]
-    least = np.inf
     si = _M_ISUM + _NM * d
-    lo, hi = drag.col_ptr[d], drag.col_ptr[d + 1]
-    # two passes: the sides and the least |u.n| without a store or a branch, then (only where some
-    # column changed side, and only those columns) the sums: the same sums (integers, exact)
-    flips = 0
-    for i in range(lo, hi):
-        un = A + B * cq[i] + C * cp[i]
-        flips += (un > 0.0) != (buf[_M_IN + i] != 0.0)
-        au = abs(un)
-        least = au if au < least else least
-    changed = flips > 0
-    if changed:
-        for i in range(lo, hi):
-            now = A + B * cq[i] + C * cp[i] > 0.0
-            if now != (buf[_M_IN + i] != 0.0):
-                buf[_M_IN + i] = 1.0 if now else 0.0
-                sg = 1.0 if now else -1.0
-                for j in range(_NM):
-                    buf[si + j] += sg * cols[_C_W + j, i]
-                flips -= 1
-                if flips == 0:
-                    break                       # every column that changed side is in
+    usi = np.uint64(si)
+    lo, hi = np.uint64(drag.col_ptr[d]), np.uint64(drag.col_ptr[d + 1])
+    inb = np.uint64(_M_IN)
+    one = np.uint64(1)
+    # 64 columns at a time: a vector loop gives their sides, which changed (bit i - base of a word) and
+    # the least |u.n| so far, without a store or a branch; then exactly the columns that changed side
+    # (the word's set bits, lowest first) add or remove their integer moments: the same sums in the same
+    # order (integers, exact).  The least |u.n| is the least of the |u.n|'s bits (non-negative floats
+    # order as their bits), an integer minimum: a float minimum by comparison was not vectorized (LLVM
+    # may not reorder it).  Before, one loop found the sides and a second one, with a branch per
+    # column, found the changed columns again (docs/performance.md "Drag columns found again 64 at a
+    # time").  The same least value (a NaN, which the comparison skipped, counts only where every
+    # |u.n| is one: then the columns are found again at the next evaluation)
+    lb = float_bits(np.inf)
+    changed = False
+    base = lo
+    while base < hi:
+        end = min(base + np.uint64(64), hi)
+        word = np.uint64(0)
+        for i in range(base, end):
+            un = A + B * cq[i] + C * cp[i]
+            word |= np.uint64((un > 0.0) != (buf[inb + i] != 0.0)) << (i - base)
+            b = float_bits(abs(un))
+            lb = b if b < lb else lb
+        while word != np.uint64(0):
+            i = base + trailing_zeros(word)
+            word &= word - one
+            changed = True
+            now = buf[inb + i] == 0.0
+            buf[inb + i] = 1.0 if now else 0.0
+            sg = 1.0 if now else -1.0
+            wi = drag.col_w[i]
+            for j in range(np.uint64(_NM)):
+                buf[usi + j] += sg * wi[j]
+        base = end
+    least = bits_float(lb)
     r = _M_REF + 4 * d
     buf[r], buf[r + 1], buf[r + 2] = A, B, C
     buf[r + 3] = least - 1e-9 * scale
