@@ -11,7 +11,7 @@ Printed per case: the median CPU time per trial-step of each tree, the median of
 (new / old), and whether every run gave the same digest of the engine's outputs (bench_noise.py's):
 the same trials bit for bit.  Usage::
 
-    python benchmarks/bench_ab.py --old /tmp/old/src [--rounds 7] [CASE ...]
+    python benchmarks/bench_ab.py --old /tmp/old/src [--new SRC] [--rounds 7] [--shape-trials 4] [CASE ...]
 
 CASE: substrings of bench_noise.py's case labels (default: all), or ``shape:LABEL:CONTROLLER``: a setting
 of the shapes study (``catalog.shape_setting``: its distance and time limit) and one controller, e.g.
@@ -74,14 +74,16 @@ def serve(shape_trials: int) -> None:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--old", required=True, help="the other tree's src directory (its kernels compiled)")
+    ap.add_argument("--new", default=str(HERE.parent / "src"), help="the tree to compare (default: this checkout's src)")
     ap.add_argument("--rounds", type=int, default=7)
     ap.add_argument("--shape-trials", type=int, default=4, help="trials a run of a shape: case (default 4)")
     ap.add_argument("cases", nargs="*")
     a = ap.parse_args(argv)
     if a.rounds < 1 or a.shape_trials < 1:
         ap.error(f"--rounds and --shape-trials must be >= 1, got {a.rounds} and {a.shape_trials}")
-    if not (Path(a.old) / "mhpsim" / "__init__.py").is_file():
-        ap.error(f"--old {a.old!r} is not a source tree (no mhpsim/__init__.py in it)")
+    for flag, src in (("--old", a.old), ("--new", a.new)):
+        if not (Path(src) / "mhpsim" / "__init__.py").is_file():
+            ap.error(f"{flag} {src!r} is not a source tree (no mhpsim/__init__.py in it)")
     sys.path.insert(0, str(HERE))
     from bench_noise import CASES
     labels = [c[0] for c in CASES if not a.cases or any(w in c[0] for w in a.cases if not w.startswith("shape:"))]
@@ -107,7 +109,7 @@ def main(argv=None) -> int:
         return subprocess.Popen([sys.executable, __file__, "--serve", str(a.shape_trials)], stdin=subprocess.PIPE,
                                 stdout=subprocess.PIPE, text=True, env=env)
 
-    old, new = start(Path(a.old).resolve()), start(HERE.parent / "src")
+    old, new = start(Path(a.old).resolve()), start(Path(a.new).resolve())
 
     def ask(p, label):
         p.stdin.write(label + "\n")
@@ -115,7 +117,7 @@ def main(argv=None) -> int:
         t, d = p.stdout.readline().split()
         return float(t), d
 
-    print(f"load average before {' '.join(f'{x:.2f}' for x in os.getloadavg())}; old {a.old}, new {HERE.parent / 'src'}")
+    print(f"load average before {' '.join(f'{x:.2f}' for x in os.getloadavg())}; old {a.old}, new {a.new}")
     for label in labels:
         d0 = {ask(old, label)[1], ask(new, label)[1]}
         to, tn = [], []
