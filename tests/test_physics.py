@@ -329,7 +329,6 @@ def test_column_drag_is_a_function_of_the_twist_alone(n, seed):
     assert drag.col_direct == 0                 # the kept sets
     sizes = np.diff(drag.col_ptr)
     assert (64 in sizes and sizes.max() > 64) if n == 300 else sizes.min() > 128
-    assert np.array_equal(drag.col_w, drag.cols[kernels._C_W:kernels._C_MOM].T)
     warm = new_drag_memo(drag)
     for i in range(len(tw)):
         kept = kernels.drag_wrench(drag, warm, *tw[i])

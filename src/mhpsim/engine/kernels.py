@@ -269,9 +269,8 @@ def _refind_columns(drag, buf, d, A, B, C, scale):
             now = buf[inb + i] == 0.0
             buf[inb + i] = 1.0 if now else 0.0
             sg = 1.0 if now else -1.0
-            wi = drag.col_w[i]
             for j in range(np.uint64(_NM)):
-                buf[usi + j] += sg * wi[j]
+                buf[usi + j] += sg * cols[np.uint64(_C_W) + j, i]
         base = end
     least = bits_float(lb)
     r = _M_REF + 4 * d

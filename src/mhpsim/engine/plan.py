@@ -54,13 +54,12 @@ Motion.__doc__ = """How the goal moves (:mod:`mhpsim.model.goal`): kind (0 stati
 radius cm, omega rad/s, e1, e2 (3,) the circle's plane axes; cos_turn, sin_turn: the random walk's
 turn per step; waypoints (W, 3) cm."""
 
-Drag = namedtuple("Drag", "rects pre cols col_w col_ptr col_geo col_direct dcoef")
+Drag = namedtuple("Drag", "rects pre cols col_ptr col_geo col_direct dcoef")
 Drag.__doc__ = """Outer faces as rectangles: rects (R, 12) (column 8: 1 / spacing, 11: twin), pre (R, 2, 4, nmax + 1);
 and (non-box robots) the faces of small rectangles by column (:func:`drag_columns`), grouped by direction
 0..5 from col_ptr (7,): cols (31, C) per column its p and q (rows 0, 1), its 19 integer moments
 (rows 2..20, :data:`COLUMN_MOMENTS`, exact in floating point) and its ten moments about the centre of mass
-(rows 21..30); col_w (C, 19) the integer moments again, a column's in one row (added all at once where the
-column changes side); col_geo (6, 7) per direction max |p|, max |q|, the shift (h, dx, dy, dz) and 1 where the
+(rows 21..30); col_geo (6, 7) per direction max |p|, max |q|, the shift (h, dx, dy, dz) and 1 where the
 opposite direction has the same columns in the same order; col_direct: 1 when
 the kernel sums the columns one by one at every evaluation (at most :data:`DIRECT_COLUMNS` of them), 0 when
 it keeps the sums of the columns with u.n > 0 per direction; dcoef = -rho c_d A / 2.  (Few arrays: a call
@@ -346,9 +345,8 @@ def drag_columns(single, com, s) -> tuple:
     p = h (X - dx), q = h (Y - dy), r = h (Z - dz) (dx = 2 com - o).  Returns (cols (31, C): each
     column's p and q, its integer moments (:data:`COLUMN_MOMENTS`, of X - o, Y - o; exact in floating
     point) and its moments about the centre of mass, n, n p, n q, n p^2, n q^2, n p q, sum r, sum r^2,
-    p sum r, q sum r (n its faces, r their coordinates along the normal); col_w (C, 19): the integer
-    moments again, a column's in one row (the kernel adds a column's all at once where it changes side:
-    from cols they were 19 loads a cache line apart); col_ptr (7,): the directions' starts; col_geo (6, 7): max |p|, max |q|, h, dx, dy, dz per direction and 1 where direction d's
+    p sum r, q sum r (n its faces, r their coordinates along the normal); col_ptr (7,): the directions'
+    starts; col_geo (6, 7): max |p|, max |q|, h, dx, dy, dz per direction and 1 where direction d's
     columns are the opposite direction's (the same p, q in the same order); col_direct: 1 when
     C <= DIRECT_COLUMNS).  For few columns the kernel sums the moments about the centre of mass over
     the columns where u.n > 0 at every evaluation; for more it keeps sums of the integer moments over
@@ -401,7 +399,7 @@ def drag_columns(single, com, s) -> tuple:
     col_mom = np.concatenate(mom, axis=1) if mom else np.zeros((10, 0))
     cols = np.concatenate([col_pq, col_w.T.astype(float), col_mom])      # the rows of Drag.cols
     direct = 1 if col_w.shape[0] <= DIRECT_COLUMNS else 0
-    return (_c(cols), _c(col_w.astype(float)), _c(np.array(ptr), np.int64),
+    return (_c(cols), _c(np.array(ptr), np.int64),
             _c(np.concatenate([lim, shift, paired[:, None]], axis=1)), direct)
 
 
@@ -414,7 +412,6 @@ def new_drag_memo(drag) -> np.ndarray:
     is a function of the twist alone: the scratch only spares the work of finding where u.n > 0 again."""
     from mhpsim.engine import kernels as k
     assert k._NM == len(COLUMN_MOMENTS) and k._C_MOM == k._C_W + k._NM and drag.cols.shape[0] == k._C_MOM + 10
-    assert drag.col_w.shape == (drag.cols.shape[1], k._NM)
     buf = np.zeros(k._M_IN + drag.cols.shape[1])
     buf[k._M_REF + 3:k._M_TMP:4] = -1.0
     return buf
