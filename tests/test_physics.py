@@ -342,3 +342,45 @@ def test_column_drag_is_a_function_of_the_twist_alone(n, seed):
         w = drag.cols[kernels._C_W:kernels._C_MOM, lo:hi].T               # the columns' integer moments
         assert np.array_equal(w, np.round(w))
         assert np.array_equal(kept, w[inside[lo:hi]].sum(axis=0))
+
+
+def test_the_drag_search_bit_helpers_are_exact():
+    """``jit.float_bits``/``bits_float`` are bit casts (so the least |u.n| found as an integer minimum of
+    the bits is the float minimum, for non-negative floats) and ``jit.trailing_zeros`` is the lowest
+    set bit's index, over every bit of a word."""
+    from numba import njit
+    from mhpsim.engine.jit import bits_float, float_bits, trailing_zeros
+
+    @njit(cache=False)
+    def casts(x, out):
+        for i in range(x.shape[0]):
+            out[i] = float_bits(x[i])
+            x[i] = bits_float(out[i])
+
+    @njit(cache=False)
+    def least_by_bits(x):
+        lb = float_bits(np.inf)
+        for i in range(x.shape[0]):
+            b = float_bits(abs(x[i]))
+            lb = b if b < lb else lb
+        return bits_float(lb)
+
+    @njit(cache=False)
+    def tz(w, out):
+        for i in range(w.shape[0]):
+            out[i] = trailing_zeros(w[i])
+
+    rng = np.random.default_rng(3)
+    x = np.concatenate([rng.normal(size=1000) * 10.0 ** rng.integers(-300, 300, 1000),
+                        [0.0, -0.0, 5e-324, np.inf, 1.0, 2.0 ** 52]])
+    bits = np.zeros(len(x), np.int64)
+    y = x.copy()
+    casts(y, bits)
+    assert np.array_equal(bits, x.view(np.int64)) and np.array_equal(y.view(np.int64), x.view(np.int64))
+    for _ in range(20):
+        sample = x[rng.integers(0, len(x), 50)]
+        assert least_by_bits(sample) == np.abs(sample).min()
+    w = (np.uint64(1) << np.arange(64, dtype=np.uint64)) | (np.uint64(1) << np.uint64(63))
+    out = np.zeros(64, np.uint64)
+    tz(w, out)
+    assert out.tolist() == list(range(64))
