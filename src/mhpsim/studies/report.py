@@ -188,8 +188,12 @@ def reproduce(out, quick: bool = False, trials: int | None = None, workers=None,
     """Run (or resume) every study of :func:`studies` into ``out/<study>/`` and write the report.
     ``only``: the names of the studies to run (:func:`study_selection`), the others neither run nor
     graded (the report grades the claims of the studies run, and the analysis claims); default all."""
+    if isinstance(only, (list, tuple)):
+        if not all(isinstance(x, str) for x in only):
+            raise MhpsimError(f"only: expected study names, got {str(only)[:60]!r}")
+        only = ",".join(only)
     if only is not None:
-        only = study_selection(",".join(only)) if isinstance(only, (list, tuple)) else study_selection(only)
+        only = study_selection(only)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
