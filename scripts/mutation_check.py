@@ -21,7 +21,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 K, D, P = "engine/kernels.py", "physics/dynamics.py", "engine/plan.py"
-G, O = "model/goal.py", "engine/oracle.py"
+G, O, S = "model/goal.py", "engine/oracle.py", "engine/stateful.py"
 
 #: name -> ([(file, old, new), ...], tests that must fail)
 MUTATIONS = {
@@ -64,12 +64,18 @@ MUTATIONS = {
                           "x[j] = np.int64(v >> sh if (v & low) <= (w >> b) else w & am)")],
                         ["tests/test_noise_models.py::test_alias_words_draw_each_mask_with_its_probability_exactly"]),
     "word-literal-sign": ([("engine/stateful.py", "        term[w] &= row[w] ^ neg", "        term[w] &= row[w]")],
-                          ["tests/test_stateful.py::test_bit_sliced_evaluation_is_the_class_units"]),
+                          ["tests/test_noise_models.py::test_held_draws_made_once_give_the_same_trials"]),
     "column-block-tail": ([(K, "    while base < hi:\n        end = min(base + np.uint64(64), hi)",
                             "    while base + np.uint64(64) <= hi:\n        end = min(base + np.uint64(64), hi)")],
                           ["tests/test_physics.py::test_column_drag_equals_the_faces"]),
     "witness-word": ([(K, "np.int64((u >> np.uint64(CELL_BITS)) & mask)", "np.int64((u >> np.uint64(CELL_BITS + 1)) & mask)")],
                      ["tests/test_visibility.py::test_the_witness_slab_test_reads_its_cell_back_from_the_cell_word"]),
+    "held-masks-stale": ([(K, "    if work.held_key[0] != key_s or work.held_key[1] == 0:\n        sensor_masks(",
+                           "    if work.held_key[1] == 0:\n        sensor_masks(")],
+                         ["tests/test_noise_models.py::test_held_draws_made_once_give_the_same_trials"]),
+    "held-words-stale": ([(S, "        if sw.wmemo[1] != 1 or sw.wmemo[2] != np.int64(key_s):",
+                           "        if sw.wmemo[2] == -1:")],
+                         ["tests/test_noise_models.py::test_held_draws_made_once_give_the_same_trials"]),
 }
 
 

@@ -107,19 +107,24 @@ def _echo():
     ("3d-2sp", box((4, 3, 3)), 0.02, 0.0, False), ("3d-0sp", box((3, 3, 3)), 0.05, 0.3, True),
     ("3d-5sp", box((3, 4, 3)), 0.0, 0.4, False), ("3d-nonconvex", box((4, 4, 3)), 0.3, 0.1, False),
     ("echo", box((3, 3, 4)), 0.0, 0.2, False), ("2d-2sp", box((4, 3)), 0.3, 0.2, False),
-    ("3d-2sp", CUP, 0.2, 0.2, False)],
+    ("3d-2sp", CUP, 0.2, 0.2, False), ("3d-robust", box((4, 4, 4)), 0.3, 0.1, False),
+    ("3d-robust", box((3, 4, 3)), 0.005, 0.0, True)],
     ids=lambda x: getattr(x, "name", x))
 def test_held_draws_made_once_give_the_same_trials(name, robot, ps, pa, contact):
     """The held model's draws are the trial's, so the engine makes them once and keeps each step's control
     per (rank code, state) (kernels.held_control, pump_draws, held_pump_sums): the same trials as a
     recorded run, which computes every step afresh, and as one trial per call (a cache that outlived its
-    trial would give the next trial the last one's pumps)."""
+    trial would give the next trial the last one's pumps); 3D-robust (state, quorum lines) with its sensor
+    draws kept per trial as words of the bit-sliced evaluation (sensor noise 0.3: stateful._word_noise)
+    and as the exception list of the class units (0.005: kernels.held_sensor_masks)."""
     p = Params(noise_model="held", sensor_noise=ps, actuation_noise=pa, contact_noise=contact, distance=10.0,
                duration=80.0)
     ctl = _echo() if name == "echo" else controllers.get(name)
     from mhpsim.engine.plan import line_memory_of
     assert name != "echo" or line_memory_of(ctl)
     pl = Plan(robot, ctl, p)
+    if name == "3d-robust":
+        assert pl.control.by_words == (ps >= 0.01)
     idx = np.arange(6)
     from mhpsim.engine.trials import initial_quaternions
     q0 = initial_quaternions(robot, 4, idx)

@@ -1478,21 +1478,45 @@ def _held_values(key_s, n, j, e):
 
 
 @njit(cache=True, inline="always")
+def held_sensor_masks(noise, work, key_s):
+    """The held model's sensor draws of the trial whose key is key_s, for every module of
+    ``noise.surf_mod`` (S,): ``work.held_masks[j]`` = its faulty sensors' mask (:func:`sensor_masks`)
+    | their values (:func:`_held_values`) << 32 (masks have at most 12 bits; 0: no faulty sensor).
+    Every held draw is the trial's (key_s is its step-0 key), so they are made at its first step and
+    kept while the key stays the same (``work.held_key[0]``, ``[1]`` = 1 once drawn): the same values
+    as drawing them again."""
+    S = noise.surf_mod.shape[0]
+    masks = work.held_masks
+    if work.held_key[0] != key_s or work.held_key[1] == 0:
+        sensor_masks(noise, key_s, S, masks, work.dense_idx)
+        for j in range(S):
+            u = np.uint64(j)            # unsigned: no wraparound test, so the loop vectorizes
+            masks[u] |= _held_values(key_s, S, j, masks[u]) << 32
+        work.held_key[0], work.held_key[1] = key_s, 1
+    return masks
+
+
+@njit(cache=True, inline="always")
 def surface_sensor_noise(noise, sense, work, key_s, cls_idx, n_exc):
     """Sensor noise (replace, flip, held) of the modules ``noise.surf_mod`` (S,) for one step: each
     module's mask (:func:`sensor_masks`); replace and flip XOR it into the readings, held sets the
     masked (faulty) sensors to the trial's own random values.  The changed modules (a nonzero mask,
     listed without a branch) become exceptions (``work.mod_idx``); returns the number of exceptions."""
     S = noise.surf_mod.shape[0]
+    held = noise.model == HELD
     masks, hits = work.dense_pm, work.hit_list
-    sensor_masks(noise, key_s, S, masks, work.dense_idx)
+    if held:                            # the trial's draws, made at its first step
+        masks = held_sensor_masks(noise, work, key_s)
+    else:
+        sensor_masks(noise, key_s, S, masks, work.dense_idx)
     for i in range(nonzero_list(masks, S, hits)):
         j = hits[i]
         m = noise.surf_mod[j]
         e = masks[j]
         cur, n_exc = _exception(work, m, sense.mod_class[m], cls_idx, n_exc)
-        if noise.model == HELD:           # faulty sensors read their own random values
-            work.mod_idx[m] = (cur & ~(e << noise.shift)) | (_held_values(key_s, S, j, e) << noise.shift)
+        if held:                          # faulty sensors read their own random values
+            f = e & 0xFFFFFFFF
+            work.mod_idx[m] = (cur & ~(f << noise.shift)) | ((e >> 32) << noise.shift)
         else:
             work.mod_idx[m] = cur ^ (e << noise.shift)
     return n_exc
@@ -1539,15 +1563,7 @@ def dense_sensor_noise(noise, sense, ctl, work, key_s, cls_idx):
             u = np.uint64(j)
             masks[u] = act[u] | ((work.burst_val[u] & act[u]) << 32)
     elif noise.model == HELD:
-        # faulty sensors read their own random values; both are drawn once per trial (key_s is the
-        # trial's), so they are kept while the key stays the same
-        masks = work.held_masks
-        if work.held_key[0] != key_s or work.held_key[1] == 0:
-            sensor_masks(noise, key_s, S, masks, work.dense_idx)
-            for j in range(S):
-                u = np.uint64(j)            # unsigned: no wraparound test, so the loop vectorizes
-                masks[u] |= _held_values(key_s, S, j, masks[u]) << 32     # (masks have at most 12 bits)
-            work.held_key[0], work.held_key[1] = key_s, 1
+        masks = held_sensor_masks(noise, work, key_s)
     else:
         sensor_masks(noise, key_s, S, masks, work.dense_idx)
     occluded = sense.occ_mod.shape[0] > 0

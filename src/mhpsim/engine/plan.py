@@ -134,7 +134,7 @@ sensor-noise stream (``Noise.surf_mod``; set by :class:`Plan`); the equations as
 (:func:`_cubes`)."""
 
 StateWork = namedtuple("StateWork", "nd div isdiv ndiv st k1 drive kp pm ks ns cst ck1 cdrive ckp cpm cks cns drivers "
-                                     "cmemo csum wd wdb ws ws2 wmemo wm wv fdelta wt")
+                                     "cmemo csum wd wdb ws ws2 wmemo wm wv fdelta wt wh")
 StateWork.__doc__ = """Per trial: nd (1,) modules apart from their class, div (N,) their list, isdiv (N,), ndiv (K,)
 per class; per module (N,) and per
 class (K,): state, the last drive key and drives, pump key and pump mask, next-state key and the
@@ -144,7 +144,9 @@ the wrench), reused while the code and lines repeat and no class state changed; 
 (:data:`StateTables` ``by_words``): wd (nf, W) the slots' goal bits this step, wdb (nf, W) those of their classes
 (for the rank code ``wmemo[0]``), ws, ws2 (S, W) the slots' state and next state, wm, wv (64 W,) the slots'
 sensor-noise masks and held values this step; fdelta (F,) the changes of the pumps actuation noise replaces;
-wt (2, W) scratch rows of the bit-sliced equations"""
+wt (2, W) scratch rows of the bit-sliced equations; wh (2 nf, W) the held model's faulty sensors and their
+values as the slots' words, for the trial whose sensor key is wmemo[2] (wmemo (3,): [1] = 1 once built;
+:func:`mhpsim.engine.stateful._word_noise`)"""
 
 Central = namedtuple("Central", "dim a_pinv b_pinv per_face lam_length tau_t tau_r face_mod face_bit "
                                 "exact_sums face_int face_unit rows")
@@ -1084,8 +1086,8 @@ def new_state_work(robot: Robot, sense: Sense, ctl, tables: StateTables) -> Stat
     nf, W, S = robot.n_faces, tables.slot_valid.shape[0], ctl.num_state
     zw = lambda r: np.zeros((r, W), np.int64)            # noqa: E731
     return StateWork(z(1), z(N), np.zeros(N, np.bool_), z(K), *(z(N) for _ in range(7)), *(z(K) for _ in range(7)),
-                     z(M), z(4), np.zeros(6), zw(nf), zw(nf), zw(S), zw(S), np.full(1, -1, np.int64), z(64 * W), z(64 * W),
-                     z(tables.face_mod.shape[0]), zw(2))
+                     z(M), z(4), np.zeros(6), zw(nf), zw(nf), zw(S), zw(S), np.full(3, -1, np.int64), z(64 * W), z(64 * W),
+                     z(tables.face_mod.shape[0]), zw(2), zw(2 * nf))
 
 
 def central_tables(robot: Robot, ctl, per_face: np.ndarray) -> Central:

@@ -42,8 +42,8 @@ from mhpsim.engine.jit import njit
 
 from mhpsim.engine import cachestamp, kernels as _kernels
 from mhpsim.engine.kernels import (BURST, HELD, _GOLDEN, _add_face, _advance, _burst_reset, _burst_sensors, _group_word,
-                                   _contact_check, _held_values, _record_step, _start_trial, _step_start,
-                                   alias_masks, burst_pass, held_pump_sums, kept_class_inputs, mix, nonzero_list,
+                                   _contact_check, _record_step, _start_trial, _step_start,
+                                   alias_masks, burst_pass, held_pump_sums, held_sensor_masks, kept_class_inputs, mix, nonzero_list,
                                    occlusion_exceptions, plane_ranks, pump_draws, replaced_pump, surface_sensor_noise)
 
 # these kernels inline kernels.py's helpers: their cache must be rebuilt when that file changes
@@ -245,29 +245,39 @@ def _slot_bits(vals, i, w, n):
 
 
 @njit(cache=True, inline="always")
-def _word_noise(prog, noise, sw, key_s):
+def _word_noise(prog, noise, work, sw, key_s):
     """Sensor noise (replace, flip, held) on the slots' goal bits: the draws of
-    :func:`~mhpsim.engine.kernels.surface_sensor_noise` (each module's mask from its place in the stream,
-    the held values of element n + 1 + place; :func:`~mhpsim.engine.kernels.sensor_masks`' law), without a
-    branch and without an exception list, and only for the slots (the other modules' draws could change
-    nothing)."""
+    :func:`~mhpsim.engine.kernels.surface_sensor_noise` (each module's mask from its place in the stream;
+    :func:`~mhpsim.engine.kernels.sensor_masks`' law), without a branch and without an exception list,
+    and only for the slots (the other modules' draws could change nothing).  Held: the trial's draws
+    (:func:`~mhpsim.engine.kernels.held_sensor_masks`), as the slots' words of faulty sensors and of
+    their values in ``sw.wh`` (rows i and nf + i: goal bit i), built at the trial's first step and
+    kept while the key stays the same (``sw.wmemo[1]`` = 1, ``wmemo[2]`` the key): the same words as
+    building them again."""
     nf, W = prog.nf, sw.wd.shape[1]
-    S = noise.surf_mod.shape[0]
     n = prog.slot_noise.shape[0]
-    held = noise.model == HELD
+    if noise.model == HELD:
+        if sw.wmemo[1] != 1 or sw.wmemo[2] != np.int64(key_s):
+            masks = held_sensor_masks(noise, work, key_s)
+            for s in range(n):
+                m = masks[prog.slot_noise[s]]
+                sw.wm[s] = m & 0xFFFFFFFF
+                sw.wv[s] = m >> 32
+            for i in range(nf):
+                for w in range(W):
+                    sw.wh[i, w] = _slot_bits(sw.wm, i, w, n)
+                    sw.wh[nf + i, w] = _slot_bits(sw.wv, i, w, n)
+            sw.wmemo[1], sw.wmemo[2] = 1, np.int64(key_s)
+        for i in range(nf):
+            for w in range(W):
+                sw.wd[i, w] = (sw.wd[i, w] & ~sw.wh[i, w]) | sw.wh[nf + i, w]
+        return
     for s in range(n):                  # the slots' elements of the stream (those of the other modules: unread)
         sw.wm[s] = np.int64(mix(key_s + np.uint64(prog.slot_noise[s]) * _GOLDEN))
-    alias_masks(noise.alias_word, noise.alias_bits, sw.wm, sw.wv, n)     # (wv: scratch until the held values)
-    if held:
-        for s in range(n):
-            sw.wv[s] = _held_values(key_s, S, prog.slot_noise[s], sw.wm[s])
+    alias_masks(noise.alias_word, noise.alias_bits, sw.wm, sw.wv, n)     # (wv: scratch)
     for i in range(nf):
         for w in range(W):
-            e = _slot_bits(sw.wm, i, w, n)
-            if held:
-                sw.wd[i, w] = (sw.wd[i, w] & ~e) | _slot_bits(sw.wv, i, w, n)
-            else:
-                sw.wd[i, w] ^= e
+            sw.wd[i, w] ^= _slot_bits(sw.wm, i, w, n)
 
 
 @njit(cache=True, inline="always")
@@ -324,6 +334,7 @@ def state_reset(prog, sw):
         for w in range(sw.ws.shape[1]):
             sw.ws[j, w] = v
     sw.wmemo[0] = -1
+    sw.wmemo[1] = 0                                 # the held model's words: not built for this trial
 
 
 @njit(cache=True, inline="always")
@@ -384,7 +395,7 @@ def _stateful_control(sense, geom, prog, noise, g, key_s, key_a, work, sw, thrus
     if words_ok and words:                          # every live module bit-sliced: no unit apart
         _word_inputs(prog, sense, work, sw, cls_idx, code, n_exc)
         if word_noise:
-            _word_noise(prog, noise, sw, key_s)
+            _word_noise(prog, noise, work, sw, key_s)
         _word_drivers(prog, sw)
     else:
         for i in range(n_exc):
