@@ -1118,6 +1118,8 @@ def occlusion_exceptions(sense, geom, g, cls_idx, work, n_exc, code):
                     kbin[0, n] = -1                 # no table entry known
                     n += 1
         cptr[nf] = n
+    if nocc <= FEW_OCCLUDABLE:
+        return _few_occlusions(sense, geom, work, cand, cptr, cgeo, gl, nb, n_exc, cls_idx)
     # 1. depth z and table bin of each candidate, and the bins' table entries
     candidate_bins(cgeo, cptr, gl, work.occ_z, work.occ_bin, nb, nf)
     if nb > 0:
@@ -1147,15 +1149,63 @@ def occlusion_exceptions(sense, geom, g, cls_idx, work, n_exc, code):
             m = sense.occ_mod[o]
             if vis == UNDECIDED:
                 vis = _traced(sense, geom, work, o, m, f, gl)
-            if vis == BLOCKED:
-                cl = sense.mod_class[m]
-                mi = work.mod_idx[m]
-                if mi < 0:
-                    work.exc_list[n_exc] = m
-                    n_exc += 1
-                    work.exc_count[cl] += 1
-                    mi = cls_idx[cl]
-                work.mod_idx[m] = mi & ~bit
+            n_exc = _blocked_exception(sense, work, cls_idx, m, bit, vis, n_exc)
+    return n_exc
+
+
+@njit(cache=True, inline="always")
+def _blocked_exception(sense, work, cls_idx, m, bit, vis, n_exc):
+    """A face of module m whose sight line is BLOCKED (``vis``): its goal bit ``bit`` cleared in the
+    module's own inputs, the module listed as an exception if it is not one yet; returns the number of
+    exceptions."""
+    if vis == BLOCKED:
+        cl = sense.mod_class[m]
+        mi = work.mod_idx[m]
+        if mi < 0:
+            work.exc_list[n_exc] = m
+            n_exc += 1
+            work.exc_count[cl] += 1
+            mi = cls_idx[cl]
+        work.mod_idx[m] = mi & ~bit
+    return n_exc
+
+
+#: robots with at most this many occludable faces decide them in one pass (:func:`_few_occlusions`;
+#: measured: faster up to about 25 faces, even at 32, slower from 48 on, docs/performance.md)
+FEW_OCCLUDABLE = 32
+
+
+@njit(cache=True, inline="always")
+def _few_occlusions(sense, geom, work, cand, cptr, cgeo, gl, nb, n_exc, cls_idx):
+    """:func:`occlusion_exceptions`' passes 1-3 in one loop over the candidates, for a robot of at most
+    :data:`FEW_OCCLUDABLE` occludable faces: each candidate's depth and bin as :func:`candidate_bins`
+    computes them (the same operations), its table entry read where it is used (no kept entries:
+    for a few faces the tables stay in the cache), then the verdict and, where undecided, the
+    traversal.  The same verdicts in the same order, so the same exceptions in the same order; what a
+    few faces spare is the passes' fixed cost (a call and a loop per direction, about 100 ns a step
+    on the 7-module ``plus3d.json``, most of its step beyond a box's)."""
+    for f in range(sense.nf):
+        bit = 1 << (sense.nf + f)
+        ax = f >> 1
+        sg = 1.0 if f & 1 else -1.0
+        gax, glx, gly = gl[ax], gl[(ax + 1) % 3], gl[(ax + 2) % 3]
+        for c in range(cptr[f], cptr[f + 1]):
+            z = sg * (gax - cgeo[0, c])
+            rx, ry = glx - cgeo[1, c], gly - cgeo[2, c]
+            o = cand[c]
+            if nb == 0 or not (z > 0.0 and abs(rx) + abs(ry) + z < np.inf):
+                vis = UNDECIDED
+            else:
+                k = _dir_bin(rx, ry, z, nb)
+                sh = np.uint64(k & 63)
+                if (sense.occ_bins[o, k >> 6] >> sh) & np.uint64(1) == 0:
+                    continue                # an unmarked bin: clear
+                vis = _depth_verdict(z, sense.occ_far[o], (sense.occ_sure[o, k >> 6] >> sh) & np.uint64(1) == 1,
+                                     sense.occ_depth[o, k])
+            m = sense.occ_mod[o]
+            if vis == UNDECIDED:
+                vis = _traced(sense, geom, work, o, m, f, gl)
+            n_exc = _blocked_exception(sense, work, cls_idx, m, bit, vis, n_exc)
     return n_exc
 
 
