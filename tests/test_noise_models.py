@@ -108,7 +108,7 @@ def _echo():
     ("3d-5sp", box((3, 4, 3)), 0.0, 0.4, False), ("3d-nonconvex", box((4, 4, 3)), 0.3, 0.1, False),
     ("echo", box((3, 3, 4)), 0.0, 0.2, False), ("2d-2sp", box((4, 3)), 0.3, 0.2, False),
     ("3d-2sp", CUP, 0.2, 0.2, False), ("3d-robust", box((4, 4, 4)), 0.3, 0.1, False),
-    ("3d-robust", box((3, 4, 3)), 0.005, 0.0, True)],
+    ("3d-robust", box((3, 4, 3)), 0.005, 0.0, True), ("3d-0sp", CUP, 0.004, 0.0, False)],
     ids=lambda x: getattr(x, "name", x))
 def test_held_draws_made_once_give_the_same_trials(name, robot, ps, pa, contact):
     """The held model's draws are the trial's, so the engine makes them once and keeps each step's control
@@ -125,6 +125,9 @@ def test_held_draws_made_once_give_the_same_trials(name, robot, ps, pa, contact)
     pl = Plan(robot, ctl, p)
     if name == "3d-robust":
         assert pl.control.by_words == (ps >= 0.01)
+    if robot is CUP and ps < 0.01:
+        assert not pl.noise.dense and pl.sense.occ_mod.shape[0] > 0     # the exception list, sight lines
+
     idx = np.arange(6)
     from mhpsim.engine.trials import initial_quaternions
     q0 = initial_quaternions(robot, 4, idx)
