@@ -1072,11 +1072,19 @@ def candidate_bins(cgeo, cptr, gl, zs, ks, nb, nf):
         pz, px, py = cgeo[0, c0:c1], cgeo[1, c0:c1], cgeo[2, c0:c1]
         z_f, k_f = zs[c0:c1], ks[c0:c1]
         for i in range(c1 - c0):
-            z = sg * (gax - pz[i])
-            rx, ry = glx - px[i], gly - py[i]
-            ok = z > 0.0 and abs(rx) + abs(ry) + z < np.inf
-            z_f[i] = z if ok else -1.0
-            k_f[i] = _dir_bin(rx, ry, z if ok else 1.0, nb)
+            z_f[i], k_f[i] = _depth_and_bin(sg, gax, glx, gly, pz[i], px[i], py[i], nb)
+
+
+@njit(cache=True, inline="always")
+def _depth_and_bin(sg, gax, glx, gly, pz, px, py, nb):
+    """(z, bin) of a candidate face of direction sign sg, its plane at pz and its centre's lateral
+    coordinates px, py, for the lattice goal (gax along the face's axis, glx, gly across it): z the
+    goal's depth in front of the plane, -1.0 where it is not in front or not finite (then traced),
+    and the direction's table bin (:func:`_dir_bin`; bin 0's computation where z is -1)."""
+    z = sg * (gax - pz)
+    rx, ry = glx - px, gly - py
+    ok = z > 0.0 and abs(rx) + abs(ry) + z < np.inf
+    return (z if ok else -1.0), _dir_bin(rx, ry, z if ok else 1.0, nb)
 
 
 @njit(cache=True, inline="always")
@@ -1179,7 +1187,7 @@ FEW_OCCLUDABLE = 32
 def _few_occlusions(sense, geom, work, cand, cptr, cgeo, gl, nb, n_exc, cls_idx):
     """:func:`occlusion_exceptions`' passes 1-3 in one loop over the candidates, for a robot of at most
     :data:`FEW_OCCLUDABLE` occludable faces: each candidate's depth and bin as :func:`candidate_bins`
-    computes them (the same operations), its table entry read where it is used (no kept entries:
+    computes them (:func:`_depth_and_bin`), its table entry read where it is used (no kept entries:
     for a few faces the tables stay in the cache), then the verdict and, where undecided, the
     traversal.  The same verdicts in the same order, so the same exceptions in the same order; what a
     few faces spare is the passes' fixed cost (a call and a loop per direction, about 100 ns a step
@@ -1190,13 +1198,11 @@ def _few_occlusions(sense, geom, work, cand, cptr, cgeo, gl, nb, n_exc, cls_idx)
         sg = 1.0 if f & 1 else -1.0
         gax, glx, gly = gl[ax], gl[(ax + 1) % 3], gl[(ax + 2) % 3]
         for c in range(cptr[f], cptr[f + 1]):
-            z = sg * (gax - cgeo[0, c])
-            rx, ry = glx - cgeo[1, c], gly - cgeo[2, c]
+            z, k = _depth_and_bin(sg, gax, glx, gly, cgeo[0, c], cgeo[1, c], cgeo[2, c], nb)
             o = cand[c]
-            if nb == 0 or not (z > 0.0 and abs(rx) + abs(ry) + z < np.inf):
+            if nb == 0 or not z > 0.0:
                 vis = UNDECIDED
             else:
-                k = _dir_bin(rx, ry, z, nb)
                 sh = np.uint64(k & 63)
                 if (sense.occ_bins[o, k >> 6] >> sh) & np.uint64(1) == 0:
                     continue                # an unmarked bin: clear
